@@ -1,0 +1,162 @@
+"""Spatial (6D) vector algebra, compiled with numba.
+
+Notation (stated once for the whole project)
+--------------------------------------------
+* Motion vectors are ``m = [v; w]`` (linear first, then angular), forces ``f = [f; n]``:
+  the marine convention of Fossen and of the paper (nu = [linear; angular], Section 2),
+  not Featherstone's [w; v]. Every 6x6 operator below is written for this order.
+* ``B_X_A`` is the motion transform from A coordinates to B coordinates. With ``E`` the rotation
+  that maps A-axes components to B-axes components and ``r`` the origin of B in A coordinates,
+  ``B_X_A = [[E, -E r^], [0, E]]``; forces transform with ``B_X_A^{-T} = [[E, 0], [-E r^, E]]``.
+* ``crm(m)`` is the motion cross product ``m x``, ``crf(m) = -crm(m)^T`` the force cross product ``m x*``,
+  and ``fbar(f)`` the skew matrix with ``fbar(f) m = crf(m) f`` (Fossen's C_A/C_RB parameterisation).
+* Spatial inertias are 6x6 symmetric and may include added mass (Kirchhoff): ``f = I a + v x* I v``.
+* Quaternions are ``q = [w, x, y, z]`` (scalar first) and rotate body to world.
+
+The functions take and return plain float64 arrays and are small enough to be inlined.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_JIT = dict(cache=True, nogil=True, fastmath=False)
+
+
+@njit(**_JIT)
+def skew(a: np.ndarray) -> np.ndarray:
+    """Cross-product matrix a^ with a^ b = a x b."""
+    S = np.zeros((3, 3))
+    S[0, 1] = -a[2]
+    S[0, 2] = a[1]
+    S[1, 0] = a[2]
+    S[1, 2] = -a[0]
+    S[2, 0] = -a[1]
+    S[2, 1] = a[0]
+    return S
+
+
+@njit(**_JIT)
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(**_JIT)
+def crm(m: np.ndarray) -> np.ndarray:
+    """Motion cross product m x = [[w^, v^], [0, w^]]."""
+    X = np.zeros((6, 6))
+    W = skew(m[3:6])
+    V = skew(m[0:3])
+    X[0:3, 0:3] = W
+    X[0:3, 3:6] = V
+    X[3:6, 3:6] = W
+    return X
+
+
+@njit(**_JIT)
+def crf(m: np.ndarray) -> np.ndarray:
+    """Force cross product m x* = -crm(m)^T = [[w^, 0], [v^, w^]]."""
+    X = np.zeros((6, 6))
+    W = skew(m[3:6])
+    V = skew(m[0:3])
+    X[0:3, 0:3] = W
+    X[3:6, 0:3] = V
+    X[3:6, 3:6] = W
+    return X
+
+
+@njit(**_JIT)
+def crm_apply(m: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """m x u for two motion vectors, without forming the matrix."""
+    out = np.empty(6)
+    out[0:3] = cross(m[3:6], u[0:3]) + cross(m[0:3], u[3:6])
+    out[3:6] = cross(m[3:6], u[3:6])
+    return out
+
+
+@njit(**_JIT)
+def crf_apply(m: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """m x* f for a motion vector m and a force f."""
+    out = np.empty(6)
+    out[0:3] = cross(m[3:6], f[0:3])
+    out[3:6] = cross(m[0:3], f[0:3]) + cross(m[3:6], f[3:6])
+    return out
+
+
+@njit(**_JIT)
+def fbar(f: np.ndarray) -> np.ndarray:
+    """Skew-symmetric 6x6 with fbar(f) m = m x* f = [[0, -f^], [-f^, -n^]] m."""
+    X = np.zeros((6, 6))
+    F = skew(f[0:3])
+    N = skew(f[3:6])
+    X[0:3, 3:6] = -F
+    X[3:6, 0:3] = -F
+    X[3:6, 3:6] = -N
+    return X
+
+
+@njit(**_JIT)
+def xform(E: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Motion transform B_X_A = [[E, -E r^], [0, E]] (see the module notation)."""
+    X = np.zeros((6, 6))
+    X[0:3, 0:3] = E
+    X[0:3, 3:6] = -E @ skew(r)
+    X[3:6, 3:6] = E
+    return X
+
+
+@njit(**_JIT)
+def rot_axis(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix of a rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    c = np.cos(angle)
+    s = np.sin(angle)
+    K = skew(axis)
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+@njit(**_JIT)
+def quat_to_rot(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (body to world) of the unit quaternion q = [w, x, y, z]."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R = np.empty((3, 3))
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+@njit(**_JIT)
+def quat_rate_matrix(q: np.ndarray) -> np.ndarray:
+    """4x3 matrix T_q with q_dot = T_q w, w the body angular velocity (q_dot = 1/2 q (x) [0; w])."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    T = np.empty((4, 3))
+    T[0, 0] = -x
+    T[0, 1] = -y
+    T[0, 2] = -z
+    T[1, 0] = w
+    T[1, 1] = -z
+    T[1, 2] = y
+    T[2, 0] = z
+    T[2, 1] = w
+    T[2, 2] = -x
+    T[3, 0] = -y
+    T[3, 1] = x
+    T[3, 2] = w
+    return 0.5 * T
+
+
+@njit(**_JIT)
+def transform_inertia(I: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Inertia of a body given in B coordinates, expressed in A coordinates: X^T I X with X = B_X_A."""
+    return X.T @ I @ X

@@ -1,0 +1,429 @@
+"""Vehicle descriptions: the versioned TOML file format, its loader and its checks.
+
+A vehicle is data (docs/vehicle-format.md): a tree of rigid links joined by revolute joints, with
+added mass, damping, buoyancy and thrusters. ``load_vehicle`` reads a shipped name or a file,
+validates it against ``schema/vehicle-1.schema.json`` and the physical checks below, and returns a
+plain, immutable ``Vehicle``. Every violation is a ``VehicleError`` naming the file, the field and
+the reason.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import tomllib
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import numpy as np
+
+from .errors import VehicleError
+from .hydrodynamics import rigid_inertia, shift_inertia, strip_theory_added_mass, strip_theory_damping
+
+log = logging.getLogger(__name__)
+
+FORMAT_VERSION = 1
+_UNIT_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A named frame fixed to a link (end-effector, sensor...): pose in link coordinates."""
+
+    name: str
+    link: int
+    position: np.ndarray
+    rotation: np.ndarray  # link axes -> frame axes as columns (link_R_frame)
+
+
+@dataclass(frozen=True)
+class Link:
+    name: str
+    mass: float
+    cg: np.ndarray
+    inertia_cg: np.ndarray  # 3x3 rotational inertia about the CG, link axes
+    volume: float
+    cb: np.ndarray
+    added_mass: np.ndarray  # 6x6 at the link origin, link axes
+    damping_linear: np.ndarray  # 6x6 at damping_point
+    damping_quadratic: np.ndarray  # (6,) at damping_point
+    damping_point: np.ndarray
+    geometry: dict[str, Any] | None = None
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    parent: int  # link index
+    child: int  # link index; joint k moves link k + 1
+    axis: np.ndarray  # unit, child coordinates
+    origin: np.ndarray  # joint origin in parent coordinates
+    rotation: np.ndarray  # parent_R_joint at theta = 0 (from rpy)
+    torque_limit: float
+    limits: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Thruster:
+    name: str
+    link: int
+    position: np.ndarray
+    direction: np.ndarray
+    thrust_min: float
+    thrust_max: float
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """An articulated vehicle: links in tree order (base first), joints ordered by child link."""
+
+    name: str
+    description: str
+    source: str
+    gravity: float
+    fluid_density: float
+    links: tuple[Link, ...]
+    joints: tuple[Joint, ...]
+    thrusters: tuple[Thruster, ...]
+    frames: dict[str, Frame] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of revolute joints."""
+        return len(self.joints)
+
+    @property
+    def m(self) -> int:
+        """Number of thrusters."""
+        return len(self.thrusters)
+
+    @property
+    def total_mass(self) -> float:
+        return float(sum(link.mass for link in self.links))
+
+    def link_index(self, name: str) -> int:
+        for i, link in enumerate(self.links):
+            if link.name == name:
+                return i
+        raise KeyError(f"{self.source}: no link named {name!r}")
+
+
+# ----------------------------------------------------------------------------------------------
+# Loading
+
+
+def shipped_vehicles() -> list[str]:
+    """Names of the vehicles shipped with the package."""
+    folder = resources.files("uvms.plant") / "vehicles"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def vehicle_path(name_or_path: str | Path) -> Path:
+    """Resolve a shipped vehicle name or a file path."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    shipped = Path(str(resources.files("uvms.plant") / "vehicles" / f"{name_or_path}.toml"))
+    if shipped.exists():
+        return shipped
+    raise VehicleError(str(name_or_path), "name",
+                       f"no such file and no shipped vehicle of that name (shipped: {', '.join(shipped_vehicles())})")
+
+
+@lru_cache(maxsize=1)
+def _schema() -> dict:
+    text = (resources.files("uvms.plant") / "schema" / "vehicle-1.schema.json").read_text()
+    return json.loads(text)
+
+
+def _read_toml(path: Path, chain: tuple[Path, ...] = ()) -> dict:
+    src = path.name
+    if not path.exists():
+        raise VehicleError(str(path), "file", "does not exist")
+    try:
+        doc = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise VehicleError(src, "syntax", str(exc)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VehicleError(src, "file", f"cannot be read ({exc})") from None
+    if "extends" in doc:
+        base_path = vehicle_path(doc["extends"]) if not str(doc["extends"]).endswith(".toml") \
+            else (path.parent / doc["extends"])
+        if base_path.resolve() in chain:
+            raise VehicleError(src, "extends", "the chain of 'extends' is cyclic")
+        base = _read_toml(base_path, chain + (path.resolve(),))
+        base.pop("extends", None)
+        doc = _merge(base, {k: v for k, v in doc.items() if k != "extends"})
+    return doc
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_vehicle(name_or_path: str | Path) -> Vehicle:
+    """Load, validate and return a vehicle (shipped name such as ``aiauv``, or a TOML file)."""
+    path = vehicle_path(name_or_path)
+    doc = _read_toml(path)
+    src = path.name
+    _validate_schema(doc, src)
+    vehicle = _build(doc, src)
+    check_actuation(vehicle)
+    log.debug("loaded vehicle %s from %s: n=%d, m=%d", vehicle.name, path, vehicle.n, vehicle.m)
+    return vehicle
+
+
+def _validate_schema(doc: dict, src: str) -> None:
+    validator = jsonschema.Draft202012Validator(_schema())
+    errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
+    if errors:
+        err = errors[0]
+        raise VehicleError(src, _field_name(doc, err.absolute_path) or "(top level)", _short(err))
+
+
+def _field_name(doc: dict, path) -> str:
+    """A readable field path: links[name=link3].mass rather than links.2.mass."""
+    parts, node = [], doc
+    for key in path:
+        if isinstance(key, int):
+            item = node[key] if isinstance(node, list) and key < len(node) else None
+            label = item.get("name") if isinstance(item, dict) else None
+            parts[-1] += f"[{label}]" if isinstance(label, str) else f"[{key}]"
+            node = item
+        else:
+            parts.append(str(key))
+            node = node.get(key) if isinstance(node, dict) else None
+    return ".".join(parts)
+
+
+def _short(err: jsonschema.ValidationError) -> str:
+    if err.validator == "oneOf":
+        return f"{err.instance!r} is not of an accepted form"
+    if err.validator == "additionalProperties":
+        return err.message.replace("Additional properties are not allowed", "unknown field(s)")
+    return err.message
+
+
+# ----------------------------------------------------------------------------------------------
+# Building and physical checks
+
+
+def _rpy_matrix(rpy) -> np.ndarray:
+    r, p, y = rpy
+    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx  # URDF convention: fixed-axis roll, pitch, yaw
+
+
+def _unit(v, src: str, fld: str) -> np.ndarray:
+    v = np.asarray(v, float)
+    norm = np.linalg.norm(v)
+    if abs(norm - 1.0) > _UNIT_TOL:
+        raise VehicleError(src, fld, f"must be a unit vector (its norm is {norm:.6g})")
+    return v
+
+
+def _geometry_volume_cb(geom: dict | None, src: str, fld: str) -> tuple[float, np.ndarray]:
+    if geom is None:
+        raise VehicleError(src, fld, "'from-geometry' needs a geometry table")
+    o = np.asarray(geom.get("origin", [0, 0, 0]), float)
+    if geom["shape"] == "cylinder":
+        r, L = _need(geom, ("radius", "length"), src, fld)
+        return np.pi * r**2 * L, o + np.array([L / 2, 0, 0])
+    lx, ly, lz = _need(geom, ("size",), src, fld)[0]
+    return lx * ly * lz, o
+
+
+def _need(d: dict, keys, src: str, fld: str):
+    missing = [k for k in keys if k not in d]
+    if missing:
+        raise VehicleError(src, fld, f"missing {', '.join(missing)}")
+    return [d[k] for k in keys]
+
+
+def _inertia_from_geometry(geom: dict | None, mass: float, src: str, fld: str) -> np.ndarray:
+    if geom is None:
+        raise VehicleError(src, fld, "'from-geometry' needs a geometry table")
+    if geom["shape"] == "cylinder":  # solid cylinder about its centre, axis along x
+        r, L = _need(geom, ("radius", "length"), src, fld)
+        return np.diag([0.5 * mass * r**2, mass * (3 * r**2 + L**2) / 12, mass * (3 * r**2 + L**2) / 12])
+    lx, ly, lz = _need(geom, ("size",), src, fld)[0]
+    return mass / 12 * np.diag([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
+
+
+def _build_link(d: dict, src: str, rho: float, use_added_mass: bool, use_damping: bool) -> Link:
+    name = d["name"]
+    fld = f"links[{name}]"
+    mass = float(d["mass"])
+    if not mass > 0:
+        raise VehicleError(src, f"{fld}.mass", f"must be positive (got {mass:g})")
+    geom = d.get("geometry")
+    cg = np.asarray(d["cg"], float)
+    if d["inertia"] == "from-geometry":
+        Ic = _inertia_from_geometry(geom, mass, src, f"{fld}.inertia")
+    else:
+        t = d["inertia"]
+        ixy, ixz, iyz = t.get("ixy", 0.0), t.get("ixz", 0.0), t.get("iyz", 0.0)
+        Ic = np.array([[t["ixx"], ixy, ixz], [ixy, t["iyy"], iyz], [ixz, iyz, t["izz"]]], float)
+    eig = np.linalg.eigvalsh(Ic)
+    if eig[0] <= 0:
+        raise VehicleError(src, f"{fld}.inertia", f"must be positive definite (smallest eigenvalue {eig[0]:.3g})")
+    if eig[2] > eig[0] + eig[1] + 1e-9 * eig[2]:
+        raise VehicleError(src, f"{fld}.inertia", "violates the triangle inequality of principal moments "
+                           f"({eig[2]:.4g} > {eig[0]:.4g} + {eig[1]:.4g}): not a physical body")
+    if d.get("volume") == "from-geometry":
+        volume, cb_geom = _geometry_volume_cb(geom, src, f"{fld}.volume")
+    else:
+        volume, cb_geom = float(d.get("volume", 0.0)), cg
+    if volume < 0:
+        raise VehicleError(src, f"{fld}.volume", f"must be non-negative (got {volume:g})")
+    cb = np.asarray(d.get("cb", cb_geom), float)
+
+    am = d.get("added_mass", {"method": "none"})
+    MA = np.zeros((6, 6))
+    if use_added_mass and am["method"] == "strip-theory":
+        r, L, o = _cylinder(geom, src, f"{fld}.added_mass")
+        MA = shift_inertia(strip_theory_added_mass(r, L, rho, mass, am.get("axial_fraction", 0.1)),
+                           o + np.array([L / 2, 0, 0]))
+    elif use_added_mass and am["method"] == "matrix":
+        if ("matrix" in am) == ("diagonal" in am):
+            raise VehicleError(src, f"{fld}.added_mass", "give exactly one of 'matrix' or 'diagonal'")
+        A = np.asarray(am["matrix"], float) if "matrix" in am else np.diag(am["diagonal"]).astype(float)
+        if not np.allclose(A, A.T, atol=1e-9 * max(1.0, np.abs(A).max())):
+            raise VehicleError(src, f"{fld}.added_mass.matrix", "must be symmetric")
+        MA = shift_inertia(A, np.asarray(am.get("at", [0, 0, 0]), float))
+    if use_added_mass and np.linalg.eigvalsh(MA)[0] < -1e-9 * max(1.0, np.abs(MA).max()):
+        raise VehicleError(src, f"{fld}.added_mass", "must be positive semi-definite "
+                           f"(smallest eigenvalue {np.linalg.eigvalsh(MA)[0]:.3g})")
+
+    dm = d.get("damping", {"method": "none"})
+    Dl, Dq, rd = np.zeros((6, 6)), np.zeros(6), cb.copy()
+    if use_damping and dm["method"] == "strip-theory":
+        r, L, o = _cylinder(geom, src, f"{fld}.damping")
+        Dl, Dq = strip_theory_damping(r, L, rho, dm.get("cd_normal", 1.1), dm.get("cd_axial", 0.2), dm.get("cf", 0.01))
+        rd = o + np.array([L / 2, 0, 0])
+    elif use_damping and dm["method"] == "coefficients":
+        lin = np.asarray(dm.get("linear", [0.0] * 6), float)
+        Dl = np.diag(lin) if lin.ndim == 1 else lin
+        Dq = np.asarray(dm.get("quadratic", [0.0] * 6), float)
+        rd = np.asarray(dm.get("at", cb), float)
+        if np.linalg.eigvalsh(0.5 * (Dl + Dl.T))[0] < 0 or (Dq < 0).any():
+            raise VehicleError(src, f"{fld}.damping", "must be dissipative (non-negative coefficients)")
+    return Link(name, mass, cg, Ic, volume, cb, MA, Dl, Dq, rd, geom)
+
+
+def _cylinder(geom, src: str, fld: str):
+    if geom is None or geom.get("shape") != "cylinder":
+        raise VehicleError(src, fld, "'strip-theory' needs a cylinder geometry")
+    r, L = _need(geom, ("radius", "length"), src, fld)
+    return r, L, np.asarray(geom.get("origin", [0, 0, 0]), float)
+
+
+def _build(doc: dict, src: str) -> Vehicle:
+    env = doc.get("environment", {})
+    g, rho = float(env.get("gravity", 9.81)), float(env.get("fluid_density", 1025.0))
+    hydro = doc.get("hydrodynamics", {})
+    use_am, use_damp = hydro.get("added_mass", True), hydro.get("damping", True)
+
+    raw_links = doc["links"]
+    names = [lk["name"] for lk in raw_links]
+    dup = sorted({x for x in names if names.count(x) > 1})
+    if dup:
+        raise VehicleError(src, "links", f"duplicate link name(s) {', '.join(dup)}")
+    base = doc.get("base", names[0])
+    if base not in names:
+        raise VehicleError(src, "base", f"no link named {base!r}")
+
+    # The tree: every link but the base has exactly one parent joint; all reachable from the base.
+    raw_joints = doc.get("joints", [])
+    jnames = [j["name"] for j in raw_joints]
+    dup = sorted({x for x in jnames if jnames.count(x) > 1})
+    if dup:
+        raise VehicleError(src, "joints", f"duplicate joint name(s) {', '.join(dup)}")
+    parent_joint: dict[str, dict] = {}
+    for j in raw_joints:
+        fld = f"joints[{j['name']}]"
+        for end in ("parent", "child"):
+            if j[end] not in names:
+                raise VehicleError(src, f"{fld}.{end}", f"no link named {j[end]!r}")
+        if j["child"] == base:
+            raise VehicleError(src, f"{fld}.child", f"the base link {base!r} cannot be a joint's child")
+        if j["child"] in parent_joint:
+            raise VehicleError(src, f"{fld}.child", f"link {j['child']!r} has two parent joints "
+                               f"({parent_joint[j['child']]['name']!r} and {j['name']!r}): not a tree")
+        parent_joint[j["child"]] = j
+    order = [base]  # breadth-first from the base: parent index < child index
+    for name in order:
+        order += [j["child"] for j in raw_joints if j["parent"] == name and j["child"] not in order]
+    unreached = [x for x in names if x not in order]
+    if unreached:
+        raise VehicleError(src, "joints", f"link(s) {', '.join(unreached)} not connected to the base "
+                           f"{base!r} (disconnected or cyclic tree)")
+
+    by_name = {lk["name"]: lk for lk in raw_links}
+    links = tuple(_build_link(by_name[x], src, rho, use_am, use_damp) for x in order)
+    index = {x: i for i, x in enumerate(order)}
+    joints = []
+    for child in order[1:]:
+        j = parent_joint[child]
+        fld = f"joints[{j['name']}]"
+        lim = tuple(float(x) for x in j.get("limits", (-np.pi, np.pi)))
+        if not lim[0] < lim[1]:
+            raise VehicleError(src, f"{fld}.limits", f"lower limit must be below the upper ({lim[0]:g} >= {lim[1]:g})")
+        tl = float(j.get("torque_limit", np.inf))
+        joints.append(Joint(j["name"], index[j["parent"]], index[child], _unit(j["axis"], src, f"{fld}.axis"),
+                            np.asarray(j["origin"], float), _rpy_matrix(j.get("rpy", (0, 0, 0))), tl, lim))
+
+    thrusters = []
+    tnames = set()
+    for t in doc.get("thrusters", []):
+        fld = f"thrusters[{t['name']}]"
+        if t["name"] in tnames:
+            raise VehicleError(src, f"{fld}.name", "duplicate thruster name")
+        tnames.add(t["name"])
+        if t["link"] not in index:
+            raise VehicleError(src, f"{fld}.link", f"no link named {t['link']!r}")
+        lo, hi = float(t.get("thrust_min", -np.inf)), float(t.get("thrust_max", np.inf))
+        if not lo < hi:
+            raise VehicleError(src, f"{fld}.thrust_max", f"must exceed thrust_min ({hi:g} <= {lo:g})")
+        thrusters.append(Thruster(t["name"], index[t["link"]], np.asarray(t["position"], float),
+                                  _unit(t["direction"], src, f"{fld}.direction"), lo, hi))
+
+    frames: dict[str, Frame] = {}
+    for lk in raw_links:
+        for f in lk.get("frames", []):
+            if f["name"] in frames or f["name"] in index:
+                raise VehicleError(src, f"links[{lk['name']}].frames[{f['name']}]", "duplicate frame name")
+            frames[f["name"]] = Frame(f["name"], index[lk["name"]], np.asarray(f["position"], float),
+                                      _rpy_matrix(f.get("rpy", (0, 0, 0))))
+    return Vehicle(doc["name"], doc.get("description", ""), src, g, rho, links, tuple(joints),
+                   tuple(thrusters), frames)
+
+
+def check_actuation(vehicle: Vehicle, samples: int = 64, seed: int = 0, tol: float = 1e-6) -> None:
+    """Assumption 1: rank B_thr(theta) = 6 at zero and at sampled configurations within the limits."""
+    from .model import build_model  # local: the model needs a loaded vehicle
+    from .dynamics import input_matrix
+
+    if vehicle.m == 0:
+        raise VehicleError(vehicle.source, "thrusters", "none given: Assumption 1 (rank B_thr = 6) cannot hold")
+    model = build_model(vehicle)
+    rng = np.random.default_rng(seed)
+    lo = np.array([j.limits[0] for j in vehicle.joints])
+    hi = np.array([j.limits[1] for j in vehicle.joints])
+    configs = [np.zeros(vehicle.n)] + [rng.uniform(lo, hi) for _ in range(samples)]
+    for theta in configs:
+        B_thr = input_matrix(model, theta)[0:6, 0:vehicle.m]
+        s = np.linalg.svd(B_thr, compute_uv=False)
+        if s.size < 6 or s[-1] <= tol * max(s[0], 1.0):
+            raise VehicleError(vehicle.source, "thrusters",
+                               f"Assumption 1 violated: rank B_thr(theta) < 6 at theta = "
+                               f"{np.array2string(theta, precision=3, separator=', ')}")
