@@ -1,0 +1,190 @@
+"""The ``uvms-cosim`` command line. Only this module prints; the library logs."""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+import click
+import numpy as np
+
+from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, input_matrix, load_vehicle,
+                        mass_matrix, momentum, shipped_vehicles, to_urdf)
+from uvms.plant.vehicle import check_actuation
+
+
+@click.group()
+@click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
+def cli(verbose: int) -> None:
+    """Co-simulation of free-floating vehicle-manipulator systems."""
+    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s")
+
+
+@cli.group()
+def vehicle() -> None:
+    """Vehicle descriptions: list, show, check and export."""
+
+
+@vehicle.command("list")
+def vehicle_list() -> None:
+    """The shipped vehicles."""
+    for name in shipped_vehicles():
+        v = load_vehicle(name)
+        click.echo(f"{name:14s} n={v.n:<2d} m={v.m:<2d} {v.description}")
+
+
+@vehicle.command("info")
+@click.argument("name")
+def vehicle_info(name: str) -> None:
+    """Summary of a vehicle (shipped NAME or a .toml file)."""
+    v = load_vehicle(name)
+    rho = v.fluid_density
+    click.echo(f"{v.name}: {v.description}")
+    click.echo(f"  source {v.source}; {v.n} joints, {v.m} thrusters, {6 + v.n} DOF")
+    disp = rho * sum(lk.volume for lk in v.links)
+    click.echo(f"  total mass {v.total_mass:.3f} kg, displaced mass {disp:.3f} kg, gravity {v.gravity} m/s^2, "
+               f"fluid density {rho} kg/m^3")
+    click.echo("  links:")
+    for lk in v.links:
+        am = np.diag(lk.added_mass)
+        click.echo(f"    {lk.name:16s} mass {lk.mass:8.3f} kg  volume {lk.volume:.5f} m^3  "
+                   f"added-mass diag {np.array2string(am, precision=2, suppress_small=True)}")
+    click.echo("  joints:")
+    for j in v.joints:
+        click.echo(f"    {j.name:16s} {v.links[j.parent].name} -> {v.links[j.child].name}  axis {j.axis}  "
+                   f"limits [{j.limits[0]:.3f}, {j.limits[1]:.3f}] rad  torque limit {j.torque_limit:g} N m")
+    click.echo("  thrusters:")
+    for t in v.thrusters:
+        click.echo(f"    {t.name:22s} on {v.links[t.link].name}  at {t.position}  direction {t.direction}  "
+                   f"[{t.thrust_min:g}, {t.thrust_max:g}] N")
+    click.echo(f"  frames: {', '.join(v.frames) or '(none)'}")
+    s = np.linalg.svd(input_matrix(build_model(v), np.zeros(v.n))[0:6, 0:v.m], compute_uv=False)
+    click.echo(f"  B_thr(0) singular values {np.array2string(s, precision=3)}")
+
+
+@vehicle.command("check")
+@click.argument("file", type=click.Path(dir_okay=False))
+def vehicle_check(file: str) -> None:
+    """Validate a vehicle file (schema, physical checks, Assumption 1)."""
+    v = load_vehicle(file)
+    check_actuation(v)
+    click.echo(f"ok: {v.source}: {v.name}, n = {v.n}, m = {v.m}; rank B_thr = 6 on 65 sampled configurations")
+
+
+@vehicle.command("urdf")
+@click.argument("name")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, writable=True), help="Write to a file.")
+def vehicle_urdf(name: str, output: str | None) -> None:
+    """Write the rigid-body part of a vehicle as URDF."""
+    text = to_urdf(load_vehicle(name))
+    if output:
+        _write(Path(output), text)
+    else:
+        click.echo(text, nl=False)
+
+
+@cli.command("open-loop")
+@click.argument("name", default="aiauv")
+@click.option("--duration", default=10.0, show_default=True, type=float, help="Simulated time [s].")
+@click.option("--step", default=0.01, show_default=True, type=float, help="Output interval [s].")
+@click.option("--thrust", "thrusts", multiple=True, metavar="NAME=N",
+              help="Constant thrust of a thruster (repeatable); default: 20 N on each thruster named "
+                   "tail*, else on the first thruster.")
+@click.option("--free-joints", is_flag=True, help="Zero joint torques instead of the joint servos' PD hold.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+def open_loop(name: str, duration: float, step: float, thrusts: tuple[str, ...], free_joints: bool,
+              as_json: bool) -> None:
+    """Simulate a vehicle open loop under constant thrust and print a summary (the main job until #5).
+
+    No task controller acts: the thrusts are constant, and the joints are held at zero by their own
+    servos (a PD law tuned per joint to 1 Hz, critically damped, on the joint's free-floating inertia at theta = 0,
+    as a real joint module's position loop would) unless --free-joints.
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise UvmsError(f"--duration: must be positive (got {duration})")
+    if not (np.isfinite(step) and 0 < step <= duration):
+        raise UvmsError(f"--step: must be positive and at most the duration (got {step})")
+    v = load_vehicle(name)
+    tau = np.zeros(v.m)
+    names = [t.name for t in v.thrusters]
+    default = [f"{t}=20" for t in names if t.startswith("tail")] or [f"{names[0]}=20"]
+    for spec in thrusts or default:
+        key, _, val = spec.partition("=")
+        if key not in names:
+            raise UvmsError(f"--thrust: {v.name} has no thruster {key!r} (thrusters: {', '.join(names)})")
+        try:
+            tau[names.index(key)] = float(val)
+        except ValueError:
+            raise UvmsError(f"--thrust {spec}: the value must be a number of newtons") from None
+    model = build_model(v)
+    plant = Plant(model)
+    x0 = plant.x
+    cg0 = cg_position(model, plant.xi)
+    steps = int(round(duration / step))
+    t0 = time.perf_counter()
+    n = v.n
+    M = mass_matrix(model, np.zeros(n))  # free-floating joint inertia: the Schur complement on the base
+    M_jj = np.diag(M[6:, 6:] - M[6:, :6] @ np.linalg.solve(M[:6, :6], M[:6, 6:]))
+    wn = 0.0 if free_joints else 2 * np.pi
+    kp, kd = M_jj * wn**2, 2 * M_jj * wn
+    for _ in range(steps):
+        x = plant.x
+        plant.advance(step, tau, -kp * x[7:7 + n] - kd * x[13 + n:])
+    wall = time.perf_counter() - t0
+    xi, zeta = plant.xi, plant.zeta
+    summary = {
+        "vehicle": v.name, "duration_s": steps * step, "thrust_N": dict(zip(names, tau.tolist())),
+        "joint_servo": {"kp": kp.tolist(), "kd": kd.tolist()},
+        "base_position_m": xi[0:3].tolist(), "base_velocity_body_m_s": zeta[0:3].tolist(),
+        "cg_displacement_m": (cg_position(model, xi) - cg0).tolist(),
+        "end_effector_position_m": frame_pose(model, xi, "end_effector")[1].tolist() if "end_effector" in v.frames else None,
+        "momentum_about_cg": momentum(model, xi, zeta).tolist(),
+        "max_joint_angle_rad": float(np.abs(xi[7:]).max()) if v.n else 0.0,
+        "wall_time_s": wall, "real_time_factor": steps * step / wall,
+    }
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+        return
+    click.echo(f"{v.name}: {summary['duration_s']:g} s open loop, thrust "
+               + ", ".join(f"{k} {x:g} N" for k, x in summary["thrust_N"].items() if x))
+    click.echo(f"  base position     {np.array2string(xi[0:3], precision=4)} m (start {x0[0:3]})")
+    click.echo(f"  base velocity     {np.array2string(zeta[0:3], precision=4)} m/s (body)")
+    click.echo(f"  CG displacement   {np.array2string(np.array(summary['cg_displacement_m']), precision=4)} m")
+    click.echo(f"  max |joint angle| {summary['max_joint_angle_rad']:.4g} rad")
+    click.echo(f"  wall time {wall:.3f} s, real-time factor {summary['real_time_factor']:.1f}")
+
+
+def _write(path: Path, text: str) -> None:
+    try:
+        path.write_text(text)
+    except OSError as exc:
+        raise UvmsError(f"{path}: cannot be written ({exc.strerror})") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
+    try:
+        cli.main(args=argv, prog_name="uvms-cosim", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        return 130
+    except click.ClickException as exc:
+        exc.show()
+        return exc.exit_code
+    except UvmsError as exc:
+        click.echo(f"error: {exc}", err=True)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+def entry_point() -> None:
+    """Console-script wrapper around ``main``."""
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""The plant: a vehicle's state advanced over an interval under held (zero-order-hold) inputs.
+
+This is the object the plant FMU (#4) and the in-process simulation (#3) step. Integration is
+classical RK4 with substeps no longer than ``max_step``, so the accuracy does not depend on the
+interval the caller asks for; the quaternion is renormalised after every substep.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from .dynamics import rk4_interval
+from .errors import StateError
+from .model import Model
+
+log = logging.getLogger(__name__)
+
+
+class Plant:
+    """State ``x = [p; q; theta; nu; theta_dot]`` of a model, and ``advance(dt, tau_thr, tau_joint)``."""
+
+    DEFAULT_MAX_STEP = 0.004  # s: halving it changes a 10 s aiauv trajectory by < 1e-6 (tests)
+
+    def __init__(self, model: Model, max_step: float = DEFAULT_MAX_STEP, current=(0.0, 0.0, 0.0)):
+        if not (math.isfinite(max_step) and max_step > 0):
+            raise StateError(f"max_step: must be a positive finite number of seconds (got {max_step!r})")
+        self.model = model
+        self.max_step = float(max_step)
+        self.current = self._vector("current", current, 3)
+        self.time = 0.0
+        n = model.n
+        self._x = np.zeros(13 + 2 * n)
+        self._x[3] = 1.0
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def x(self) -> np.ndarray:
+        """A copy of the full state [xi; zeta]."""
+        return self._x.copy()
+
+    @property
+    def xi(self) -> np.ndarray:
+        return self._x[: 7 + self.model.n].copy()
+
+    @property
+    def zeta(self) -> np.ndarray:
+        return self._x[7 + self.model.n:].copy()
+
+    def set_state(self, p=None, q=None, theta=None, nu=None, theta_dot=None, time: float | None = None) -> None:
+        """Set any part of the state; the others keep their values. Validated before anything changes."""
+        n = self.model.n
+        x = self._x.copy()
+        for name, value, sl, size in (("p", p, slice(0, 3), 3), ("q", q, slice(3, 7), 4),
+                                      ("theta", theta, slice(7, 7 + n), n),
+                                      ("nu", nu, slice(7 + n, 13 + n), 6),
+                                      ("theta_dot", theta_dot, slice(13 + n, 13 + 2 * n), n)):
+            if value is not None:
+                x[sl] = self._vector(name, value, size)
+        norm = np.linalg.norm(x[3:7])
+        if norm < 1e-9:
+            raise StateError("q: the attitude quaternion must be non-zero")
+        x[3:7] /= norm
+        if time is not None and not math.isfinite(time):
+            raise StateError(f"time: must be finite (got {time!r})")
+        self._x = x
+        if time is not None:
+            self.time = float(time)
+
+    def set_x(self, x) -> None:
+        """Set the full state vector [xi; zeta] at once."""
+        n = self.model.n
+        x = self._vector("x", x, 13 + 2 * n)
+        self.set_state(x[0:3], x[3:7], x[7:7 + n], x[7 + n:13 + n], x[13 + n:])
+
+    # -- stepping --------------------------------------------------------------------------
+    def advance(self, dt: float, tau_thr, tau_joint) -> np.ndarray:
+        """Advance by ``dt`` seconds with thruster forces and joint torques held; returns the new state.
+
+        Bad input (wrong size, NaN/inf, dt <= 0) raises StateError and leaves the state untouched.
+        """
+        if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
+            raise StateError(f"dt: the interval must be a positive finite number of seconds (got {dt!r})")
+        tau_thr = self._vector("tau_thr", tau_thr, self.model.m)
+        tau_joint = self._vector("tau_joint", tau_joint, self.model.n)
+        substeps = max(1, math.ceil(dt / self.max_step - 1e-9))
+        try:
+            x_new = rk4_interval(self.model.arrays, self._x, tau_thr, tau_joint, self.current, float(dt), substeps)
+        except (np.linalg.LinAlgError, ZeroDivisionError):
+            x_new = np.full_like(self._x, np.nan)
+        if not np.isfinite(x_new).all():
+            raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); state left unchanged")
+        self._x = x_new
+        self.time += float(dt)
+        return self._x.copy()
+
+    @staticmethod
+    def _vector(name: str, value, size: int) -> np.ndarray:
+        try:
+            v = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise StateError(f"{name}: not a vector of numbers ({value!r})") from None
+        if v.size != size:
+            raise StateError(f"{name}: expected {size} values, got {v.size}")
+        bad = np.flatnonzero(~np.isfinite(v))
+        if bad.size:
+            raise StateError(f"{name}[{bad[0]}]: must be finite (got {v[bad[0]]})")
+        return np.ascontiguousarray(v)

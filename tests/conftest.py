@@ -1,0 +1,33 @@
+"""Shared fixtures: the shipped vehicles and random states (fixed seeds)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uvms.plant import build_model, load_vehicle
+
+VEHICLES = ["aiauv", "aiauv-rigid", "space-robot", "uvms-heavy"]
+
+
+def random_state(model, rng: np.random.Generator, speed: float = 0.5):
+    """A random configuration xi (unit quaternion, joints within limits) and velocity zeta."""
+    v = model.vehicle
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    lo = np.array([j.limits[0] for j in v.joints])
+    hi = np.array([j.limits[1] for j in v.joints])
+    theta = rng.uniform(np.maximum(lo, -1.2), np.minimum(hi, 1.2))
+    xi = np.concatenate([rng.normal(size=3), q, theta])
+    zeta = speed * rng.normal(size=6 + v.n)
+    return xi, zeta
+
+
+@pytest.fixture(scope="session")
+def models():
+    return {name: build_model(load_vehicle(name)) for name in VEHICLES}
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261213)
