@@ -14,7 +14,7 @@ from numba import njit
 from . import rbda
 from .model import Model
 from .rbda import ModelArrays
-from .spatial import _JIT, quat_rate_matrix, quat_to_rot
+from .spatial import _JIT, mv, quat_rate_matrix, quat_to_rot
 
 _NO_CURRENT = np.zeros(3)
 
@@ -51,8 +51,8 @@ def _T_times(xi, zeta, n):
     """T(xi) zeta of eq. (1a) without forming T."""
     out = np.empty(7 + n)
     quat = xi[3:7]
-    out[0:3] = quat_to_rot(quat) @ zeta[0:3]
-    out[3:7] = quat_rate_matrix(quat) @ zeta[3:6]
+    out[0:3] = mv(quat_to_rot(quat), zeta[0:3])
+    out[3:7] = mv(quat_rate_matrix(quat), zeta[3:6])
     out[7:] = zeta[6:]
     return out
 

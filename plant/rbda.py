@@ -21,7 +21,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import _JIT, crf_apply, crm, crm_apply, cross, fbar, quat_to_rot, rot_axis, xform
+from .spatial import (_JIT, congruence, crf_apply, crm, crm_apply, cross, fbar, mm, mtm, mtv, mv, quat_to_rot,
+                      rot_axis, xform)
 
 
 class ModelArrays(NamedTuple):
@@ -53,7 +54,7 @@ def joint_transforms(model: ModelArrays, theta: np.ndarray) -> np.ndarray:
     for k in range(6):
         Xup[0, k, k] = 1.0
     for i in range(1, nb):
-        E = rot_axis(model.axis[i], theta[i - 1]).T @ model.E_tree[i]
+        E = mtm(rot_axis(model.axis[i], theta[i - 1]), model.E_tree[i])
         Xup[i] = xform(E, model.r_tree[i])
     return Xup
 
@@ -68,8 +69,8 @@ def forward_kinematics(model: ModelArrays, Xup: np.ndarray, p: np.ndarray, quat:
     o[0] = p
     for i in range(1, nb):
         j = model.parent[i]
-        R[i] = R[j] @ np.ascontiguousarray(Xup[i, 0:3, 0:3].T)
-        o[i] = o[j] + R[j] @ model.r_tree[i]
+        R[i] = mm(R[j], np.ascontiguousarray(Xup[i, 0:3, 0:3].T))
+        o[i] = o[j] + mv(R[j], model.r_tree[i])
     return R, o
 
 
@@ -82,7 +83,7 @@ def link_velocities(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_d
     v[0] = nu
     for i in range(1, nb):
         vJ[i, 3:6] = model.axis[i] * theta_dot[i - 1]
-        v[i] = Xup[i] @ v[model.parent[i]] + vJ[i]
+        v[i] = mv(Xup[i], v[model.parent[i]]) + vJ[i]
     return v, vJ
 
 
@@ -99,16 +100,16 @@ def rnea(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndar
     a = np.zeros((nb, 6))
     f = np.zeros((nb, 6))
     a[0] = zeta_dot[0:6]
-    f[0] = model.I[0] @ a[0] + crf_apply(v[0], model.I[0] @ v[0]) - f_ext[0]
+    f[0] = mv(model.I[0], a[0]) + crf_apply(v[0], mv(model.I[0], v[0])) - f_ext[0]
     for i in range(1, nb):  # Pass 1: velocities, accelerations and link forces, base to tips
         aJ = np.zeros(6)
         aJ[3:6] = model.axis[i] * zeta_dot[5 + i]
-        a[i] = Xup[i] @ a[model.parent[i]] + aJ + crm_apply(v[i], vJ[i])
-        f[i] = model.I[i] @ a[i] + crf_apply(v[i], model.I[i] @ v[i]) - f_ext[i]
+        a[i] = mv(Xup[i], a[model.parent[i]]) + aJ + crm_apply(v[i], vJ[i])
+        f[i] = mv(model.I[i], a[i]) + crf_apply(v[i], mv(model.I[i], v[i])) - f_ext[i]
     tau = np.zeros(5 + nb)
     for i in range(nb - 1, 0, -1):  # Pass 2: joint forces, tips to base
         tau[5 + i] = model.axis[i] @ f[i, 3:6]
-        f[model.parent[i]] += Xup[i].T @ f[i]
+        f[model.parent[i]] += mtv(Xup[i], f[i])
     tau[0:6] = f[0]
     return tau
 
@@ -120,21 +121,21 @@ def crba(model: ModelArrays, Xup: np.ndarray) -> np.ndarray:
     N = 5 + nb
     IC = model.I.copy()
     for i in range(nb - 1, 0, -1):
-        IC[model.parent[i]] += Xup[i].T @ IC[i] @ Xup[i]
+        IC[model.parent[i]] += congruence(Xup[i], IC[i])
     M = np.zeros((N, N))
     M[0:6, 0:6] = IC[0]  # M_b
     for i in range(1, nb):
         S = np.zeros(6)
         S[3:6] = model.axis[i]
-        F = IC[i] @ S
+        F = mv(IC[i], S)
         M[5 + i, 5 + i] = S @ F
         j = i
         while model.parent[j] > 0:
-            F = Xup[j].T @ F
+            F = mtv(Xup[j], F)
             j = model.parent[j]
             M[5 + i, 5 + j] = model.axis[j] @ F[3:6]
             M[5 + j, 5 + i] = M[5 + i, 5 + j]
-        F = Xup[j].T @ F  # to base coordinates: column of M_bm
+        F = mtv(Xup[j], F)  # to base coordinates: column of M_bm
         M[0:6, 5 + i] = F
         M[5 + i, 0:6] = F
     return M
@@ -151,27 +152,27 @@ def aba(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndarr
     pA = np.zeros((nb, 6))
     for i in range(nb):  # Pass 1: velocity-product accelerations and bias forces
         c[i] = crm_apply(v[i], vJ[i])
-        pA[i] = crf_apply(v[i], model.I[i] @ v[i]) - f_ext[i]
+        pA[i] = crf_apply(v[i], mv(model.I[i], v[i])) - f_ext[i]
     U = np.zeros((nb, 6))
     d = np.zeros(nb)
     u = np.zeros(nb)
     for i in range(nb - 1, 0, -1):  # Pass 2: articulated-body inertias, tips to base
         S = np.zeros(6)
         S[3:6] = model.axis[i]
-        U[i] = IA[i] @ S
+        U[i] = mv(IA[i], S)
         d[i] = model.axis[i] @ U[i, 3:6]
         u[i] = tau_joint[i - 1] - model.axis[i] @ pA[i, 3:6]
-        Ia = IA[i] - np.outer(U[i], U[i]) / d[i]
-        pa = pA[i] + Ia @ c[i] + U[i] * (u[i] / d[i])
+        Ia = IA[i] - np.outer(U[i], U[i] / d[i])
+        pa = pA[i] + mv(Ia, c[i]) + U[i] * (u[i] / d[i])
         p = model.parent[i]
-        IA[p] += Xup[i].T @ Ia @ Xup[i]
-        pA[p] += Xup[i].T @ pa
+        IA[p] += congruence(Xup[i], Ia)
+        pA[p] += mtv(Xup[i], pa)
     zeta_dot = np.zeros(5 + nb)
     a = np.zeros((nb, 6))
     a[0] = -np.linalg.solve(IA[0], pA[0])  # Pass 3: accelerations, base to tips
     zeta_dot[0:6] = a[0]
     for i in range(1, nb):
-        a[i] = Xup[i] @ a[model.parent[i]] + c[i]
+        a[i] = mv(Xup[i], a[model.parent[i]]) + c[i]
         qdd = (u[i] - U[i] @ a[i]) / d[i]
         a[i, 3:6] += model.axis[i] * qdd
         zeta_dot[5 + i] = qdd
@@ -193,12 +194,12 @@ def link_jacobians(model: ModelArrays, Xup: np.ndarray, theta_dot: np.ndarray):
         J[0, k, k] = 1.0
     for i in range(1, nb):
         p = model.parent[i]
-        XJp = Xup[i] @ J[p]
+        XJp = mm(Xup[i], J[p])
         vJ = np.zeros(6)
         vJ[3:6] = model.axis[i] * theta_dot[i - 1]
         J[i] = XJp
         J[i, 3:6, 5 + i] += model.axis[i]
-        Jd[i] = Xup[i] @ Jd[p] - crm(vJ) @ XJp
+        Jd[i] = mm(Xup[i], Jd[p]) - mm(crm(vJ), XJp)
     return J, Jd
 
 
@@ -214,8 +215,8 @@ def coriolis_matrix(model: ModelArrays, J: np.ndarray, Jd: np.ndarray, zeta: np.
     N = J.shape[2]
     C = np.zeros((N, N))
     for i in range(nb):
-        v = J[i] @ zeta
-        C += J[i].T @ (model.I[i] @ Jd[i] + fbar(model.I[i] @ v) @ J[i])
+        v = mv(J[i], zeta)
+        C += mtm(J[i], mm(model.I[i], Jd[i]) + mm(fbar(mv(model.I[i], v)), J[i]))
     return C
 
 
@@ -238,11 +239,11 @@ def external_forces(model: ModelArrays, R: np.ndarray, v: np.ndarray, tau_thr: n
         f[i, 3:6] += cross(model.cg[i], fg) + cross(model.cb[i], fb)
         r = model.r_d[i]
         vr = v[i].copy()
-        vr[0:3] -= R[i].T @ current
+        vr[0:3] -= mtv(R[i], current)
         vd = np.empty(6)  # velocity at the damping point
         vd[0:3] = vr[0:3] + cross(vr[3:6], r)
         vd[3:6] = vr[3:6]
-        fd = -(model.D_lin[i] @ vd) - model.D_quad[i] * np.abs(vd) * vd
+        fd = -mv(model.D_lin[i], vd) - model.D_quad[i] * np.abs(vd) * vd
         f[i, 0:3] += fd[0:3]
         f[i, 3:6] += fd[3:6] + cross(r, fd[0:3])
     for k in range(tau_thr.shape[0]):

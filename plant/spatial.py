@@ -104,9 +104,14 @@ def fbar(f: np.ndarray) -> np.ndarray:
 def xform(E: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Motion transform B_X_A = [[E, -E r^], [0, E]] (see the module notation)."""
     X = np.zeros((6, 6))
-    X[0:3, 0:3] = E
-    X[0:3, 3:6] = -E @ skew(r)
-    X[3:6, 3:6] = E
+    for i in range(3):
+        for j in range(3):
+            X[i, j] = E[i, j]
+            X[3 + i, 3 + j] = E[i, j]
+        # row i of -E r^ : -(E[i,:] x-product structure) = [E[i,2] r1 - E[i,1] r2, ...]
+        X[i, 3] = E[i, 2] * r[1] - E[i, 1] * r[2]
+        X[i, 4] = E[i, 0] * r[2] - E[i, 2] * r[0]
+        X[i, 5] = E[i, 1] * r[0] - E[i, 0] * r[1]
     return X
 
 
@@ -115,8 +120,19 @@ def rot_axis(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rotation matrix of a rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
     c = np.cos(angle)
     s = np.sin(angle)
-    K = skew(axis)
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+    t = 1.0 - c
+    x, y, z = axis[0], axis[1], axis[2]
+    R = np.empty((3, 3))
+    R[0, 0] = c + t * x * x
+    R[0, 1] = t * x * y - s * z
+    R[0, 2] = t * x * z + s * y
+    R[1, 0] = t * x * y + s * z
+    R[1, 1] = c + t * y * y
+    R[1, 2] = t * y * z - s * x
+    R[2, 0] = t * x * z - s * y
+    R[2, 1] = t * y * z + s * x
+    R[2, 2] = c + t * z * z
+    return R
 
 
 @njit(**_JIT)
@@ -159,4 +175,62 @@ def quat_rate_matrix(q: np.ndarray) -> np.ndarray:
 @njit(**_JIT)
 def transform_inertia(I: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Inertia of a body given in B coordinates, expressed in A coordinates: X^T I X with X = B_X_A."""
-    return X.T @ I @ X
+    return congruence(X, I)
+
+
+# Small dense products as explicit loops: for 3x3 and 6x6 operands they are several times faster
+# than a BLAS call from compiled code, and they allocate only the result.
+
+@njit(**_JIT)
+def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A @ x."""
+    out = np.zeros(A.shape[0])
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        out[i] = s
+    return out
+
+
+@njit(**_JIT)
+def mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A.T @ x."""
+    out = np.zeros(A.shape[1])
+    for j in range(A.shape[0]):
+        xj = x[j]
+        for i in range(A.shape[1]):
+            out[i] += A[j, i] * xj
+    return out
+
+
+@njit(**_JIT)
+def mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A @ B."""
+    out = np.zeros((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            if a != 0.0:
+                for j in range(B.shape[1]):
+                    out[i, j] += a * B[k, j]
+    return out
+
+
+@njit(**_JIT)
+def mtm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A.T @ B."""
+    out = np.zeros((A.shape[1], B.shape[1]))
+    for k in range(A.shape[0]):
+        for i in range(A.shape[1]):
+            a = A[k, i]
+            if a != 0.0:
+                for j in range(B.shape[1]):
+                    out[i, j] += a * B[k, j]
+    return out
+
+
+@njit(**_JIT)
+def congruence(X: np.ndarray, I: np.ndarray) -> np.ndarray:
+    """X.T @ I @ X: an inertia in B coordinates expressed in A coordinates, for X = B_X_A."""
+    return mtm(X, mm(I, X))

@@ -14,7 +14,7 @@ from .vehicle import Vehicle
 
 
 def _fmt(v) -> str:
-    return " ".join(f"{float(x):.10g}" for x in np.ravel(v))
+    return " ".join(repr(float(x)) for x in np.ravel(v))
 
 
 def _rpy(R: np.ndarray) -> np.ndarray:
@@ -35,10 +35,10 @@ def to_urdf(vehicle: Vehicle) -> str:
         el = ET.SubElement(robot, "link", name=link.name)
         inertial = ET.SubElement(el, "inertial")
         ET.SubElement(inertial, "origin", xyz=_fmt(link.cg), rpy="0 0 0")
-        ET.SubElement(inertial, "mass", value=f"{link.mass:.10g}")
+        ET.SubElement(inertial, "mass", value=repr(float(link.mass)))
         I = link.inertia_cg
-        ET.SubElement(inertial, "inertia", ixx=f"{I[0, 0]:.10g}", ixy=f"{I[0, 1]:.10g}", ixz=f"{I[0, 2]:.10g}",
-                      iyy=f"{I[1, 1]:.10g}", iyz=f"{I[1, 2]:.10g}", izz=f"{I[2, 2]:.10g}")
+        ET.SubElement(inertial, "inertia", ixx=repr(float(I[0, 0])), ixy=repr(float(I[0, 1])), ixz=repr(float(I[0, 2])),
+                      iyy=repr(float(I[1, 1])), iyz=repr(float(I[1, 2])), izz=repr(float(I[2, 2])))
         g = link.geometry
         if g:
             visual = ET.SubElement(el, "visual")
@@ -46,7 +46,7 @@ def to_urdf(vehicle: Vehicle) -> str:
             if g["shape"] == "cylinder":  # our cylinders lie along link x; URDF's along z
                 ET.SubElement(visual, "origin", xyz=_fmt(o + [g["length"] / 2, 0, 0]), rpy=_fmt([0, np.pi / 2, 0]))
                 geom = ET.SubElement(visual, "geometry")
-                ET.SubElement(geom, "cylinder", radius=f"{g['radius']:.10g}", length=f"{g['length']:.10g}")
+                ET.SubElement(geom, "cylinder", radius=repr(float(g['radius'])), length=repr(float(g['length'])))
             else:
                 ET.SubElement(visual, "origin", xyz=_fmt(o), rpy="0 0 0")
                 geom = ET.SubElement(visual, "geometry")
@@ -58,8 +58,8 @@ def to_urdf(vehicle: Vehicle) -> str:
         ET.SubElement(el, "child", link=vehicle.links[j.child].name)
         ET.SubElement(el, "axis", xyz=_fmt(j.axis))
         effort = j.torque_limit if np.isfinite(j.torque_limit) else 1e9
-        ET.SubElement(el, "limit", lower=f"{j.limits[0]:.10g}", upper=f"{j.limits[1]:.10g}",
-                      effort=f"{effort:.10g}", velocity="10")
+        ET.SubElement(el, "limit", lower=repr(float(j.limits[0])), upper=repr(float(j.limits[1])),
+                      effort=repr(float(effort)), velocity="10")
     for f in vehicle.frames.values():
         ET.SubElement(robot, "link", name=f.name)
         el = ET.SubElement(robot, "joint", name=f"{f.name}_fixed", type="fixed")
