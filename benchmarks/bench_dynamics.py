@@ -25,7 +25,7 @@ def per_call_us(fn, number: int = 2000, repeat: int = 7) -> float:
 
 
 def chain_toml(n_links: int) -> str:
-    """A uniform snake of n_links cylinders (radius 0.1 m, 0.5 m), 6 thrusters on the base."""
+    """A uniform snake of n_links cylinders (radius 0.1 m, 0.5 m), 7 thrusters on the base."""
     parts = ['format = "uvms-vehicle"\nversion = 1\nname = "chain"\n']
     for i in range(n_links):
         parts.append(f"""[[links]]
@@ -42,7 +42,8 @@ damping = {{ method = "strip-theory" }}
         axis = "[0.0, 1.0, 0.0]" if i % 2 else "[0.0, 0.0, 1.0]"
         parts.append(f'[[joints]]\nname = "j{i}"\nparent = "l{i-1}"\nchild = "l{i}"\naxis = {axis}\norigin = [0.5, 0.0, 0.0]\n')
     for k, (pos, d) in enumerate([([0, 0.15, 0], [1, 0, 0]), ([0, -0.15, 0], [1, 0, 0]), ([0.1, 0, 0], [0, 1, 0]),
-                                  ([0.4, 0, 0], [0, 1, 0]), ([0.1, 0, 0.15], [0, 0, 1]), ([0.4, 0, 0], [0, 0, 1])]):
+                                  ([0.4, 0, 0], [0, 1, 0]), ([0.1, 0.15, 0], [0, 0, 1]), ([0.4, 0, 0], [0, 0, 1]),
+                                  ([0.4, -0.15, 0], [0, 0, 1])]):
         parts.append(f'[[thrusters]]\nname = "t{k}"\nlink = "l0"\nposition = {[float(x) for x in pos]}\n'
                      f'direction = {[float(x) for x in d]}\n')
     return "\n".join(parts)

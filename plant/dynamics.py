@@ -29,8 +29,20 @@ def _external(model: ModelArrays, xi, zeta, tau_thr, current):
     n = model.parent.shape[0] - 1
     Xup = rbda.joint_transforms(model, xi[7:7 + n])
     R, _ = rbda.forward_kinematics(model, Xup, xi[0:3], xi[3:7])
-    v, _ = rbda.link_velocities(model, Xup, zeta[0:6], zeta[6:])
-    return Xup, rbda.external_forces(model, R, v, tau_thr, current)
+    v, vJ = rbda.link_velocities(model, Xup, zeta[0:6], zeta[6:])
+    return Xup, v, vJ, rbda.external_forces(model, R, v, tau_thr, current)
+
+
+@njit(**_JIT)
+def _forward_dynamics(model: ModelArrays, xi, zeta, tau_thr, tau_joint, current):
+    Xup, v, vJ, f_ext = _external(model, xi, zeta, tau_thr, current)
+    return rbda.aba(model, Xup, v, vJ, tau_joint, f_ext)
+
+
+@njit(**_JIT)
+def _bias_forces(model: ModelArrays, xi, zeta, tau_thr, current):
+    Xup, _, _, f_ext = _external(model, xi, zeta, tau_thr, current)
+    return rbda.rnea(model, Xup, zeta[0:6], zeta[6:], np.zeros_like(zeta), f_ext)
 
 
 @njit(**_JIT)
@@ -39,10 +51,10 @@ def state_derivative(model: ModelArrays, x: np.ndarray, tau_thr: np.ndarray, tau
     """x_dot = [T(xi) zeta; zeta_dot] with zeta_dot from the articulated-body algorithm (1a)-(1b)."""
     n = model.parent.shape[0] - 1
     xi, zeta = x[0:7 + n], x[7 + n:]
-    Xup, f_ext = _external(model, xi, zeta, tau_thr, current)
+    Xup, v, vJ, f_ext = _external(model, xi, zeta, tau_thr, current)
     xdot = np.empty_like(x)
     xdot[0:7 + n] = _T_times(xi, zeta, n)  # eq. (1a)
-    xdot[7 + n:] = rbda.aba(model, Xup, zeta[0:6], zeta[6:], tau_joint, f_ext)  # eq. (1b)
+    xdot[7 + n:] = rbda.aba(model, Xup, v, vJ, tau_joint, f_ext)  # eq. (1b)
     return xdot
 
 
@@ -88,9 +100,14 @@ def T_matrix(model: Model, xi: np.ndarray) -> np.ndarray:
     return T
 
 
+@njit(**_JIT)
+def _mass_matrix(model: ModelArrays, theta):
+    return rbda.crba(model, rbda.joint_transforms(model, theta))
+
+
 def mass_matrix(model: Model, theta: np.ndarray) -> np.ndarray:
     """M(theta), (6 + n) x (6 + n), rigid plus added mass, by the composite rigid body algorithm."""
-    return rbda.crba(model.arrays, rbda.joint_transforms(model.arrays, np.asarray(theta, float)))
+    return _mass_matrix(model.arrays, np.asarray(theta, float))
 
 
 def coriolis_matrix(model: Model, theta: np.ndarray, zeta: np.ndarray) -> np.ndarray:
@@ -113,7 +130,7 @@ def _generalised_external(model: Model, xi, zeta, tau_thr, current) -> np.ndarra
     """-sum_i J_i^T f_i for the per-link external forces f_i (by RNEA with no motion)."""
     xi, zeta = np.asarray(xi, float), np.asarray(zeta, float)
     cur = _NO_CURRENT if current is None else np.asarray(current, float)
-    Xup, f_ext = _external(model.arrays, xi, zeta, np.asarray(tau_thr, float), cur)
+    Xup, _, _, f_ext = _external(model.arrays, xi, zeta, np.asarray(tau_thr, float), cur)
     z = np.zeros(6 + model.n)
     return rbda.rnea(model.arrays, Xup, z[0:6], z[6:], z, f_ext)
 
@@ -134,8 +151,7 @@ def bias_forces(model: Model, xi: np.ndarray, zeta: np.ndarray, current=None) ->
     """C zeta + D zeta + g of eq. (1b)."""
     xi, zeta = np.asarray(xi, float), np.asarray(zeta, float)
     cur = _NO_CURRENT if current is None else np.asarray(current, float)
-    Xup, f_ext = _external(model.arrays, xi, zeta, np.zeros(model.m), cur)
-    return rbda.rnea(model.arrays, Xup, zeta[0:6], zeta[6:], np.zeros(6 + model.n), f_ext)
+    return _bias_forces(model.arrays, xi, zeta, np.zeros(model.m), cur)
 
 
 def input_matrix(model: Model, theta: np.ndarray) -> np.ndarray:
@@ -158,13 +174,12 @@ def forward_dynamics(model: Model, xi: np.ndarray, zeta: np.ndarray, u: np.ndarr
     xi, zeta, u = np.asarray(xi, float), np.asarray(zeta, float), np.asarray(u, float)
     m, n = model.m, model.n
     cur = _NO_CURRENT if current is None else np.asarray(current, float)
-    Xup, f_ext = _external(model.arrays, xi, zeta, u[:m], cur)
-    return rbda.aba(model.arrays, Xup, zeta[0:6], zeta[6:], u[m:m + n], f_ext)
+    return _forward_dynamics(model.arrays, xi, zeta, u[:m], u[m:m + n], cur)
 
 
 def inverse_dynamics(model: Model, xi: np.ndarray, zeta: np.ndarray, zeta_dot: np.ndarray, current=None) -> np.ndarray:
     """M zeta_dot + C zeta + D zeta + g: the generalised force B u that produces zeta_dot."""
     xi, zeta = np.asarray(xi, float), np.asarray(zeta, float)
     cur = _NO_CURRENT if current is None else np.asarray(current, float)
-    Xup, f_ext = _external(model.arrays, xi, zeta, np.zeros(model.m), cur)
+    Xup, _, _, f_ext = _external(model.arrays, xi, zeta, np.zeros(model.m), cur)
     return rbda.rnea(model.arrays, Xup, zeta[0:6], zeta[6:], np.asarray(zeta_dot, float), f_ext)

@@ -21,8 +21,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import (_JIT, congruence, crf_apply, crm, crm_apply, cross, fbar, mm, mtm, mtv, mv, quat_to_rot,
-                      rot_axis, xform)
+from .spatial import (_JIT, congruence_add, crf_apply_to, crm, crm_apply, crm_apply_to, fbar, joint_xform_to, mm,
+                      mtm, mtv, mtv_add, mv, mv_add, mv_to, quat_to_rot, spd_solve6)
 
 
 class ModelArrays(NamedTuple):
@@ -54,8 +54,7 @@ def joint_transforms(model: ModelArrays, theta: np.ndarray) -> np.ndarray:
     for k in range(6):
         Xup[0, k, k] = 1.0
     for i in range(1, nb):
-        E = mtm(rot_axis(model.axis[i], theta[i - 1]), model.E_tree[i])
-        Xup[i] = xform(E, model.r_tree[i])
+        joint_xform_to(Xup[i], model.axis[i], theta[i - 1], model.E_tree[i], model.r_tree[i])
     return Xup
 
 
@@ -69,8 +68,11 @@ def forward_kinematics(model: ModelArrays, Xup: np.ndarray, p: np.ndarray, quat:
     o[0] = p
     for i in range(1, nb):
         j = model.parent[i]
-        R[i] = mm(R[j], np.ascontiguousarray(Xup[i, 0:3, 0:3].T))
-        o[i] = o[j] + mv(R[j], model.r_tree[i])
+        for a in range(3):  # R_i = R_j E_i^T, o_i = o_j + R_j r_i
+            for b in range(3):
+                R[i, a, b] = R[j, a, 0] * Xup[i, b, 0] + R[j, a, 1] * Xup[i, b, 1] + R[j, a, 2] * Xup[i, b, 2]
+            o[i, a] = o[j, a] + R[j, a, 0] * model.r_tree[i, 0] + R[j, a, 1] * model.r_tree[i, 1] \
+                + R[j, a, 2] * model.r_tree[i, 2]
     return R, o
 
 
@@ -83,7 +85,8 @@ def link_velocities(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_d
     v[0] = nu
     for i in range(1, nb):
         vJ[i, 3:6] = model.axis[i] * theta_dot[i - 1]
-        v[i] = mv(Xup[i], v[model.parent[i]]) + vJ[i]
+        mv_to(v[i], Xup[i], v[model.parent[i]])
+        v[i, 3:6] += vJ[i, 3:6]
     return v, vJ
 
 
@@ -99,17 +102,21 @@ def rnea(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndar
     v, vJ = link_velocities(model, Xup, nu, theta_dot)
     a = np.zeros((nb, 6))
     f = np.zeros((nb, 6))
+    h = np.empty(6)
     a[0] = zeta_dot[0:6]
-    f[0] = mv(model.I[0], a[0]) + crf_apply(v[0], mv(model.I[0], v[0])) - f_ext[0]
-    for i in range(1, nb):  # Pass 1: velocities, accelerations and link forces, base to tips
-        aJ = np.zeros(6)
-        aJ[3:6] = model.axis[i] * zeta_dot[5 + i]
-        a[i] = mv(Xup[i], a[model.parent[i]]) + aJ + crm_apply(v[i], vJ[i])
-        f[i] = mv(model.I[i], a[i]) + crf_apply(v[i], mv(model.I[i], v[i])) - f_ext[i]
+    for i in range(nb):  # Pass 1: accelerations and link forces f_i = I a_i + v_i x* I v_i - f_ext
+        if i > 0:
+            mv_to(a[i], Xup[i], a[model.parent[i]])
+            a[i, 3:6] += model.axis[i] * zeta_dot[5 + i]
+            a[i] += crm_apply(v[i], vJ[i])
+        mv_to(h, model.I[i], v[i])
+        crf_apply_to(f[i], v[i], h)
+        mv_add(f[i], model.I[i], a[i])
+        f[i] -= f_ext[i]
     tau = np.zeros(5 + nb)
     for i in range(nb - 1, 0, -1):  # Pass 2: joint forces, tips to base
         tau[5 + i] = model.axis[i] @ f[i, 3:6]
-        f[model.parent[i]] += mtv(Xup[i], f[i])
+        mtv_add(f[model.parent[i]], Xup[i], f[i])
     tau[0:6] = f[0]
     return tau
 
@@ -120,61 +127,81 @@ def crba(model: ModelArrays, Xup: np.ndarray) -> np.ndarray:
     nb = model.parent.shape[0]
     N = 5 + nb
     IC = model.I.copy()
+    work = np.empty((6, 6))
     for i in range(nb - 1, 0, -1):
-        IC[model.parent[i]] += congruence(Xup[i], IC[i])
+        congruence_add(IC[model.parent[i]], Xup[i], IC[i], work)
     M = np.zeros((N, N))
     M[0:6, 0:6] = IC[0]  # M_b
+    F = np.empty(6)
     for i in range(1, nb):
         S = np.zeros(6)
         S[3:6] = model.axis[i]
-        F = mv(IC[i], S)
+        mv_to(F, IC[i], S)
         M[5 + i, 5 + i] = S @ F
         j = i
-        while model.parent[j] > 0:
+        while j > 0:
             F = mtv(Xup[j], F)
             j = model.parent[j]
-            M[5 + i, 5 + j] = model.axis[j] @ F[3:6]
-            M[5 + j, 5 + i] = M[5 + i, 5 + j]
-        F = mtv(Xup[j], F)  # to base coordinates: column of M_bm
-        M[0:6, 5 + i] = F
+            if j > 0:
+                M[5 + i, 5 + j] = model.axis[j] @ F[3:6]
+                M[5 + j, 5 + i] = M[5 + i, 5 + j]
+        M[0:6, 5 + i] = F  # column of M_bm, in base coordinates
         M[5 + i, 0:6] = F
     return M
 
 
 @njit(**_JIT)
-def aba(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndarray,
-        tau_joint: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
-    """Articulated body algorithm for the floating base: zeta_dot = [nu_dot; theta_ddot] in O(n)."""
+def aba(model: ModelArrays, Xup: np.ndarray, v: np.ndarray, vJ: np.ndarray, tau_joint: np.ndarray,
+        f_ext: np.ndarray) -> np.ndarray:
+    """Articulated body algorithm for the floating base: zeta_dot = [nu_dot; theta_ddot] in O(n).
+
+    Takes the link velocities v and joint velocities vJ of ``link_velocities``.
+    """
     nb = model.parent.shape[0]
-    v, vJ = link_velocities(model, Xup, nu, theta_dot)
     c = np.zeros((nb, 6))
     IA = model.I.copy()
     pA = np.zeros((nb, 6))
-    for i in range(nb):  # Pass 1: velocity-product accelerations and bias forces
-        c[i] = crm_apply(v[i], vJ[i])
-        pA[i] = crf_apply(v[i], mv(model.I[i], v[i])) - f_ext[i]
+    h = np.empty(6)
+    for i in range(nb):  # Pass 1: velocity-product accelerations c_i and bias forces pA_i
+        crm_apply_to(c[i], v[i], vJ[i])
+        mv_to(h, model.I[i], v[i])
+        crf_apply_to(pA[i], v[i], h)
+        for k in range(6):
+            pA[i, k] -= f_ext[i, k]
     U = np.zeros((nb, 6))
     d = np.zeros(nb)
     u = np.zeros(nb)
+    Ia = np.empty((6, 6))
+    pa = np.empty(6)
+    work = np.empty((6, 6))
     for i in range(nb - 1, 0, -1):  # Pass 2: articulated-body inertias, tips to base
-        S = np.zeros(6)
-        S[3:6] = model.axis[i]
-        U[i] = mv(IA[i], S)
-        d[i] = model.axis[i] @ U[i, 3:6]
-        u[i] = tau_joint[i - 1] - model.axis[i] @ pA[i, 3:6]
-        Ia = IA[i] - np.outer(U[i], U[i] / d[i])
-        pa = pA[i] + mv(Ia, c[i]) + U[i] * (u[i] / d[i])
+        s = model.axis[i]
+        for k in range(6):  # U_i = IA_i S_i with S_i = [0; axis]
+            U[i, k] = IA[i, k, 3] * s[0] + IA[i, k, 4] * s[1] + IA[i, k, 5] * s[2]
+        d[i] = s[0] * U[i, 3] + s[1] * U[i, 4] + s[2] * U[i, 5]
+        u[i] = tau_joint[i - 1] - (s[0] * pA[i, 3] + s[1] * pA[i, 4] + s[2] * pA[i, 5])
+        for r in range(6):
+            for k in range(6):
+                Ia[r, k] = IA[i, r, k] - U[i, r] * U[i, k] / d[i]
+        mv_to(pa, Ia, c[i])
+        for k in range(6):
+            pa[k] += pA[i, k] + U[i, k] * (u[i] / d[i])
         p = model.parent[i]
-        IA[p] += congruence(Xup[i], Ia)
-        pA[p] += mtv(Xup[i], pa)
+        congruence_add(IA[p], Xup[i], Ia, work)
+        mtv_add(pA[p], Xup[i], pa)
     zeta_dot = np.zeros(5 + nb)
     a = np.zeros((nb, 6))
-    a[0] = -np.linalg.solve(IA[0], pA[0])  # Pass 3: accelerations, base to tips
+    a[0] = -spd_solve6(IA[0], pA[0])  # Pass 3: accelerations, base to tips
     zeta_dot[0:6] = a[0]
     for i in range(1, nb):
-        a[i] = mv(Xup[i], a[model.parent[i]]) + c[i]
-        qdd = (u[i] - U[i] @ a[i]) / d[i]
-        a[i, 3:6] += model.axis[i] * qdd
+        mv_to(a[i], Xup[i], a[model.parent[i]])
+        qdd = u[i]
+        for k in range(6):
+            a[i, k] += c[i, k]
+            qdd -= U[i, k] * a[i, k]
+        qdd /= d[i]
+        for k in range(3):
+            a[i, 3 + k] += model.axis[i, k] * qdd
         zeta_dot[5 + i] = qdd
     return zeta_dot
 
@@ -231,24 +258,41 @@ def external_forces(model: ModelArrays, R: np.ndarray, v: np.ndarray, tau_thr: n
     nb = model.parent.shape[0]
     f = np.zeros((nb, 6))
     g, rho = model.env[0], model.env[1]
+    fd = np.empty(6)
+    vd = np.empty(6)
     for i in range(nb):
-        down = R[i][2, :]  # world z axis in link coordinates
-        fg = model.mass[i] * g * down
-        fb = -rho * g * model.volume[i] * down
-        f[i, 0:3] += fg + fb
-        f[i, 3:6] += cross(model.cg[i], fg) + cross(model.cb[i], fb)
+        # restoring: weight m g at the CG, buoyancy -rho g V at the CB, along world z (down)
+        w, b = model.mass[i] * g, -rho * g * model.volume[i]
+        down = R[i, 2]  # world z axis in link coordinates
+        cg, cb = model.cg[i], model.cb[i]
+        for k in range(3):
+            f[i, k] += (w + b) * down[k]
+        f[i, 3] += w * (cg[1] * down[2] - cg[2] * down[1]) + b * (cb[1] * down[2] - cb[2] * down[1])
+        f[i, 4] += w * (cg[2] * down[0] - cg[0] * down[2]) + b * (cb[2] * down[0] - cb[0] * down[2])
+        f[i, 5] += w * (cg[0] * down[1] - cg[1] * down[0]) + b * (cb[0] * down[1] - cb[1] * down[0])
+        # damping: -(D_lin + D_quad |v_r|) v_r at the damping point, v_r relative to the current
         r = model.r_d[i]
-        vr = v[i].copy()
-        vr[0:3] -= mtv(R[i], current)
-        vd = np.empty(6)  # velocity at the damping point
-        vd[0:3] = vr[0:3] + cross(vr[3:6], r)
-        vd[3:6] = vr[3:6]
-        fd = -mv(model.D_lin[i], vd) - model.D_quad[i] * np.abs(vd) * vd
-        f[i, 0:3] += fd[0:3]
-        f[i, 3:6] += fd[3:6] + cross(r, fd[0:3])
-    for k in range(tau_thr.shape[0]):
+        for k in range(3):
+            vd[k] = v[i, k] - (R[i, 0, k] * current[0] + R[i, 1, k] * current[1] + R[i, 2, k] * current[2])
+            vd[3 + k] = v[i, 3 + k]
+        wx, wy, wz = vd[3], vd[4], vd[5]
+        vd[0] += wy * r[2] - wz * r[1]
+        vd[1] += wz * r[0] - wx * r[2]
+        vd[2] += wx * r[1] - wy * r[0]
+        mv_to(fd, model.D_lin[i], vd)
+        for k in range(6):
+            fd[k] = -fd[k] - model.D_quad[i, k] * abs(vd[k]) * vd[k]
+            f[i, k] += fd[k]
+        f[i, 3] += r[1] * fd[2] - r[2] * fd[1]
+        f[i, 4] += r[2] * fd[0] - r[0] * fd[2]
+        f[i, 5] += r[0] * fd[1] - r[1] * fd[0]
+    for k in range(tau_thr.shape[0]):  # thrust tau_k along its direction at its position
         i = model.thr_link[k]
-        ft = model.thr_dir[k] * tau_thr[k]
-        f[i, 0:3] += ft
-        f[i, 3:6] += cross(model.thr_pos[k], ft)
+        d, pos, t = model.thr_dir[k], model.thr_pos[k], tau_thr[k]
+        f[i, 0] += t * d[0]
+        f[i, 1] += t * d[1]
+        f[i, 2] += t * d[2]
+        f[i, 3] += t * (pos[1] * d[2] - pos[2] * d[1])
+        f[i, 4] += t * (pos[2] * d[0] - pos[0] * d[2])
+        f[i, 5] += t * (pos[0] * d[1] - pos[1] * d[0])
     return f

@@ -234,3 +234,127 @@ def mtm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 def congruence(X: np.ndarray, I: np.ndarray) -> np.ndarray:
     """X.T @ I @ X: an inertia in B coordinates expressed in A coordinates, for X = B_X_A."""
     return mtm(X, mm(I, X))
+
+
+# In-place variants for the O(n) recursions: they write into preallocated outputs, so that the
+# per-link loops of ABA and RNEA allocate nothing.
+
+@njit(**_JIT)
+def mv_to(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
+    """out = A @ x."""
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        out[i] = s
+
+
+@njit(**_JIT)
+def mv_add(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
+    """out += A @ x."""
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        out[i] += s
+
+
+@njit(**_JIT)
+def mtv_add(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
+    """out += A.T @ x."""
+    for j in range(A.shape[0]):
+        xj = x[j]
+        for i in range(A.shape[1]):
+            out[i] += A[j, i] * xj
+
+
+@njit(**_JIT)
+def congruence_add(out: np.ndarray, X: np.ndarray, I: np.ndarray, work: np.ndarray) -> None:
+    """out += X.T @ I @ X, with a 6x6 work array."""
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += I[i, k] * X[k, j]
+            work[i, j] = s
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += X[k, i] * work[k, j]
+            out[i, j] += s
+
+
+@njit(**_JIT)
+def crf_apply_to(out: np.ndarray, m: np.ndarray, f: np.ndarray) -> None:
+    """out = m x* f = [w x f; v x f + w x n]."""
+    vx, vy, vz, wx, wy, wz = m[0], m[1], m[2], m[3], m[4], m[5]
+    fx, fy, fz, nx, ny, nz = f[0], f[1], f[2], f[3], f[4], f[5]
+    out[0] = wy * fz - wz * fy
+    out[1] = wz * fx - wx * fz
+    out[2] = wx * fy - wy * fx
+    out[3] = vy * fz - vz * fy + wy * nz - wz * ny
+    out[4] = vz * fx - vx * fz + wz * nx - wx * nz
+    out[5] = vx * fy - vy * fx + wx * ny - wy * nx
+
+
+@njit(**_JIT)
+def joint_xform_to(X: np.ndarray, axis: np.ndarray, angle: float, E_tree: np.ndarray, r: np.ndarray) -> None:
+    """X = i_X_parent for a revolute joint: E = Rot(axis, angle)^T E_tree, translation r."""
+    Rj = rot_axis(axis, angle)
+    E = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            E[i, j] = Rj[0, i] * E_tree[0, j] + Rj[1, i] * E_tree[1, j] + Rj[2, i] * E_tree[2, j]
+    X[:, :] = 0.0
+    for i in range(3):
+        for j in range(3):
+            X[i, j] = E[i, j]
+            X[3 + i, 3 + j] = E[i, j]
+        X[i, 3] = E[i, 2] * r[1] - E[i, 1] * r[2]
+        X[i, 4] = E[i, 0] * r[2] - E[i, 2] * r[0]
+        X[i, 5] = E[i, 1] * r[0] - E[i, 0] * r[1]
+
+
+@njit(**_JIT)
+def crm_apply_to(out: np.ndarray, m: np.ndarray, u: np.ndarray) -> None:
+    """out = m x u = [w x u_v + v x u_w; w x u_w] for motion vectors m = [v; w], u."""
+    vx, vy, vz, wx, wy, wz = m[0], m[1], m[2], m[3], m[4], m[5]
+    ax, ay, az, bx, by, bz = u[0], u[1], u[2], u[3], u[4], u[5]
+    out[0] = wy * az - wz * ay + vy * bz - vz * by
+    out[1] = wz * ax - wx * az + vz * bx - vx * bz
+    out[2] = wx * ay - wy * ax + vx * by - vy * bx
+    out[3] = wy * bz - wz * by
+    out[4] = wz * bx - wx * bz
+    out[5] = wx * by - wy * bx
+
+
+@njit(**_JIT)
+def spd_solve6(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky (no LAPACK call)."""
+    L = np.zeros((6, 6))
+    for j in range(6):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            raise ZeroDivisionError("matrix is not positive definite")
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, 6):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    y = np.empty(6)
+    for i in range(6):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    x = np.empty(6)
+    for i in range(5, -1, -1):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return x
