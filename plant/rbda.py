@@ -21,8 +21,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import (_JIT, congruence_add, crf_apply_to, crm, crm_apply, crm_apply_to, fbar, joint_xform_to, mm,
-                      mtm, mtv, mtv_add, mv, mv_add, mv_to, quat_to_rot, spd_solve6)
+from .spatial import (_JIT, congruence_add, crf_apply_to, crm, crm_apply_to, fbar, joint_xform_to, mm, mtm, mtv,
+                      mtv_add, mv, mv_add, mv_to, quat_to_rot, spd_solve6)
 
 
 class ModelArrays(NamedTuple):
@@ -108,7 +108,8 @@ def rnea(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndar
         if i > 0:
             mv_to(a[i], Xup[i], a[model.parent[i]])
             a[i, 3:6] += model.axis[i] * zeta_dot[5 + i]
-            a[i] += crm_apply(v[i], vJ[i])
+            crm_apply_to(h, v[i], vJ[i])
+            a[i] += h
         mv_to(h, model.I[i], v[i])
         crf_apply_to(f[i], v[i], h)
         mv_add(f[i], model.I[i], a[i])

@@ -38,15 +38,6 @@ def skew(a: np.ndarray) -> np.ndarray:
 
 
 @njit(**_JIT)
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
-@njit(**_JIT)
 def crm(m: np.ndarray) -> np.ndarray:
     """Motion cross product m x = [[w^, v^], [0, w^]]."""
     X = np.zeros((6, 6))
@@ -71,24 +62,6 @@ def crf(m: np.ndarray) -> np.ndarray:
 
 
 @njit(**_JIT)
-def crm_apply(m: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """m x u for two motion vectors, without forming the matrix."""
-    out = np.empty(6)
-    out[0:3] = cross(m[3:6], u[0:3]) + cross(m[0:3], u[3:6])
-    out[3:6] = cross(m[3:6], u[3:6])
-    return out
-
-
-@njit(**_JIT)
-def crf_apply(m: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """m x* f for a motion vector m and a force f."""
-    out = np.empty(6)
-    out[0:3] = cross(m[3:6], f[0:3])
-    out[3:6] = cross(m[0:3], f[0:3]) + cross(m[3:6], f[3:6])
-    return out
-
-
-@njit(**_JIT)
 def fbar(f: np.ndarray) -> np.ndarray:
     """Skew-symmetric 6x6 with fbar(f) m = m x* f = [[0, -f^], [-f^, -n^]] m."""
     X = np.zeros((6, 6))
@@ -97,21 +70,6 @@ def fbar(f: np.ndarray) -> np.ndarray:
     X[0:3, 3:6] = -F
     X[3:6, 0:3] = -F
     X[3:6, 3:6] = -N
-    return X
-
-
-@njit(**_JIT)
-def xform(E: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Motion transform B_X_A = [[E, -E r^], [0, E]] (see the module notation)."""
-    X = np.zeros((6, 6))
-    for i in range(3):
-        for j in range(3):
-            X[i, j] = E[i, j]
-            X[3 + i, 3 + j] = E[i, j]
-        # row i of -E r^ : -(E[i,:] x-product structure) = [E[i,2] r1 - E[i,1] r2, ...]
-        X[i, 3] = E[i, 2] * r[1] - E[i, 1] * r[2]
-        X[i, 4] = E[i, 0] * r[2] - E[i, 2] * r[0]
-        X[i, 5] = E[i, 1] * r[0] - E[i, 0] * r[1]
     return X
 
 
@@ -172,12 +130,6 @@ def quat_rate_matrix(q: np.ndarray) -> np.ndarray:
     return 0.5 * T
 
 
-@njit(**_JIT)
-def transform_inertia(I: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Inertia of a body given in B coordinates, expressed in A coordinates: X^T I X with X = B_X_A."""
-    return congruence(X, I)
-
-
 # Small dense products as explicit loops: for 3x3 and 6x6 operands they are several times faster
 # than a BLAS call from compiled code, and they allocate only the result.
 
@@ -228,12 +180,6 @@ def mtm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
                 for j in range(B.shape[1]):
                     out[i, j] += a * B[k, j]
     return out
-
-
-@njit(**_JIT)
-def congruence(X: np.ndarray, I: np.ndarray) -> np.ndarray:
-    """X.T @ I @ X: an inertia in B coordinates expressed in A coordinates, for X = B_X_A."""
-    return mtm(X, mm(I, X))
 
 
 # In-place variants for the O(n) recursions: they write into preallocated outputs, so that the
