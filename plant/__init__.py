@@ -9,7 +9,7 @@ Stable public API::
     plant = Plant(model); plant.advance(0.01, tau_thr, tau_joint)
 """
 
-from .dynamics import (T_matrix, bias_forces, coriolis_forces, coriolis_matrix, damping_forces,
+from .dynamics import (T_matrix, bias_forces, coriolis_forces, coriolis_matrix, damping_forces, damping_matrix,
                        forward_dynamics, input_matrix, inverse_dynamics, mass_matrix, restoring_forces)
 from .errors import StateError, UvmsError, VehicleError
 from .kinematics import (cg_position, frame_jacobian, frame_of, frame_pose, link_jacobians, link_poses,
@@ -20,7 +20,7 @@ from .urdf import to_urdf
 from .vehicle import Vehicle, load_vehicle, shipped_vehicles
 
 __all__ = [
-    "T_matrix", "bias_forces", "coriolis_forces", "coriolis_matrix", "damping_forces", "forward_dynamics",
+    "T_matrix", "bias_forces", "coriolis_forces", "coriolis_matrix", "damping_forces", "damping_matrix", "forward_dynamics",
     "input_matrix", "inverse_dynamics", "mass_matrix", "restoring_forces", "StateError", "UvmsError",
     "VehicleError", "cg_position", "frame_jacobian", "frame_of", "frame_pose", "link_jacobians", "link_poses",
     "momentum", "Model", "build_model", "Plant", "to_urdf", "Vehicle", "load_vehicle", "shipped_vehicles",

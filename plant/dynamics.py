@@ -118,6 +118,14 @@ def coriolis_matrix(model: Model, theta: np.ndarray, zeta: np.ndarray) -> np.nda
     return rbda.coriolis_matrix(model.arrays, J, Jd, zeta)
 
 
+def damping_matrix(model: Model, theta: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """D(theta, zeta) of eq. (1b) (still water): D(theta, zeta) zeta = damping_forces(model, xi, zeta)."""
+    theta, zeta = np.asarray(theta, float), np.asarray(zeta, float)
+    Xup = rbda.joint_transforms(model.arrays, theta)
+    J, _ = rbda.link_jacobians(model.arrays, Xup, zeta[6:])
+    return rbda.damping_matrix(model.arrays, J, zeta)
+
+
 def coriolis_forces(model: Model, theta: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     """C(theta, zeta) zeta by recursive Newton-Euler."""
     theta, zeta = np.asarray(theta, float), np.asarray(zeta, float)

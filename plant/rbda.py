@@ -297,3 +297,31 @@ def external_forces(model: ModelArrays, R: np.ndarray, v: np.ndarray, tau_thr: n
         f[i, 4] += t * (pos[2] * d[0] - pos[0] * d[2])
         f[i, 5] += t * (pos[0] * d[1] - pos[1] * d[0])
     return f
+
+
+@njit(**_JIT)
+def damping_matrix(model: ModelArrays, J: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """D(theta, zeta) with D(theta, zeta) zeta the damping forces of eq. (1b) in still water.
+
+    Per link, the damping point velocity is v_d = T_d v_i with T_d = [[I, -r^], [0, I]], the force
+    there -(D_lin + diag(D_quad |v_d|)) v_d, so D = sum_i J_i^T T_d^T (D_lin + diag(D_quad |v_d|)) T_d J_i.
+    """
+    nb = J.shape[0]
+    N = J.shape[2]
+    D = np.zeros((N, N))
+    Td = np.zeros((6, 6))
+    for i in range(nb):
+        r = model.r_d[i]
+        for k in range(6):
+            for l in range(6):
+                Td[k, l] = 1.0 if k == l else 0.0
+        Td[0, 4], Td[0, 5] = r[2], -r[1]  # -r^ in the upper-right block
+        Td[1, 3], Td[1, 5] = -r[2], r[0]
+        Td[2, 3], Td[2, 4] = r[1], -r[0]
+        TJ = mm(Td, J[i])
+        vd = mv(TJ, zeta)
+        Di = model.D_lin[i].copy()
+        for k in range(6):
+            Di[k, k] += model.D_quad[i, k] * abs(vd[k])
+        D += mtm(TJ, mm(Di, TJ))
+    return D

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from conftest import VEHICLES, random_state
-from uvms.plant import (T_matrix, bias_forces, coriolis_forces, coriolis_matrix, damping_forces, forward_dynamics,
+from uvms.plant import (T_matrix, bias_forces, coriolis_forces, coriolis_matrix, damping_forces, damping_matrix,
+                        forward_dynamics,
                         frame_jacobian, frame_pose, input_matrix, inverse_dynamics, mass_matrix, restoring_forces)
 from uvms.plant.kinematics import link_poses
 
@@ -95,6 +96,9 @@ def test_damping_is_dissipative_and_a_current_drags_the_vehicle_along(models, rn
     for _ in range(5):
         xi, zeta = random_state(model, rng)
         assert zeta @ damping_forces(model, xi, zeta) > 0
+        D = damping_matrix(model, xi[7:], zeta)
+        assert np.allclose(D @ zeta, damping_forces(model, xi, zeta), rtol=1e-10, atol=1e-10)
+        assert np.linalg.eigvalsh(D + D.T)[0] > -1e-9  # positive semi-definite
     xi, _ = random_state(model, rng)
     current = np.array([0.3, -0.2, 0.1])
     f = -damping_forces(model, xi, np.zeros(6 + model.n), current)  # force on a vehicle at rest

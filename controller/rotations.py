@@ -1,0 +1,65 @@
+"""Unit quaternions (scalar first, body to world) for orientation tasks and references."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, v1, w2, v2 = a[0], a[1:], b[0], b[1:]
+    return np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def rot_to_quat(R: np.ndarray) -> np.ndarray:
+    """Quaternion of a rotation matrix (Shepperd's method), with w >= 0."""
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.empty(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def quat_from_rpy(rpy) -> np.ndarray:
+    """Quaternion of fixed-axis roll, pitch, yaw (R = Rz Ry Rx)."""
+    r, p, y = (0.5 * float(a) for a in rpy)
+    qx = np.array([np.cos(r), np.sin(r), 0, 0])
+    qy = np.array([np.cos(p), 0, np.sin(p), 0])
+    qz = np.array([np.cos(y), 0, 0, np.sin(y)])
+    return quat_mul(qz, quat_mul(qy, qx))
+
+
+def quat_exp(v: np.ndarray) -> np.ndarray:
+    """Quaternion of the rotation vector v (angle |v| about v/|v|)."""
+    a = np.linalg.norm(v)
+    if a < 1e-12:
+        return np.array([1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]]) / np.sqrt(1 + 0.25 * a * a)
+    return np.concatenate([[np.cos(a / 2)], np.sin(a / 2) * v / a])
+
+
+def quat_log(q: np.ndarray) -> np.ndarray:
+    """Rotation vector of a unit quaternion (shortest rotation)."""
+    q = q if q[0] >= 0 else -q
+    s = np.linalg.norm(q[1:])
+    if s < 1e-12:
+        return 2.0 * q[1:]
+    return 2.0 * np.arctan2(s, q[0]) * q[1:] / s
+
+
+def orientation_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+    """World-frame orientation error 2 sgn(e_w) e_vec of e = q (x) q_d^-1; its rate is ~ omega - omega_d."""
+    e = quat_mul(q, quat_conj(q_d))
+    return 2.0 * np.sign(e[0] if e[0] != 0 else 1.0) * e[1:]
