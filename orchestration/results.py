@@ -1,0 +1,72 @@
+"""Results on disk: DIR/results.csv streamed as the run goes, and DIR/summary.json.
+
+The CSV has a ``time`` column, then ``<component>.<variable>`` columns (``plant.p[1]``,
+``controller.tau_thr[3]``, ...; docs/interface.md). It is flushed as rows arrive, so a run that
+fails or is interrupted leaves everything up to that time readable; summary.json then says
+``"complete": false`` with the reason. A summary is written last, so a results folder with a
+complete summary is a complete run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+
+from uvms.plant.errors import UvmsError
+
+log = logging.getLogger(__name__)
+
+
+class ResultsWriter:
+    """Streams rows of floats to results.csv; ``finish`` writes summary.json."""
+
+    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50):
+        self.dir = Path(out_dir)
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            for stale in ("summary.json",):
+                (self.dir / stale).unlink(missing_ok=True)
+            self._file = open(self.dir / "results.csv", "w", newline="")
+        except OSError as exc:
+            raise UvmsError(f"{self.dir}: the output folder cannot be written ({exc.strerror})") from None
+        self._csv = csv.writer(self._file)
+        self._csv.writerow(["time"] + columns)
+        self.columns = columns
+        self.rows = 0
+        self._flush_every = flush_every
+
+    def write(self, t: float, values: np.ndarray) -> None:
+        self._csv.writerow([repr(float(t))] + [repr(float(v)) for v in values])
+        self.rows += 1
+        if self.rows % self._flush_every == 0:
+            self._file.flush()
+
+    def finish(self, summary: dict) -> None:
+        self._file.flush()
+        self._file.close()
+        text = json.dumps(_jsonable(summary), indent=2)
+        (self.dir / "summary.json").write_text(text + "\n")
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    return obj
+
+
+def vector_columns(prefix: str, size: int) -> list[str]:
+    """``prefix[1]`` ... ``prefix[size]`` (FMI-style 1-based array element names)."""
+    return [f"{prefix}[{k + 1}]" for k in range(size)]

@@ -1,0 +1,122 @@
+"""In-process closed-loop simulation: the controller and the plant stepped in one process.
+
+The semantics are those of a fixed-step co-simulation: at t_k = k h the controller reads the
+plant's state and the references at t_k, and its outputs are held over [t_k, t_k+1) while the plant
+advances. This run is the reference that the co-simulation of issue #5 is checked against.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from uvms.controller.feasibility import check_feasibility
+from uvms.controller.scenario import Scenario, build_controller
+from uvms.controller.tasks import CGMomentumTask, FramePoseTask
+from uvms.plant import Plant, build_model, cg_position
+from uvms.plant.errors import UvmsError
+
+from .results import ResultsWriter, vector_columns
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SimulationResult:
+    summary: dict
+    out_dir: Path | None
+
+
+def result_columns(scen: Scenario, tasks) -> list[str]:
+    n, m = scen.plant_vehicle.n, scen.plant_vehicle.m
+    cols = []
+    for name, size in (("p", 3), ("q", 4), ("theta", n), ("nu", 6), ("theta_dot", n), ("p_cg", 3)):
+        cols += vector_columns(f"plant.{name}", size)
+    for t in tasks:
+        cols += vector_columns(f"reference.{t.name}.x_d", t.value_size)
+        cols += vector_columns(f"reference.{t.name}.xd_d", t.dim)
+        cols += vector_columns(f"reference.{t.name}.xdd_d", t.dim)
+    for t in tasks:
+        cols += vector_columns(f"controller.{t.name}.x", t.value_size)
+        cols += vector_columns(f"controller.{t.name}.error", 3 if isinstance(t, CGMomentumTask) else t.dim)
+        cols += vector_columns(f"controller.{t.name}.s", t.dim)
+    for name, size in (("tau_thr", m), ("tau_joint", n), ("sat_thr", m), ("sat_joint", n)):
+        cols += vector_columns(f"controller.{name}", size)
+    return cols
+
+
+def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | None = None,
+             stop: float | None = None, progress=None, feasibility: bool = True) -> SimulationResult:
+    """Run a scenario closed loop; write DIR/results.csv and DIR/summary.json when out_dir is given."""
+    h = scen.step if step is None else float(step)
+    t_end = scen.duration if stop is None else float(stop)
+    if not (np.isfinite(h) and h > 0):
+        raise UvmsError(f"--step: must be a positive number of seconds (got {step})")
+    if not (np.isfinite(t_end) and t_end >= h):
+        raise UvmsError(f"--stop: must be at least one step ({h:g} s) (got {stop})")
+    controller, trajectories = build_controller(scen)
+    tasks = controller.tasks
+    if feasibility:
+        check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
+                          scen.min_singular_value, scen.source, scen.check_joint_limits)
+    plant_model = build_model(scen.plant_vehicle)
+    plant = Plant(plant_model, current=scen.current)
+    plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
+    m = plant_model.m
+    writer = ResultsWriter(out_dir, result_columns(scen, tasks)) if out_dir is not None else None
+    K = int(round(t_end / h))
+    t_conv = scen.convergence_time
+    stats = {"cg_error_after": 0.0, "task_error_max": {t.name: 0.0 for t in tasks}, "thruster_energy": 0.0,
+             "joint_energy": 0.0, "saturation_count": 0}
+    parts = {f"{t.name}.{p}": 0.0 for t in tasks if isinstance(t, FramePoseTask) for p in ("position", "orientation")}
+    timings = {"hierarchy": 0.0, "law": 0.0, "allocation": 0.0}
+    wall0 = time.perf_counter()
+    k = 0
+    try:
+        for k in range(K + 1):
+            t = k * h  # the time grid by multiplication, never accumulated
+            xi, zeta = plant.xi, plant.zeta
+            refs = [tr.at(t) for tr in trajectories]
+            out = controller.update(xi, zeta, refs)
+            for key in timings:
+                timings[key] += out.timings[key]
+            p_cg = cg_position(plant_model, xi)
+            if t >= t_conv - 1e-12:
+                stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
+                for task, e in zip(tasks, out.law.x_tilde):
+                    stats["task_error_max"][task.name] = max(stats["task_error_max"][task.name], float(np.linalg.norm(e)))
+                    if isinstance(task, FramePoseTask):
+                        parts[f"{task.name}.position"] = max(parts[f"{task.name}.position"], float(np.linalg.norm(e[0:3])))
+                        parts[f"{task.name}.orientation"] = max(parts[f"{task.name}.orientation"], float(np.linalg.norm(e[3:6])))
+            stats["saturation_count"] += out.saturation.count
+            if writer is not None:
+                row = [xi[0:3], xi[3:7], xi[7:], zeta[0:6], zeta[6:], p_cg]
+                row += [a for r in refs for a in (r.x, r.xd, r.xdd)]
+                row += [a for x, e, s in zip(out.law.x, out.law.x_tilde, out.law.s) for a in (x, e, s)]
+                row += [out.tau_thr, out.tau_joint, out.saturation.thr.astype(float), out.saturation.joint.astype(float)]
+                writer.write(t, np.concatenate(row))
+            if k == K:
+                break
+            stats["thruster_energy"] += float(out.tau_thr @ out.tau_thr) * h  # inputs held: exact integral
+            stats["joint_energy"] += float(out.tau_joint @ out.tau_joint) * h
+            plant.advance(h, out.tau_thr, out.tau_joint)
+            if progress is not None:
+                progress(t + h, t_end)
+    except (UvmsError, KeyboardInterrupt) as exc:
+        if writer is not None:
+            reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
+            writer.finish({"complete": False, "reason": reason, "time_reached_s": k * h, "scenario": scen.name})
+        raise
+    wall = time.perf_counter() - wall0
+    summary = {"complete": True, "scenario": scen.name, "plant": scen.plant_vehicle.name,
+               "controller_model": scen.controller_vehicle.name, "step_s": h, "stop_s": K * h,
+               "convergence_time_s": t_conv, **stats, "task_error_max_parts": parts,
+               "wall_time_s": wall, "real_time_factor": K * h / wall if wall > 0 else float("inf"),
+               "controller_update_us": {key: v / (K + 1) * 1e6 for key, v in timings.items()}}
+    if writer is not None:
+        writer.finish(summary)
+    return SimulationResult(summary, Path(out_dir) if out_dir is not None else None)
