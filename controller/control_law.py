@@ -38,54 +38,75 @@ class LawOutput:
     x: list[np.ndarray]  # task values
 
 
-def _offdiag(A: np.ndarray, dims: tuple[int, ...]) -> np.ndarray:
+def _offdiag(A: np.ndarray, slices: tuple[slice, ...]) -> np.ndarray:
     out = A.copy()
-    o = np.cumsum((0,) + dims)
-    for i in range(len(dims)):
-        out[o[i]:o[i + 1], o[i]:o[i + 1]] = 0.0
+    for sl in slices:
+        out[sl, sl] = 0.0
     return out
 
 
-def control_forces(h: HierarchyTerms, tasks: list[Task], gains: list[TaskGains],
+def _blockdiag(A: np.ndarray, slices: tuple[slice, ...]) -> np.ndarray:
+    out = np.zeros_like(A)
+    for sl in slices:
+        out[sl, sl] = A[sl, sl]
+    return out
+
+
+def _strictly_lower(A: np.ndarray, slices: tuple[slice, ...]) -> np.ndarray:
+    out = np.zeros_like(A)
+    for i, si in enumerate(slices):
+        for sj in slices[:i]:
+            out[si, sj] = A[si, sj]
+    return out
+
+
+@dataclass(frozen=True)
+class StackedGains:
+    """Block-diagonal Lambda, K, D over the whole stack. Task 1 (CG/momentum) enters as in the
+    paper's remark after (35): x_tilde_1 = [p_cg_tilde; 0], Lambda_1 = blkdiag(Lambda_p, 0),
+    K_1 = blkdiag(K_p, 0), D_1 = blkdiag(D_p, D_h), so that (31) reduces to (34) for i = 1."""
+
+    Lambda: np.ndarray
+    K: np.ndarray
+    D: np.ndarray
+
+    @staticmethod
+    def of(gains: list[TaskGains], dims: tuple[int, ...], primary_is_cg: bool) -> "StackedGains":
+        N = sum(dims)
+        L, K, D = np.zeros((N, N)), np.zeros((N, N)), np.zeros((N, N))
+        r = 0
+        for i, (g, m_i) in enumerate(zip(gains, dims)):
+            if i == 0 and primary_is_cg:
+                L[0:3, 0:3], K[0:3, 0:3], D[0:3, 0:3], D[3:6, 3:6] = g.Lambda, g.K, g.D, g.D_h
+            else:
+                sl = slice(r, r + m_i)
+                L[sl, sl], K[sl, sl], D[sl, sl] = g.Lambda, g.K, g.D
+            r += m_i
+        return StackedGains(L, K, D)
+
+
+def control_forces(h: HierarchyTerms, tasks: list[Task], gains: StackedGains,
                    refs: list[TaskReference]) -> LawOutput:
     """F_mu* + F_delta + [F_1,ctrl; ...; F_q,ctrl] of eq. (25); J_bar^-T g is added by the caller."""
     p = h.p
-    dims = p.dims
-    o = np.cumsum((0,) + dims)
+    sls = p.slices
     v = h.v
-    F_delta = _offdiag(h.delta, dims) @ v  # eq. (26)
-    F_mu = _offdiag(h.mu, dims) @ v  # eq. (27), rows of task 1 dropped below
-    F_mu[o[0]:o[1]] = 0.0
-    F_ctrl = np.zeros_like(v)
-    xs, errors, slides = [], [], []
-    xd_aug = np.concatenate([r.xd for r in refs])  # desired x_dot^aug and x_ddot^aug (eq. 31)
-    xdd_aug = np.concatenate([r.xdd for r in refs])
-    for i, (task, g, ref) in enumerate(zip(tasks, gains, refs)):
-        sl = slice(o[i], o[i + 1])
-        M_i = p.block(p.M_bar, i, i)
-        md_ii = p.block(h.mu, i, i) + p.block(h.delta, i, i)
-        x = task.value(h.terms)
-        x_dot = h.x_dot[sl]
-        if i == 0:  # eq. (34)-(35): CG position and rotational momentum
-            p_tilde = task.error(x, ref.x)
-            pcg_dot, h_rot = x_dot[0:3], x_dot[3:6]
-            pr_dot = ref.xd[0:3] - g.Lambda @ p_tilde  # eq. (35)
-            pr_ddot = ref.xdd[0:3] - g.Lambda @ (pcg_dot - ref.xd[0:3])
-            r_dot, r_ddot = np.r_[pr_dot, 0, 0, 0], np.r_[pr_ddot, 0, 0, 0]
-            s1 = np.r_[pcg_dot - pr_dot, h_rot]
-            F_ctrl[sl] = M_i @ r_ddot + md_ii @ r_dot + np.r_[-g.D @ s1[0:3] - g.K @ p_tilde, -g.D_h @ h_rot]
-            xs.append(x), errors.append(p_tilde), slides.append(s1)
-            continue
-        x_tilde = task.error(x, ref.x)
-        xr_dot = ref.xd - g.Lambda @ x_tilde  # eq. (32)
-        xr_ddot = ref.xdd - g.Lambda @ (x_dot - ref.xd)
-        s_i = x_dot - xr_dot  # eq. (33)
-        gamma = np.zeros(dims[i])  # gamma_i [x_dot_d^aug; x_ddot_d^aug] of the higher tasks (eq. 30)
-        for j in range(i):
-            G_ij, Gd_ij = p.block(p.G, i, j), p.block(h.G_dot, i, j)
-            Gamma = md_ii @ G_ij + M_i @ Gd_ij  # eq. (30b)
-            Psi = M_i @ G_ij
-            gamma += Gamma @ xd_aug[o[j]:o[j + 1]] + Psi @ xdd_aug[o[j]:o[j + 1]]
-        F_ctrl[sl] = M_i @ xr_ddot + md_ii @ xr_dot - g.D @ s_i - g.K @ x_tilde + gamma  # eq. (31)
-        xs.append(x), errors.append(x_tilde), slides.append(s_i)
-    return LawOutput(F_mu + F_delta + F_ctrl, errors, slides, xs)
+    F_delta = _offdiag(h.delta, sls) @ v  # eq. (26)
+    F_mu = _offdiag(h.mu, sls) @ v  # eq. (27): sum over i >= 2 only, so task 1's rows are dropped
+    F_mu[sls[0]] = 0.0
+    xs = [t.value(h.terms) for t in tasks]
+    errors = [t.error(x, r.x) for t, x, r in zip(tasks, xs, refs)]
+    x_tilde = np.concatenate([np.concatenate([e, np.zeros(3)]) if t.kind == "cg-momentum" else e
+                              for t, e in zip(tasks, errors)])
+    xd = np.concatenate([r.xd for r in refs])  # x_dot_d^aug (for task 1: [p_cg_d_dot; h_rot_d = 0])
+    xdd = np.concatenate([r.xdd for r in refs])
+    x_dot = h.x_dot
+    xr_dot = xd - gains.Lambda @ x_tilde  # eq. (32), (35)
+    xr_ddot = xdd - gains.Lambda @ (x_dot - xd)
+    s = x_dot - xr_dot  # eq. (33); s_1 = [p_cg_dot - p_cg_r_dot; h_rot] (Section 4.3)
+    md = _blockdiag(h.mu + h.delta, sls)  # mu_ii + delta_ii
+    Gamma = _strictly_lower(md @ p.G + p.M_bar @ h.G_dot, sls)  # Gamma_ij = (mu_ii + delta_ii) G_ij + M_bar_i G_dot_ij (30b)
+    Psi = _strictly_lower(p.M_bar @ p.G, sls)  # Psi_ij = M_bar_i G_ij (30b)
+    F_ctrl = (p.M_bar @ xr_ddot + md @ xr_dot - gains.D @ s - gains.K @ x_tilde
+              + Gamma @ xd + Psi @ xdd)  # eq. (31) for i >= 2 and (34) for i = 1
+    return LawOutput(F_mu + F_delta + F_ctrl, errors, [s[sl] for sl in sls], xs)

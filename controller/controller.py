@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uvms.plant import Model, input_matrix, restoring_forces
+from uvms.plant import Model
 
 from .allocation import Saturation, allocate, saturation
-from .control_law import LawOutput, TaskGains, TaskReference, control_forces
+from .control_law import LawOutput, StackedGains, TaskGains, TaskReference, control_forces
 from .errors import ControllerError
 from .hierarchy import HierarchyTerms, hierarchy_terms
 from .tasks import CGMomentumTask, Task
@@ -59,6 +59,7 @@ class TaskPriorityController:
         if len(gains) != len(tasks):
             raise ControllerError(f"gains: {len(gains)} given for {len(tasks)} tasks")
         self.model, self.tasks, self.gains, self.clip = model, tasks, gains, clip
+        self.stacked_gains = StackedGains.of(gains, tuple(t.dim for t in tasks), isinstance(tasks[0], CGMomentumTask))
         v = model.vehicle
         self.lower = np.array([t.thrust_min for t in v.thrusters] + [-j.torque_limit for j in v.joints])
         self.upper = np.array([t.thrust_max for t in v.thrusters] + [j.torque_limit for j in v.joints])
@@ -67,12 +68,11 @@ class TaskPriorityController:
         t0 = time.perf_counter()
         h = hierarchy_terms(self.model, self.tasks, xi, zeta)
         t1 = time.perf_counter()
-        law = control_forces(h, self.tasks, self.gains, refs)
+        law = control_forces(h, self.tasks, self.stacked_gains, refs)
         t2 = time.perf_counter()
         m = self.model.m
-        theta = h.terms.xi[7:]
-        tau = restoring_forces(self.model, h.terms.xi) + h.p.J_bar.T @ law.F  # J_bar^T F with F of eq. (25)
-        u = allocate(input_matrix(self.model, theta), tau, m)  # eq. (37)-(38)
+        tau = h.terms.g + h.p.J_bar.T @ law.F  # J_bar^T F with F of eq. (25): g need not be transformed
+        u = allocate(h.terms.B, tau, m)  # eq. (37)-(38)
         sat = saturation(u, self.lower, self.upper, m)
         if self.clip:
             u = np.clip(u, self.lower, self.upper)

@@ -16,8 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from uvms.plant import Model, coriolis_matrix, damping_matrix
+from uvms.plant import Model
+from uvms.plant.dynamics import velocity_kernel
 
 from .tasks import Task
 from .terms import ConfigurationTerms, configuration_terms, retract
@@ -37,24 +39,39 @@ class Prioritized:
     N: tuple[np.ndarray, ...]  # projectors N_1 ... N_q (eq. 9)
     G: np.ndarray  # eq. (14)
 
+    @property
+    def slices(self) -> tuple[slice, ...]:
+        """Row/column range of each task in task-space vectors and matrices."""
+        o = [0]
+        for d in self.dims:
+            o.append(o[-1] + d)
+        return tuple(slice(o[i], o[i + 1]) for i in range(len(self.dims)))
+
     def block(self, A: np.ndarray, i: int, j: int) -> np.ndarray:
         """Block (i, j) (0-based task indices) of a task-space matrix."""
-        o = np.cumsum((0,) + self.dims)
-        return A[o[i]:o[i + 1], o[j]:o[j + 1]]
+        sl = self.slices
+        return A[sl[i], sl[j]]
 
 
 def prioritize(M: np.ndarray, J_aug: np.ndarray, dims: tuple[int, ...]) -> Prioritized:
     """Eqs. (8)-(12) and (14): prioritized Jacobians with dynamically consistent projectors."""
+    J_bar, J_bar_inv, M_bar, N, G = _prioritize(M, np.ascontiguousarray(J_aug), np.asarray(dims, dtype=np.int64))
+    return Prioritized(tuple(dims), J_aug, J_bar, J_bar_inv, M_bar, tuple(N), G)
+
+
+@njit(cache=True)
+def _prioritize(M, J_aug, dims):
     Nn = M.shape[0]
     M_inv = np.linalg.inv(M)
     N_i = np.eye(Nn)
     J_bar = np.empty_like(J_aug)
     J_bar_inv = np.empty_like(J_aug)
     M_bar = np.zeros_like(M)
-    projectors = []
+    projectors = np.empty((dims.shape[0], Nn, Nn))
     r = 0
-    for m_i in dims:
-        projectors.append(N_i)
+    for i in range(dims.shape[0]):
+        m_i = dims[i]
+        projectors[i] = N_i
         Jb = J_aug[r:r + m_i] @ N_i.T  # eq. (8)
         M_inv_JbT = M_inv @ Jb.T
         M_bar_i = np.linalg.inv(Jb @ M_inv_JbT)  # task inertia, block i of eq. (13)
@@ -65,7 +82,7 @@ def prioritize(M: np.ndarray, J_aug: np.ndarray, dims: tuple[int, ...]) -> Prior
         M_bar[r:r + m_i, r:r + m_i] = M_bar_i
         r += m_i
     G = J_bar @ np.linalg.inv(J_aug)  # eq. (14)
-    return Prioritized(tuple(dims), J_aug, J_bar, J_bar_inv, M_bar, tuple(projectors), G)
+    return J_bar, J_bar_inv, M_bar, projectors, G
 
 
 def stack_jacobians(tasks: list[Task], s: ConfigurationTerms) -> np.ndarray:
@@ -104,8 +121,7 @@ def hierarchy_terms(model: Model, tasks: list[Task], xi: np.ndarray, zeta: np.nd
     else:
         J_bar_dot = np.zeros_like(p.J_bar)
         G_dot = np.zeros_like(p.G)
-    C = coriolis_matrix(model, s.xi[7:], zeta)
-    D = damping_matrix(model, s.xi[7:], zeta)
+    C, D = velocity_kernel(model.arrays, np.ascontiguousarray(s.xi[7:]), np.ascontiguousarray(zeta, dtype=float))
     Jinv = p.J_bar_inv
     mu = Jinv.T @ (C - s.M @ Jinv @ J_bar_dot) @ Jinv  # eq. (13)
     delta = Jinv.T @ D @ Jinv  # eq. (13)

@@ -14,13 +14,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from uvms.plant import Model
 from uvms.plant.kinematics import frame_of
-from uvms.plant.spatial import skew
 
 from .rotations import orientation_error, rot_to_quat
 from .terms import ConfigurationTerms, configuration_terms, retract
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """Cross-product matrix a^ (a^ b = a x b)."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
 @dataclass
@@ -59,14 +64,7 @@ class CGMomentumTask(Task):
 
     def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
         """J_1 = X Ad_cb^{-T} [M_b M_bm] (eq. 18), X = blkdiag(I_3 / m_tot, I_3) (eq. 23)."""
-        R0 = s.R[0]
-        r = R0.T @ (s.p_cg - s.o[0])  # CG in base coordinates
-        Ad_cb_invT = np.zeros((6, 6))  # force transform from the base frame b to frame c (eq. 16)
-        Ad_cb_invT[0:3, 0:3] = R0
-        Ad_cb_invT[3:6, 0:3] = -R0 @ skew(r)
-        Ad_cb_invT[3:6, 3:6] = R0
-        X = np.diag(np.r_[np.full(3, 1.0 / s.model.total_mass), np.ones(3)])
-        return X @ Ad_cb_invT @ s.M[0:6, :]
+        return _cg_momentum_jacobian(s.R[0], s.o[0], s.p_cg, s.M, s.model.total_mass)
 
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         return x - x_d  # p_cg_tilde (3): the momentum part has no position (Section 4)
@@ -75,12 +73,44 @@ class CGMomentumTask(Task):
         return ["pcg_x", "pcg_y", "pcg_z", "hrot_x", "hrot_y", "hrot_z"]
 
 
+@njit(cache=True)
+def _cg_momentum_jacobian(R0, o0, p_cg, M, m_tot):
+    r = R0.T @ (p_cg - o0)  # CG in base coordinates
+    # Ad_cb^{-T} = [[R0, 0], [-R0 r^, R0]] (force transform from the base frame to frame c, eq. 16)
+    # and X = blkdiag(I_3 / m_tot, I_3) (eq. 23), applied block by block to [M_b M_bm] = M[0:6]
+    N = M.shape[1]
+    lin = M[0:3, :].copy()
+    ang = M[3:6, :].copy()  # a copy: M itself must not change
+    for c in range(N):  # ang - r x lin, column by column
+        lx, ly, lz = lin[0, c], lin[1, c], lin[2, c]
+        ang[0, c] -= r[1] * lz - r[2] * ly
+        ang[1, c] -= r[2] * lx - r[0] * lz
+        ang[2, c] -= r[0] * ly - r[1] * lx
+    J = np.empty((6, N))
+    J[0:3] = (R0 / m_tot) @ lin
+    J[3:6] = R0 @ ang
+    return J
+
+
+@njit(cache=True)
+def _frame_jacobian_kernel(R, J_link, r):
+    """[p_dot; omega] (world) of a point r of a link: [[R, -R r^], [0, R]] J_link."""
+    N = J_link.shape[1]
+    out = np.empty((6, N))
+    for c in range(N):
+        v0, v1, v2 = J_link[0, c], J_link[1, c], J_link[2, c]
+        w0, w1, w2 = J_link[3, c], J_link[4, c], J_link[5, c]
+        u0 = v0 + w1 * r[2] - w2 * r[1]  # v + w x r
+        u1 = v1 + w2 * r[0] - w0 * r[2]
+        u2 = v2 + w0 * r[1] - w1 * r[0]
+        for k in range(3):
+            out[k, c] = R[k, 0] * u0 + R[k, 1] * u1 + R[k, 2] * u2
+            out[3 + k, c] = R[k, 0] * w0 + R[k, 1] * w1 + R[k, 2] * w2
+    return out
+
+
 def _frame_jacobian(s: ConfigurationTerms, link: int, r: np.ndarray) -> np.ndarray:
-    W = np.zeros((6, 6))
-    W[0:3, 0:3] = s.R[link]
-    W[0:3, 3:6] = -s.R[link] @ skew(r)
-    W[3:6, 3:6] = s.R[link]
-    return W @ s.J[link]
+    return _frame_jacobian_kernel(s.R[link], s.J[link], r)
 
 
 @dataclass
@@ -150,8 +180,8 @@ class LinkPointingTask(Task):
         rho = np.hypot(d[0], d[1])
         grad = np.array([[d[2] * d[0] / rho, d[2] * d[1] / rho, -rho],  # d pitch / d d
                          [-d[1] / rho**2, d[0] / rho**2, 0.0]])  # d yaw / d d
-        J_omega = R @ s.J[self._link][3:6]  # world angular velocity
-        return grad @ (-skew(d)) @ J_omega  # d_dot = omega x d
+        J_omega = _frame_jacobian_kernel(R, s.J[self._link], np.zeros(3))[3:6]  # world angular velocity
+        return (grad @ -skew(d)) @ J_omega  # d_dot = omega x d
 
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         e = x - x_d

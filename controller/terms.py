@@ -5,15 +5,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from uvms.plant import Model, mass_matrix
-from uvms.plant.kinematics import link_jacobians, link_poses
+from uvms.plant import Model
+from uvms.plant.dynamics import configuration_kernel
 from uvms.plant.spatial import quat_rate_matrix, quat_to_rot
 
 
 @dataclass(frozen=True)
 class ConfigurationTerms:
-    """Link poses R, o (world), body Jacobians J (nb x 6 x N), M(theta) and the CG at xi."""
+    """At xi: link poses R, o (world), body Jacobians J (nb x 6 x N), M(theta), the CG p_cg,
+    the restoring forces g(eta) and the input matrix B(theta) of eq. (3)."""
 
     model: Model
     xi: np.ndarray
@@ -22,6 +24,8 @@ class ConfigurationTerms:
     J: np.ndarray
     M: np.ndarray
     p_cg: np.ndarray
+    g: np.ndarray
+    B: np.ndarray
 
     @property
     def N(self) -> int:
@@ -30,10 +34,7 @@ class ConfigurationTerms:
 
 def configuration_terms(model: Model, xi: np.ndarray) -> ConfigurationTerms:
     xi = np.ascontiguousarray(xi, dtype=float)
-    R, o = link_poses(model, xi)
-    a = model.arrays
-    p_cg = np.einsum("i,ij->j", a.mass, o + np.einsum("ijk,ik->ij", R, a.cg)) / model.total_mass
-    return ConfigurationTerms(model, xi, R, o, link_jacobians(model, xi[7:]), mass_matrix(model, xi[7:]), p_cg)
+    return ConfigurationTerms(model, xi, *configuration_kernel(model.arrays, xi))
 
 
 def retract(model: Model, xi: np.ndarray, zeta: np.ndarray, s: float) -> np.ndarray:
@@ -42,11 +43,15 @@ def retract(model: Model, xi: np.ndarray, zeta: np.ndarray, s: float) -> np.ndar
     Used for directional derivatives: the quaternion stays unit, and (f(retract(s)) - f(retract(-s)))/2s
     is the derivative of f along the motion, with an O(s^2) error.
     """
-    n = model.n
-    q = xi[3:7]
+    return _retract(np.ascontiguousarray(xi, dtype=float), np.ascontiguousarray(zeta, dtype=float), float(s))
+
+
+@njit(cache=True)
+def _retract(xi, zeta, s):
     out = xi.copy()
-    out[0:3] += s * quat_to_rot(np.ascontiguousarray(q)) @ zeta[0:3]
-    qn = q + s * quat_rate_matrix(np.ascontiguousarray(q)) @ zeta[3:6]
-    out[3:7] = qn / np.linalg.norm(qn)
-    out[7:7 + n] += s * zeta[6:]
+    q = np.ascontiguousarray(xi[3:7])
+    out[0:3] += s * (quat_to_rot(q) @ zeta[0:3])
+    qn = q + s * (quat_rate_matrix(q) @ zeta[3:6])
+    out[3:7] = qn / np.sqrt(qn @ qn)
+    out[7:] += s * zeta[6:]
     return out

@@ -14,7 +14,7 @@ from numba import njit
 from . import rbda
 from .model import Model
 from .rbda import ModelArrays
-from .spatial import _JIT, mv, quat_rate_matrix, quat_to_rot
+from .spatial import _JIT, mtv_add, mv, quat_rate_matrix, quat_to_rot
 
 _NO_CURRENT = np.zeros(3)
 
@@ -191,3 +191,48 @@ def inverse_dynamics(model: Model, xi: np.ndarray, zeta: np.ndarray, zeta_dot: n
     cur = _NO_CURRENT if current is None else np.asarray(current, float)
     Xup, _, _, f_ext = _external(model.arrays, xi, zeta, np.zeros(model.m), cur)
     return rbda.rnea(model.arrays, Xup, zeta[0:6], zeta[6:], np.asarray(zeta_dot, float), f_ext)
+
+
+# ----------------------------------------------------------------------------------------------
+# Fused kernels for the controller: everything at a configuration, and the velocity terms, in one
+# compiled call each (the controller evaluates them several times per update).
+
+
+@njit(**_JIT)
+def configuration_kernel(model: ModelArrays, xi: np.ndarray):
+    """R, o (link poses), J (body Jacobians), M, p_cg, g(eta) and B(theta) at xi."""
+    n = model.parent.shape[0] - 1
+    N = 6 + n
+    m = model.thr_link.shape[0]
+    Xup = rbda.joint_transforms(model, xi[7:7 + n])
+    R, o = rbda.forward_kinematics(model, Xup, xi[0:3], xi[3:7])
+    J = rbda.body_jacobians(model, Xup)
+    M = rbda.crba(model, Xup)
+    total = model.mass.sum()
+    p_cg = np.zeros(3)
+    for i in range(n + 1):
+        p_cg += model.mass[i] * (o[i] + mv(R[i], model.cg[i]))
+    p_cg /= total
+    zero = np.zeros((n + 1, 6))
+    f_rest = rbda.external_forces(model, R, zero, np.zeros(m), np.zeros(3))  # restoring only at rest
+    g = np.zeros(N)
+    for i in range(n + 1):
+        mtv_add(g, J[i], -f_rest[i])
+    B = np.zeros((N, m + n))
+    for k in range(m):
+        d, r = model.thr_dir[k], model.thr_pos[k]
+        f = np.array([d[0], d[1], d[2], r[1] * d[2] - r[2] * d[1], r[2] * d[0] - r[0] * d[2], r[0] * d[1] - r[1] * d[0]])
+        col = np.zeros(N)
+        mtv_add(col, J[model.thr_link[k]], f)
+        B[:, k] = col
+    for j in range(n):
+        B[6 + j, m + j] = 1.0
+    return R, o, J, M, p_cg, g, B
+
+
+@njit(**_JIT)
+def velocity_kernel(model: ModelArrays, theta: np.ndarray, zeta: np.ndarray):
+    """C(theta, zeta) and D(theta, zeta) (still water) in one call."""
+    Xup = rbda.joint_transforms(model, theta)
+    J, Jd = rbda.link_jacobians(model, Xup, zeta[6:])
+    return rbda.coriolis_matrix(model, J, Jd, zeta), rbda.damping_matrix(model, J, zeta)

@@ -232,6 +232,27 @@ def link_jacobians(model: ModelArrays, Xup: np.ndarray, theta_dot: np.ndarray):
 
 
 @njit(**_JIT)
+def body_jacobians(model: ModelArrays, Xup: np.ndarray) -> np.ndarray:
+    """Body Jacobians J[i] alone (``link_jacobians`` without the time derivatives)."""
+    nb = model.parent.shape[0]
+    N = 5 + nb
+    J = np.zeros((nb, 6, N))
+    for k in range(6):
+        J[0, k, k] = 1.0
+    for i in range(1, nb):
+        p = model.parent[i]
+        for r in range(6):
+            for c in range(5 + i):  # J_p has no entries past column 5 + p < 5 + i (tree order)
+                acc = 0.0
+                for k in range(6):
+                    acc += Xup[i, r, k] * J[p, k, c]
+                J[i, r, c] = acc
+        for k in range(3):
+            J[i, 3 + k, 5 + i] += model.axis[i, k]
+    return J
+
+
+@njit(**_JIT)
 def coriolis_matrix(model: ModelArrays, J: np.ndarray, Jd: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     """C(theta, zeta) with M_dot - 2C skew-symmetric (Section 2 of the paper).
 
@@ -242,9 +263,25 @@ def coriolis_matrix(model: ModelArrays, J: np.ndarray, Jd: np.ndarray, zeta: np.
     nb = J.shape[0]
     N = J.shape[2]
     C = np.zeros((N, N))
+    v = np.empty(6)
+    h = np.empty(6)
+    W = np.empty((6, N))
     for i in range(nb):
-        v = mv(J[i], zeta)
-        C += mtm(J[i], mm(model.I[i], Jd[i]) + mm(fbar(mv(model.I[i], v)), J[i]))
+        mv_to(v, J[i], zeta)
+        mv_to(h, model.I[i], v)
+        Fb = fbar(h)
+        for r in range(6):  # W = I_i Jdot_i + fbar(I_i v_i) J_i
+            for c in range(N):
+                acc = 0.0
+                for k in range(6):
+                    acc += model.I[i, r, k] * Jd[i, k, c] + Fb[r, k] * J[i, k, c]
+                W[r, c] = acc
+        for r in range(N):  # C += J_i^T W
+            for c in range(N):
+                acc = 0.0
+                for k in range(6):
+                    acc += J[i, k, r] * W[k, c]
+                C[r, c] += acc
     return C
 
 
