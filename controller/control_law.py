@@ -91,9 +91,21 @@ def control_forces(h: HierarchyTerms, tasks: list[Task], gains: StackedGains,
     p = h.p
     sls = p.slices
     v = h.v
+    momentum_first = tasks[0].kind == "cg-momentum"
+    mu = h.mu
+    if momentum_first:
+        # Section 4.1: for a momentum-like first task with constant X, the first rows of mu v vanish
+        # (momentum is conserved without external forces), so they need no cancellation and are
+        # represented by zero rows: the factorisation in which the CG obeys m p_cg_ddot = f, as in
+        # Garofalo et al. (2015) and Giordano et al. (2018), for which the paper states that the
+        # upper-left block of mu_11 is zero. Dropping rows whose product with v is zero leaves (13)
+        # exact, and (34) then gives (41a) exactly; with another factorisation mu_11 [p_cg_r_dot; 0]
+        # would act as a disturbance on the first task whenever its reference moves.
+        mu = mu.copy()
+        mu[sls[0], :] = 0.0
     F_delta = _offdiag(h.delta, sls) @ v  # eq. (26)
-    F_mu = _offdiag(h.mu, sls) @ v  # eq. (27): sum over i >= 2 only, so task 1's rows are dropped
-    F_mu[sls[0]] = 0.0
+    F_mu = _offdiag(mu, sls) @ v  # eq. (27): summed over i >= 2 (task 1's rows are zero);
+    # with another first task it is summed over all i, which recovers Saebo et al. (2022)
     xs = [t.value(h.terms) for t in tasks]
     errors = [t.error(x, r.x) for t, x, r in zip(tasks, xs, refs)]
     x_tilde = np.concatenate([np.concatenate([e, np.zeros(3)]) if t.kind == "cg-momentum" else e
@@ -104,7 +116,7 @@ def control_forces(h: HierarchyTerms, tasks: list[Task], gains: StackedGains,
     xr_dot = xd - gains.Lambda @ x_tilde  # eq. (32), (35)
     xr_ddot = xdd - gains.Lambda @ (x_dot - xd)
     s = x_dot - xr_dot  # eq. (33); s_1 = [p_cg_dot - p_cg_r_dot; h_rot] (Section 4.3)
-    md = _blockdiag(h.mu + h.delta, sls)  # mu_ii + delta_ii
+    md = _blockdiag(mu + h.delta, sls)  # mu_ii + delta_ii
     Gamma = _strictly_lower(md @ p.G + p.M_bar @ h.G_dot, sls)  # Gamma_ij = (mu_ii + delta_ii) G_ij + M_bar_i G_dot_ij (30b)
     Psi = _strictly_lower(p.M_bar @ p.G, sls)  # Psi_ij = M_bar_i G_ij (30b)
     F_ctrl = (p.M_bar @ xr_ddot + md @ xr_dot - gains.D @ s - gains.K @ x_tilde

@@ -158,6 +158,63 @@ def open_loop(name: str, duration: float, step: float, thrusts: tuple[str, ...],
     click.echo(f"  wall time {wall:.3f} s, real-time factor {summary['real_time_factor']:.1f}")
 
 
+@cli.command("simulate")
+@click.argument("scenario", default="paper")
+@click.option("--plant", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
+@click.option("--step", type=float, help="Control step [s] (default: the scenario's).")
+@click.option("--stop", type=float, help="Stop time [s] (default: the scenario's duration).")
+@click.option("--out", "out_dir", default="results/simulate", show_default=True, type=click.Path(file_okay=False),
+              help="Output folder for results.csv and summary.json.")
+@click.option("--no-feasibility-check", is_flag=True, help="Skip the Assumption 3 pre-simulation.")
+def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: float | None, out_dir: str,
+                 no_feasibility_check: bool) -> None:
+    """Controller and plant stepped in one process at a fixed control step (inputs held)."""
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.simulate import simulate
+
+    scen = load_scenario(scenario, plant=plant)
+    with _progress(stop if stop is not None else scen.duration) as progress:
+        result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
+                          feasibility=not no_feasibility_check)
+    s = result.summary
+    click.echo(f"{scen.name}: plant {s['plant']}, controller model {s['controller_model']}, "
+               f"{s['stop_s']:g} s at {s['step_s']:g} s steps -> {out_dir}/results.csv, summary.json")
+    if s["cg_error_after"] is None:
+        click.echo(f"  (the run ends before the convergence time {s['convergence_time_s']:g} s: no error metrics)")
+    else:
+        click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
+        click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
+    click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} N^2 m^2 s, "
+               f"saturation_count {s['saturation_count']}")
+    click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+
+
+class _progress:
+    """A progress bar (simulated time, real-time factor) for runs longer than a couple of seconds,
+    on a terminal only."""
+
+    def __init__(self, total: float):
+        self.total, self.bar, self.t0 = total, None, time.perf_counter()
+
+    def __enter__(self):
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=self.total, unit="s", unit_scale=False, file=sys.stderr, delay=2.0,
+                            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}{postfix}]")
+        return self
+
+    def __call__(self, t: float, total: float) -> None:
+        if self.bar is not None and (t - self.bar.n >= 0.1 or t >= total):
+            wall = time.perf_counter() - self.t0
+            self.bar.update(t - self.bar.n)
+            self.bar.set_postfix_str(f"RTF {t / wall:.1f}" if wall > 0 else "", refresh=False)
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
+        return False
+
+
 def _write(path: Path, text: str) -> None:
     try:
         path.write_text(text)

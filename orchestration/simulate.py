@@ -112,6 +112,11 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
             writer.finish({"complete": False, "reason": reason, "time_reached_s": k * h, "scenario": scen.name})
         raise
     wall = time.perf_counter() - wall0
+    if K * h < t_conv - 1e-12:  # no sample after the convergence time: those metrics are undefined
+        log.warning("%s: stop %.3g s is before the convergence time %.3g s: no error metrics", scen.source, K * h, t_conv)
+        stats["cg_error_after"] = None
+        stats["task_error_max"] = {name: None for name in stats["task_error_max"]}
+        parts = {name: None for name in parts}
     summary = {"complete": True, "scenario": scen.name, "plant": scen.plant_vehicle.name,
                "controller_model": scen.controller_vehicle.name, "step_s": h, "stop_s": K * h,
                "convergence_time_s": t_conv, **stats, "task_error_max_parts": parts,
