@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .hierarchy import HierarchyTerms
 from .tasks import Task
@@ -38,28 +39,6 @@ class LawOutput:
     x: list[np.ndarray]  # task values
 
 
-def _offdiag(A: np.ndarray, slices: tuple[slice, ...]) -> np.ndarray:
-    out = A.copy()
-    for sl in slices:
-        out[sl, sl] = 0.0
-    return out
-
-
-def _blockdiag(A: np.ndarray, slices: tuple[slice, ...]) -> np.ndarray:
-    out = np.zeros_like(A)
-    for sl in slices:
-        out[sl, sl] = A[sl, sl]
-    return out
-
-
-def _strictly_lower(A: np.ndarray, slices: tuple[slice, ...]) -> np.ndarray:
-    out = np.zeros_like(A)
-    for i, si in enumerate(slices):
-        for sj in slices[:i]:
-            out[si, sj] = A[si, sj]
-    return out
-
-
 @dataclass(frozen=True)
 class StackedGains:
     """Block-diagonal Lambda, K, D over the whole stack. Task 1 (CG/momentum) enters as in the
@@ -89,10 +68,22 @@ def control_forces(h: HierarchyTerms, tasks: list[Task], gains: StackedGains,
                    refs: list[TaskReference]) -> LawOutput:
     """F_mu* + F_delta + [F_1,ctrl; ...; F_q,ctrl] of eq. (25); J_bar^-T g is added by the caller."""
     p = h.p
-    sls = p.slices
-    v = h.v
-    momentum_first = tasks[0].kind == "cg-momentum"
-    mu = h.mu
+    xs = [t.value(h.terms) for t in tasks]
+    errors = [t.error(x, r.x) for t, x, r in zip(tasks, xs, refs)]
+    x_tilde = np.concatenate([np.concatenate([e, np.zeros(3)]) if t.kind == "cg-momentum" else e
+                              for t, e in zip(tasks, errors)])
+    xd = np.concatenate([r.xd for r in refs])  # x_dot_d^aug (for task 1: [p_cg_d_dot; h_rot_d = 0])
+    xdd = np.concatenate([r.xdd for r in refs])
+    offsets = np.cumsum([0] + [t.dim for t in tasks])
+    F, s = _stacked_law(p.M_bar, h.mu, h.delta, p.G, h.G_dot, h.v, h.x_dot, x_tilde, xd, xdd,
+                        gains.Lambda, gains.K, gains.D, offsets, tasks[0].kind == "cg-momentum")
+    return LawOutput(F, errors, [s[sl] for sl in p.slices], xs)
+
+
+@njit(cache=True)
+def _stacked_law(M_bar, mu, delta, G, G_dot, v, x_dot, x_tilde, xd, xdd, Lam, K, D, offsets, momentum_first):
+    """Eqs. (26), (27), (30)-(35) over the whole stack (block matrices by task offsets)."""
+    q = offsets.shape[0] - 1
     if momentum_first:
         # Section 4.1: for a momentum-like first task with constant X, the first rows of mu v vanish
         # (momentum is conserved without external forces), so they need no cancellation and are
@@ -100,25 +91,27 @@ def control_forces(h: HierarchyTerms, tasks: list[Task], gains: StackedGains,
         # Garofalo et al. (2015) and Giordano et al. (2018), for which the paper states that the
         # upper-left block of mu_11 is zero. Dropping rows whose product with v is zero leaves (13)
         # exact, and (34) then gives (41a) exactly; with another factorisation mu_11 [p_cg_r_dot; 0]
-        # would act as a disturbance on the first task whenever its reference moves.
+        # would act as a disturbance on the first task whenever its reference moves. F_mu* is then
+        # the sum over i >= 2 of eq. (27); with another first task it runs over all i, which
+        # recovers Saebo et al. (2022).
         mu = mu.copy()
-        mu[sls[0], :] = 0.0
-    F_delta = _offdiag(h.delta, sls) @ v  # eq. (26)
-    F_mu = _offdiag(mu, sls) @ v  # eq. (27): summed over i >= 2 (task 1's rows are zero);
-    # with another first task it is summed over all i, which recovers Saebo et al. (2022)
-    xs = [t.value(h.terms) for t in tasks]
-    errors = [t.error(x, r.x) for t, x, r in zip(tasks, xs, refs)]
-    x_tilde = np.concatenate([np.concatenate([e, np.zeros(3)]) if t.kind == "cg-momentum" else e
-                              for t, e in zip(tasks, errors)])
-    xd = np.concatenate([r.xd for r in refs])  # x_dot_d^aug (for task 1: [p_cg_d_dot; h_rot_d = 0])
-    xdd = np.concatenate([r.xdd for r in refs])
-    x_dot = h.x_dot
-    xr_dot = xd - gains.Lambda @ x_tilde  # eq. (32), (35)
-    xr_ddot = xdd - gains.Lambda @ (x_dot - xd)
+        mu[offsets[0]:offsets[1], :] = 0.0
+    md = np.zeros_like(mu)  # block diagonal of mu + delta: mu_ii + delta_ii
+    F_coupling = np.zeros_like(v)  # F_mu* + F_delta: the off-diagonal blocks times v (26)-(27)
+    Gamma = np.zeros_like(G)  # strictly lower blocks (30b)
+    Psi = np.zeros_like(G)
+    for i in range(q):
+        a, b = offsets[i], offsets[i + 1]
+        md[a:b, a:b] = mu[a:b, a:b] + delta[a:b, a:b]
+        for j in range(q):
+            c, d = offsets[j], offsets[j + 1]
+            if j != i:
+                F_coupling[a:b] += (mu[a:b, c:d] + delta[a:b, c:d]) @ v[c:d]
+            if j < i:
+                Psi[a:b, c:d] = M_bar[a:b, a:b] @ G[a:b, c:d]  # Psi_ij = M_bar_i G_ij
+                Gamma[a:b, c:d] = md[a:b, a:b] @ G[a:b, c:d] + M_bar[a:b, a:b] @ G_dot[a:b, c:d]
+    xr_dot = xd - Lam @ x_tilde  # eq. (32), (35)
+    xr_ddot = xdd - Lam @ (x_dot - xd)
     s = x_dot - xr_dot  # eq. (33); s_1 = [p_cg_dot - p_cg_r_dot; h_rot] (Section 4.3)
-    md = _blockdiag(mu + h.delta, sls)  # mu_ii + delta_ii
-    Gamma = _strictly_lower(md @ p.G + p.M_bar @ h.G_dot, sls)  # Gamma_ij = (mu_ii + delta_ii) G_ij + M_bar_i G_dot_ij (30b)
-    Psi = _strictly_lower(p.M_bar @ p.G, sls)  # Psi_ij = M_bar_i G_ij (30b)
-    F_ctrl = (p.M_bar @ xr_ddot + md @ xr_dot - gains.D @ s - gains.K @ x_tilde
-              + Gamma @ xd + Psi @ xdd)  # eq. (31) for i >= 2 and (34) for i = 1
-    return LawOutput(F_mu + F_delta + F_ctrl, errors, [s[sl] for sl in sls], xs)
+    F_ctrl = M_bar @ xr_ddot + md @ xr_dot - D @ s - K @ x_tilde + Gamma @ xd + Psi @ xdd  # (31), (34)
+    return F_coupling + F_ctrl, s

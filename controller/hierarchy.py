@@ -19,10 +19,10 @@ import numpy as np
 from numba import njit
 
 from uvms.plant import Model
-from uvms.plant.dynamics import velocity_kernel
+from uvms.plant.dynamics import configuration_kernel, kinematics_kernel, velocity_kernel
 
-from .tasks import Task
-from .terms import ConfigurationTerms, configuration_terms, retract
+from .tasks import Task, task_jacobian
+from .terms import ConfigurationTerms, _retract
 
 FD_EPS = 1e-5
 
@@ -55,7 +55,8 @@ class Prioritized:
 
 def prioritize(M: np.ndarray, J_aug: np.ndarray, dims: tuple[int, ...]) -> Prioritized:
     """Eqs. (8)-(12) and (14): prioritized Jacobians with dynamically consistent projectors."""
-    J_bar, J_bar_inv, M_bar, N, G = _prioritize(M, np.ascontiguousarray(J_aug), np.asarray(dims, dtype=np.int64))
+    J_bar, J_bar_inv, M_bar, N = _prioritize(M, np.ascontiguousarray(J_aug), np.asarray(dims, dtype=np.int64))
+    G = J_bar @ np.linalg.inv(J_aug)  # eq. (14)
     return Prioritized(tuple(dims), J_aug, J_bar, J_bar_inv, M_bar, tuple(N), G)
 
 
@@ -81,13 +82,17 @@ def _prioritize(M, J_aug, dims):
         J_bar_inv[:, r:r + m_i] = Jb_pinv  # eq. (12)
         M_bar[r:r + m_i, r:r + m_i] = M_bar_i
         r += m_i
-    G = J_bar @ np.linalg.inv(J_aug)  # eq. (14)
-    return J_bar, J_bar_inv, M_bar, projectors, G
+    return J_bar, J_bar_inv, M_bar, projectors
 
 
 def stack_jacobians(tasks: list[Task], s: ConfigurationTerms) -> np.ndarray:
     """J_q^aug (eq. 7)."""
-    return np.vstack([t.jacobian(s) for t in tasks])
+    J = np.empty((s.N, s.N))
+    r = 0
+    for t in tasks:
+        J[r:r + t.dim] = t.jacobian(s)
+        r += t.dim
+    return J
 
 
 @dataclass(frozen=True)
@@ -109,20 +114,65 @@ class HierarchyTerms:
 def hierarchy_terms(model: Model, tasks: list[Task], xi: np.ndarray, zeta: np.ndarray) -> HierarchyTerms:
     """Eqs. (8)-(15) at a state; the model is the controller's own (Assumption 4: rigid)."""
     dims = tuple(t.dim for t in tasks)
-    s = configuration_terms(model, xi)
-    p = prioritize(s.M, stack_jacobians(tasks, s), dims)
+    specs = [t.spec() for t in tasks]
+    codes = np.array([c for c, _, _, _ in specs], dtype=np.int64)
+    links = np.array([lk for _, lk, _, _ in specs], dtype=np.int64)
+    points = np.array([r for _, _, r, _ in specs], dtype=float)
+    joints = np.zeros((len(tasks), max(dims)), dtype=np.int64)
+    for i, (_, _, _, jt) in enumerate(specs):
+        joints[i, :jt.size] = jt
+    xi = np.ascontiguousarray(xi, dtype=float)
+    zeta = np.ascontiguousarray(zeta, dtype=float)
+    (R, o, J, M, p_cg, g, B, J_aug, J_bar, J_bar_inv, M_bar, N, G, J_bar_dot, G_dot, C, D, mu, delta) = \
+        _hierarchy_kernel(model.arrays, xi, zeta, codes, links, points, joints, np.asarray(dims, dtype=np.int64),
+                          model.total_mass, FD_EPS)
+    s = ConfigurationTerms(model, xi, R, o, J, M, p_cg, g, B)
+    p = Prioritized(dims, J_aug, J_bar, J_bar_inv, M_bar, tuple(N), G)
+    return HierarchyTerms(s, p, J_bar_dot, G_dot, C, D, mu, delta, J_bar @ zeta, J_aug @ zeta)
+
+
+@njit(cache=True)
+def _stack(codes, links, points, joints, dims, R, o, J, M, p_cg, m_tot):
+    """J_q^aug (eq. 7) from the compiled task descriptions."""
+    N = M.shape[0]
+    J_aug = np.empty((N, N))
+    r = 0
+    for i in range(codes.shape[0]):
+        J_aug[r:r + dims[i]] = task_jacobian(codes[i], links[i], points[i], joints[i], dims[i], R, o, J, M, p_cg, m_tot)
+        r += dims[i]
+    return J_aug
+
+
+@njit(cache=True)
+def _hierarchy_kernel(model, xi, zeta, codes, links, points, joints, dims, m_tot, eps):
+    """All of eqs. (8)-(15) at (xi, zeta) in one compiled call (see ``hierarchy_terms``)."""
+    R, o, J, M, p_cg, g, B = configuration_kernel(model, xi)
+    J_aug = _stack(codes, links, points, joints, dims, R, o, J, M, p_cg, m_tot)
+    J_bar, J_bar_inv, M_bar, N = _prioritize(M, J_aug, dims)
+    J_aug_inv = np.linalg.inv(J_aug)
+    G = J_bar @ J_aug_inv  # eq. (14)
     scale = np.abs(zeta).max()
-    if scale > 0:
-        h = FD_EPS / scale
-        plus = [configuration_terms(model, retract(model, s.xi, zeta, sign * h)) for sign in (1.0, -1.0)]
-        pp, pm = (prioritize(t.M, stack_jacobians(tasks, t), dims) for t in plus)
-        J_bar_dot = (pp.J_bar - pm.J_bar) / (2 * h)
-        G_dot = (pp.G - pm.G) / (2 * h)
-    else:
-        J_bar_dot = np.zeros_like(p.J_bar)
-        G_dot = np.zeros_like(p.G)
-    C, D = velocity_kernel(model.arrays, np.ascontiguousarray(s.xi[7:]), np.ascontiguousarray(zeta, dtype=float))
-    Jinv = p.J_bar_inv
-    mu = Jinv.T @ (C - s.M @ Jinv @ J_bar_dot) @ Jinv  # eq. (13)
-    delta = Jinv.T @ D @ Jinv  # eq. (13)
-    return HierarchyTerms(s, p, J_bar_dot, G_dot, C, D, mu, delta, p.J_bar @ zeta, p.J_aug @ zeta)
+    J_bar_dot = np.zeros_like(J_bar)
+    G_dot = np.zeros_like(G)
+    if scale > 0:  # central directional derivatives along xi_dot = T(xi) zeta
+        h = eps / scale
+        xp, xm = _retract(xi, zeta, h), _retract(xi, zeta, -h)
+        Rp, op, Jp, Mp, pp = kinematics_kernel(model, xp)
+        Rm, om, Jm, Mm, pm = kinematics_kernel(model, xm)
+        J_aug_p = _stack(codes, links, points, joints, dims, Rp, op, Jp, Mp, pp, m_tot)
+        J_aug_m = _stack(codes, links, points, joints, dims, Rm, om, Jm, Mm, pm, m_tot)
+        J_bar_dot = (_prioritize(Mp, J_aug_p, dims)[0] - _prioritize(Mm, J_aug_m, dims)[0]) / (2 * h)
+        J_aug_dot = (J_aug_p - J_aug_m) / (2 * h)
+        G_dot = (J_bar_dot - G @ J_aug_dot) @ J_aug_inv  # from G = J_bar (J^aug)^-1, eq. (14)
+    C, D = velocity_kernel(model, np.ascontiguousarray(xi[7:]), zeta)
+    mu, delta = _task_space_coriolis_damping(M, C, D, J_bar_inv, J_bar_dot)  # eq. (13)
+    return R, o, J, M, p_cg, g, B, J_aug, J_bar, J_bar_inv, M_bar, N, G, J_bar_dot, G_dot, C, D, mu, delta
+
+
+@njit(cache=True)
+def _task_space_coriolis_damping(M, C, D, J_bar_inv, J_bar_dot):
+    """mu = J_bar^-T (C - M J_bar^-1 J_bar_dot) J_bar^-1 and delta = J_bar^-T D J_bar^-1 (eq. 13)."""
+    JiT = np.ascontiguousarray(J_bar_inv.T)
+    mu = JiT @ (C - M @ J_bar_inv @ J_bar_dot) @ J_bar_inv
+    delta = JiT @ D @ J_bar_inv
+    return mu, delta

@@ -1,25 +1,31 @@
-"""Unit quaternions (scalar first, body to world) for orientation tasks and references."""
+"""Unit quaternions (scalar first, body to world) for orientation tasks and references.
+
+Compiled with numba: the controller calls them at every update."""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
+@njit(cache=True)
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a (x) b."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
+    aw, ax, ay, az = a[0], a[1], a[2], a[3]
+    bw, bx, by, bz = b[0], b[1], b[2], b[3]
     return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
+@njit(cache=True)
 def quat_conj(q: np.ndarray) -> np.ndarray:
     return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
+@njit(cache=True)
 def rot_to_quat(R: np.ndarray) -> np.ndarray:
     """Quaternion of a rotation matrix (Shepperd's method), with w >= 0."""
-    tr = np.trace(R)
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0:
         s = 2.0 * np.sqrt(1.0 + tr)
         q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
@@ -45,24 +51,31 @@ def quat_from_rpy(rpy) -> np.ndarray:
     return quat_mul(qz, quat_mul(qy, qx))
 
 
+@njit(cache=True)
 def quat_exp(v: np.ndarray) -> np.ndarray:
     """Quaternion of the rotation vector v (angle |v| about v/|v|)."""
     a = np.linalg.norm(v)
     if a < 1e-12:
         return np.array([1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]]) / np.sqrt(1 + 0.25 * a * a)
-    return np.concatenate([[np.cos(a / 2)], np.sin(a / 2) * v / a])
+    out = np.empty(4)
+    out[0] = np.cos(a / 2)
+    out[1:] = np.sin(a / 2) * v / a
+    return out
 
 
+@njit(cache=True)
 def quat_log(q: np.ndarray) -> np.ndarray:
     """Rotation vector of a unit quaternion (shortest rotation)."""
-    q = q if q[0] >= 0 else -q
+    if q[0] < 0:
+        q = -q
     s = np.linalg.norm(q[1:])
     if s < 1e-12:
         return 2.0 * q[1:]
     return 2.0 * np.arctan2(s, q[0]) * q[1:] / s
 
 
+@njit(cache=True)
 def orientation_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
     """World-frame orientation error 2 sgn(e_w) e_vec of e = q (x) q_d^-1; its rate is ~ omega - omega_d."""
     e = quat_mul(q, quat_conj(q_d))
-    return 2.0 * np.sign(e[0] if e[0] != 0 else 1.0) * e[1:]
+    return (2.0 if e[0] >= 0 else -2.0) * e[1:]

@@ -23,11 +23,6 @@ from .rotations import orientation_error, rot_to_quat
 from .terms import ConfigurationTerms, configuration_terms, retract
 
 
-def skew(a: np.ndarray) -> np.ndarray:
-    """Cross-product matrix a^ (a^ b = a x b)."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
 @dataclass
 class Task:
     """Base class: ``name``, task dimension ``dim``, and the size of the value representation."""
@@ -51,6 +46,19 @@ class Task:
         """Names of the task-velocity components, for results files."""
         return [str(k + 1) for k in range(self.dim)]
 
+    def spec(self) -> tuple[int, int, np.ndarray, np.ndarray]:
+        """The compiled description (kind code, link, point, joints) shared by ``jacobian`` and the
+        compiled hierarchy (``hierarchy._hierarchy_kernel``)."""
+        raise NotImplementedError
+
+    def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
+        code, link, r, joints = self.spec()
+        return task_jacobian(code, link, r, joints, self.dim, s.R, s.o, s.J, s.M, s.p_cg, s.model.total_mass)
+
+
+KIND_CODES = {"cg-momentum": 0, "frame-pose": 1, "frame-position": 2, "link-pointing": 3, "joint-angles": 4}
+_NO_JOINTS = np.zeros(0, dtype=np.int64)
+
 
 @dataclass
 class CGMomentumTask(Task):
@@ -62,9 +70,9 @@ class CGMomentumTask(Task):
     def value(self, s: ConfigurationTerms) -> np.ndarray:
         return s.p_cg.copy()
 
-    def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
+    def spec(self):
         """J_1 = X Ad_cb^{-T} [M_b M_bm] (eq. 18), X = blkdiag(I_3 / m_tot, I_3) (eq. 23)."""
-        return _cg_momentum_jacobian(s.R[0], s.o[0], s.p_cg, s.M, s.model.total_mass)
+        return 0, 0, np.zeros(3), _NO_JOINTS
 
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         return x - x_d  # p_cg_tilde (3): the momentum part has no position (Section 4)
@@ -109,8 +117,33 @@ def _frame_jacobian_kernel(R, J_link, r):
     return out
 
 
-def _frame_jacobian(s: ConfigurationTerms, link: int, r: np.ndarray) -> np.ndarray:
-    return _frame_jacobian_kernel(s.R[link], s.J[link], r)
+@njit(cache=True)
+def _pointing_jacobian(R, J_link):
+    """Rows d(pitch, yaw)/dt of a link's x axis d = R e_x, with d_dot = omega x d."""
+    d = R[:, 0]
+    rho = np.sqrt(d[0] ** 2 + d[1] ** 2)
+    grad = np.array([[d[2] * d[0] / rho, d[2] * d[1] / rho, -rho],  # d pitch / d d
+                     [-d[1] / rho**2, d[0] / rho**2, 0.0]])  # d yaw / d d
+    minus_d_hat = np.array([[0.0, d[2], -d[1]], [-d[2], 0.0, d[0]], [d[1], -d[0], 0.0]])  # -d^
+    J_omega = np.ascontiguousarray(_frame_jacobian_kernel(R, J_link, np.zeros(3))[3:6])
+    return (grad @ minus_d_hat) @ J_omega
+
+
+@njit(cache=True)
+def task_jacobian(code, link, r, joints, dim, R, o, J, M, p_cg, m_tot):
+    """J_i (dim x N) of a task given by its compiled description (see ``Task.spec``)."""
+    if code == 0:
+        return _cg_momentum_jacobian(R[0], o[0], p_cg, M, m_tot)
+    if code == 1:
+        return _frame_jacobian_kernel(R[link], J[link], r)
+    if code == 2:
+        return np.ascontiguousarray(_frame_jacobian_kernel(R[link], J[link], r)[0:3])
+    if code == 3:
+        return _pointing_jacobian(R[link], J[link])
+    out = np.zeros((dim, M.shape[0]))
+    for k in range(dim):
+        out[k, 6 + joints[k]] = 1.0
+    return out
 
 
 @dataclass
@@ -123,13 +156,14 @@ class FramePoseTask(Task):
     def __post_init__(self):
         self.dim, self.value_size, self.kind = 6, 7, "frame-pose"
         self._link, self._r, self._Rf = frame_of(self.model, self.frame)
+        self._r = np.ascontiguousarray(self._r, dtype=float)
 
     def value(self, s: ConfigurationTerms) -> np.ndarray:
         R = s.R[self._link]
         return np.concatenate([s.o[self._link] + R @ self._r, rot_to_quat(R @ self._Rf)])
 
-    def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        return _frame_jacobian(s, self._link, self._r)
+    def spec(self):
+        return 1, self._link, self._r, _NO_JOINTS
 
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         return np.concatenate([x[0:3] - x_d[0:3], orientation_error(x[3:7], x_d[3:7])])
@@ -148,12 +182,13 @@ class FramePositionTask(Task):
     def __post_init__(self):
         self.dim, self.value_size, self.kind = 3, 3, "frame-position"
         self._link, self._r, _ = frame_of(self.model, self.frame)
+        self._r = np.ascontiguousarray(self._r, dtype=float)
 
     def value(self, s: ConfigurationTerms) -> np.ndarray:
         return s.o[self._link] + s.R[self._link] @ self._r
 
-    def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        return _frame_jacobian(s, self._link, self._r)[0:3]
+    def spec(self):
+        return 2, self._link, self._r, _NO_JOINTS
 
     def labels(self) -> list[str]:
         return ["x", "y", "z"]
@@ -174,14 +209,8 @@ class LinkPointingTask(Task):
         d = s.R[self._link][:, 0]
         return np.array([np.arctan2(-d[2], np.hypot(d[0], d[1])), np.arctan2(d[1], d[0])])
 
-    def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        R = s.R[self._link]
-        d = R[:, 0]
-        rho = np.hypot(d[0], d[1])
-        grad = np.array([[d[2] * d[0] / rho, d[2] * d[1] / rho, -rho],  # d pitch / d d
-                         [-d[1] / rho**2, d[0] / rho**2, 0.0]])  # d yaw / d d
-        J_omega = _frame_jacobian_kernel(R, s.J[self._link], np.zeros(3))[3:6]  # world angular velocity
-        return (grad @ -skew(d)) @ J_omega  # d_dot = omega x d
+    def spec(self):
+        return 3, self._link, np.zeros(3), _NO_JOINTS
 
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         e = x - x_d
@@ -206,10 +235,8 @@ class JointAnglesTask(Task):
     def value(self, s: ConfigurationTerms) -> np.ndarray:
         return s.xi[7 + np.asarray(self.joints)]
 
-    def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        J = np.zeros((self.dim, s.N))
-        J[np.arange(self.dim), 6 + np.asarray(self.joints)] = 1.0
-        return J
+    def spec(self):
+        return 4, 0, np.zeros(3), np.asarray(self.joints, dtype=np.int64)
 
     def labels(self) -> list[str]:
         return [self.model.vehicle.joints[j].name for j in self.joints]

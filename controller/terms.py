@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from uvms.plant import Model
-from uvms.plant.dynamics import configuration_kernel
+from uvms.plant.dynamics import configuration_kernel, kinematics_kernel
 from uvms.plant.spatial import quat_rate_matrix, quat_to_rot
 
 
@@ -24,17 +24,20 @@ class ConfigurationTerms:
     J: np.ndarray
     M: np.ndarray
     p_cg: np.ndarray
-    g: np.ndarray
-    B: np.ndarray
+    g: np.ndarray | None = None
+    B: np.ndarray | None = None
 
     @property
     def N(self) -> int:
         return self.model.dof
 
 
-def configuration_terms(model: Model, xi: np.ndarray) -> ConfigurationTerms:
+def configuration_terms(model: Model, xi: np.ndarray, with_inputs: bool = True) -> ConfigurationTerms:
+    """The terms at xi; ``with_inputs=False`` skips g and B (for the directional derivatives)."""
     xi = np.ascontiguousarray(xi, dtype=float)
-    return ConfigurationTerms(model, xi, *configuration_kernel(model.arrays, xi))
+    if with_inputs:
+        return ConfigurationTerms(model, xi, *configuration_kernel(model.arrays, xi))
+    return ConfigurationTerms(model, xi, *kinematics_kernel(model.arrays, xi))
 
 
 def retract(model: Model, xi: np.ndarray, zeta: np.ndarray, s: float) -> np.ndarray:

@@ -231,6 +231,20 @@ def configuration_kernel(model: ModelArrays, xi: np.ndarray):
 
 
 @njit(**_JIT)
+def kinematics_kernel(model: ModelArrays, xi: np.ndarray):
+    """R, o, J, M and p_cg at xi (``configuration_kernel`` without g and B)."""
+    n = model.parent.shape[0] - 1
+    Xup = rbda.joint_transforms(model, xi[7:7 + n])
+    R, o = rbda.forward_kinematics(model, Xup, xi[0:3], xi[3:7])
+    J = rbda.body_jacobians(model, Xup)
+    M = rbda.crba(model, Xup)
+    p_cg = np.zeros(3)
+    for i in range(n + 1):
+        p_cg += model.mass[i] * (o[i] + mv(R[i], model.cg[i]))
+    return R, o, J, M, p_cg / model.mass.sum()
+
+
+@njit(**_JIT)
 def velocity_kernel(model: ModelArrays, theta: np.ndarray, zeta: np.ndarray):
     """C(theta, zeta) and D(theta, zeta) (still water) in one call."""
     Xup = rbda.joint_transforms(model, theta)

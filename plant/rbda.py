@@ -216,18 +216,24 @@ def link_jacobians(model: ModelArrays, Xup: np.ndarray, theta_dot: np.ndarray):
     """
     nb = model.parent.shape[0]
     N = 5 + nb
-    J = np.zeros((nb, 6, N))
+    J = body_jacobians(model, Xup)
     Jd = np.zeros((nb, 6, N))
-    for k in range(6):
-        J[0, k, k] = 1.0
     for i in range(1, nb):
         p = model.parent[i]
-        XJp = mm(Xup[i], J[p])
-        vJ = np.zeros(6)
-        vJ[3:6] = model.axis[i] * theta_dot[i - 1]
-        J[i] = XJp
-        J[i, 3:6, 5 + i] += model.axis[i]
-        Jd[i] = mm(Xup[i], Jd[p]) - mm(crm(vJ), XJp)
+        w = model.axis[i] * theta_dot[i - 1]  # joint angular velocity; crm([0; w]) = [[w^, 0], [0, w^]]
+        for c in range(5 + i):
+            XJ = np.empty(6)  # (i_X_p J_p)[:, c] = J_i[:, c] for c < 5 + i
+            for r in range(6):
+                XJ[r] = J[i, r, c]
+            for r in range(6):
+                acc = 0.0
+                for k in range(6):
+                    acc += Xup[i, r, k] * Jd[p, k, c]
+                Jd[i, r, c] = acc
+            for b in (0, 3):  # - crm(vJ) XJ, blockwise w x (.)
+                Jd[i, b + 0, c] -= w[1] * XJ[b + 2] - w[2] * XJ[b + 1]
+                Jd[i, b + 1, c] -= w[2] * XJ[b + 0] - w[0] * XJ[b + 2]
+                Jd[i, b + 2, c] -= w[0] * XJ[b + 1] - w[1] * XJ[b + 0]
     return J, Jd
 
 
@@ -346,19 +352,28 @@ def damping_matrix(model: ModelArrays, J: np.ndarray, zeta: np.ndarray) -> np.nd
     nb = J.shape[0]
     N = J.shape[2]
     D = np.zeros((N, N))
-    Td = np.zeros((6, 6))
+    TJ = np.empty((6, N))
+    DTJ = np.empty((6, N))
+    vd = np.empty(6)
     for i in range(nb):
         r = model.r_d[i]
+        for c in range(N):  # T_d J_i: linear rows v - r x w = v + w x r
+            w0, w1, w2 = J[i, 3, c], J[i, 4, c], J[i, 5, c]
+            TJ[0, c] = J[i, 0, c] + w1 * r[2] - w2 * r[1]
+            TJ[1, c] = J[i, 1, c] + w2 * r[0] - w0 * r[2]
+            TJ[2, c] = J[i, 2, c] + w0 * r[1] - w1 * r[0]
+            TJ[3, c], TJ[4, c], TJ[5, c] = w0, w1, w2
+        mv_to(vd, TJ, zeta)
         for k in range(6):
-            for l in range(6):
-                Td[k, l] = 1.0 if k == l else 0.0
-        Td[0, 4], Td[0, 5] = r[2], -r[1]  # -r^ in the upper-right block
-        Td[1, 3], Td[1, 5] = -r[2], r[0]
-        Td[2, 3], Td[2, 4] = r[1], -r[0]
-        TJ = mm(Td, J[i])
-        vd = mv(TJ, zeta)
-        Di = model.D_lin[i].copy()
-        for k in range(6):
-            Di[k, k] += model.D_quad[i, k] * abs(vd[k])
-        D += mtm(TJ, mm(Di, TJ))
+            for c in range(N):
+                acc = model.D_quad[i, k] * abs(vd[k]) * TJ[k, c]
+                for l in range(6):
+                    acc += model.D_lin[i, k, l] * TJ[l, c]
+                DTJ[k, c] = acc
+        for a in range(N):
+            for c in range(N):
+                acc = 0.0
+                for k in range(6):
+                    acc += TJ[k, a] * DTJ[k, c]
+                D[a, c] += acc
     return D
