@@ -1,8 +1,13 @@
 """In-process closed-loop simulation: the controller and the plant stepped in one process.
 
-The semantics are those of a fixed-step co-simulation: at t_k = k h the controller reads the
-plant's state and the references at t_k, and its outputs are held over [t_k, t_k+1) while the plant
-advances. This run is the reference that the co-simulation of issue #5 is checked against.
+The semantics are exactly those of a fixed-step Jacobi co-simulation of the three FMUs (issue #4):
+every component steps from t_k to t_k+1 with the inputs it was given at t_k, and outputs are
+exchanged at the communication points. So the controller, stepping from t_k with the plant's state
+and the references at t_k, publishes its command at t_k+1, and the plant holds each command over one
+interval: u on [t_k+1, t_k+2) = f(x_k, r_k), one control step of computational delay, as a
+sampled-data controller has. Before the first step the values are propagated through the
+connections (initialisation), so u on [t_0, t_1) = f(x_0, r_0) as well. This run is the reference
+that the co-simulation of issue #5 is checked against.
 """
 
 from __future__ import annotations
@@ -77,14 +82,14 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     wall0 = time.perf_counter()
     k = 0
     try:
+        refs = [tr.at(0.0) for tr in trajectories]
+        held = controller.update(plant.xi, plant.zeta, refs)  # initialisation: values propagated
         for k in range(K + 1):
             t = k * h  # the time grid by multiplication, never accumulated
             xi, zeta = plant.xi, plant.zeta
             refs = [tr.at(t) for tr in trajectories]
-            out = controller.update(xi, zeta, refs)
-            for key in timings:
-                timings[key] += out.timings[key]
             p_cg = cg_position(plant_model, xi)
+            out = held  # the controller's outputs at t_k, computed from its inputs at t_k-1
             if t >= t_conv - 1e-12:
                 stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
                 for task, e in zip(tasks, out.law.x_tilde):
@@ -101,6 +106,9 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 writer.write(t, np.concatenate(row))
             if k == K:
                 break
+            held = controller.update(xi, zeta, refs)  # the controller's step from t_k: outputs at t_k+1
+            for key in timings:
+                timings[key] += held.timings[key]
             stats["thruster_energy"] += float(out.tau_thr @ out.tau_thr) * h  # inputs held: exact integral
             stats["joint_energy"] += float(out.tau_joint @ out.tau_joint) * h
             plant.advance(h, out.tau_thr, out.tau_joint)
@@ -121,7 +129,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                "controller_model": scen.controller_vehicle.name, "step_s": h, "stop_s": K * h,
                "convergence_time_s": t_conv, **stats, "task_error_max_parts": parts,
                "wall_time_s": wall, "real_time_factor": K * h / wall if wall > 0 else float("inf"),
-               "controller_update_us": {key: v / (K + 1) * 1e6 for key, v in timings.items()}}
+               "controller_update_us": {key: v / max(K, 1) * 1e6 for key, v in timings.items()}}
     if writer is not None:
         writer.finish(summary)
     return SimulationResult(summary, Path(out_dir) if out_dir is not None else None)

@@ -31,8 +31,8 @@ def test_exact_model_errors_decay_exponentially_to_1e_6_after_the_references_hol
 
 def test_tracking_errors_while_moving_shrink_when_the_control_step_is_halved():
     scen = load_scenario("paper", plant="aiauv-rigid")
-    coarse = simulate(scen, step=0.02, stop=24.0, feasibility=False).summary["task_error_max"]
-    fine = simulate(scen, step=0.01, stop=24.0, feasibility=False).summary["task_error_max"]
+    coarse = simulate(scen, step=0.01, stop=24.0, feasibility=False).summary["task_error_max"]
+    fine = simulate(scen, step=0.005, stop=24.0, feasibility=False).summary["task_error_max"]
     for task in coarse:
         assert fine[task] < 0.7 * coarse[task], (task, coarse, fine)
 
