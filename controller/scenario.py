@@ -17,6 +17,7 @@ import jsonschema
 import numpy as np
 
 from uvms.plant import Model, Vehicle, build_model, load_vehicle, shipped_vehicles
+from uvms.plant.vehicle import _brief, _field_name, first_non_finite, vehicle_path
 from uvms.plant.errors import UvmsError
 
 from .control_law import TaskGains
@@ -46,6 +47,9 @@ class Scenario:
     min_singular_value: float
     check_joint_limits: bool
     tasks: tuple[dict, ...]
+    path: Path | None = None  # the scenario file
+    plant_path: Path | None = None  # the files the two vehicles were loaded from
+    controller_path: Path | None = None
 
     @property
     def xi0(self) -> np.ndarray:
@@ -89,18 +93,21 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
         raise _err(src, "syntax", str(exc)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise _err(src, "file", f"cannot be read ({exc})") from None
-    errors = sorted(jsonschema.Draft202012Validator(_schema()).iter_errors(doc), key=lambda e: len(e.absolute_path))
-    if errors:
-        e = errors[0]
-        fld = ".".join(str(k) for k in e.absolute_path) or "(top level)"
-        msg = f"{e.instance!r} is not of an accepted form" if e.validator == "oneOf" else e.message
-        raise _err(src, fld, msg)
-    plant_vehicle = _vehicle(plant or doc["vehicle"], src, "--plant" if plant else "vehicle")
+    e = jsonschema.exceptions.best_match(jsonschema.Draft202012Validator(_schema()).iter_errors(doc))
+    if e is not None:
+        msg = f"{_brief(e.instance)} is not of an accepted form" if e.validator == "oneOf" else e.message
+        raise _err(src, _field_name(doc, e.absolute_path) or "(top level)", msg)
+    bad = first_non_finite(doc)
+    if bad is not None:
+        raise _err(src, _field_name(doc, bad[0]), f"must be finite (got {bad[1]})")
+    here = path.parent
+    plant_vehicle, plant_path = _vehicle(plant if plant else _near(doc["vehicle"], here), src,
+                                         "--plant" if plant else "vehicle")
     ctrl_name = doc.get("controller_model")
     if ctrl_name is None:  # Assumption 4: the rigid variant of a shipped vehicle, if there is one
         rigid = f"{plant_vehicle.name}-rigid"
         ctrl_name = rigid if rigid in shipped_vehicles() else plant or doc["vehicle"]
-    controller_vehicle = _vehicle(ctrl_name, src, "controller_model")
+    controller_vehicle, controller_path = _vehicle(_near(ctrl_name, here), src, "controller_model")
     if (controller_vehicle.n, controller_vehicle.m) != (plant_vehicle.n, plant_vehicle.m):
         raise _err(src, "controller_model", f"{controller_vehicle.name} (n={controller_vehicle.n}, "
                    f"m={controller_vehicle.m}) does not match the plant {plant_vehicle.name} "
@@ -116,6 +123,10 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
     theta0 = np.asarray(init.get("theta", np.zeros(n)), float)
     if theta0.size != n:
         raise _err(src, "initial.theta", f"expected {n} joint angles, got {theta0.size}")
+    for j, (angle, joint) in enumerate(zip(theta0, plant_vehicle.joints)):
+        if not joint.limits[0] <= angle <= joint.limits[1]:
+            raise _err(src, f"initial.theta[{j + 1}]", f"{angle:g} rad is outside the limits of {joint.name} "
+                       f"[{joint.limits[0]:g}, {joint.limits[1]:g}]")
     p0 = np.asarray(init.get("p", [0, 0, 0]), float)
     rpy0 = np.asarray(init.get("rpy", [0, 0, 0]), float)
     if p0.size != 3 or rpy0.size != 3:
@@ -125,14 +136,22 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
     scen = Scenario(doc["name"], doc.get("description", ""), src, plant_vehicle, controller_vehicle, duration, step,
                     conv, bool(doc.get("clip", False)), current, p0, quat_from_rpy(rpy0), theta0,
                     float(feas.get("min_singular_value", 0.01)), bool(feas.get("check_joint_limits", True)),
-                    tuple(doc["tasks"]))
+                    tuple(doc["tasks"]), path, plant_path, controller_path)
     build_controller(scen)  # every task, gain and reference is checked now, before any run
     return scen
 
 
-def _vehicle(name: str, src: str, fld: str) -> Vehicle:
+def _near(name: str, folder: Path) -> str:
+    """A vehicle named by a relative .toml path is looked for next to the scenario file."""
+    p = Path(name)
+    if p.suffix == ".toml" and not p.is_absolute() and (folder / p).exists():
+        return str(folder / p)
+    return name
+
+
+def _vehicle(name: str, src: str, fld: str) -> tuple[Vehicle, Path]:
     try:
-        return load_vehicle(name)
+        return load_vehicle(name), vehicle_path(name)
     except UvmsError as exc:
         raise _err(src, fld, str(exc)) from None
 

@@ -35,9 +35,6 @@ class Task:
     def value(self, s: ConfigurationTerms) -> np.ndarray:
         raise NotImplementedError
 
-    def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        raise NotImplementedError
-
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """x_tilde = x - x_d (eq. 31)."""
         return x - x_d

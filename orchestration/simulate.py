@@ -62,7 +62,9 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     if not (np.isfinite(h) and h > 0):
         raise UvmsError(f"--step: must be a positive number of seconds (got {step})")
     if not (np.isfinite(t_end) and t_end >= h):
-        raise UvmsError(f"--stop: must be at least one step ({h:g} s) (got {stop})")
+        raise UvmsError(f"--stop: must be a finite time of at least one step ({h:g} s) (got {t_end:g})")
+    if abs(round(t_end / h) * h - t_end) > 1e-9 * max(1.0, t_end):
+        raise UvmsError(f"--stop: {t_end:g} s is not a whole number of {h:g} s steps")
     controller, trajectories = build_controller(scen)
     tasks = controller.tasks
     if feasibility:
@@ -81,23 +83,37 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     timings = {"hierarchy": 0.0, "law": 0.0, "allocation": 0.0}
     wall0 = time.perf_counter()
     k = 0
+    v = scen.plant_vehicle
+    sat_counts = np.zeros(v.m + v.n, dtype=int)
+    cg_first = tasks[0].kind == "cg-momentum"
+
+    def update(t, xi, zeta, refs):
+        try:
+            return controller.update(xi, zeta, refs)
+        except (np.linalg.LinAlgError, ZeroDivisionError) as exc:
+            raise UvmsError(f"{scen.source}: t = {t:g} s: the task hierarchy is singular at this state "
+                            f"(Assumption 3 violated: {exc})") from None
+
     try:
         refs = [tr.at(0.0) for tr in trajectories]
-        held = controller.update(plant.xi, plant.zeta, refs)  # initialisation: values propagated
+        held = update(0.0, plant.xi, plant.zeta, refs)  # initialisation: values propagated
         for k in range(K + 1):
             t = k * h  # the time grid by multiplication, never accumulated
             xi, zeta = plant.xi, plant.zeta
             refs = [tr.at(t) for tr in trajectories]
             p_cg = cg_position(plant_model, xi)
             out = held  # the controller's outputs at t_k, computed from its inputs at t_k-1
+            now = update(t, xi, zeta, refs)  # its step from t_k: errors at t_k, command for t_k+1
+            for key in timings:
+                timings[key] += now.timings[key]
             if t >= t_conv - 1e-12:
-                stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
-                for task, e in zip(tasks, out.law.x_tilde):
+                if cg_first:
+                    stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
+                for task, e in zip(tasks, now.law.x_tilde):
                     stats["task_error_max"][task.name] = max(stats["task_error_max"][task.name], float(np.linalg.norm(e)))
                     if isinstance(task, FramePoseTask):
                         parts[f"{task.name}.position"] = max(parts[f"{task.name}.position"], float(np.linalg.norm(e[0:3])))
                         parts[f"{task.name}.orientation"] = max(parts[f"{task.name}.orientation"], float(np.linalg.norm(e[3:6])))
-            stats["saturation_count"] += out.saturation.count
             if writer is not None:
                 row = [xi[0:3], xi[3:7], xi[7:], zeta[0:6], zeta[6:], p_cg]
                 row += [a for r in refs for a in (r.x, r.xd, r.xdd)]
@@ -106,14 +122,18 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 writer.write(t, np.concatenate(row))
             if k == K:
                 break
-            held = controller.update(xi, zeta, refs)  # the controller's step from t_k: outputs at t_k+1
-            for key in timings:
-                timings[key] += held.timings[key]
+            sat_counts += np.concatenate([out.saturation.thr, out.saturation.joint])
             stats["thruster_energy"] += float(out.tau_thr @ out.tau_thr) * h  # inputs held: exact integral
             stats["joint_energy"] += float(out.tau_joint @ out.tau_joint) * h
             plant.advance(h, out.tau_thr, out.tau_joint)
+            held = now
             if progress is not None:
                 progress(t + h, t_end)
+        stats["saturation_count"] = int(sat_counts.sum())
+        stats["saturation_per_actuator"] = dict(zip([a.name for a in v.thrusters] + [j.name for j in v.joints],
+                                                    sat_counts.tolist()))
+        if not cg_first:
+            stats["cg_error_after"] = None
     except (UvmsError, KeyboardInterrupt) as exc:
         if writer is not None:
             reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)

@@ -75,6 +75,13 @@ class Plant:
         x = self._vector("x", x, 13 + 2 * n)
         self.set_state(x[0:3], x[3:7], x[7:7 + n], x[7 + n:13 + n], x[13 + n:])
 
+    def restore(self, x, time: float) -> None:
+        """Put back a state saved from ``x`` exactly (bit for bit: no renormalisation)."""
+        x = self._vector("x", x, 13 + 2 * self.model.n)
+        if not math.isfinite(time):
+            raise StateError(f"time: must be finite (got {time!r})")
+        self._x, self.time = x.copy(), float(time)
+
     # -- stepping --------------------------------------------------------------------------
     def advance(self, dt: float, tau_thr, tau_joint) -> np.ndarray:
         """Advance by ``dt`` seconds with thruster forces and joint torques held; returns the new state.

@@ -182,10 +182,29 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
 
 def _validate_schema(doc: dict, src: str) -> None:
     validator = jsonschema.Draft202012Validator(_schema())
-    errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
-    if errors:
-        err = errors[0]
+    err = jsonschema.exceptions.best_match(validator.iter_errors(doc))
+    if err is not None:
         raise VehicleError(src, _field_name(doc, err.absolute_path) or "(top level)", _short(err))
+    bad = first_non_finite(doc)
+    if bad is not None:
+        raise VehicleError(src, _field_name(doc, bad[0]), f"must be finite (got {bad[1]})")
+
+
+def first_non_finite(node, path=()):
+    """(path, value) of the first inf or nan number in a parsed TOML document (TOML allows them)."""
+    if isinstance(node, float) and not np.isfinite(node):
+        return path, node
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, child in items:
+        found = first_non_finite(child, path + (key,))
+        if found is not None:
+            return found
+    return None
+
+
+def _brief(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _field_name(doc: dict, path) -> str:
@@ -205,7 +224,7 @@ def _field_name(doc: dict, path) -> str:
 
 def _short(err: jsonschema.ValidationError) -> str:
     if err.validator == "oneOf":
-        return f"{err.instance!r} is not of an accepted form"
+        return f"{_brief(err.instance)} is not of an accepted form"
     if err.validator == "additionalProperties":
         return err.message.replace("Additional properties are not allowed", "unknown field(s)")
     return err.message

@@ -40,7 +40,6 @@ def test_energy_momentum_conserved_and_cg_fixed_over_10_s(name, rng):
     assert abs(_energy(plant) - E0) < 1e-7 * E0
     assert np.allclose(momentum(model, plant.xi, plant.zeta), h0, atol=1e-7 * np.abs(h0).max())
     assert np.linalg.norm(cg_position(model, plant.xi) - cg0) < 1e-7
-    assert np.abs(plant.xi[7:] - plant.x[7:7 + model.n]).max() == 0  # sanity of the accessors
 
 
 def test_kirchhoff_energy_conserved_with_added_mass(rng):

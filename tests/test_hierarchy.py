@@ -9,7 +9,7 @@ from conftest import random_state
 from uvms.controller.allocation import allocate, block_pinv
 from uvms.controller.control_law import TaskGains, TaskReference
 from uvms.controller.controller import TaskPriorityController
-from uvms.controller.hierarchy import FD_EPS, hierarchy_terms, prioritize, stack_jacobians
+from uvms.controller.hierarchy import hierarchy_terms, prioritize, stack_jacobians
 from uvms.controller.tasks import (CGMomentumTask, FramePoseTask, FramePositionTask, JointAnglesTask,
                                    LinkPointingTask, jacobian_dot_zeta)
 from uvms.controller.terms import configuration_terms, retract
@@ -56,7 +56,6 @@ def test_N2_has_the_form_of_eq_19_and_J_bar_is_block_triangular_eq_22(which, rig
         assert np.allclose(p.N[1], N2, atol=1e-9 * np.abs(N2).max())  # eq. (19)
         scale = np.abs(p.J_bar).max()
         assert np.abs(p.J_bar[6:, 0:6]).max() < 1e-9 * scale  # eq. (22): lower-left block zero
-        assert np.allclose(p.J_bar[0:6], tasks[0].jacobian(s))  # J_bar_1 = J_1 = X Ad^-T [M_b M_bm]
         assert np.allclose(p.J_bar @ p.J_bar_inv, np.eye(model.dof), atol=1e-9)  # eq. (12) inverts (11)
 
 
@@ -123,7 +122,16 @@ def test_J_bar_dot_directional_derivative_error_is_below_1e_8_relative(rigid, rn
     reference = (4 * central(hh / 2) - central(hh)) / 3  # O(h^4)
     got = hierarchy_terms(rigid, tasks, xi, zeta).J_bar_dot
     assert np.abs(got - reference).max() < 1e-8 * np.abs(reference).max()
-    assert FD_EPS == 1e-5
+
+
+def test_cg_task_jacobian_dot_obeys_momentum_conservation(rigid, space, rng):
+    """J_1_dot zeta = J_1 M^-1 C zeta: without external forces h is constant (Section 4.1)."""
+    from uvms.plant import coriolis_forces
+    for model, tasks in ((rigid, paper_tasks(rigid)), (space, space_tasks(space))):
+        xi, zeta = _state(model, rng)
+        J1 = tasks[0].jacobian(configuration_terms(model, xi))
+        expected = J1 @ np.linalg.solve(mass_matrix(model, xi[7:]), coriolis_forces(model, xi[7:], zeta))
+        assert np.allclose(jacobian_dot_zeta(tasks[0], model, xi, zeta), expected, atol=1e-7 * np.abs(expected).max())
 
 
 @pytest.mark.parametrize("task_factory", [

@@ -20,7 +20,15 @@ reference = { type = "hold" }
 
 CASES = [
     ("assumption-2", [(TAIL, "")], "tasks: Assumption 2 violated", "sum to 12, but aiauv-rigid has 6 + n = 14 DOF"),
-    ("unknown-type", [('type = "link-pointing"', 'type = "wiggle"')], "tasks.2.type", "is not one of"),
+    ("unknown-type", [('type = "link-pointing"', 'type = "wiggle"')], "tasks[tail].type", "'wiggle' is not one of"),
+    ("non-finite-gain", [("gains = { Lambda = 1.0, K = 10.0, D = 10.0 }", "gains = { Lambda = 1.0, K = inf, D = 10.0 }")],
+     "tasks[tail].gains.K", "must be finite (got inf)"),
+    ("nan-point", [("[1.0, 0.5, 0.3]] }\n\n[[tasks]]\nname = \"ee\"", "[1.0, nan, 0.3]] }\n\n[[tasks]]\nname = \"ee\"")],
+     "tasks[cg].reference.points[1][1]", "must be finite"),
+    ("negative-ramp", [("start = 4.0, stop = 36.0, ramp = 4.0", "start = 4.0, stop = 36.0, ramp = -4.0")],
+     "tasks[ee].reference[1].ramp", "less than the minimum of 0"),
+    ("initial-beyond-limits", [("theta = [-0.3, -0.8, -1.0", "theta = [-0.3, -0.8, -2.0")], "initial.theta[3]",
+     "outside the limits of joint3"),
     ("unknown-frame", [('frame = "link0"', 'frame = "nose"')], "tasks[tail].frame", "no frame 'nose'"),
     ("negative-gain", [("gains = { Lambda = 1.0, K = 10.0, D = 10.0 }", "gains = { Lambda = 1.0, K = -10.0, D = 10.0 }")],
      "tasks[tail].gains.K", "positive definite"),

@@ -1,0 +1,179 @@
+"""FMI plumbing shared by the three FMUs: vector variables with units, the ModelStructure, the FMU
+state, and errors that reach the importer as fmi2Error with a message.
+
+pythonfmu's own model description lacks units and declares outputs without InitialUnknowns; this
+base class writes both (FMI 2.0.4, sections 2.2.2 UnitDefinitions and 2.2.8 ModelStructure).
+The FMU classes themselves only register variables and delegate to the library.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+# SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) of every unit the interface uses
+UNITS: dict[str, dict[str, int]] = {
+    "1": {}, "m": {"m": 1}, "s": {"s": 1}, "rad": {"rad": 1}, "m/s": {"m": 1, "s": -1},
+    "rad/s": {"rad": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "rad/s2": {"rad": 1, "s": -2},
+    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
+    "kg.m/s": {"kg": 1, "m": 1, "s": -1}, "kg.m2/s": {"kg": 1, "m": 2, "s": -1},
+    "1/s": {"s": -1}, "kg/s": {"kg": 1, "s": -1}, "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2},
+    "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+}
+
+CONFIG_FILE = "uvms_fmu.json"
+
+
+class FMUError(Exception):
+    """An error inside an FMU; pythonfmu turns it into fmi2Error and its message reaches the log."""
+
+
+class UvmsSlave(Fmi2Slave):
+    """Base of the project's FMUs. Subclasses register vector signals with ``vector``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.time = 0.0
+        self.units: dict[str, str] = {}
+        self.initial_dependencies: dict[str, list[str]] = {}  # output -> inputs it depends on at init
+        folder = Path(self.resources) if self.resources else Path(".")
+        cfg = folder / CONFIG_FILE
+        self.config: dict[str, Any] = json.loads(cfg.read_text()) if cfg.exists() else {}
+        self.resource_dir = folder
+
+    # -- variables ---------------------------------------------------------------------------
+    def vector(self, name: str, array: np.ndarray, causality: Fmi2Causality, unit: str | list[str], description: str = "",
+               variability: Fmi2Variability | None = None, on_set: Callable[[], None] | None = None,
+               refresh: Callable[[], None] | None = None) -> list[str]:
+        """Register ``name[1]`` ... ``name[len(array)]`` as Real scalars reading and writing ``array``;
+        ``unit`` is one unit for all elements or one per element; ``on_set`` runs after a value is
+        set, ``refresh`` before one is read."""
+        units = [unit] * array.shape[0] if isinstance(unit, str) else list(unit)
+        bad = [u for u in units if u not in UNITS] + ([] if len(units) == array.shape[0] else ["(count)"])
+        if bad:
+            raise ValueError(f"units {bad} of {name} are not in UNITS or do not match its size")
+        settable = causality in (Fmi2Causality.input, Fmi2Causality.parameter)
+        if variability is None:
+            variability = Fmi2Variability.tunable if causality == Fmi2Causality.parameter else Fmi2Variability.continuous
+        initial = {Fmi2Causality.output: Fmi2Initial.calculated, Fmi2Causality.parameter: Fmi2Initial.exact}.get(causality)
+        names = []
+        for k in range(array.shape[0]):
+            full = f"{name}[{k + 1}]"
+            setter = (lambda v, k=k, full=full: self._set(array, k, v, full, on_set)) if settable else None
+            if refresh is None:
+                getter = lambda k=k: float(array[k])  # noqa: E731
+            else:
+                getter = lambda k=k: (refresh(), float(array[k]))[1]  # noqa: E731
+            var = Real(full, causality=causality, variability=variability, initial=initial,
+                       description=description or None, getter=getter, setter=setter)
+            self.register_variable(var, nested=False)
+            self.units[full] = units[k]
+            names.append(full)
+        return names
+
+    def scalar(self, name: str, get: Callable[[], float], set_: Callable[[float], None] | None, causality: Fmi2Causality,
+               unit: str, description: str = "", variability: Fmi2Variability | None = None) -> None:
+        """Register one Real scalar with explicit getter and setter."""
+        if variability is None:
+            variability = Fmi2Variability.tunable if causality == Fmi2Causality.parameter else Fmi2Variability.continuous
+        initial = {Fmi2Causality.output: Fmi2Initial.calculated, Fmi2Causality.parameter: Fmi2Initial.exact}.get(causality)
+
+        def checked(v, name=name):
+            if not math.isfinite(v):
+                raise FMUError(f"{self.instance_name}: {name}: the value set is not finite ({v}) at t = {self.time:g} s")
+            set_(v)
+
+        var = Real(name, causality=causality, variability=variability, initial=initial, description=description or None,
+                   getter=get, setter=checked if set_ else None)
+        self.register_variable(var, nested=False)
+        self.units[name] = unit
+
+    def _set(self, array: np.ndarray, k: int, value: float, name: str, on_set) -> None:
+        if not math.isfinite(value):
+            raise FMUError(f"{self.instance_name}: {name}: the value set is not finite ({value}) at t = {self.time:g} s")
+        array[k] = value
+        if on_set is not None:
+            on_set()
+
+    # -- stepping ----------------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
+        self.time = float(start_time)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if not (math.isfinite(step_size) and step_size > 0):
+            raise FMUError(f"{self.instance_name}: doStep at t = {current_time:g} s: the communication step "
+                           f"must be positive (got {step_size})")
+        try:
+            self.step(current_time, step_size)
+        except FMUError:
+            raise
+        except Exception as exc:  # a library error: name the FMU and the time
+            raise FMUError(f"{self.instance_name}: at t = {current_time:g} s: {exc}") from exc
+        self.time = current_time + step_size
+        return True
+
+    def step(self, t: float, h: float) -> None:
+        raise NotImplementedError
+
+    def report(self, message: str, status: Fmi2Status = Fmi2Status.warning) -> None:
+        self.log(f"{self.instance_name}: {message}", status)
+
+    # -- FMU state (fmi2GetFMUstate / fmi2SetFMUstate / serialisation) -----------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {"time": self.time, **self.get_state()}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        self.time = float(state["time"])
+        self.set_state({k: v for k, v in state.items() if k != "time"})
+
+    def get_state(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        raise NotImplementedError
+
+    # -- model description -------------------------------------------------------------------
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+        """pythonfmu's description plus units (UnitDefinitions, unit on every Real) and a complete
+        ModelStructure (Outputs with their dependencies, InitialUnknowns)."""
+        root = super().to_xml(model_options)
+        used = sorted(set(self.units.values()))
+        unit_defs = Element("UnitDefinitions")
+        for u in used:
+            unit = SubElement(unit_defs, "Unit", name=u)
+            SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNITS[u].items()})
+        children = list(root)
+        position = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
+        root.insert(position, unit_defs)
+        index, inputs = {}, []
+        for i, sv in enumerate(root.find("ModelVariables"), start=1):
+            index[sv.get("name")] = i
+            real = sv.find("Real")
+            if real is not None and sv.get("name") in self.units:
+                real.set("unit", self.units[sv.get("name")])
+            if sv.get("causality") == "input":
+                inputs.append(sv.get("name"))
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = [v.name for v in self.vars.values() if v.causality == Fmi2Causality.output]
+        if outputs:
+            node = SubElement(structure, "Outputs")
+            for name in outputs:  # no direct feedthrough at communication points: outputs change in doStep
+                SubElement(node, "Unknown", index=str(index[name]), dependencies="")
+            init = SubElement(structure, "InitialUnknowns")
+            for name in sorted(outputs, key=lambda n: index[n]):
+                deps = self.initial_dependencies.get(name, [])
+                attrib = {"index": str(index[name]), "dependencies": " ".join(str(index[d]) for d in deps)}
+                if deps:
+                    attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
+                SubElement(init, "Unknown", attrib)
+        return root

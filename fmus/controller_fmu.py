@@ -1,0 +1,166 @@
+"""TaskPriorityController: the prioritized controller with thrust allocation as an FMI 2.0
+co-simulation FMU (thin adapter over ``uvms.controller``). Signals: docs/interface.md.
+
+Timing: during initialisation the outputs follow the inputs (value propagation); afterwards the
+controller steps from t_k with its inputs at t_k and publishes the command at t_k+1 (no direct
+feedthrough at communication points), the semantics of ``uvms-cosim simulate``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pythonfmu import Fmi2Causality as C
+
+from uvms.controller.control_law import StackedGains, TaskGains, TaskReference
+from uvms.controller.scenario import build_controller, load_scenario
+from uvms.controller.tasks import CGMomentumTask
+
+from .base import UvmsSlave
+
+STATE = (("p", 3, "m"), ("q", 4, "1"), ("theta", None, "rad"), ("nu", 6, ["m/s"] * 3 + ["rad/s"] * 3),
+         ("theta_dot", None, "rad/s"))
+
+
+def task_units(task) -> tuple[list[str], list[str], list[str]]:
+    """Units of a task's value, velocity and acceleration (docs/interface.md)."""
+    kind = task.kind
+    if kind == "cg-momentum":
+        return ["m"] * 3, ["m/s"] * 3 + ["kg.m2/s"] * 3, ["m/s2"] * 3 + ["1"] * 3
+    if kind == "frame-pose":
+        return ["m"] * 3 + ["1"] * 4, ["m/s"] * 3 + ["rad/s"] * 3, ["m/s2"] * 3 + ["rad/s2"] * 3
+    if kind == "frame-position":
+        return ["m"] * 3, ["m/s"] * 3, ["m/s2"] * 3
+    return ["rad"] * task.dim, ["rad/s"] * task.dim, ["rad/s2"] * task.dim
+
+
+def error_units(task) -> list[str]:
+    if task.kind == "cg-momentum":
+        return ["m"] * 3
+    if task.kind == "frame-pose":
+        return ["m"] * 3 + ["rad"] * 3
+    return task_units(task)[0]
+
+
+class ControllerSlave(UvmsSlave):
+    """Inputs: the measured state and the references; outputs: tau_thr, tau_joint, task errors and
+    sliding variables, saturation flags; parameters: the diagonal gains of every task."""
+
+    description = "Prioritized task-space controller with structure-preserving thrust allocation (Sections 3-4)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        scen = load_scenario(self.resource_dir / self.config.get("scenario", "scenario.toml"))
+        self.controller, _ = build_controller(scen)
+        tasks = self.controller.tasks
+        n, m = self.controller.model.n, self.controller.model.m
+        self.state_in = {name: np.zeros(size or n) for name, size, _ in STATE}
+        self.state_in["q"][0] = 1.0
+        self.refs_in = [(np.zeros(t.value_size), np.zeros(t.dim), np.zeros(t.dim)) for t in tasks]
+        self.tau_thr, self.tau_joint = np.zeros(m), np.zeros(n)
+        self.sat_thr, self.sat_joint = np.zeros(m), np.zeros(n)
+        self.task_out = [(np.zeros(t.value_size), np.zeros(3 if t.kind == "cg-momentum" else t.dim), np.zeros(t.dim))
+                         for t in tasks]
+        self.gain_diag = [{k: np.diag(getattr(g, k)).copy() for k in ("Lambda", "K", "D", "D_h") if getattr(g, k) is not None}
+                          for g in self.controller.gains]
+        self._dirty, self._initialising = True, True
+        inputs = []
+        for name, _, unit in STATE:
+            inputs += self.vector(name, self.state_in[name], C.input, unit, "measured state (plant output)",
+                                  on_set=self._touch)
+        for t, (x, xd, xdd) in zip(tasks, self.refs_in):
+            ux, uv, ua = task_units(t)
+            inputs += self.vector(f"{t.name}.x_d", x, C.input, ux, f"reference of task {t.name}", on_set=self._touch)
+            inputs += self.vector(f"{t.name}.xd_d", xd, C.input, uv, f"reference velocity of task {t.name}", on_set=self._touch)
+            inputs += self.vector(f"{t.name}.xdd_d", xdd, C.input, ua, f"reference acceleration of task {t.name}",
+                                  on_set=self._touch)
+        outputs = []
+        outputs += self.vector("tau_thr", self.tau_thr, C.output, "N", "thruster forces (eq. 37-38)", refresh=self._refresh)
+        outputs += self.vector("tau_joint", self.tau_joint, C.output, "N.m", "joint torques", refresh=self._refresh)
+        outputs += self.vector("sat_thr", self.sat_thr, C.output, "1", "1 where a thruster command exceeds its limits",
+                               refresh=self._refresh)
+        outputs += self.vector("sat_joint", self.sat_joint, C.output, "1", "1 where a joint torque exceeds its limit",
+                               refresh=self._refresh)
+        for t, (x, e, s) in zip(tasks, self.task_out):
+            ux, uv, _ = task_units(t)
+            outputs += self.vector(f"{t.name}.x", x, C.output, ux, f"value of task {t.name}", refresh=self._refresh)
+            outputs += self.vector(f"{t.name}.error", e, C.output, error_units(t), f"error of task {t.name}",
+                                   refresh=self._refresh)
+            outputs += self.vector(f"{t.name}.s", s, C.output, uv, f"sliding variable s of task {t.name} (eq. 33)",
+                                   refresh=self._refresh)
+        for t, diag in zip(tasks, self.gain_diag):
+            for key, arr in diag.items():
+                self.vector(f"{t.name}.{key}", arr, C.parameter, "1", f"gain {key} of task {t.name} (diagonal)",
+                            on_set=self._regain)
+        self.initial_dependencies = {o: inputs for o in outputs}
+
+    def _touch(self) -> None:
+        self._dirty = True
+
+    def _regain(self) -> None:
+        gains = []
+        for g, diag in zip(self.controller.gains, self.gain_diag):
+            mats = {}
+            for key, arr in diag.items():
+                if not (arr > 0).all():
+                    raise ValueError(f"{self.instance_name}: gain {key}: must be positive (got {arr.tolist()})")
+                M = getattr(g, key).copy()
+                np.fill_diagonal(M, arr)
+                mats[key] = M
+            gains.append(TaskGains(**mats))
+        self.controller.gains = gains
+        tasks = self.controller.tasks
+        self.controller.stacked_gains = StackedGains.of(gains, tuple(t.dim for t in tasks),
+                                                        isinstance(tasks[0], CGMomentumTask))
+        self._dirty = True
+
+    def _refresh(self) -> None:
+        if self._initialising and self._dirty:  # value propagation: outputs follow the inputs
+            self._compute()
+
+    def _compute(self) -> None:
+        s = self.state_in
+        xi = np.concatenate([s["p"], s["q"], s["theta"]])
+        zeta = np.concatenate([s["nu"], s["theta_dot"]])
+        refs = [TaskReference(x.copy(), xd.copy(), xdd.copy()) for x, xd, xdd in self.refs_in]
+        out = self.controller.update(xi, zeta, refs)
+        self.tau_thr[:], self.tau_joint[:] = out.tau_thr, out.tau_joint
+        self.sat_thr[:], self.sat_joint[:] = out.saturation.thr, out.saturation.joint
+        for (x, e, sl), xv, ev, sv in zip(self.task_out, out.law.x, out.law.x_tilde, out.law.s):
+            x[:], e[:], sl[:] = xv, ev, sv
+        self._dirty = False
+
+    def enter_initialization_mode(self) -> None:
+        self._initialising = True
+
+    def exit_initialization_mode(self) -> None:
+        if self._dirty:
+            self._compute()
+        self._initialising = False
+
+    def step(self, t: float, h: float) -> None:
+        self._compute()  # from the inputs at t; published at t + h
+
+    def get_state(self) -> dict:
+        return {"state_in": {k: v.tolist() for k, v in self.state_in.items()},
+                "refs_in": [[a.tolist() for a in r] for r in self.refs_in],
+                "outputs": [a.tolist() for a in (self.tau_thr, self.tau_joint, self.sat_thr, self.sat_joint)],
+                "task_out": [[a.tolist() for a in r] for r in self.task_out],
+                "gains": [{k: v.tolist() for k, v in d.items()} for d in self.gain_diag],
+                "dirty": self._dirty, "initialising": self._initialising}
+
+    def set_state(self, state: dict) -> None:
+        for k, v in state["state_in"].items():
+            self.state_in[k][:] = v
+        for r, saved in zip(self.refs_in, state["refs_in"]):
+            for a, b in zip(r, saved):
+                a[:] = b
+        for a, b in zip((self.tau_thr, self.tau_joint, self.sat_thr, self.sat_joint), state["outputs"]):
+            a[:] = b
+        for r, saved in zip(self.task_out, state["task_out"]):
+            for a, b in zip(r, saved):
+                a[:] = b
+        for d, saved in zip(self.gain_diag, state["gains"]):
+            for k, v in saved.items():
+                d[k][:] = v
+        self._regain()
+        self._dirty, self._initialising = state["dirty"], state["initialising"]

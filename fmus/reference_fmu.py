@@ -1,0 +1,51 @@
+"""ReferenceGenerator: x_d, x_d_dot, x_d_ddot of every task of a scenario as an FMI 2.0
+co-simulation FMU (thin adapter over ``uvms.controller.references``)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pythonfmu import Fmi2Causality as C
+
+from uvms.controller.scenario import build_controller, load_scenario
+
+from .base import UvmsSlave
+from .controller_fmu import task_units
+
+
+class ReferenceSlave(UvmsSlave):
+    """Outputs ``<task>.x_d``, ``<task>.xd_d``, ``<task>.xdd_d`` at the current time."""
+
+    description = "Reference trajectories of every task of a scenario"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        scen = load_scenario(self.resource_dir / self.config.get("scenario", "scenario.toml"))
+        controller, self.trajectories = build_controller(scen)
+        self.outputs = []
+        for t in controller.tasks:
+            arrays = (np.zeros(t.value_size), np.zeros(t.dim), np.zeros(t.dim))
+            ux, uv, ua = task_units(t)
+            self.vector(f"{t.name}.x_d", arrays[0], C.output, ux, f"desired value of task {t.name}")
+            self.vector(f"{t.name}.xd_d", arrays[1], C.output, uv, f"desired velocity of task {t.name}")
+            self.vector(f"{t.name}.xdd_d", arrays[2], C.output, ua, f"desired acceleration of task {t.name}")
+            self.outputs.append(arrays)
+        self._publish()
+
+    def _publish(self) -> None:
+        for (x, xd, xdd), tr in zip(self.outputs, self.trajectories):
+            ref = tr.at(self.time)
+            x[:], xd[:], xdd[:] = ref.x, ref.xd, ref.xdd
+
+    def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
+        super().setup_experiment(start_time, stop_time, tolerance)
+        self._publish()
+
+    def step(self, t: float, h: float) -> None:
+        self.time = t + h
+        self._publish()
+
+    def get_state(self) -> dict:
+        return {}
+
+    def set_state(self, state: dict) -> None:
+        self._publish()
