@@ -32,8 +32,9 @@ UNITS: dict[str, dict[str, int]] = {
 CONFIG_FILE = "uvms_fmu.json"
 
 
+
 class FMUError(Exception):
-    """An error inside an FMU; pythonfmu turns it into fmi2Error and its message reaches the log."""
+    """An error inside an FMU: logged with status fmi2Error, and the call returns fmi2Error."""
 
 
 class UvmsSlave(Fmi2Slave):
@@ -107,18 +108,51 @@ class UvmsSlave(Fmi2Slave):
     def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
         self.time = float(start_time)
 
+    # Every FMI call is guarded: an exception becomes a message logged with status fmi2Error (the
+    # binary shim, fmus/shim/fmi2_shim.c, then returns fmi2Error) and never crosses into
+    # pythonfmu's binary, whose exception path is not safe to take more than once.
+    def _fail(self, message: str) -> None:
+        self.log(message, Fmi2Status.error, "logStatusError")
+
     def do_step(self, current_time: float, step_size: float) -> bool:
         if not (math.isfinite(step_size) and step_size > 0):
-            raise FMUError(f"{self.instance_name}: doStep at t = {current_time:g} s: the communication step "
-                           f"must be positive (got {step_size})")
+            self._fail(f"{self.instance_name}: doStep at t = {current_time:g} s: the communication step "
+                       f"must be positive (got {step_size})")
+            return False
         try:
             self.step(current_time, step_size)
-        except FMUError:
-            raise
+        except FMUError as exc:
+            self._fail(str(exc))
+            return False
         except Exception as exc:  # a library error: name the FMU and the time
-            raise FMUError(f"{self.instance_name}: at t = {current_time:g} s: {exc}") from exc
+            self._fail(f"{self.instance_name}: at t = {current_time:g} s: {exc}")
+            return False
         self.time = current_time + step_size
         return True
+
+    def set_real(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            try:
+                super().set_real([vr], [value])
+            except Exception as exc:
+                self._fail(str(exc) if isinstance(exc, FMUError) else
+                           f"{self.instance_name}: setting {self.vars[vr].name}: {exc}")
+
+    def get_real(self, vrs):
+        try:
+            return super().get_real(vrs)
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: at t = {self.time:g} s: {exc}")
+            return [float("nan")] * len(vrs)
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.initialize()
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: leaving initialisation: {exc}")
+
+    def initialize(self) -> None:
+        """Called when initialisation ends (after the importer set parameters and inputs)."""
 
     def step(self, t: float, h: float) -> None:
         raise NotImplementedError
@@ -131,8 +165,11 @@ class UvmsSlave(Fmi2Slave):
         return {"time": self.time, **self.get_state()}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        self.time = float(state["time"])
-        self.set_state({k: v for k, v in state.items() if k != "time"})
+        try:
+            self.time = float(state["time"])
+            self.set_state({k: v for k, v in state.items() if k != "time"})
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: restoring a state: {exc}")
 
     def get_state(self) -> dict[str, Any]:
         raise NotImplementedError

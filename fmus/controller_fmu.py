@@ -132,7 +132,7 @@ class ControllerSlave(UvmsSlave):
     def enter_initialization_mode(self) -> None:
         self._initialising = True
 
-    def exit_initialization_mode(self) -> None:
+    def initialize(self) -> None:
         if self._dirty:
             self._compute()
         self._initialising = False

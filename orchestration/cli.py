@@ -189,6 +189,19 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
 
 
+@cli.command("build")
+@click.option("--vehicle", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
+@click.option("--scenario", default="paper", show_default=True, help="Scenario (shipped name or .toml).")
+@click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
+              help="Output folder for the FMUs.")
+def build_cmd(vehicle: str | None, scenario: str, out_dir: str) -> None:
+    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario."""
+    from uvms.fmus.build import build_fmus
+
+    for kind, path in build_fmus(scenario, vehicle, out_dir).items():
+        click.echo(f"{kind:10s} {path}")
+
+
 class _progress:
     """A progress bar (simulated time, real-time factor) for runs longer than a couple of seconds,
     on a terminal only."""

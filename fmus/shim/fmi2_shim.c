@@ -4,9 +4,10 @@
  * Why: pythonfmu's library leaves the Python C API unresolved and needs an interpreter that
  * finds its home, so a host with no Python in the process (a plain C host, `env -i`) cannot load
  * it; and it reports every Python exception as fmi2Fatal. This shim
- *   1. loads libpython with RTLD_GLOBAL and sets PYTHONHOME when the process has no Python yet,
- *      from resources/uvms_python.txt (recorded at build time) or UVMS_COSIM_LIBPYTHON and
- *      UVMS_COSIM_PYTHONHOME, then loads the real library (<id>_pythonfmu.so next to this one);
+ *   1. loads libpython with RTLD_GLOBAL, sets PYTHONHOME and starts the interpreter when the process
+ *      has no Python yet, from resources/uvms_python.txt (recorded at build time) or
+ *      UVMS_COSIM_LIBPYTHON and UVMS_COSIM_PYTHONHOME, then loads the real library
+ *      (<id>_pythonfmu.so next to this one);
  *   2. forwards every fmi2 call, turning fmi2Fatal from a Python exception into fmi2Error (the
  *      instance stays usable: the exception was caught and logged), and the logger status with it.
  * Build: cc -shared -fPIC -O2 -I<fmi2 headers> -DMODEL_IDENTIFIER=<id> fmi2_shim.c -ldl
@@ -18,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -26,11 +28,25 @@
 
 typedef struct {
     fmi2Component inner;
+    int error_logged; /* set by the logger when the current call logged an error */
     fmi2CallbackFunctions callbacks; /* ours, handed to the real library */
     const fmi2CallbackFunctions *host;
 } Instance;
 
 static void *lib = NULL;
+static int started_python = 0;
+
+static void leave_process(int status, void *unused) {
+    /* With an interpreter started here (a host without Python), the libraries loaded into the
+     * process by numpy and scipy cannot be torn down safely after it (the Fortran runtime of
+     * scipy's LAPACK aborts with heap corruption in its destructor). The process is ending anyway:
+     * flush the host's output and end it with its own status, without running those destructors.
+     * Handlers the host registered with atexit before loading the FMU are therefore not run. */
+    (void)unused;
+    fflush(NULL);
+    _exit(status);
+}
+
 
 #define API(name) static name##TYPE *p_##name = NULL;
 API(fmi2GetTypesPlatform) API(fmi2GetVersion) API(fmi2SetDebugLogging) API(fmi2Instantiate)
@@ -59,7 +75,7 @@ static void read_config(const char *dir, char *libpython, char *home, size_t n) 
     if ((e = getenv("UVMS_COSIM_PYTHONHOME")) && *e) snprintf(home, n, "%s", e);
 }
 
-static int load(const fmi2CallbackFunctions *cb, fmi2String name) {
+static int load(const fmi2CallbackFunctions *cb, fmi2String name, fmi2String guid) {
     if (lib) return 1;
     Dl_info info;
     if (!dladdr((void *)&load, &info)) return 0;
@@ -76,10 +92,32 @@ static int load(const fmi2CallbackFunctions *cb, fmi2String name) {
             return 0;
         }
         if (*home && !getenv("PYTHONHOME")) setenv("PYTHONHOME", home, 0);
+        /* Start the interpreter here and keep it for the life of the process: if pythonfmu started
+         * it, its library would finalise it while the process exits, after which the Fortran
+         * runtime of scipy's LAPACK frees buffers Python already released. */
+        void (*init)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "Py_InitializeEx");
+        void *(*save)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+        if (init && save) {
+            init(0);
+            save(); /* release the GIL: pythonfmu takes it with PyGILState_Ensure on every call */
+            started_python = 1;
+        }
     }
-    char real[4096];
+    /* One copy of pythonfmu's library per FMU and process: hosts unload and reload FMUs (often from
+     * a new extraction folder), and a fresh copy cannot instantiate a model whose Python module the
+     * interpreter already imported. The copy is kept loaded and found again through a variable of
+     * this process's environment named after the GUID. */
+    char key[256], real[4096];
+    snprintf(key, sizeof key, "UVMS_COSIM_LOADED_%s", guid ? guid : "none");
+    for (char *k = key; *k; k++)
+        if (!((*k >= 'A' && *k <= 'Z') || (*k >= 'a' && *k <= 'z') || (*k >= '0' && *k <= '9'))) *k = '_';
+    const char *previous = getenv(key);
+    if (previous) lib = dlopen(previous, RTLD_NOW | RTLD_NOLOAD);
     snprintf(real, sizeof real, "%s/%s_pythonfmu.so", dir, STR(MODEL_IDENTIFIER));
-    lib = dlopen(real, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        lib = dlopen(real, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+        if (lib) setenv(key, real, 1);
+    }
     if (!lib) {
         if (cb && cb->logger)
             cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError", "cannot load %s (%s)", real, dlerror());
@@ -95,6 +133,10 @@ static int load(const fmi2CallbackFunctions *cb, fmi2String name) {
     LOAD(fmi2GetDirectionalDerivative) LOAD(fmi2SetRealInputDerivatives) LOAD(fmi2GetRealOutputDerivatives)
     LOAD(fmi2DoStep) LOAD(fmi2CancelStep) LOAD(fmi2GetStatus) LOAD(fmi2GetRealStatus) LOAD(fmi2GetIntegerStatus)
     LOAD(fmi2GetBooleanStatus) LOAD(fmi2GetStringStatus)
+    if (started_python) {
+        dlopen(info.dli_fname, RTLD_NOW | RTLD_NODELETE); /* the exit handler below must stay mapped */
+        on_exit(leave_process, NULL);
+    }
     return p_fmi2Instantiate != NULL;
 }
 
@@ -111,7 +153,17 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     va_end(args);
     const char *cat = category;
     if (status == fmi2Fatal) { status = fmi2Error; cat = "logStatusError"; }
-    self->host->logger(self->host->componentEnvironment, instance, status, cat, "%s", text);
+    if (status >= fmi2Error) self->error_logged = 1;
+    /* The formatted text is passed as the format itself ('%' doubled), so that hosts which do not
+     * apply printf formatting (ctypes callbacks, for one) still see the message. */
+    char escaped[16384];
+    size_t j = 0;
+    for (size_t i = 0; text[i] && j + 2 < sizeof escaped; i++) {
+        if (text[i] == '%') escaped[j++] = '%';
+        escaped[j++] = text[i];
+    }
+    escaped[j] = 0;
+    self->host->logger(self->host->componentEnvironment, instance, status, cat, escaped);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -119,7 +171,7 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean loggingOn) {
-    if (!load(cb, name)) return NULL;
+    if (!load(cb, name, guid)) return NULL;
     Instance *self = (Instance *)calloc(1, sizeof(Instance));
     if (!self) return NULL;
     self->host = cb;
@@ -139,8 +191,17 @@ void fmi2FreeInstance(fmi2Component c) {
 }
 
 #define IN(c) (((Instance *)(c))->inner)
-#define FORWARD(fn, params, args) \
-    fmi2Status fn params { return p_##fn ? recoverable(p_##fn args) : fmi2Error; }
+/* The model reports an error by logging it with status fmi2Error (the Python side never raises
+ * through pythonfmu, whose exception path is not safe to take repeatedly); such a call returns
+ * fmi2Error whatever pythonfmu returned. */
+#define FORWARD(fn, params, args)                                   \
+    fmi2Status fn params {                                          \
+        if (!p_##fn) return fmi2Error;                              \
+        ((Instance *)(c))->error_logged = 0;                        \
+        fmi2Status status_ = recoverable(p_##fn args);              \
+        if (((Instance *)(c))->error_logged && status_ < fmi2Error) status_ = fmi2Error; \
+        return status_;                                             \
+    }
 
 FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]), (IN(c), on, n, cats))
 FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean tol_on, fmi2Real tol, fmi2Real t0, fmi2Boolean stop_on, fmi2Real t1),

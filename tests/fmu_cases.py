@@ -1,0 +1,162 @@
+"""Test bodies that load FMUs, each run in a fresh process by tests/test_fmus.py.
+
+pythonfmu 0.7.0's binary cannot instantiate an FMU again in a process once every instance of it was
+freed (it leaves the model's Python module cleared, and the next instantiation fails or crashes the
+process), so every case that instantiates FMUs gets a process of its own:
+``python tests/fmu_cases.py CASE FMUS_JSON TMPDIR``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from uvms.controller.scenario import load_scenario
+from uvms.fmus.build import build_fmus
+from uvms.fmus.connections import interface_connections
+from uvms.orchestration.simulate import simulate
+from uvms.plant import Plant, build_model, load_vehicle
+
+
+def raises(exc_type, text, fn, *args):
+    try:
+        fn(*args)
+    except exc_type as exc:
+        assert text in str(exc), str(exc)
+        return
+    raise AssertionError(f"{fn} did not raise {exc_type.__name__}")
+
+
+class Instance:
+    """An FMU instantiated through fmpy; its log goes to fmpy's default logger (standard output)."""
+
+    def __init__(self, path: Path, name: str):
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(loggingOn=True)
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def get(self, names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def set(self, names, values):
+        self.fmu.setReal([self.vr[n] for n in names], list(values))
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+
+
+def interface(fmus, tmp_path):
+    mds = {k: read_model_description(str(p)) for k, p in fmus.items()}
+    links = interface_connections(mds["plant"], mds["controller"], mds["reference"])
+    assert sum(c.target == "plant" for c in links) == 9 + 8  # tau_thr[1..9], tau_joint[1..8]
+    assert sum(c.source == "plant" for c in links) == 3 + 4 + 8 + 6 + 8
+    other = build_fmus("paper", vehicle="aiauv-rigid", out_dir=tmp_path)
+    modules = [zipfile.ZipFile(p).read("resources/slavemodule.txt").decode() for p in [*fmus.values(), *other.values()]]
+    assert len(set(modules)) == len(modules)  # all pythonfmu FMUs of a process share one interpreter
+    a, b = Instance(fmus["plant"], "a"), Instance(other["plant"], "b")  # both in this process
+    for inst in (a, b):
+        inst.set(["tau_thr[1]", "tau_thr[2]"], [30.0, 30.0])
+        for k in range(50):
+            inst.fmu.doStep(k * 0.01, 0.01)
+    assert a.get(["p[1]"])[0] < b.get(["p[1]"])[0]  # added mass makes aiauv slower than aiauv-rigid
+    a.close(), b.close()
+
+
+def state(fmus, tmp_path, kind):
+    inst = Instance(fmus[kind], kind)
+    outputs = [v.name for v in inst.md.modelVariables if v.causality == "output"]
+    if kind != "reference":  # inputs other than the attitude quaternion, which stays [1, 0, 0, 0]
+        inputs = [v.name for v in inst.md.modelVariables if v.causality == "input" and not v.name.startswith("q[")]
+        inst.set(inputs, 0.5 * np.sin(np.arange(len(inputs))))
+    inst.fmu.doStep(0.0, 0.01)
+    state = inst.fmu.getFMUstate()
+    inst.fmu.doStep(0.01, 0.01)
+    first = inst.get(outputs)
+    inst.fmu.setFMUstate(state)
+    inst.fmu.doStep(0.01, 0.01)
+    assert inst.get(outputs) == first
+    blob = inst.fmu.serializeFMUstate(state)
+    inst.fmu.setFMUstate(inst.fmu.deSerializeFMUstate(blob))
+    inst.fmu.doStep(0.01, 0.01)
+    assert inst.get(outputs) == first
+    inst.fmu.freeFMUstate(state)
+    inst.close()
+
+
+def errors(fmus, tmp_path):
+    inst = Instance(fmus["plant"], "plant")  # its log goes to standard output, checked by the caller
+    raises(FMICallException, "status 3", inst.set, ["tau_thr[3]"], [float("nan")])
+    raises(FMICallException, "status 3", inst.fmu.doStep, 0.0, 0.0)
+    inst.set(["tau_joint[1]"], [1e200])
+    raises(FMICallException, "status 3", inst.fmu.doStep, 0.0, 0.01)  # a Python exception: divergence
+    inst.set(["tau_joint[1]"], [0.0])
+    inst.fmu.doStep(0.0, 0.01)  # still usable
+    inst.close()
+
+
+def fmpy_simulate(fmus, tmp_path):
+    result = simulate_fmu(str(fmus["plant"]), stop_time=1.0, output_interval=0.01,
+                          start_values={"tau_thr[1]": 20.0, "tau_thr[2]": 20.0, "theta_start[3]": 0.3},
+                          output=["p[1]", "p[3]", "theta[3]"])
+    plant = Plant(build_model(load_vehicle("aiauv")))
+    plant.set_state(theta=[0, 0, 0.3, 0, 0, 0, 0, 0])
+    tau = np.zeros(9)
+    tau[0:2] = 20.0
+    for _ in range(100):
+        plant.advance(0.01, tau, np.zeros(8))
+    assert abs(result["time"][-1] - 1.0) < 1e-12
+    assert np.allclose([result["p[1]"][-1], result["p[3]"][-1], result["theta[3]"][-1]],
+                       [plant.xi[0], plant.xi[2], plant.xi[9]], atol=1e-12)
+
+
+def libcosim(fmus, tmp_path):
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    mds = {k: read_model_description(str(p)) for k, p in fmus.items()}
+    vr = {k: {v.name: v.valueReference for v in md.modelVariables} for k, md in mds.items()}
+    execution = CosimExecution.from_step_size(int(0.01 * 1e9))
+    index = {k: execution.add_local_slave(CosimLocalSlave(fmu_path=str(p), instance_name=k)) for k, p in fmus.items()}
+    for c in interface_connections(mds["plant"], mds["controller"], mds["reference"]):
+        execution.connect_real_variables(index[c.source], vr[c.source][c.output], index[c.target], vr[c.target][c.input])
+    scen = load_scenario("paper")
+    for k, v in enumerate(scen.theta0, start=1):
+        execution.real_initial_value(index["plant"], vr["plant"][f"theta_start[{k}]"], float(v))
+    observer = CosimObserver.create_time_series()
+    execution.add_observer(observer)
+    watched = ["theta[3]", "p[1]", "nu[6]"]
+    for name in watched:
+        observer.start_time_series(index["plant"], vr["plant"][name], CosimVariableType.REAL)
+    assert execution.simulate_until(int(1.0 * 1e9))
+    simulate(scen, tmp_path, stop=1.0, feasibility=False)
+    ours = np.genfromtxt(tmp_path / "results.csv", delimiter=",", names=True, deletechars="")
+    for name in watched:
+        _, steps, values = observer.time_series_real_samples(index["plant"], vr["plant"][name], from_step=0,
+                                                            sample_count=101)
+        assert len(values) >= 90
+        assert np.abs(np.array(values) - ours[f"plant.{name}"][np.array(steps)]).max() < 1e-9, name
+
+
+if __name__ == "__main__":
+    case, paths, folder = sys.argv[1], json.loads(sys.argv[2]), Path(sys.argv[3])
+    fmus = {k: Path(v) for k, v in paths.items()}
+    extra = sys.argv[4:]
+    globals()[case](fmus, folder, *extra)
+    print("CASE OK")
