@@ -44,6 +44,10 @@ class UvmsSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.time = 0.0
         self.units: dict[str, str] = {}
+        self._targets: dict[int, tuple] = {}  # value reference -> (array, index, name, on_set)
+        self._sources: dict[int, tuple] = {}  # value reference -> (array, index, refresh)
+        self._set_plans: dict[tuple, tuple] = {}
+        self._get_plans: dict[tuple, tuple] = {}
         self.initial_dependencies: dict[str, list[str]] = {}  # output -> inputs it depends on at init
         folder = Path(self.resources) if self.resources else Path(".")
         cfg = folder / CONFIG_FILE
@@ -76,6 +80,9 @@ class UvmsSlave(Fmi2Slave):
             var = Real(full, causality=causality, variability=variability, initial=initial,
                        description=description or None, getter=getter, setter=setter)
             self.register_variable(var, nested=False)
+            self._sources[var.value_reference] = (array, k, refresh)
+            if settable:
+                self._targets[var.value_reference] = (array, k, full, on_set)
             self.units[full] = units[k]
             names.append(full)
         return names
@@ -130,17 +137,58 @@ class UvmsSlave(Fmi2Slave):
         self.time = current_time + step_size
         return True
 
+    def _plan(self, vrs, table: dict, cache: dict) -> tuple:
+        """For a list of value references, the signal arrays it touches: [(array, indices, positions,
+        hook)] and the positions of any other variables. Cached: masters repeat the same lists."""
+        key = tuple(vrs)
+        plan = cache.get(key)
+        if plan is None:
+            groups, others = {}, []
+            for pos, vr in enumerate(key):
+                entry = table.get(vr)
+                if entry is None:
+                    others.append((pos, vr))
+                    continue
+                array, k, hook = entry[0], entry[1], entry[-1]
+                g = groups.setdefault(id(array), (array, [], [], hook))
+                g[1].append(k)
+                g[2].append(pos)
+            plan = ([(a, np.array(ks), np.array(ps), h) for a, ks, ps, h in groups.values()], others)
+            cache[key] = plan
+        return plan
+
     def set_real(self, vrs, values):
-        for vr, value in zip(vrs, values):
-            try:
-                super().set_real([vr], [value])
-            except Exception as exc:
-                self._fail(str(exc) if isinstance(exc, FMUError) else
-                           f"{self.instance_name}: setting {self.vars[vr].name}: {exc}")
+        """Batched: values go straight into the signal arrays; each on_set hook runs once."""
+        try:
+            groups, others = self._plan(vrs, self._targets, self._set_plans)
+            vals = np.asarray(values, dtype=float)
+            bad = np.flatnonzero(~np.isfinite(vals))
+            if bad.size:
+                vr = vrs[bad[0]]
+                raise FMUError(f"{self.instance_name}: {self.vars[vr].name}: the value set is not finite "
+                               f"({vals[bad[0]]}) at t = {self.time:g} s")
+            for array, ks, pos, _ in groups:
+                array[ks] = vals[pos]
+            for pos, vr in others:
+                self.vars[vr].setter(vals[pos])
+            for hook in {g[3] for g in groups if g[3] is not None}:
+                hook()
+        except Exception as exc:
+            self._fail(str(exc) if isinstance(exc, FMUError) else f"{self.instance_name}: at t = {self.time:g} s: "
+                       f"setting values: {exc}")
 
     def get_real(self, vrs):
+        """Batched: each refresh hook runs once, then the values are read from the signal arrays."""
         try:
-            return super().get_real(vrs)
+            groups, others = self._plan(vrs, self._sources, self._get_plans)
+            for hook in {g[3] for g in groups if g[3] is not None}:
+                hook()
+            out = np.empty(len(vrs))
+            for array, ks, pos, _ in groups:
+                out[pos] = array[ks]
+            for pos, vr in others:
+                out[pos] = self.vars[vr].getter()
+            return out.tolist()
         except Exception as exc:
             self._fail(f"{self.instance_name}: at t = {self.time:g} s: {exc}")
             return [float("nan")] * len(vrs)

@@ -121,7 +121,7 @@ class ControllerSlave(UvmsSlave):
         s = self.state_in
         xi = np.concatenate([s["p"], s["q"], s["theta"]])
         zeta = np.concatenate([s["nu"], s["theta_dot"]])
-        refs = [TaskReference(x.copy(), xd.copy(), xdd.copy()) for x, xd, xdd in self.refs_in]
+        refs = [TaskReference(x, xd, xdd) for x, xd, xdd in self.refs_in]  # read only
         out = self.controller.update(xi, zeta, refs)
         self.tau_thr[:], self.tau_joint[:] = out.tau_thr, out.tau_joint
         self.sat_thr[:], self.sat_joint[:] = out.saturation.thr, out.saturation.joint

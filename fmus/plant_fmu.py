@@ -34,16 +34,19 @@ class PlantSlave(UvmsSlave):
         self.out = {k: np.zeros(s) for k, s in (("p", 3), ("q", 4), ("theta", n), ("nu", 6), ("theta_dot", n),
                                                    ("p_cg", 3), ("h", 6))}
         self.links = {lk.name: (np.zeros(3), np.zeros(4)) for lk in vehicle.links}
+        self._derived_stale = True
         self.vector("tau_thr", self.tau_thr, C.input, "N", "thruster forces")
         self.vector("tau_joint", self.tau_joint, C.input, "N.m", "joint torques")
         for name, unit, text in (("p", "m", "base position, world NED"), ("q", "1", "base attitude quaternion, scalar first"),
                                  ("theta", "rad", "joint angles"), ("nu", NU_UNITS, "base velocity, body-fixed [linear; angular]"),
                                  ("theta_dot", "rad/s", "joint rates"), ("p_cg", "m", "centre of gravity, world"),
                                  ("h", ["kg.m/s"] * 3 + ["kg.m2/s"] * 3, "total momentum about the CG, world axes [linear; angular] (eq. 16)")):
-            self.vector(name, self.out[name], C.output, unit, text)
+            lazy = self._derived if name in ("p_cg", "h") else None
+            self.vector(name, self.out[name], C.output, unit, text, refresh=lazy)
         for name, (p, q) in self.links.items():
-            self.vector(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world")
-            self.vector(f"links.{name}.q", q, C.output, "1", f"attitude of link {name}, scalar first")
+            self.vector(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world", refresh=self._derived)
+            self.vector(f"links.{name}.q", q, C.output, "1", f"attitude of link {name}, scalar first",
+                        refresh=self._derived)
         for name, arr, unit in (("p_start", self.p_start, "m"), ("q_start", self.q_start, "1"),
                                 ("theta_start", self.theta_start, "rad"), ("nu_start", self.nu_start, NU_UNITS),
                                 ("theta_dot_start", self.theta_dot_start, "rad/s")):
@@ -69,12 +72,19 @@ class PlantSlave(UvmsSlave):
         o = self.out
         o["p"][:], o["q"][:], o["theta"][:] = xi[0:3], xi[3:7], xi[7:]
         o["nu"][:], o["theta_dot"][:] = zeta[0:6], zeta[6:]
-        o["p_cg"][:] = cg_position(self.model, xi)
-        o["h"][:] = momentum(self.model, xi, zeta)
+        self._derived_stale = True  # p_cg, h and the link poses are computed when first read
+
+    def _derived(self) -> None:
+        if not self._derived_stale:
+            return
+        xi, zeta = self.plant.xi, self.plant.zeta
+        self.out["p_cg"][:] = cg_position(self.model, xi)
+        self.out["h"][:] = momentum(self.model, xi, zeta)
         R, org = link_poses(self.model, xi)
         for i, (p, q) in enumerate(self.links.values()):
             p[:] = org[i]
             q[:] = rot_to_quat(np.ascontiguousarray(R[i]))
+        self._derived_stale = False
 
     def step(self, t: float, h: float) -> None:
         self.plant.time = t

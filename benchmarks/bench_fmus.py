@@ -1,0 +1,112 @@
+"""Benchmark of the FMI overhead of the three FMUs (issue #4).
+
+One communication step = for each FMU: set its inputs (one batched fmi2SetReal), fmi2DoStep, get
+its outputs (one batched fmi2GetReal), with the values exchanged by the interface wiring through
+preallocated buffers (fmpy's raw FMI functions, as a lean master calls them). The same
+step is measured in process (Plant.advance, TaskPriorityController.update, the reference sample),
+in the same run; the difference is the FMI overhead per step. Run:
+``.venv/bin/python benchmarks/bench_fmus.py`` (builds the FMUs into a temporary folder).
+"""
+
+from __future__ import annotations
+
+import platform
+import tempfile
+import time
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
+
+from uvms.controller.scenario import build_controller, load_scenario
+from uvms.fmus.build import build_fmus
+from uvms.fmus.connections import interface_connections
+from uvms.plant import Plant, build_model
+
+STEPS = 1000
+H = 0.01
+
+
+def fmi_loop(paths, theta0) -> float:
+    mds = {k: read_model_description(str(p)) for k, p in paths.items()}
+    vr = {k: {v.name: v.valueReference for v in md.modelVariables} for k, md in mds.items()}
+    fmus = {}
+    for k, p in paths.items():
+        f = FMU2Slave(guid=mds[k].guid, unzipDirectory=extract(str(p)),
+                      modelIdentifier=mds[k].coSimulation.modelIdentifier, instanceName=k)
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        if k == "plant":
+            f.setReal([vr[k][f"theta_start[{i + 1}]"] for i in range(len(theta0))], list(theta0))
+        f.exitInitializationMode()
+        fmus[k] = f
+    links = interface_connections(mds["plant"], mds["controller"], mds["reference"])
+    # preallocated ctypes buffers, viewed as numpy arrays: one fmi2GetReal / fmi2SetReal per FMU
+    outputs = {k: sorted({c.output for c in links if c.source == k}) for k in fmus}
+    out_vr = {k: (fmi2ValueReference * len(outputs[k]))(*[vr[k][n] for n in outputs[k]]) for k in fmus}
+    out_buf = {k: (fmi2Real * len(outputs[k]))() for k in fmus}
+    out_np = {k: np.ctypeslib.as_array(out_buf[k]) for k in fmus}
+    inputs = {k: [c for c in links if c.target == k] for k in fmus}
+    in_vr = {k: (fmi2ValueReference * len(inputs[k]))(*[vr[k][c.input] for c in inputs[k]]) for k in fmus}
+    in_buf = {k: (fmi2Real * len(inputs[k]))() for k in fmus}
+    in_np = {k: np.ctypeslib.as_array(in_buf[k]) for k in fmus}
+    gather = {k: [(c.source, outputs[c.source].index(c.output)) for c in inputs[k]] for k in fmus}
+    gather = {k: [(s, np.array([i for src, i in g if src == s])) for s in fmus if any(src == s for src, _ in g)]
+              for k, g in gather.items()}
+    scatter = {k: {s: np.array([j for j, c in enumerate(inputs[k]) if c.source == s]) for s in fmus} for k in fmus}
+    for k, f in fmus.items():
+        f.fmi2GetReal(f.component, out_vr[k], len(outputs[k]), out_buf[k])
+    t0 = time.perf_counter()
+    for step in range(STEPS):
+        t = step * H
+        for k, f in fmus.items():  # Jacobi: inputs from the outputs of t_k
+            if inputs[k]:
+                for source, idx in gather[k]:
+                    in_np[k][scatter[k][source]] = out_np[source][idx]
+                f.fmi2SetReal(f.component, in_vr[k], len(inputs[k]), in_buf[k])
+        for k, f in fmus.items():
+            f.fmi2DoStep(f.component, t, H, fmi2True)
+        for k, f in fmus.items():
+            f.fmi2GetReal(f.component, out_vr[k], len(outputs[k]), out_buf[k])
+    wall = (time.perf_counter() - t0) / STEPS
+    for f in fmus.values():
+        f.terminate()
+        f.freeInstance()
+    return wall
+
+
+def in_process_loop(scen) -> float:
+    controller, trajectories = build_controller(scen)
+    plant = Plant(build_model(scen.plant_vehicle))
+    plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
+    held = controller.update(plant.xi, plant.zeta, [tr.at(0.0) for tr in trajectories])
+    t0 = time.perf_counter()
+    for step in range(STEPS):
+        t = step * H
+        refs = [tr.at(t) for tr in trajectories]
+        now = controller.update(plant.xi, plant.zeta, refs)
+        plant.advance(H, held.tau_thr, held.tau_joint)
+        held = now
+    return (time.perf_counter() - t0) / STEPS
+
+
+def main() -> None:
+    scen = load_scenario("paper")
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = build_fmus("paper", out_dir=tmp)
+        in_process_loop(scen)  # warm up the compiled kernels
+        inproc = in_process_loop(scen)
+        fmi = fmi_loop(paths, scen.theta0)
+        inproc2 = in_process_loop(scen)
+    models = min(inproc, inproc2)
+    print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
+    print(f"paper scenario, {STEPS} communication steps of {H} s, microseconds per step:")
+    print(f"  three FMUs through FMI (fmpy)   {fmi * 1e6:8.1f}")
+    print(f"  the same models in process      {models * 1e6:8.1f}   (min of a run before and after)")
+    print(f"  FMI overhead                    {(fmi - models) * 1e6:8.1f}   (target <= 100)")
+    print(f"  ratio FMI / in process          {fmi / models:8.2f}")
+
+
+if __name__ == "__main__":
+    main()
