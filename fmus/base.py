@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any, Callable
 from xml.etree.ElementTree import Element, SubElement
@@ -31,6 +32,28 @@ UNITS: dict[str, dict[str, int]] = {
 
 CONFIG_FILE = "uvms_fmu.json"
 
+# pythonfmu 0.7.0's binary uses the model module's namespace as the keyword dictionary of the
+# model's constructor: every instantiation empties the module (class included) and so the next
+# instantiation of the FMU in the same process cannot find the class. Each generated module
+# registers a snapshot of itself here, and every instance puts it back (and holds one more
+# reference to the namespace, which the binary releases once too often).
+_MODEL_MODULES: dict[str, dict] = {}
+_HELD: list = []
+
+
+def register_model_module(module) -> None:
+    """Called by the generated FMU module at import: remember its namespace."""
+    _MODEL_MODULES[module.__name__] = dict(vars(module))
+    _HELD.append(vars(module))
+
+
+def _restore_model_module(name: str) -> None:
+    module = sys.modules.get(name)
+    saved = _MODEL_MODULES.get(name)
+    if module is not None and saved is not None:
+        vars(module).update(saved)
+        _HELD.append(vars(module))
+
 
 
 class FMUError(Exception):
@@ -42,6 +65,7 @@ class UvmsSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _restore_model_module(type(self).__module__)
         self.time = 0.0
         self.units: dict[str, str] = {}
         self._targets: dict[int, tuple] = {}  # value reference -> (array, index, name, on_set)

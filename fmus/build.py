@@ -68,6 +68,7 @@ sys.path[:] = [p for p in sys.path if p not in _before] + _before  # and it come
 import pythonfmu.fmi2slave as _loaded  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 
+from uvms.fmus.base import register_model_module  # noqa: E402
 from {module} import {base}  # noqa: E402
 
 # pythonfmu's binary looks for a subclass of the Fmi2Slave it imports itself; after a host freed
@@ -78,6 +79,8 @@ _bases = ({base},) if issubclass({base}, _loaded.Fmi2Slave) else ({base}, _loade
     "version": {version!r},
     "default_experiment": DefaultExperiment(start_time=0.0, stop_time={stop!r}, step_size={step!r}),
 }})
+
+register_model_module(sys.modules[__name__])  # see uvms.fmus.base: pythonfmu empties this module
 '''
 
 
