@@ -106,10 +106,12 @@ def _stacked_law(M_bar, mu, delta, G, G_dot, v, x_dot, x_tilde, xd, xdd, Lam, K,
         for j in range(q):
             c, d = offsets[j], offsets[j + 1]
             if j != i:
-                F_coupling[a:b] += (mu[a:b, c:d] + delta[a:b, c:d]) @ v[c:d]
+                F_coupling[a:b] += np.ascontiguousarray(mu[a:b, c:d] + delta[a:b, c:d]) @ np.ascontiguousarray(v[c:d])
             if j < i:
-                Psi[a:b, c:d] = M_bar[a:b, a:b] @ G[a:b, c:d]  # Psi_ij = M_bar_i G_ij
-                Gamma[a:b, c:d] = md[a:b, a:b] @ G[a:b, c:d] + M_bar[a:b, a:b] @ G_dot[a:b, c:d]
+                M_i = np.ascontiguousarray(M_bar[a:b, a:b])
+                G_ij = np.ascontiguousarray(G[a:b, c:d])
+                Psi[a:b, c:d] = M_i @ G_ij  # Psi_ij = M_bar_i G_ij
+                Gamma[a:b, c:d] = np.ascontiguousarray(md[a:b, a:b]) @ G_ij + M_i @ np.ascontiguousarray(G_dot[a:b, c:d])
     xr_dot = xd - Lam @ x_tilde  # eq. (32), (35)
     xr_ddot = xdd - Lam @ (x_dot - xd)
     s = x_dot - xr_dot  # eq. (33); s_1 = [p_cg_dot - p_cg_r_dot; h_rot] (Section 4.3)

@@ -17,7 +17,7 @@ import jsonschema
 import numpy as np
 
 from uvms.plant import Model, Vehicle, build_model, load_vehicle, shipped_vehicles
-from uvms.plant.vehicle import _brief, _field_name, first_non_finite, vehicle_path
+from uvms.plant.vehicle import _brief, _field_name, first_non_finite, resolve_file, shipped_files, vehicle_path
 from uvms.plant.errors import UvmsError
 
 from .control_law import TaskGains
@@ -57,19 +57,15 @@ class Scenario:
 
 
 def shipped_scenarios() -> list[str]:
-    folder = resources.files("uvms.controller") / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_files("uvms.controller", "scenarios")
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    shipped = Path(str(resources.files("uvms.controller") / "scenarios" / f"{name_or_path}.toml"))
-    if shipped.exists():
-        return shipped
-    raise ScenarioError(f"{name_or_path}: name: no such file and no shipped scenario of that name "
-                        f"(shipped: {', '.join(shipped_scenarios())})")
+    found = resolve_file(name_or_path, "uvms.controller", "scenarios")
+    if found is None:
+        raise ScenarioError(f"{name_or_path}: name: no such file and no shipped scenario of that name "
+                            f"(shipped: {', '.join(shipped_scenarios())})")
+    return found
 
 
 @lru_cache(maxsize=1)

@@ -116,22 +116,33 @@ class Vehicle:
 # Loading
 
 
+def shipped_files(package: str, folder: str) -> list[str]:
+    """Names (without .toml) of the files a package ships in one of its folders."""
+    where = resources.files(package) / folder
+    return sorted(p.name[:-5] for p in where.iterdir() if p.name.endswith(".toml"))
+
+
+def resolve_file(name_or_path: str | Path, package: str, folder: str) -> Path | None:
+    """A .toml path or an existing file as given, else the shipped file of that name, else None."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    shipped = Path(str(resources.files(package) / folder / f"{name_or_path}.toml"))
+    return shipped if shipped.exists() else None
+
+
 def shipped_vehicles() -> list[str]:
     """Names of the vehicles shipped with the package."""
-    folder = resources.files("uvms.plant") / "vehicles"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_files("uvms.plant", "vehicles")
 
 
 def vehicle_path(name_or_path: str | Path) -> Path:
     """Resolve a shipped vehicle name or a file path."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    shipped = Path(str(resources.files("uvms.plant") / "vehicles" / f"{name_or_path}.toml"))
-    if shipped.exists():
-        return shipped
-    raise VehicleError(str(name_or_path), "name",
-                       f"no such file and no shipped vehicle of that name (shipped: {', '.join(shipped_vehicles())})")
+    found = resolve_file(name_or_path, "uvms.plant", "vehicles")
+    if found is None:
+        raise VehicleError(str(name_or_path), "name", "no such file and no shipped vehicle of that name "
+                           f"(shipped: {', '.join(shipped_vehicles())})")
+    return found
 
 
 @lru_cache(maxsize=1)
