@@ -91,21 +91,24 @@ def in_process_loop(scen) -> float:
     return (time.perf_counter() - t0) / STEPS
 
 
-def main() -> None:
+def main(rounds: int = 5) -> None:
     scen = load_scenario("paper")
+    fmi, inproc = [], []
     with tempfile.TemporaryDirectory() as tmp:
         paths = build_fmus("paper", out_dir=tmp)
         in_process_loop(scen)  # warm up the compiled kernels
-        inproc = in_process_loop(scen)
-        fmi = fmi_loop(paths, scen.theta0)
-        inproc2 = in_process_loop(scen)
-    models = min(inproc, inproc2)
+        for _ in range(rounds):  # alternate, so that both see the same machine load
+            inproc.append(in_process_loop(scen))
+            fmi.append(fmi_loop(paths, scen.theta0))
+    f, m = float(np.median(fmi)), float(np.median(inproc))
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
-    print(f"paper scenario, {STEPS} communication steps of {H} s, microseconds per step:")
-    print(f"  three FMUs through FMI (fmpy)   {fmi * 1e6:8.1f}")
-    print(f"  the same models in process      {models * 1e6:8.1f}   (min of a run before and after)")
-    print(f"  FMI overhead                    {(fmi - models) * 1e6:8.1f}   (target <= 100)")
-    print(f"  ratio FMI / in process          {fmi / models:8.2f}")
+    print(f"paper scenario, {STEPS} communication steps of {H} s, median of {rounds} alternating rounds, "
+          f"microseconds per step:")
+    print(f"  three FMUs through FMI (fmpy)   {f * 1e6:8.1f}")
+    print(f"  the same models in process      {m * 1e6:8.1f}")
+    print(f"  FMI overhead                    {(f - m) * 1e6:8.1f}   (target <= 100; per round: "
+          f"{', '.join(f'{(a - b) * 1e6:.0f}' for a, b in zip(fmi, inproc))})")
+    print(f"  ratio FMI / in process          {f / m:8.2f}")
 
 
 if __name__ == "__main__":

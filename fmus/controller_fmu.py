@@ -53,7 +53,12 @@ class ControllerSlave(UvmsSlave):
         self.controller, _ = build_controller(scen)
         tasks = self.controller.tasks
         n, m = self.controller.model.n, self.controller.model.m
-        self.state_in = {name: np.zeros(size or n) for name, size, _ in STATE}
+        # the measured state in one buffer [p; q; theta; nu; theta_dot] = [xi; zeta], with a view per signal
+        self._x = np.zeros(13 + 2 * n)
+        self.state_in, offset = {}, 0
+        for name, size, _ in STATE:
+            self.state_in[name] = self._x[offset:offset + (size or n)]
+            offset += size or n
         self.state_in["q"][0] = 1.0
         self.refs_in = [(np.zeros(t.value_size), np.zeros(t.dim), np.zeros(t.dim)) for t in tasks]
         self.tau_thr, self.tau_joint = np.zeros(m), np.zeros(n)
@@ -118,9 +123,8 @@ class ControllerSlave(UvmsSlave):
             self._compute()
 
     def _compute(self) -> None:
-        s = self.state_in
-        xi = np.concatenate([s["p"], s["q"], s["theta"]])
-        zeta = np.concatenate([s["nu"], s["theta_dot"]])
+        n = self.controller.model.n
+        xi, zeta = self._x[:7 + n], self._x[7 + n:]
         refs = [TaskReference(x, xd, xdd) for x, xd, xdd in self.refs_in]  # read only
         out = self.controller.update(xi, zeta, refs)
         self.tau_thr[:], self.tau_joint[:] = out.tau_thr, out.tau_joint

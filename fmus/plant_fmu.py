@@ -68,10 +68,10 @@ class PlantSlave(UvmsSlave):
         self._publish()
 
     def _publish(self) -> None:
-        xi, zeta = self.plant.xi, self.plant.zeta
+        x, n = self.plant.x, self.model.n
         o = self.out
-        o["p"][:], o["q"][:], o["theta"][:] = xi[0:3], xi[3:7], xi[7:]
-        o["nu"][:], o["theta_dot"][:] = zeta[0:6], zeta[6:]
+        o["p"][:], o["q"][:], o["theta"][:] = x[0:3], x[3:7], x[7:7 + n]
+        o["nu"][:], o["theta_dot"][:] = x[7 + n:13 + n], x[13 + n:]
         self._derived_stale = True  # p_cg, h and the link poses are computed when first read
 
     def _derived(self) -> None:
@@ -88,7 +88,7 @@ class PlantSlave(UvmsSlave):
 
     def step(self, t: float, h: float) -> None:
         self.plant.time = t
-        self.plant.advance(h, self.tau_thr, self.tau_joint)
+        self.plant.advance(h, self.tau_thr, self.tau_joint, checked=True)  # checked as they were set
         self._publish()
 
     def get_state(self) -> dict:

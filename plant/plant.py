@@ -83,15 +83,18 @@ class Plant:
         self._x, self.time = x.copy(), float(time)
 
     # -- stepping --------------------------------------------------------------------------
-    def advance(self, dt: float, tau_thr, tau_joint) -> np.ndarray:
+    def advance(self, dt: float, tau_thr, tau_joint, checked: bool = False) -> np.ndarray:
         """Advance by ``dt`` seconds with thruster forces and joint torques held; returns the new state.
 
         Bad input (wrong size, NaN/inf, dt <= 0) raises StateError and leaves the state untouched.
+        ``checked=True`` says the inputs are already float64 arrays of the right sizes with finite
+        values (the plant FMU checks them as they are set) and skips that check.
         """
         if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
             raise StateError(f"dt: the interval must be a positive finite number of seconds (got {dt!r})")
-        tau_thr = self._vector("tau_thr", tau_thr, self.model.m)
-        tau_joint = self._vector("tau_joint", tau_joint, self.model.n)
+        if not checked:
+            tau_thr = self._vector("tau_thr", tau_thr, self.model.m)
+            tau_joint = self._vector("tau_joint", tau_joint, self.model.n)
         substeps = max(1, math.ceil(dt / self.max_step - 1e-9))
         try:
             x_new = rk4_interval(self.model.arrays, self._x, tau_thr, tau_joint, self.current, float(dt), substeps)
