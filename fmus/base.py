@@ -72,7 +72,8 @@ class UvmsSlave(Fmi2Slave):
         self._sources: dict[int, tuple] = {}  # value reference -> (array, index, refresh)
         self._set_plans: dict[tuple, tuple] = {}
         self._get_plans: dict[tuple, tuple] = {}
-        self.initial_dependencies: dict[str, list[str]] = {}  # output -> inputs it depends on at init
+        self._fixed: set[int] = set()  # value references of fixed parameters: set only before initialisation ends
+        self.initialising = True
         folder = Path(self.resources) if self.resources else Path(".")
         cfg = folder / CONFIG_FILE
         self.config: dict[str, Any] = json.loads(cfg.read_text()) if cfg.exists() else {}
@@ -107,6 +108,8 @@ class UvmsSlave(Fmi2Slave):
             self._sources[var.value_reference] = (array, k, refresh)
             if settable:
                 self._targets[var.value_reference] = (array, k, full, on_set)
+            if variability == Fmi2Variability.fixed:
+                self._fixed.add(var.value_reference)
             self.units[full] = units[k]
             names.append(full)
         return names
@@ -136,16 +139,34 @@ class UvmsSlave(Fmi2Slave):
             on_set()
 
     # -- stepping ----------------------------------------------------------------------------
-    def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
-        self.time = float(start_time)
-
     # Every FMI call is guarded: an exception becomes a message logged with status fmi2Error (the
     # binary shim, fmus/shim/fmi2_shim.c, then returns fmi2Error) and never crosses into
     # pythonfmu's binary, whose exception path is not safe to take more than once.
     def _fail(self, message: str) -> None:
-        self.log(message, Fmi2Status.error, "logStatusError")
+        self.log(" ".join(str(message).split()), Fmi2Status.error, "logStatusError")  # one line
+
+    def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
+        try:
+            if not math.isfinite(start_time):
+                raise FMUError(f"{self.instance_name}: setupExperiment: the start time must be finite (got {start_time})")
+            self.time = float(start_time)
+            self.started(self.time)
+        except Exception as exc:
+            self._fail(str(exc))
+
+    def started(self, t: float) -> None:
+        """Called by setupExperiment with the start time."""
+
+    def enter_initialization_mode(self) -> None:
+        self.initialising = True
+
+    def terminate(self) -> None:
+        pass
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if not math.isfinite(current_time):
+            self._fail(f"{self.instance_name}: doStep: the current time must be finite (got {current_time})")
+            return False
         if not (math.isfinite(step_size) and step_size > 0):
             self._fail(f"{self.instance_name}: doStep at t = {current_time:g} s: the communication step "
                        f"must be positive (got {step_size})")
@@ -183,8 +204,19 @@ class UvmsSlave(Fmi2Slave):
 
     def set_real(self, vrs, values):
         """Batched: values go straight into the signal arrays; each on_set hook runs once."""
+        saved = []
         try:
+            unknown = [vr for vr in vrs if vr not in self.vars]
+            if unknown:
+                raise FMUError(f"{self.instance_name}: setReal: no variable with value reference {unknown[0]}")
             groups, others = self._plan(vrs, self._targets, self._set_plans)
+            if others:
+                raise FMUError(f"{self.instance_name}: {self.vars[vrs[others[0][0]]].name} cannot be set "
+                               f"(causality {self.vars[vrs[others[0][0]]].causality.name})")
+            if not self.initialising and self._fixed.intersection(vrs):
+                vr = next(v for v in vrs if v in self._fixed)
+                raise FMUError(f"{self.instance_name}: {self.vars[vr].name} is a fixed parameter: it can only be "
+                               f"set before initialisation ends")
             vals = np.asarray(values, dtype=float)
             bad = np.flatnonzero(~np.isfinite(vals))
             if bad.size:
@@ -192,12 +224,13 @@ class UvmsSlave(Fmi2Slave):
                 raise FMUError(f"{self.instance_name}: {self.vars[vr].name}: the value set is not finite "
                                f"({vals[bad[0]]}) at t = {self.time:g} s")
             for array, ks, pos, _ in groups:
+                saved.append((array, ks, array[ks].copy()))
                 array[ks] = vals[pos]
-            for pos, vr in others:
-                self.vars[vr].setter(vals[pos])
             for hook in {g[3] for g in groups if g[3] is not None}:
                 hook()
         except Exception as exc:
+            for array, ks, old in saved:  # a refused value is not kept
+                array[ks] = old
             self._fail(str(exc) if isinstance(exc, FMUError) else f"{self.instance_name}: at t = {self.time:g} s: "
                        f"setting values: {exc}")
 
@@ -222,6 +255,7 @@ class UvmsSlave(Fmi2Slave):
             self.initialize()
         except Exception as exc:
             self._fail(f"{self.instance_name}: leaving initialisation: {exc}")
+        self.initialising = False
 
     def initialize(self) -> None:
         """Called when initialisation ends (after the importer set parameters and inputs)."""
@@ -234,12 +268,17 @@ class UvmsSlave(Fmi2Slave):
 
     # -- FMU state (fmi2GetFMUstate / fmi2SetFMUstate / serialisation) -----------------------
     def _get_fmu_state(self) -> dict[str, Any]:
-        return {"time": self.time, **self.get_state()}
+        try:
+            return {"time": self.time, "initialising": self.initialising, **self.get_state()}
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: saving the state: {exc}")
+            return {}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
             self.time = float(state["time"])
-            self.set_state({k: v for k, v in state.items() if k != "time"})
+            self.initialising = bool(state["initialising"])
+            self.set_state({k: v for k, v in state.items() if k not in ("time", "initialising")})
         except Exception as exc:
             self._fail(f"{self.instance_name}: restoring a state: {exc}")
 
@@ -279,10 +318,6 @@ class UvmsSlave(Fmi2Slave):
             for name in outputs:  # no direct feedthrough at communication points: outputs change in doStep
                 SubElement(node, "Unknown", index=str(index[name]), dependencies="")
             init = SubElement(structure, "InitialUnknowns")
-            for name in sorted(outputs, key=lambda n: index[n]):
-                deps = self.initial_dependencies.get(name, [])
-                attrib = {"index": str(index[name]), "dependencies": " ".join(str(index[d]) for d in deps)}
-                if deps:
-                    attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
-                SubElement(init, "Unknown", attrib)
+            for name in sorted(outputs, key=lambda n: index[n]):  # no dependencies attribute: on all knowns
+                SubElement(init, "Unknown", index=str(index[name]))
         return root

@@ -143,7 +143,9 @@ def _install_shim(fmu: Path, identifier: str, work: Path) -> None:
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         raise UvmsError("build: no C compiler (cc or gcc) found: the FMU binary shim cannot be compiled")
+    py_dir = f"{sys.version_info.major}.{sys.version_info.minor}"
     cmd = [compiler, "-shared", "-fPIC", "-O2", f"-I{headers}", f"-DMODEL_IDENTIFIER={identifier}",
+           f'-DPY_VERSION_DIR="{py_dir}"',
            str(source), "-o", str(shim), "-ldl"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:

@@ -15,7 +15,7 @@ from uvms.controller.control_law import StackedGains, TaskGains, TaskReference
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.controller.tasks import CGMomentumTask
 
-from .base import UvmsSlave
+from .base import FMUError, UvmsSlave
 
 STATE = (("p", 3, "m"), ("q", 4, "1"), ("theta", None, "rad"), ("nu", 6, ["m/s"] * 3 + ["rad/s"] * 3),
          ("theta_dot", None, "rad/s"))
@@ -25,7 +25,7 @@ def task_units(task) -> tuple[list[str], list[str], list[str]]:
     """Units of a task's value, velocity and acceleration (docs/interface.md)."""
     kind = task.kind
     if kind == "cg-momentum":
-        return ["m"] * 3, ["m/s"] * 3 + ["kg.m2/s"] * 3, ["m/s2"] * 3 + ["1"] * 3
+        return ["m"] * 3, ["m/s"] * 3 + ["kg.m2/s"] * 3, ["m/s2"] * 3 + ["N.m"] * 3  # h_rot_dot: kg m2/s2
     if kind == "frame-pose":
         return ["m"] * 3 + ["1"] * 4, ["m/s"] * 3 + ["rad/s"] * 3, ["m/s2"] * 3 + ["rad/s2"] * 3
     if kind == "frame-position":
@@ -67,7 +67,7 @@ class ControllerSlave(UvmsSlave):
                          for t in tasks]
         self.gain_diag = [{k: np.diag(getattr(g, k)).copy() for k in ("Lambda", "K", "D", "D_h") if getattr(g, k) is not None}
                           for g in self.controller.gains]
-        self._dirty, self._initialising = True, True
+        self._dirty = True
         inputs = []
         for name, _, unit in STATE:
             inputs += self.vector(name, self.state_in[name], C.input, unit, "measured state (plant output)",
@@ -96,7 +96,6 @@ class ControllerSlave(UvmsSlave):
             for key, arr in diag.items():
                 self.vector(f"{t.name}.{key}", arr, C.parameter, "1", f"gain {key} of task {t.name} (diagonal)",
                             on_set=self._regain)
-        self.initial_dependencies = {o: inputs for o in outputs}
 
     def _touch(self) -> None:
         self._dirty = True
@@ -107,7 +106,7 @@ class ControllerSlave(UvmsSlave):
             mats = {}
             for key, arr in diag.items():
                 if not (arr > 0).all():
-                    raise ValueError(f"{self.instance_name}: gain {key}: must be positive (got {arr.tolist()})")
+                    raise FMUError(f"{self.instance_name}: gain {key}: must be positive (got {arr.tolist()})")
                 M = getattr(g, key).copy()
                 np.fill_diagonal(M, arr)
                 mats[key] = M
@@ -119,7 +118,7 @@ class ControllerSlave(UvmsSlave):
         self._dirty = True
 
     def _refresh(self) -> None:
-        if self._initialising and self._dirty:  # value propagation: outputs follow the inputs
+        if self.initialising and self._dirty:  # value propagation: outputs follow the inputs
             self._compute()
 
     def _compute(self) -> None:
@@ -133,13 +132,9 @@ class ControllerSlave(UvmsSlave):
             x[:], e[:], sl[:] = xv, ev, sv
         self._dirty = False
 
-    def enter_initialization_mode(self) -> None:
-        self._initialising = True
-
     def initialize(self) -> None:
         if self._dirty:
             self._compute()
-        self._initialising = False
 
     def step(self, t: float, h: float) -> None:
         self._compute()  # from the inputs at t; published at t + h
@@ -150,7 +145,7 @@ class ControllerSlave(UvmsSlave):
                 "outputs": [a.tolist() for a in (self.tau_thr, self.tau_joint, self.sat_thr, self.sat_joint)],
                 "task_out": [[a.tolist() for a in r] for r in self.task_out],
                 "gains": [{k: v.tolist() for k, v in d.items()} for d in self.gain_diag],
-                "dirty": self._dirty, "initialising": self._initialising}
+                "dirty": self._dirty}
 
     def set_state(self, state: dict) -> None:
         for k, v in state["state_in"].items():
@@ -167,4 +162,4 @@ class ControllerSlave(UvmsSlave):
             for k, v in saved.items():
                 d[k][:] = v
         self._regain()
-        self._dirty, self._initialising = state["dirty"], state["initialising"]
+        self._dirty = state["dirty"]

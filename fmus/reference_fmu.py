@@ -36,8 +36,7 @@ class ReferenceSlave(UvmsSlave):
             ref = tr.at(self.time)
             x[:], xd[:], xdd[:] = ref.x, ref.xd, ref.xdd
 
-    def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
-        super().setup_experiment(start_time, stop_time, tolerance)
+    def started(self, t: float) -> None:
         self._publish()
 
     def step(self, t: float, h: float) -> None:

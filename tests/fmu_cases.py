@@ -1,8 +1,8 @@
 """Test bodies that load FMUs, each run in a fresh process by tests/test_fmus.py.
 
-pythonfmu 0.7.0's binary cannot instantiate an FMU again in a process once every instance of it was
-freed (it leaves the model's Python module cleared, and the next instantiation fails or crashes the
-process), so every case that instantiates FMUs gets a process of its own:
+pythonfmu 0.7.0's binary empties the model's Python module at every instantiation (the adapters
+repair it) and slows down when two instances of one FMU are created and freed many times in a
+process, so every case that instantiates FMUs gets a process of its own:
 ``python tests/fmu_cases.py CASE FMUS_JSON TMPDIR``.
 """
 
@@ -37,12 +37,12 @@ def raises(exc_type, text, fn, *args):
 class Instance:
     """An FMU instantiated through fmpy; its log goes to fmpy's default logger (standard output)."""
 
-    def __init__(self, path: Path, name: str):
+    def __init__(self, path: Path, name: str, logging: bool = True):
         self.md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(loggingOn=True)
+        self.fmu.instantiate(loggingOn=logging)
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
@@ -105,8 +105,21 @@ def errors(fmus, tmp_path):
     inst.set(["tau_joint[1]"], [1e200])
     raises(FMICallException, "status 3", inst.fmu.doStep, 0.0, 0.01)  # a Python exception: divergence
     inst.set(["tau_joint[1]"], [0.0])
+    raises(FMICallException, "status 3", inst.set, ["p_start[1]"], [5.0])  # fixed after initialisation
+    assert inst.get(["p[1]"])[0] == 0.0
+    raises(FMICallException, "status 3", inst.set, ["p[1]"], [1.0])  # an output
     inst.fmu.doStep(0.0, 0.01)  # still usable
     inst.close()
+    quiet = Instance(fmus["plant"], "quiet", logging=False)  # errors get through with logging off too
+    raises(FMICallException, "status 3", quiet.set, ["tau_thr[3]"], [float("nan")])
+    raises(FMICallException, "status 3", quiet.fmu.doStep, 0.0, 0.0)
+    quiet.close()
+    ctrl = Instance(fmus["controller"], "ctrl")
+    gain = next(n for n in ctrl.vr if n.endswith(".K[1]"))
+    before = ctrl.get([gain])[0]
+    raises(FMICallException, "status 3", ctrl.set, [gain], [-1.0])  # refused, and not kept
+    assert ctrl.get([gain])[0] == before
+    ctrl.close()
 
 
 def fmpy_simulate(fmus, tmp_path):

@@ -104,6 +104,11 @@ def test_a_plain_c_host_with_a_clean_environment_loads_and_steps_each_fmu(fmus, 
         assert done.returncode == 0, (kind, done.stderr[-2000:])
         assert re.fullmatch(r"t=0\.200000 \S+\n", done.stdout), done.stdout
         assert np.isfinite(float(done.stdout.split()[1]))
+    folder = tmp_path / "plant"  # a wrong Python home: a refused instantiation with a message, no abort
+    md = read_model_description(str(fmus["plant"]))
+    done = subprocess.run(["env", "-i", "UVMS_COSIM_PYTHONHOME=/nonexistent", str(host), str(folder),
+                           md.coSimulation.modelIdentifier, md.guid, "1", "0.01", "0"], capture_output=True, text=True)
+    assert done.returncode == 3 and "no Python standard library under PYTHONHOME '/nonexistent'" in done.stderr
 
 
 def test_cli_build_writes_three_fmus_and_reports_bad_input(tmp_path, capsys):

@@ -29,8 +29,9 @@
 typedef struct {
     fmi2Component inner;
     int error_logged; /* set by the logger when the current call logged an error */
+    int host_logging; /* the host's loggingOn: messages below fmi2Warning are forwarded only then */
     fmi2CallbackFunctions callbacks; /* ours, handed to the real library */
-    const fmi2CallbackFunctions *host;
+    fmi2CallbackFunctions host_callbacks; /* a copy of the host's */
 } Instance;
 
 static void *lib = NULL;
@@ -92,6 +93,18 @@ static int load(const fmi2CallbackFunctions *cb, fmi2String name, fmi2String gui
             return 0;
         }
         if (*home && !getenv("PYTHONHOME")) setenv("PYTHONHOME", home, 0);
+        const char *used = getenv("PYTHONHOME");
+        char probe[4096];
+        snprintf(probe, sizeof probe, "%s/lib/python%s/encodings/__init__.py", used ? used : "", PY_VERSION_DIR);
+        FILE *f = used ? fopen(probe, "r") : NULL;
+        if (!f) { /* Py_Initialize would abort the host: refuse instead */
+            if (cb && cb->logger)
+                cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
+                           "no Python standard library under PYTHONHOME '%s'; set UVMS_COSIM_PYTHONHOME",
+                           used ? used : "(unset)");
+            return 0;
+        }
+        fclose(f);
         /* Start the interpreter here and keep it for the life of the process: if pythonfmu started
          * it, its library would finalise it while the process exits, after which the Fortran
          * runtime of scipy's LAPACK frees buffers Python already released. */
@@ -145,7 +158,7 @@ static fmi2Status recoverable(fmi2Status s) { return s == fmi2Fatal ? fmi2Error 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
     Instance *self = (Instance *)env;
-    if (!self->host || !self->host->logger) return;
+    if (!self->host_callbacks.logger) return;
     char text[8192];
     va_list args;
     va_start(args, message);
@@ -154,6 +167,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     const char *cat = category;
     if (status == fmi2Fatal) { status = fmi2Error; cat = "logStatusError"; }
     if (status >= fmi2Error) self->error_logged = 1;
+    if (status < fmi2Warning && !self->host_logging) return;
     /* The formatted text is passed as the format itself ('%' doubled), so that hosts which do not
      * apply printf formatting (ctypes callbacks, for one) still see the message. */
     char escaped[16384];
@@ -163,7 +177,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
         escaped[j++] = text[i];
     }
     escaped[j] = 0;
-    self->host->logger(self->host->componentEnvironment, instance, status, cat, escaped);
+    self->host_callbacks.logger(self->host_callbacks.componentEnvironment, instance, status, cat, escaped);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -174,12 +188,24 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (!load(cb, name, guid)) return NULL;
     Instance *self = (Instance *)calloc(1, sizeof(Instance));
     if (!self) return NULL;
-    self->host = cb;
-    if (cb) self->callbacks = *cb;
+    if (cb) {
+        self->callbacks = *cb;
+        self->host_callbacks = *cb;
+    }
     self->callbacks.logger = logger;
     self->callbacks.componentEnvironment = self;
-    self->inner = p_fmi2Instantiate(name, type, guid, resources, &self->callbacks, visible, loggingOn);
-    if (!self->inner) { free(self); return NULL; }
+    /* The inner library always logs, so that errors reach the host (and this shim) whatever the
+     * host's loggingOn; the shim filters what the host did not ask for. */
+    self->host_logging = loggingOn;
+    self->inner = p_fmi2Instantiate(name, type, guid, resources, &self->callbacks, visible, fmi2True);
+    if (!self->inner) {
+        if (cb && cb->logger)
+            cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
+                       "instantiation failed: the FMU's Python environment may be missing (see the FMU's "
+                       "README section; UVMS_COSIM_SITE_PACKAGES, UVMS_COSIM_LIBPYTHON, UVMS_COSIM_PYTHONHOME)");
+        free(self);
+        return NULL;
+    }
     return self;
 }
 
@@ -196,14 +222,18 @@ void fmi2FreeInstance(fmi2Component c) {
  * fmi2Error whatever pythonfmu returned. */
 #define FORWARD(fn, params, args)                                   \
     fmi2Status fn params {                                          \
-        if (!p_##fn) return fmi2Error;                              \
+        if (!p_##fn || !(c)) return fmi2Error;                      \
         ((Instance *)(c))->error_logged = 0;                        \
         fmi2Status status_ = recoverable(p_##fn args);              \
         if (((Instance *)(c))->error_logged && status_ < fmi2Error) status_ = fmi2Error; \
         return status_;                                             \
     }
 
-FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]), (IN(c), on, n, cats))
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    if (!c) return fmi2Error;
+    ((Instance *)c)->host_logging = on; /* the inner library keeps logging: errors must get through */
+    return fmi2OK;
+}
 FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean tol_on, fmi2Real tol, fmi2Real t0, fmi2Boolean stop_on, fmi2Real t1),
         (IN(c), tol_on, tol, t0, stop_on, t1))
 FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (IN(c)))
