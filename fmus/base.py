@@ -198,7 +198,8 @@ class UvmsSlave(Fmi2Slave):
                 g = groups.setdefault(id(array), (array, [], [], hook))
                 g[1].append(k)
                 g[2].append(pos)
-            plan = ([(a, np.array(ks), np.array(ps), h) for a, ks, ps, h in groups.values()], others)
+            fixed = [vr for vr in key if vr in self._fixed]
+            plan = ([(a, np.array(ks), np.array(ps), h) for a, ks, ps, h in groups.values()], others, fixed)
             cache[key] = plan
         return plan
 
@@ -206,17 +207,16 @@ class UvmsSlave(Fmi2Slave):
         """Batched: values go straight into the signal arrays; each on_set hook runs once."""
         saved = []
         try:
-            unknown = [vr for vr in vrs if vr not in self.vars]
-            if unknown:
-                raise FMUError(f"{self.instance_name}: setReal: no variable with value reference {unknown[0]}")
-            groups, others = self._plan(vrs, self._targets, self._set_plans)
-            if others:
-                raise FMUError(f"{self.instance_name}: {self.vars[vrs[others[0][0]]].name} cannot be set "
-                               f"(causality {self.vars[vrs[others[0][0]]].causality.name})")
-            if not self.initialising and self._fixed.intersection(vrs):
-                vr = next(v for v in vrs if v in self._fixed)
-                raise FMUError(f"{self.instance_name}: {self.vars[vr].name} is a fixed parameter: it can only be "
-                               f"set before initialisation ends")
+            groups, others, fixed = self._plan(vrs, self._targets, self._set_plans)
+            if others:  # not a settable vector element: unknown, or an output
+                vr = others[0][1]
+                if vr not in self.vars:
+                    raise FMUError(f"{self.instance_name}: setReal: no variable with value reference {vr}")
+                raise FMUError(f"{self.instance_name}: {self.vars[vr].name} cannot be set "
+                               f"(causality {self.vars[vr].causality.name})")
+            if fixed and not self.initialising:
+                raise FMUError(f"{self.instance_name}: {self.vars[fixed[0]].name} is a fixed parameter: it can only "
+                               f"be set before initialisation ends")
             vals = np.asarray(values, dtype=float)
             bad = np.flatnonzero(~np.isfinite(vals))
             if bad.size:
@@ -237,7 +237,7 @@ class UvmsSlave(Fmi2Slave):
     def get_real(self, vrs):
         """Batched: each refresh hook runs once, then the values are read from the signal arrays."""
         try:
-            groups, others = self._plan(vrs, self._sources, self._get_plans)
+            groups, others, _ = self._plan(vrs, self._sources, self._get_plans)
             for hook in {g[3] for g in groups if g[3] is not None}:
                 hook()
             out = np.empty(len(vrs))
