@@ -13,7 +13,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 main: setup
-	$(BIN)/uvms-cosim open-loop aiauv --duration 10
+	$(BIN)/uvms-cosim run paper --out results/paper
 
 test: setup
 	$(BIN)/python -m pytest -q

@@ -189,6 +189,22 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
 
 
+@cli.command("run")
+@click.argument("scenario", default="paper")
+@click.option("--algorithm", type=click.Choice(["jacobi", "gauss-seidel"]), default="jacobi", show_default=True)
+@click.option("--step", type=float, help="Communication step [s] (default: the scenario's).")
+@click.option("--stop", type=float, help="Stop time [s] (default: the scenario's duration).")
+@click.option("--out", "out_dir", default="results/run", show_default=True, type=click.Path(file_okay=False))
+def run_cmd(scenario: str, algorithm: str, step: float | None, stop: float | None, out_dir: str) -> None:
+    """Co-simulate the scenario's three FMUs (built into OUT/fmus) with the fmpy master."""
+    from uvms.orchestration.cosim import cosimulate
+
+    s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop)
+    click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
+               f"{out_dir}/results.csv, summary.json")
+    click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+
+
 @cli.command("build")
 @click.option("--vehicle", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
 @click.option("--scenario", default="paper", show_default=True, help="Scenario (shipped name or .toml).")

@@ -1,0 +1,50 @@
+"""The fmpy co-simulation master (issue #5, first part): Jacobi reproduces `simulate`, Gauss-Seidel
+runs, user errors are one line. Each co-simulation runs in a process of its own (see tests/fmu_cases.py)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from uvms.controller.scenario import load_scenario
+from uvms.orchestration.simulate import simulate
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "uvms.orchestration.cli", *args], capture_output=True, text=True,
+                          timeout=600)
+
+
+def _read(path):
+    return np.genfromtxt(path, delimiter=",", names=True, deletechars="")
+
+
+def test_jacobi_cosimulation_equals_simulate_to_1e_9(tmp_path):
+    done = _cli("run", "paper", "--stop", "1", "--out", str(tmp_path / "run"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    simulate(load_scenario("paper"), tmp_path / "sim", stop=1.0, feasibility=False)
+    run, sim = _read(tmp_path / "run" / "results.csv"), _read(tmp_path / "sim" / "results.csv")
+    common = [c for c in sim.dtype.names if c in run.dtype.names]
+    assert len(run) == len(sim) == 101 and len(common) > 100
+    for c in common:
+        assert np.abs(run[c] - sim[c]).max() < 1e-9, c
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["complete"] is True
+
+
+def test_gauss_seidel_runs_and_stays_close_to_jacobi(tmp_path):
+    for algo in ("jacobi", "gauss-seidel"):
+        done = _cli("run", "paper", "--stop", "0.5", "--algorithm", algo, "--out", str(tmp_path / algo))
+        assert done.returncode == 0, done.stderr[-2000:]
+    a, b = _read(tmp_path / "jacobi" / "results.csv"), _read(tmp_path / "gauss-seidel" / "results.csv")
+    diff = np.abs(a["plant.theta[3]"] - b["plant.theta[3]"]).max()
+    assert 0 < diff < 1e-3  # no delay in the loop with Gauss-Seidel: different, and close
+
+
+def test_run_user_errors_are_one_line(tmp_path):
+    done = _cli("run", "paper", "--step", "0.03", "--stop", "1", "--out", str(tmp_path / "x"))
+    assert done.returncode == 2 and "whole number of steps" in done.stderr and "Traceback" not in done.stderr
+    done = _cli("run", "paper", "--algorithm", "euler")
+    assert done.returncode == 2 and "euler" in done.stderr and "Traceback" not in done.stderr
