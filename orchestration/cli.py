@@ -202,6 +202,12 @@ def run_cmd(scenario: str, algorithm: str, step: float | None, stop: float | Non
     s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop)
     click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                f"{out_dir}/results.csv, summary.json")
+    if s["cg_error_after"] is not None:
+        click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
+    if all(v is not None for v in s["task_error_max"].values()):
+        click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
+    click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} N^2 m^2 s, "
+               f"saturation_count {s['saturation_count']}")
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
 
 

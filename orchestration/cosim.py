@@ -7,6 +7,7 @@ from the scenario's initial state, and every plant, reference and controller sig
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -18,7 +19,7 @@ from uvms.fmus.connections import interface_connections
 from uvms.plant.errors import UvmsError
 
 from .master import Settings, run
-from .results import ResultsWriter
+from .results import ResultsWriter, metrics_from_results
 
 
 def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
@@ -49,7 +50,13 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
         writer.finish({"complete": False, "reason": reason, "scenario": scen.name})
         raise
     wall = time.perf_counter() - wall0
-    summary = {"complete": True, "scenario": scen.name, "algorithm": algorithm, "step_s": h, "stop_s": t_end,
+    writer.finish({"complete": False, "reason": "summarising", "scenario": scen.name})  # rows flushed
+    names = [spec["name"] for spec in scen.tasks]
+    metrics = metrics_from_results(out_dir / "results.csv", names, scen.tasks[0]["type"] == "cg-momentum",
+                                   scen.convergence_time, h)
+    summary = {"complete": True, "scenario": scen.name, "plant": scen.plant_vehicle.name,
+               "controller_model": scen.controller_vehicle.name, "algorithm": algorithm, "step_s": h,
+               "stop_s": t_end, "convergence_time_s": scen.convergence_time, **metrics,
                "wall_time_s": wall, "real_time_factor": t_end / wall}
-    writer.finish(summary)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -70,3 +70,33 @@ def _jsonable(obj):
 def vector_columns(prefix: str, size: int) -> list[str]:
     """``prefix[1]`` ... ``prefix[size]`` (FMI-style 1-based array element names)."""
     return [f"{prefix}[{k + 1}]" for k in range(size)]
+
+
+def metrics_from_results(path: Path, task_names: list[str], cg_first: bool, convergence_time: float,
+                         step: float) -> dict:
+    """The summary metrics of docs/interface.md computed from a results.csv written by the master.
+
+    Errors are the controller's published ones (computed one step earlier, the co-simulation's
+    semantics); energies and saturation counts use the commands held over each step."""
+    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="")
+    t = data["time"]
+    after = t >= convergence_time - 1e-12
+    held = slice(0, len(t) - 1)
+
+    def block(prefix):
+        cols = [c for c in data.dtype.names if c.startswith(prefix)]
+        return np.column_stack([data[c] for c in cols]) if cols else np.zeros((len(t), 0))
+
+    out = {}
+    if cg_first and after.any():
+        out["cg_error_after"] = float(np.linalg.norm(block("plant.p_cg[") - block(f"reference.{task_names[0]}.x_d["),
+                                                      axis=1)[after].max())
+    else:
+        out["cg_error_after"] = None
+    out["task_error_max"] = {name: (float(np.linalg.norm(block(f"controller.{name}.error["), axis=1)[after].max())
+                                    if after.any() else None) for name in task_names}
+    tau_thr, tau_joint = block("controller.tau_thr["), block("controller.tau_joint[")
+    out["thruster_energy"] = float((tau_thr[held] ** 2).sum() * step)
+    out["joint_energy"] = float((tau_joint[held] ** 2).sum() * step)
+    out["saturation_count"] = int(block("controller.sat_thr[")[held].sum() + block("controller.sat_joint[")[held].sum())
+    return out

@@ -23,15 +23,19 @@ def _read(path):
 
 
 def test_jacobi_cosimulation_equals_simulate_to_1e_9(tmp_path):
-    done = _cli("run", "paper", "--stop", "1", "--out", str(tmp_path / "run"))
+    done = _cli("run", "paper", "--stop", "9", "--out", str(tmp_path / "run"))
     assert done.returncode == 0, done.stderr[-2000:]
-    simulate(load_scenario("paper"), tmp_path / "sim", stop=1.0, feasibility=False)
+    sim_summary = simulate(load_scenario("paper"), tmp_path / "sim", stop=9.0, feasibility=False).summary
     run, sim = _read(tmp_path / "run" / "results.csv"), _read(tmp_path / "sim" / "results.csv")
     common = [c for c in sim.dtype.names if c in run.dtype.names]
-    assert len(run) == len(sim) == 101 and len(common) > 100
+    assert len(run) == len(sim) == 901 and len(common) > 100
     for c in common:
         assert np.abs(run[c] - sim[c]).max() < 1e-9, c
-    assert json.loads((tmp_path / "run" / "summary.json").read_text())["complete"] is True
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["complete"] is True
+    for key in ("cg_error_after", "thruster_energy", "joint_energy"):
+        assert np.isclose(summary[key], sim_summary[key], rtol=1e-9), key
+    assert summary["saturation_count"] == sim_summary["saturation_count"]
 
 
 def test_gauss_seidel_runs_and_stays_close_to_jacobi(tmp_path):
