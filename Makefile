@@ -14,6 +14,7 @@ $(VENV)/.installed: pyproject.toml
 
 main: setup
 	$(BIN)/uvms-cosim run paper --out results/paper
+	$(BIN)/uvms-cosim plot results/paper
 
 test: setup
 	$(BIN)/python -m pytest -q

@@ -211,6 +211,16 @@ def run_cmd(scenario: str, algorithm: str, step: float | None, stop: float | Non
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
 
 
+@cli.command("plot")
+@click.argument("folder", type=click.Path(file_okay=False))
+def plot_cmd(folder: str) -> None:
+    """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv."""
+    from uvms.orchestration.plots import plot_results
+
+    for path in plot_results(folder):
+        click.echo(str(path))
+
+
 @cli.command("build")
 @click.option("--vehicle", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
 @click.option("--scenario", default="paper", show_default=True, help="Scenario (shipped name or .toml).")

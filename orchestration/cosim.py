@@ -35,7 +35,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
     record = []
     for comp in ("plant", "reference", "controller"):
         for v in mds[comp].modelVariables:
-            if v.causality == "output" and not v.name.startswith("links.") and not v.name.startswith("h["):
+            if v.causality == "output" and not v.name.startswith("h["):
                 record.append((comp, v.name))
     start = {"plant": {**{f"p_start[{k + 1}]": float(x) for k, x in enumerate(scen.p0)},
                        **{f"q_start[{k + 1}]": float(x) for k, x in enumerate(scen.q0)},

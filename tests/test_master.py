@@ -52,3 +52,16 @@ def test_run_user_errors_are_one_line(tmp_path):
     assert done.returncode == 2 and "whole number of steps" in done.stderr and "Traceback" not in done.stderr
     done = _cli("run", "paper", "--algorithm", "euler")
     assert done.returncode == 2 and "euler" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_plot_writes_the_papers_figures_and_refuses_an_empty_folder(tmp_path, capsys):
+    from uvms.orchestration.cli import main
+    simulate(load_scenario("paper"), tmp_path / "sim", stop=0.5, feasibility=False)
+    assert main(["plot", str(tmp_path / "sim")]) == 0
+    for name in ("fig3_tasks.png", "fig4_actuators.png", "fig5_errors.png"):
+        png = tmp_path / "sim" / name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    capsys.readouterr()
+    assert main(["plot", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err
+    assert "no results file" in err and err.count("\n") == 1
