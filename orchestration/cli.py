@@ -196,9 +196,16 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 @click.option("--stop", type=float, help="Stop time [s] (default: the scenario's duration).")
 @click.option("--out", "out_dir", default="results/run", show_default=True, type=click.Path(file_okay=False))
 def run_cmd(scenario: str, algorithm: str, step: float | None, stop: float | None, out_dir: str) -> None:
-    """Co-simulate the scenario's three FMUs (built into OUT/fmus) with the fmpy master."""
-    from uvms.orchestration.cosim import cosimulate
+    """Co-simulate a scenario's three FMUs (built into OUT/fmus), or the FMUs of a SystemStructure.ssd,
+    with the fmpy master."""
+    from uvms.orchestration.cosim import cosimulate, run_system
 
+    if scenario.endswith(".ssd"):
+        s = run_system(Path(scenario), Path(out_dir), algorithm=algorithm, step=step, stop=stop)
+        click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
+                   f"{out_dir}/results.csv, summary.json")
+        click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+        return
     s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop)
     click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                f"{out_dir}/results.csv, summary.json")
@@ -228,10 +235,18 @@ def plot_cmd(folder: str) -> None:
               help="Output folder for the FMUs.")
 def build_cmd(vehicle: str | None, scenario: str, out_dir: str) -> None:
     """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario."""
+    from uvms.controller.scenario import load_scenario
     from uvms.fmus.build import build_fmus
+    from uvms.orchestration.cosim import default_system
+    from uvms.orchestration.ssp import write_ssd
 
-    for kind, path in build_fmus(scenario, vehicle, out_dir).items():
+    fmus = build_fmus(scenario, vehicle, out_dir)
+    for kind, path in fmus.items():
         click.echo(f"{kind:10s} {path}")
+    system, connectors = default_system(load_scenario(scenario, plant=vehicle), fmus)
+    ssd = Path(out_dir) / f"{system.name}.ssd"
+    write_ssd(ssd, system, connectors)
+    click.echo(f"{'system':10s} {ssd}")
 
 
 class _progress:

@@ -65,3 +65,40 @@ def test_plot_writes_the_papers_figures_and_refuses_an_empty_folder(tmp_path, ca
     assert main(["plot", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err
     assert "no results file" in err and err.count("\n") == 1
+
+
+def test_the_shipped_system_file_runs_and_matches_the_scenario_run(tmp_path):
+    from pathlib import Path
+    import shutil
+    from uvms.fmus.build import build_fmus
+    from uvms.orchestration.ssp import read_ssd
+
+    shipped = Path(__file__).parents[1] / "fmus" / "systems" / "paper-aiauv.ssd"
+    (tmp_path / "systems").mkdir()
+    shutil.copy(shipped, tmp_path / "systems" / shipped.name)
+    build_fmus("paper", out_dir=tmp_path / "dist")  # where the shipped file's sources point
+    system = read_ssd(tmp_path / "systems" / shipped.name)
+    assert set(system.components) == {"plant", "controller", "reference"} and len(system.connections) == 86
+    assert system.start_values["plant"]["theta_start[3]"] == -1.0  # the scenario's initial shape
+    done = _cli("run", str(tmp_path / "systems" / shipped.name), "--stop", "1", "--out", str(tmp_path / "ssd"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    done = _cli("run", "paper", "--stop", "1", "--out", str(tmp_path / "scen"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    a, b = _read(tmp_path / "ssd" / "results.csv"), _read(tmp_path / "scen" / "results.csv")
+    for c in [c for c in b.dtype.names if c.startswith("plant.theta")]:
+        assert np.abs(a[c] - b[c]).max() < 1e-12, c
+
+
+def test_bad_system_files_are_one_line_errors(tmp_path):
+    from pathlib import Path
+    shipped = (Path(__file__).parents[1] / "fmus" / "systems" / "paper-aiauv.ssd").read_text()
+    cases = {
+        "missing-fmu.ssd": (shipped, "does not exist (build it with `uvms-cosim build`)"),
+        "dangling.ssd": (shipped.replace('endElement="plant"', 'endElement="nobody"', 1), "is not a component"),
+        "broken.ssd": (shipped[:500], "not a valid SSP 1.0 system description"),
+    }
+    for name, (text, reason) in cases.items():
+        (tmp_path / name).write_text(text)
+        done = _cli("run", str(tmp_path / name), "--stop", "0.1", "--out", str(tmp_path / "o"))
+        assert done.returncode == 2 and reason in done.stderr and "Traceback" not in done.stderr, (name, done.stderr)
+        assert done.stderr.count("\n") == 1
