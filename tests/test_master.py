@@ -102,3 +102,29 @@ def test_bad_system_files_are_one_line_errors(tmp_path):
         done = _cli("run", str(tmp_path / name), "--stop", "0.1", "--out", str(tmp_path / "o"))
         assert done.returncode == 2 and reason in done.stderr and "Traceback" not in done.stderr, (name, done.stderr)
         assert done.stderr.count("\n") == 1
+
+
+def test_validate_names_contract_problems_of_a_plant(tmp_path, capsys):
+    import zipfile
+    from uvms.fmus.build import build_fmus
+    from uvms.orchestration.cli import main
+
+    fmus = build_fmus("paper", out_dir=tmp_path / "fmus")
+    assert main(["validate", str(fmus["plant"])]) == 0 and "ok:" in capsys.readouterr().out
+    bad = tmp_path / "bad.fmu"  # the same plant with p[1] in the wrong unit and theta_dot[8] missing
+    with zipfile.ZipFile(fmus["plant"]) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                text = text.replace('name="p[1]"', 'name="p[1]"', 1)
+                i = text.index('name="p[1]"')
+                j = text.index('unit="m"', i)
+                text = text[:j] + 'unit="rad"' + text[j + len('unit="m"'):]
+                text = text.replace('name="theta_dot[8]"', 'name="theta_rate8"')
+                data = text.encode()
+            dst.writestr(item, data)
+    assert main(["validate", str(bad)]) == 2
+    out = capsys.readouterr()
+    assert "p[1]: unit rad, expected m" in out.out and "theta_dot: expected 8 elements" in out.out
+    assert out.err.startswith("error: ") and out.err.count("\n") == 1

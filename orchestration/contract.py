@@ -1,0 +1,55 @@
+"""The interface contract of docs/interface.md, checked on any FMU: does it fit as the plant?"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from uvms.plant.errors import UvmsError
+
+# signal -> (causality, unit of each element, size rule: a number or "n"/"m")
+PLANT_CONTRACT = {
+    "tau_thr": ("input", ["N"], "m"),
+    "tau_joint": ("input", ["N.m"], "n"),
+    "p": ("output", ["m"], 3),
+    "q": ("output", ["1"], 4),
+    "theta": ("output", ["rad"], "n"),
+    "nu": ("output", ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"], 6),
+    "theta_dot": ("output", ["rad/s"], "n"),
+}
+
+
+def check_fmu(path: Path) -> list[str]:
+    """fmpy's validation problems, then, for an FMU with a ``tau_thr`` input, the plant contract:
+    missing, mis-sized, wrong-causality or unit-mismatched variables, each named."""
+    if not path.exists():
+        raise UvmsError(f"{path}: no such FMU")
+    try:
+        problems = [" ".join(str(p).split()) for p in validate_fmu(str(path))]
+        md = read_model_description(str(path))
+    except Exception as exc:
+        raise UvmsError(f"{path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
+    variables = {v.name: v for v in md.modelVariables}
+    if not any(n.startswith("tau_thr[") for n in variables):
+        return problems  # not a plant: the generic validation only
+    sizes = {}
+    for base, (_, _, rule) in PLANT_CONTRACT.items():
+        sizes[base] = sum(1 for n in variables if n.startswith(base + "["))
+    n, m = sizes["tau_joint"], sizes["tau_thr"]
+    for base, (causality, units, rule) in PLANT_CONTRACT.items():
+        expected = {"n": n, "m": m}.get(rule, rule)
+        if sizes[base] != expected:
+            problems.append(f"{base}: expected {expected} elements {base}[1..{expected}], found {sizes[base]}")
+            continue
+        for k in range(expected):
+            v = variables[f"{base}[{k + 1}]"]
+            unit = units[k] if len(units) > 1 else units[0]
+            if v.causality != causality:
+                problems.append(f"{v.name}: causality {v.causality}, expected {causality}")
+            if (v.unit or "") != unit:
+                problems.append(f"{v.name}: unit {v.unit or '(none)'}, expected {unit}")
+    if n and sizes["theta"] != n:
+        problems.append(f"theta: {sizes['theta']} elements for {n} joint torques")
+    return problems
