@@ -201,12 +201,15 @@ def run_cmd(scenario: str, algorithm: str, step: float | None, stop: float | Non
     from uvms.orchestration.cosim import cosimulate, run_system
 
     if scenario.endswith(".ssd"):
-        s = run_system(Path(scenario), Path(out_dir), algorithm=algorithm, step=step, stop=stop)
+        with _progress(stop or 0.0) as progress:
+            s = run_system(Path(scenario), Path(out_dir), algorithm=algorithm, step=step, stop=stop,
+                           progress=progress)
         click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
         click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
         return
-    s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop)
+    with _progress(stop or 0.0) as progress:
+        s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress)
     click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                f"{out_dir}/results.csv, summary.json")
     if s["cg_error_after"] is not None:
@@ -302,6 +305,8 @@ class _progress:
         return self
 
     def __call__(self, t: float, total: float) -> None:
+        if self.bar is not None and total and self.bar.total != total:
+            self.bar.total = total
         if self.bar is not None and (t - self.bar.n >= 0.1 or t >= total):
             wall = time.perf_counter() - self.t0
             self.bar.update(t - self.bar.n)

@@ -38,7 +38,7 @@ def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict
 
 
 def run_system(ssd: Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
-               stop: float | None = None) -> dict:
+               stop: float | None = None, progress=None) -> dict:
     """Co-simulate the components of a SystemStructure.ssd, recording every output."""
     system = read_ssd(ssd)
     mds = {k: read_model_description(str(p)) for k, p in system.components.items()}
@@ -50,18 +50,24 @@ def run_system(ssd: Path, out_dir: Path, algorithm: str = "jacobi", step: float 
     if step is None or stop is None:
         raise UvmsError(f"{ssd}: give --step and --stop (no default experiment says them)")
     record = [(k, v.name) for k, md in mds.items() for v in md.modelVariables if v.causality == "output"]
-    return _run(system, record, out_dir, algorithm, float(step), float(stop), {"system": system.name})
+    return _run(system, record, out_dir, algorithm, float(step), float(stop), {"system": system.name}, progress)
 
 
 def _run(system: SystemDescription, record, out_dir: Path, algorithm: str, h: float, t_end: float,
-         info: dict) -> dict:
+         info: dict, progress=None) -> dict:
     if not (h > 0 and t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
         raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
     writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record])
+
+    def on_row(t, row):
+        writer.write(t, row)
+        if progress is not None:
+            progress(t, t_end)
+
     wall0 = time.perf_counter()
     try:
         run(system.components, system.connections, Settings(h, t_end, algorithm), record, system.start_values,
-            on_row=writer.write)
+            on_row=on_row)
     except (UvmsError, KeyboardInterrupt) as exc:
         reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
         writer.finish({"complete": False, "reason": reason, **info})
@@ -74,7 +80,7 @@ def _run(system: SystemDescription, record, out_dir: Path, algorithm: str, h: fl
 
 
 def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
-               stop: float | None = None) -> dict:
+               stop: float | None = None, progress=None) -> dict:
     scen = load_scenario(scenario)
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
@@ -85,7 +91,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
     mds = {k: read_model_description(str(p)) for k, p in fmus.items()}
     record = [(comp, v.name) for comp in ("plant", "reference", "controller") for v in mds[comp].modelVariables
               if v.causality == "output" and not v.name.startswith("h[")]
-    _run(system, record, out_dir, algorithm, h, t_end, {"scenario": scen.name})
+    _run(system, record, out_dir, algorithm, h, t_end, {"scenario": scen.name}, progress)
     summary = json.loads((out_dir / "summary.json").read_text())
     names = [spec["name"] for spec in scen.tasks]
     metrics = metrics_from_results(out_dir / "results.csv", names, scen.tasks[0]["type"] == "cg-momentum",

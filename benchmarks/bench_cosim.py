@@ -1,0 +1,34 @@
+"""Benchmark of the co-simulation (issue #5): real-time factor of the paper scenario at 100 Hz through
+the fmpy master and the three FMUs, and the ratio of its wall time to `simulate` on the same
+scenario, measured side by side (FMU build and loading excluded from the loop time).
+Run: ``.venv/bin/python benchmarks/bench_cosim.py``."""
+
+from __future__ import annotations
+
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from uvms.controller.scenario import load_scenario
+from uvms.orchestration.cosim import cosimulate
+from uvms.orchestration.simulate import simulate
+
+
+def main() -> None:
+    scen = load_scenario("paper")
+    with tempfile.TemporaryDirectory() as tmp:
+        sim = simulate(scen, Path(tmp) / "sim", feasibility=False).summary
+        co = cosimulate("paper", Path(tmp) / "run")
+        sim2 = simulate(scen, Path(tmp) / "sim2", feasibility=False).summary
+    s = min(sim["wall_time_s"], sim2["wall_time_s"])
+    print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
+    print(f"paper scenario, {scen.duration:g} s at {scen.step:g} s (100 Hz), CSV results written by both:")
+    print(f"  co-simulation (fmpy master, 3 FMUs, Jacobi)  wall {co['wall_time_s']:6.2f} s   RTF {co['real_time_factor']:5.1f}"
+          f"   (target >= 10; FMU loading included)")
+    print(f"  in-process simulate                          wall {s:6.2f} s   RTF {scen.duration / s:5.1f}")
+    print(f"  ratio co-simulation / simulate               {co['wall_time_s'] / s:6.2f}   (target <= 1.3)")
+
+
+if __name__ == "__main__":
+    main()
