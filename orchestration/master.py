@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2True
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
 
 from uvms.fmus.connections import Connection
 from uvms.plant.errors import UvmsError
@@ -86,30 +86,64 @@ class Settings:
     max_init_iterations: int = 20
 
 
-def _transfer(components: dict[str, Component], links: list[Connection], values: dict, t: float,
-              targets: set[str] | None = None) -> None:
-    """Set the inputs of (some) components from the outputs in ``values``."""
-    by_target: dict[str, tuple[list, list]] = {}
-    for c in links:
-        if targets is None or c.target in targets:
-            names, vals = by_target.setdefault(c.target, ([], []))
-            names.append(c.input)
-            vals.append(values[c.source][c.output])
-    for target, (names, vals) in by_target.items():
-        components[target].set(names, vals, t)
+@dataclass
+class Port:
+    """Preallocated ctypes buffers for one batched fmi2GetReal or fmi2SetReal of a component,
+    with a numpy view of the values."""
+
+    names: list[str]
+    vr: object
+    buffer: object
+    values: np.ndarray
+
+    @staticmethod
+    def of(component: Component, names: list[str]) -> "Port":
+        vr = (fmi2ValueReference * len(names))(*[component.vr[n] for n in names])
+        buffer = (fmi2Real * len(names))()
+        values = np.ctypeslib.as_array(buffer) if names else np.zeros(0)
+        return Port(names, vr, buffer, values)
 
 
-def _outputs(components: dict[str, Component], links: list[Connection], t: float, only: set[str] | None = None):
-    wanted: dict[str, list[str]] = {}
-    for c in links:
-        wanted.setdefault(c.source, [])
-        if c.output not in wanted[c.source]:
-            wanted[c.source].append(c.output)
-    out = {}
-    for name, names in wanted.items():
-        if only is None or name in only:
-            out[name] = dict(zip(names, components[name].get(names, t)))
-    return out
+class Wiring:
+    """Which outputs feed which inputs, as index arrays over the components' ports."""
+
+    def __init__(self, components: dict[str, Component], links: list[Connection], record: list[tuple[str, str]]):
+        missing = [f"{c.source}.{c.output}" for c in links if c.output not in components[c.source].vr] + \
+                  [f"{c.target}.{c.input}" for c in links if c.input not in components[c.target].vr] + \
+                  [f"{c}.{v}" for c, v in record if v not in components[c].vr]
+        if missing:
+            raise CosimError(f"connections: no variable {missing[0]} in that FMU")
+        self.outputs = {}
+        for name, comp in components.items():
+            names = list(dict.fromkeys([c.output for c in links if c.source == name] + [v for c, v in record if c == name]))
+            self.outputs[name] = Port.of(comp, names)
+        self.inputs, self.gather = {}, {}
+        for name, comp in components.items():
+            feeds = [c for c in links if c.target == name]
+            self.inputs[name] = Port.of(comp, [c.input for c in feeds])
+            self.gather[name] = [(src, np.array([self.outputs[src].names.index(c.output) for c in feeds if c.source == src]),
+                                  np.array([i for i, c in enumerate(feeds) if c.source == src]))
+                                 for src in dict.fromkeys(c.source for c in feeds)]
+        self.record = [(c, self.outputs[c].names.index(v)) for c, v in record]
+
+    def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
+        port = self.inputs[name]
+        if not port.names:
+            return
+        for src, out_idx, in_idx in self.gather[name]:
+            port.values[in_idx] = self.outputs[src].values[out_idx]
+        comp = components[name]
+        comp.call("fmi2SetReal", t, lambda: comp.fmu.fmi2SetReal(comp.fmu.component, port.vr, len(port.names), port.buffer))
+
+    def get_outputs(self, components: dict[str, Component], name: str, t: float) -> None:
+        port = self.outputs[name]
+        if port.names:
+            comp = components[name]
+            comp.call("fmi2GetReal", t, lambda: comp.fmu.fmi2GetReal(comp.fmu.component, port.vr, len(port.names),
+                                                                      port.buffer))
+
+    def row(self) -> list[float]:
+        return [float(self.outputs[c].values[i]) for c, i in self.record]
 
 
 def order(components: dict[str, Component], links: list[Connection]) -> list[str]:
@@ -125,50 +159,57 @@ def order(components: dict[str, Component], links: list[Connection]) -> list[str
     return result
 
 
-def initialize(components: dict[str, Component], links: list[Connection], settings: Settings,
-               start_values: dict[str, dict[str, float]]) -> dict:
+def initialize(components: dict[str, Component], wiring: Wiring, settings: Settings,
+               start_values: dict[str, dict[str, float]]) -> None:
     """Enter initialisation, apply start values, propagate values through the connections until a
-    fixed point, and leave initialisation. Non-convergence is an error naming the connection."""
+    fixed point, and leave initialisation. Non-convergence is an error naming the variable."""
     for comp in components.values():
         comp.call("fmi2SetupExperiment", 0.0, lambda c=comp: c.fmu.setupExperiment(startTime=0.0,
                                                                                      stopTime=settings.stop))
         comp.call("fmi2EnterInitializationMode", 0.0, lambda c=comp: c.fmu.enterInitializationMode())
         values = start_values.get(comp.name, {})
+        unknown = [n for n in values if n not in comp.vr]
+        if unknown:
+            raise CosimError(f"{comp.name}: start value for {unknown[0]!r}: no such variable")
         comp.set(list(values), list(values.values()), 0.0)
-    values = _outputs(components, links, 0.0)
-    for iteration in range(settings.max_init_iterations):
-        _transfer(components, links, values, 0.0)
-        new = _outputs(components, links, 0.0)
-        changed = [(s, n) for s in new for n in new[s] if new[s][n] != values[s][n]]
-        values = new
+    for name in components:
+        wiring.get_outputs(components, name, 0.0)
+    for _ in range(settings.max_init_iterations):
+        before = {k: p.values.copy() for k, p in wiring.outputs.items()}
+        for name in components:
+            wiring.set_inputs(components, name, 0.0)
+        for name in components:
+            wiring.get_outputs(components, name, 0.0)
+        changed = [(k, i) for k, p in wiring.outputs.items() for i in np.flatnonzero(p.values != before[k])]
         if not changed:
             break
     else:
-        s, n = changed[0]
+        k, i = changed[0]
         raise CosimError(f"initialisation: the values did not converge in {settings.max_init_iterations} "
-                         f"iterations (still changing: {s}.{n})")
+                         f"iterations (still changing: {k}.{wiring.outputs[k].names[i]})")
     for comp in components.values():
         comp.call("fmi2ExitInitializationMode", 0.0, lambda c=comp: c.fmu.exitInitializationMode())
-    return _outputs(components, links, 0.0)
+    for name in components:
+        wiring.get_outputs(components, name, 0.0)
 
 
-def jacobi(components, links, values, t, h):
+def jacobi(components, wiring: Wiring, links, t, h) -> None:
     """Every component steps from t with the inputs of t."""
-    _transfer(components, links, values, t)
+    for name in components:
+        wiring.set_inputs(components, name, t)
     for comp in components.values():
-        comp.call("fmi2DoStep", t, lambda c=comp: c.fmu.doStep(t, h))
-    return _outputs(components, links, t + h)
+        comp.call("fmi2DoStep", t, lambda c=comp: c.fmu.fmi2DoStep(c.fmu.component, t, h, fmi2True))
+    for name in components:
+        wiring.get_outputs(components, name, t + h)
 
 
-def gauss_seidel(components, links, values, t, h):
+def gauss_seidel(components, wiring: Wiring, links, t, h) -> None:
     """Components step one after the other in graph order, with their predecessors' new outputs."""
-    values = {k: dict(v) for k, v in values.items()}
     for name in order(components, links):
-        _transfer(components, links, values, t, targets={name})
+        wiring.set_inputs(components, name, t)
         comp = components[name]
-        comp.call("fmi2DoStep", t, lambda c=comp: c.fmu.doStep(t, h))
-        values.update(_outputs(components, links, t + h, only={name}))
-    return values
+        comp.call("fmi2DoStep", t, lambda c=comp: c.fmu.fmi2DoStep(c.fmu.component, t, h, fmi2True))
+        wiring.get_outputs(components, name, t + h)
 
 
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
@@ -186,21 +227,18 @@ def run(fmus: dict[str, Path], links: list[Connection], settings: Settings, reco
     try:
         for comp in components.values():
             comp.load()
-        values = initialize(components, links, settings, start_values or {})
+        wiring = Wiring(components, links, record)
+        initialize(components, wiring, settings, start_values or {})
         K = int(round(settings.stop / settings.step))
         for k in range(K + 1):
             t = k * settings.step  # the time grid by multiplication
-            recorded = {}
-            for name in {c for c, _ in record}:
-                names = [v for c, v in record if c == name]
-                recorded[name] = dict(zip(names, components[name].get(names, t)))
-            row = [recorded[c][v] for c, v in record]
+            row = wiring.row()
             rows.append([t] + row)
             if on_row is not None:
                 on_row(t, row)
             if k == K:
                 break
-            values = step(components, links, values, t, settings.step)
+            step(components, wiring, links, t, settings.step)
     finally:
         for comp in components.values():
             comp.close()
