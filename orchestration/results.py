@@ -23,9 +23,10 @@ log = logging.getLogger(__name__)
 
 
 class ResultsWriter:
-    """Streams rows of floats to results.csv; ``finish`` writes summary.json."""
+    """Streams rows of floats to results.csv and, in row groups, to results.parquet (the columnar
+    copy for long runs); ``finish`` closes both and writes summary.json."""
 
-    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50):
+    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50, group_rows: int = 1000):
         self.dir = Path(out_dir)
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
@@ -39,16 +40,37 @@ class ResultsWriter:
         self.columns = columns
         self.rows = 0
         self._flush_every = flush_every
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        self._pa, self._schema = pa, pa.schema([(name, pa.float64()) for name in ["time"] + columns])
+        self._parquet = pq.ParquetWriter(self.dir / "results.parquet", self._schema)
+        self._group: list[list[float]] = []
+        self._group_rows = group_rows
 
     def write(self, t: float, values: np.ndarray) -> None:
-        self._csv.writerow([repr(float(t))] + [repr(float(v)) for v in values])
+        row = [float(t)] + [float(v) for v in values]
+        self._csv.writerow([repr(v) for v in row])
+        self._group.append(row)
         self.rows += 1
         if self.rows % self._flush_every == 0:
             self._file.flush()
+        if len(self._group) >= self._group_rows:
+            self._write_group()
+
+    def _write_group(self) -> None:
+        if self._group:
+            columns = list(zip(*self._group))
+            self._parquet.write_table(self._pa.Table.from_arrays(
+                [self._pa.array(c, type=self._pa.float64()) for c in columns], schema=self._schema))
+            self._group = []
 
     def finish(self, summary: dict) -> None:
-        self._file.flush()
-        self._file.close()
+        if not self._file.closed:
+            self._file.flush()
+            self._file.close()
+            self._write_group()
+            self._parquet.close()
         text = json.dumps(_jsonable(summary), indent=2)
         (self.dir / "summary.json").write_text(text + "\n")
 

@@ -128,3 +128,13 @@ def test_validate_names_contract_problems_of_a_plant(tmp_path, capsys):
     out = capsys.readouterr()
     assert "p[1]: unit rad, expected m" in out.out and "theta_dot: expected 8 elements" in out.out
     assert out.err.startswith("error: ") and out.err.count("\n") == 1
+
+
+def test_results_are_also_written_as_parquet_with_the_same_values(tmp_path):
+    import pyarrow.parquet as pq
+    simulate(load_scenario("paper"), tmp_path, stop=0.3, feasibility=False)
+    table = pq.read_table(tmp_path / "results.parquet")
+    csv = _read(tmp_path / "results.csv")
+    assert table.num_rows == len(csv) == 31 and table.column_names == list(csv.dtype.names)
+    for name in ("time", "plant.theta[3]", "controller.tau_thr[1]"):
+        assert np.array_equal(table.column(name).to_numpy(), csv[name])
