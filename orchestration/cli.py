@@ -192,15 +192,19 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 @cli.command("run")
 @click.argument("scenario", default="paper")
 @click.option("--algorithm", type=click.Choice(["jacobi", "gauss-seidel"]), default="jacobi", show_default=True)
+@click.option("--plant", help="Plant vehicle (shipped name or .toml) replacing the scenario's (scenarios only).")
 @click.option("--step", type=float, help="Communication step [s] (default: the scenario's).")
 @click.option("--stop", type=float, help="Stop time [s] (default: the scenario's duration).")
 @click.option("--out", "out_dir", default="results/run", show_default=True, type=click.Path(file_okay=False))
-def run_cmd(scenario: str, algorithm: str, step: float | None, stop: float | None, out_dir: str) -> None:
+def run_cmd(scenario: str, algorithm: str, plant: str | None, step: float | None, stop: float | None,
+            out_dir: str) -> None:
     """Co-simulate a scenario's three FMUs (built into OUT/fmus), or the FMUs of a SystemStructure.ssd,
     with the fmpy master."""
     from uvms.orchestration.cosim import cosimulate, run_system
 
     if scenario.endswith(".ssd"):
+        if plant:
+            raise UvmsError("--plant: swap the plant in the .ssd itself (its plant component's source)")
         with _progress(stop or 0.0) as progress:
             s = run_system(Path(scenario), Path(out_dir), algorithm=algorithm, step=step, stop=stop,
                            progress=progress)
@@ -209,7 +213,8 @@ def run_cmd(scenario: str, algorithm: str, step: float | None, stop: float | Non
         click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
         return
     with _progress(stop or 0.0) as progress:
-        s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress)
+        s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress,
+                       plant=plant)
     click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                f"{out_dir}/results.csv, summary.json")
     if s["cg_error_after"] is not None:

@@ -80,13 +80,14 @@ def _run(system: SystemDescription, record, out_dir: Path, algorithm: str, h: fl
 
 
 def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
-               stop: float | None = None, progress=None) -> dict:
-    scen = load_scenario(scenario)
+               stop: float | None = None, progress=None, plant: str | None = None) -> dict:
+    """Build the scenario's FMUs (``plant``: another plant vehicle, as --plant) and co-simulate them."""
+    scen = load_scenario(scenario, plant=plant)
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     if not (h > 0 and t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
         raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
-    fmus = build_fmus(scenario, out_dir=out_dir / "fmus")
+    fmus = build_fmus(scenario, vehicle=plant, out_dir=out_dir / "fmus")
     system, _ = default_system(scen, fmus)
     mds = {k: read_model_description(str(p)) for k, p in fmus.items()}
     record = [(comp, v.name) for comp in ("plant", "reference", "controller") for v in mds[comp].modelVariables

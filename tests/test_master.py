@@ -138,3 +138,13 @@ def test_results_are_also_written_as_parquet_with_the_same_values(tmp_path):
     assert table.num_rows == len(csv) == 31 and table.column_names == list(csv.dtype.names)
     for name in ("time", "plant.theta[3]", "controller.tau_thr[1]"):
         assert np.array_equal(table.column(name).to_numpy(), csv[name])
+
+
+def test_plant_swap_runs_the_controller_against_another_plant(tmp_path):
+    for plant in ("aiauv", "aiauv-rigid"):
+        done = _cli("run", "paper", "--plant", plant, "--stop", "1", "--out", str(tmp_path / plant))
+        assert done.returncode == 0, done.stderr[-2000:]
+    a, b = _read(tmp_path / "aiauv" / "results.csv"), _read(tmp_path / "aiauv-rigid" / "results.csv")
+    assert np.abs(a["plant.p_cg[1]"] - b["plant.p_cg[1]"]).max() > 1e-6  # added mass changes the response
+    done = _cli("run", "paper", "--plant", "uvms-heavy", "--stop", "1", "--out", str(tmp_path / "x"))
+    assert done.returncode == 2 and "does not match the plant" in done.stderr
