@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import platform
 import tempfile
-import time
 from pathlib import Path
 
 from uvms.controller.scenario import load_scenario

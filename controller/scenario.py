@@ -7,17 +7,16 @@ A scenario is a TOML file (docs/scenario-format.md) validated against
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-import jsonschema
 import numpy as np
 
 from uvms.plant import Model, Vehicle, build_model, load_vehicle, shipped_vehicles
-from uvms.plant.vehicle import _brief, _field_name, first_non_finite, resolve_file, shipped_files, vehicle_path
+from uvms.plant.documents import check_document, read_toml
+from uvms.plant.vehicle import resolve_file, shipped_files, vehicle_path
 from uvms.plant.errors import UvmsError
 
 from .control_law import TaskGains
@@ -81,21 +80,8 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
     """Load and check a scenario; ``plant`` overrides its plant vehicle (``--plant``)."""
     path = scenario_path(name_or_path)
     src = path.name
-    if not path.exists():
-        raise _err(str(path), "file", "does not exist")
-    try:
-        doc = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise _err(src, "syntax", str(exc)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise _err(src, "file", f"cannot be read ({exc})") from None
-    e = jsonschema.exceptions.best_match(jsonschema.Draft202012Validator(_schema()).iter_errors(doc))
-    if e is not None:
-        msg = f"{_brief(e.instance)} is not of an accepted form" if e.validator == "oneOf" else e.message
-        raise _err(src, _field_name(doc, e.absolute_path) or "(top level)", msg)
-    bad = first_non_finite(doc)
-    if bad is not None:
-        raise _err(src, _field_name(doc, bad[0]), f"must be finite (got {bad[1]})")
+    doc = read_toml(path, _err)
+    check_document(doc, _schema(), src, _err)
     here = path.parent
     plant_vehicle, plant_path = _vehicle(plant if plant else _near(doc["vehicle"], here), src,
                                          "--plant" if plant else "vehicle")
@@ -285,7 +271,7 @@ def build_controller(scen: Scenario, model: Model | None = None) -> tuple[TaskPr
                                   _orientation(spec.get("orientation"), x0[3:7], src, f"{fld}.orientation"))
         else:
             if "orientation" in spec:
-                raise _err(src, f"{fld}.orientation", f"only pose tasks take an orientation reference")
+                raise _err(src, f"{fld}.orientation", "only pose tasks take an orientation reference")
             traj = TaskTrajectory(_trajectory(spec.get("reference"), x0, src, f"{fld}.reference"),
                                   cg_momentum=isinstance(task, CGMomentumTask))
         trajectories.append(traj)

@@ -73,7 +73,6 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     plant_model = build_model(scen.plant_vehicle)
     plant = Plant(plant_model, current=scen.current)
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
-    m = plant_model.m
     writer = ResultsWriter(out_dir, result_columns(scen, tasks)) if out_dir is not None else None
     K = int(round(t_end / h))
     t_conv = scen.convergence_time

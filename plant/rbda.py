@@ -21,8 +21,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import (_JIT, congruence_add, crf_apply_to, crm, crm_apply_to, fbar, joint_xform_to, mm, mtm, mtv,
-                      mtv_add, mv, mv_add, mv_to, quat_to_rot, spd_solve6)
+from .spatial import (_JIT, congruence_add, crf_apply_to, crm_apply_to, fbar, joint_xform_to, mtv, mtv_add, mv_add,
+                      mv_to, quat_to_rot, spd_solve6)
 
 
 class ModelArrays(NamedTuple):

@@ -11,18 +11,17 @@ from __future__ import annotations
 
 import json
 import logging
-import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import jsonschema
 import numpy as np
 
+from .documents import check_document, read_toml
 from .errors import VehicleError
-from .hydrodynamics import rigid_inertia, shift_inertia, strip_theory_added_mass, strip_theory_damping
+from .hydrodynamics import shift_inertia, strip_theory_added_mass, strip_theory_damping
 
 log = logging.getLogger(__name__)
 
@@ -153,14 +152,7 @@ def _schema() -> dict:
 
 def _read_toml(path: Path, chain: tuple[Path, ...] = ()) -> dict:
     src = path.name
-    if not path.exists():
-        raise VehicleError(str(path), "file", "does not exist")
-    try:
-        doc = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise VehicleError(src, "syntax", str(exc)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise VehicleError(src, "file", f"cannot be read ({exc})") from None
+    doc = read_toml(path, VehicleError)
     if "extends" in doc:
         base_path = vehicle_path(doc["extends"]) if not str(doc["extends"]).endswith(".toml") \
             else (path.parent / doc["extends"])
@@ -184,61 +176,21 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     path = vehicle_path(name_or_path)
     doc = _read_toml(path)
     src = path.name
-    _validate_schema(doc, src)
+    check_document(doc, _schema(), src, VehicleError)
     vehicle = _build(doc, src)
     check_actuation(vehicle)
     log.debug("loaded vehicle %s from %s: n=%d, m=%d", vehicle.name, path, vehicle.n, vehicle.m)
     return vehicle
 
 
-def _validate_schema(doc: dict, src: str) -> None:
-    validator = jsonschema.Draft202012Validator(_schema())
-    err = jsonschema.exceptions.best_match(validator.iter_errors(doc))
-    if err is not None:
-        raise VehicleError(src, _field_name(doc, err.absolute_path) or "(top level)", _short(err))
-    bad = first_non_finite(doc)
-    if bad is not None:
-        raise VehicleError(src, _field_name(doc, bad[0]), f"must be finite (got {bad[1]})")
 
 
-def first_non_finite(node, path=()):
-    """(path, value) of the first inf or nan number in a parsed TOML document (TOML allows them)."""
-    if isinstance(node, float) and not np.isfinite(node):
-        return path, node
-    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
-    for key, child in items:
-        found = first_non_finite(child, path + (key,))
-        if found is not None:
-            return found
-    return None
 
 
-def _brief(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _field_name(doc: dict, path) -> str:
-    """A readable field path: links[name=link3].mass rather than links.2.mass."""
-    parts, node = [], doc
-    for key in path:
-        if isinstance(key, int):
-            item = node[key] if isinstance(node, list) and key < len(node) else None
-            label = item.get("name") if isinstance(item, dict) else None
-            parts[-1] += f"[{label}]" if isinstance(label, str) else f"[{key}]"
-            node = item
-        else:
-            parts.append(str(key))
-            node = node.get(key) if isinstance(node, dict) else None
-    return ".".join(parts)
 
 
-def _short(err: jsonschema.ValidationError) -> str:
-    if err.validator == "oneOf":
-        return f"{_brief(err.instance)} is not of an accepted form"
-    if err.validator == "additionalProperties":
-        return err.message.replace("Additional properties are not allowed", "unknown field(s)")
-    return err.message
 
 
 # ----------------------------------------------------------------------------------------------

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
 
 from uvms.controller.scenario import load_scenario, scenario_path
 from uvms.plant.vehicle import vehicle_path
