@@ -30,6 +30,7 @@ typedef struct {
     fmi2Component inner;
     int error_logged; /* set by the logger when the current call logged an error */
     int host_logging; /* the host's loggingOn: messages below fmi2Warning are forwarded only then */
+    int freed;        /* fmi2FreeInstance was called: the instance is gone, its log is dropped */
     fmi2CallbackFunctions callbacks; /* ours, handed to the real library */
     fmi2CallbackFunctions host_callbacks; /* a copy of the host's */
 } Instance;
@@ -158,7 +159,7 @@ static fmi2Status recoverable(fmi2Status s) { return s == fmi2Fatal ? fmi2Error 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
     Instance *self = (Instance *)env;
-    if (!self->host_callbacks.logger) return;
+    if (self->freed || !self->host_callbacks.logger) return;
     char text[8192];
     va_list args;
     va_start(args, message);
@@ -213,7 +214,10 @@ void fmi2FreeInstance(fmi2Component c) {
     Instance *self = (Instance *)c;
     if (!self) return;
     p_fmi2FreeInstance(self->inner);
-    free(self);
+    /* The few bytes of this record are kept: pythonfmu may still call the logger with it as its
+     * environment while the process winds down, and that must not touch freed memory. */
+    self->inner = NULL;
+    self->freed = 1;
 }
 
 #define IN(c) (((Instance *)(c))->inner)
