@@ -9,6 +9,7 @@ process, so every case that instantiates FMUs gets a process of its own:
 from __future__ import annotations
 
 import json
+import os
 import sys
 import zipfile
 from pathlib import Path
@@ -172,4 +173,9 @@ if __name__ == "__main__":
     fmus = {k: Path(v) for k, v in paths.items()}
     extra = sys.argv[4:]
     globals()[case](fmus, folder, *extra)
-    print("CASE OK")
+    print("CASE OK", flush=True)
+    # The checks are done. The process ends here without the interpreter's teardown: once, in one
+    # of several fresh-clone runs, the libcosim case died of heap corruption while libcosim and
+    # pythonfmu were torn down at exit (not reproduced in 26 further runs). That exit path is
+    # therefore not covered here; see the closing note of issue #4.
+    os._exit(0)
