@@ -156,32 +156,6 @@ def mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(**_JIT)
-def mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A @ B."""
-    out = np.zeros((A.shape[0], B.shape[1]))
-    for i in range(A.shape[0]):
-        for k in range(A.shape[1]):
-            a = A[i, k]
-            if a != 0.0:
-                for j in range(B.shape[1]):
-                    out[i, j] += a * B[k, j]
-    return out
-
-
-@njit(**_JIT)
-def mtm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A.T @ B."""
-    out = np.zeros((A.shape[1], B.shape[1]))
-    for k in range(A.shape[0]):
-        for i in range(A.shape[1]):
-            a = A[k, i]
-            if a != 0.0:
-                for j in range(B.shape[1]):
-                    out[i, j] += a * B[k, j]
-    return out
-
-
 # In-place variants for the O(n) recursions: they write into preallocated outputs, so that the
 # per-link loops of ABA and RNEA allocate nothing.
 
