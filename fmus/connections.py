@@ -11,10 +11,14 @@ INPUT_SIGNALS = ("tau_thr", "tau_joint")
 
 @dataclass(frozen=True)
 class Connection:
+    """``target.input = factor * source.output + offset`` (an SSP linear transformation; identity by default)."""
+
     source: str  # instance name
     output: str  # variable name
     target: str
     input: str
+    factor: float = 1.0
+    offset: float = 0.0
 
 
 def _names(model_description, causality: str) -> list[str]:

@@ -190,40 +190,64 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 
 
 @cli.command("run")
-@click.argument("scenario", default="paper")
+@click.argument("system", default="paper", metavar="[SCENARIO|SYSTEM]")
+@click.option("--plant", help="Plant: a vehicle (shipped name or .toml, scenarios only) or a plant FMU (.fmu) "
+                              "meeting docs/interface.md, replacing the component named plant.")
+@click.option("--controller", "controller_fmu", type=click.Path(dir_okay=False),
+              help="A controller FMU (.fmu) replacing the component named controller.")
 @click.option("--algorithm", type=click.Choice(["jacobi", "gauss-seidel"]), default="jacobi", show_default=True)
-@click.option("--plant", help="Plant vehicle (shipped name or .toml) replacing the scenario's (scenarios only).")
-@click.option("--step", type=float, help="Communication step [s] (default: the scenario's).")
-@click.option("--stop", type=float, help="Stop time [s] (default: the scenario's duration).")
+@click.option("--step", type=float, help="Base communication step [s] (default: the scenario's or system's).")
+@click.option("--stop", type=float, help="Stop time [s] (default: the scenario's duration or the system's).")
 @click.option("--out", "out_dir", default="results/run", show_default=True, type=click.Path(file_okay=False))
-def run_cmd(scenario: str, algorithm: str, plant: str | None, step: float | None, stop: float | None,
-            out_dir: str) -> None:
-    """Co-simulate a scenario's three FMUs (built into OUT/fmus), or the FMUs of a SystemStructure.ssd,
-    with the fmpy master."""
-    from uvms.orchestration.cosim import cosimulate, run_system
+@click.option("--real-time", is_flag=True, help="Pace the run to the wall clock (for hardware or a viewer).")
+def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorithm: str, step: float | None,
+            stop: float | None, out_dir: str, real_time: bool) -> None:
+    """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
+    (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
+    from uvms.orchestration.cosim import cosimulate, is_system_file, run_system
 
-    if scenario.endswith(".ssd"):
-        if plant:
-            raise UvmsError("--plant: swap the plant in the .ssd itself (its plant component's source)")
-        with _progress(stop or 0.0) as progress:
-            s = run_system(Path(scenario), Path(out_dir), algorithm=algorithm, step=step, stop=stop,
-                           progress=progress)
+    if is_system_file(system):
+        if plant and not plant.endswith(".fmu"):
+            raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
+        with _progress(stop or 0.0) as progress, _sigterm_as_interrupt():
+            s = run_system(Path(system), Path(out_dir), algorithm=algorithm, step=step, stop=stop,
+                           progress=progress, plant_fmu=Path(plant) if plant else None,
+                           controller_fmu=Path(controller_fmu) if controller_fmu else None, real_time=real_time)
         click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
-        click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
-        return
-    with _progress(stop or 0.0) as progress:
-        s = cosimulate(scenario, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress,
-                       plant=plant)
-    click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
-               f"{out_dir}/results.csv, summary.json")
-    if s["cg_error_after"] is not None:
-        click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
-    if all(v is not None for v in s["task_error_max"].values()):
-        click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
-    click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} N^2 m^2 s, "
-               f"saturation_count {s['saturation_count']}")
+    else:
+        with _progress(stop or 0.0) as progress, _sigterm_as_interrupt():
+            s = cosimulate(system, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress,
+                           plant=plant, controller_fmu=Path(controller_fmu) if controller_fmu else None,
+                           real_time=real_time)
+        click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
+                   f"{out_dir}/results.csv, summary.json")
+        if s["cg_error_after"] is not None:
+            click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
+        if all(v is not None for v in s["task_error_max"].values()):
+            click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
+        click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} "
+                   f"N^2 m^2 s, saturation_count {s['saturation_count']}")
+    if s.get("terminated_by"):
+        click.echo(f"  ended early: {s['terminated_by']} asked to terminate at t = {s['stop_s']:g} s")
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+
+
+class _sigterm_as_interrupt:
+    """SIGTERM handled as Ctrl-C, so that a killed run still closes its FMUs and marks its results."""
+
+    def __enter__(self):
+        import signal
+
+        def handler(signum, frame):
+            raise KeyboardInterrupt
+        self._previous = signal.signal(signal.SIGTERM, handler)
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+        signal.signal(signal.SIGTERM, self._previous)
+        return False
 
 
 @cli.command("plot")
@@ -254,14 +278,22 @@ def validate_cmd(fmu: str) -> None:
 @cli.command("inspect")
 @click.argument("path", type=click.Path(dir_okay=False))
 def inspect_cmd(path: str) -> None:
-    """Variables of an FMU (name, causality, unit) or the components and connections of a .ssd."""
-    if path.endswith(".ssd"):
-        from uvms.orchestration.ssp import read_ssd
+    """Variables of an FMU (name, causality, unit) or the components and connections of a system file."""
+    from uvms.orchestration.cosim import is_system_file, read_system
 
-        system = read_ssd(Path(path))
-        click.echo(f"system {system.name}: {len(system.components)} components, {len(system.connections)} connections")
-        for name, fmu in system.components.items():
-            click.echo(f"  {name:12s} {fmu}")
+    if is_system_file(path):
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="uvms-inspect-") as tmp:
+            system = read_system(Path(path), Path(tmp))
+            click.echo(f"system {system.name}: {len(system.components)} components, "
+                       f"{len(system.connections)} connections, base step {system.step or '(not given)'}")
+            for name, fmu in system.components.items():
+                rate = f"  every {system.rates[name]} base steps" if name in system.rates else ""
+                click.echo(f"  {name:12s} {fmu.name}{rate}")
+            for c in system.connections:
+                lt = f"  (x {c.factor:g} + {c.offset:g})" if (c.factor, c.offset) != (1.0, 0.0) else ""
+                click.echo(f"  {c.source}.{c.output} -> {c.target}.{c.input}{lt}")
         return
     from fmpy import read_model_description
 
@@ -280,11 +312,12 @@ def inspect_cmd(path: str) -> None:
 @click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for the FMUs.")
 def build_cmd(vehicle: str | None, scenario: str, out_dir: str) -> None:
-    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario."""
+    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
+    its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
     from uvms.fmus.build import build_fmus
     from uvms.orchestration.cosim import default_system
-    from uvms.orchestration.ssp import write_ssd
+    from uvms.orchestration.ssp import write_ssd, write_ssp
 
     fmus = build_fmus(scenario, vehicle, out_dir)
     for kind, path in fmus.items():
@@ -293,6 +326,8 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str) -> None:
     ssd = Path(out_dir) / f"{system.name}.ssd"
     write_ssd(ssd, system, connectors)
     click.echo(f"{'system':10s} {ssd}")
+    write_ssp(ssd.with_suffix(".ssp"), system, connectors)
+    click.echo(f"{'archive':10s} {ssd.with_suffix('.ssp')}")
 
 
 class _progress:

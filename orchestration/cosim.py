@@ -1,14 +1,18 @@
-"""``uvms-cosim run``: the scenario's three FMUs co-simulated by the fmpy master (orchestration.master).
+"""``uvms-cosim run``: a system co-simulated by the fmpy master (orchestration.master), its results
+streamed to ``OUT/results.csv`` and ``OUT/results.parquet``, and ``OUT/summary.json`` written last.
 
-The FMUs are built for the scenario into ``OUT/fmus``, wired by name (docs/interface.md), started
-from the scenario's initial state, and every plant, reference and controller signal that
-``simulate`` writes is recorded at every communication point into ``OUT/results.csv``.
+Two ways in: a scenario, whose three FMUs are built into ``OUT/fmus``, wired by name
+(docs/interface.md) and started from the scenario's initial state; or a system file (SSP .ssd or
+.ssp, OSP OspSystemStructure.xml) naming any FMUs. In both, ``plant_fmu`` / ``controller_fmu``
+replace the component named ``plant`` / ``controller`` by another FMU.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -18,14 +22,157 @@ from uvms.fmus.build import build_fmus
 from uvms.fmus.connections import interface_connections
 from uvms.plant.errors import UvmsError
 
+from .contract import check_fmu
+from .fmi import variables
 from .master import Settings, run
-from .ssp import SystemDescription, read_ssd
+from .osp import read_osp
 from .results import ResultsWriter, metrics_from_results
+from .ssp import read_ssd, read_ssp
+from .system import SystemDescription
+
+log = logging.getLogger(__name__)
+
+
+def read_system(path: Path, out_dir: Path) -> SystemDescription:
+    """A system file by its kind: .ssd, .ssp (extracted into OUT/system) or OSP .xml."""
+    path = Path(path)
+    if path.suffix == ".ssd":
+        return read_ssd(path)
+    if path.suffix == ".ssp":
+        return read_ssp(path, into=out_dir / "system")
+    if path.suffix == ".xml":
+        return read_osp(path)
+    raise UvmsError(f"{path}: not a system file (.ssd, .ssp or OspSystemStructure.xml) nor a scenario")
+
+
+def is_system_file(name: str) -> bool:
+    return Path(name).suffix in (".ssd", ".ssp", ".xml")
+
+
+def _md(path: Path):
+    try:
+        return read_model_description(str(path))
+    except Exception as exc:
+        raise UvmsError(f"{path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
+
+
+def swap_components(system: SystemDescription, plant_fmu: Path | None, controller_fmu: Path | None) -> SystemDescription:
+    """The system with its ``plant`` / ``controller`` component replaced (the plant must meet the
+    interface contract of docs/interface.md); start values the new FMU lacks are dropped."""
+    components, starts = dict(system.components), {k: dict(v) for k, v in system.start_values.items()}
+    for role, fmu in (("plant", plant_fmu), ("controller", controller_fmu)):
+        if fmu is None:
+            continue
+        fmu = Path(fmu)
+        if role not in components:
+            raise UvmsError(f"--{role}: the system has no component named {role!r} "
+                            f"(components: {', '.join(components)})")
+        if not fmu.is_file():
+            raise UvmsError(f"--{role} {fmu}: no such FMU")
+        if role == "plant":
+            problems = [p for p in check_fmu(fmu) if ":" in p and p.split(":")[0].split("[")[0] in
+                        ("tau_thr", "tau_joint", "p", "q", "theta", "nu", "theta_dot")]
+            if problems:
+                raise UvmsError(f"--plant {fmu}: does not meet the plant interface (docs/interface.md): {problems[0]}")
+        names = set(variables(_md(fmu)))
+        dropped = [n for n in starts.get(role, {}) if n not in names]
+        if dropped:
+            log.warning("--%s %s: no start value for %d variable(s) it lacks (%s, ...)", role, fmu, len(dropped),
+                        dropped[0])
+        starts[role] = {n: v for n, v in starts.get(role, {}).items() if n in names}
+        components[role] = fmu.resolve()
+    return replace(system, components=components, start_values=starts)
+
+
+def run_system(path: Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
+               stop: float | None = None, progress=None, plant_fmu: Path | None = None,
+               controller_fmu: Path | None = None, real_time: bool = False) -> dict:
+    """Co-simulate the components of a system file, recording every output."""
+    system = swap_components(read_system(path, out_dir), plant_fmu, controller_fmu)
+    mds = {k: _md(p) for k, p in system.components.items()}
+    experiments = [md.defaultExperiment for md in mds.values() if md.defaultExperiment is not None]
+    if step is None:
+        steps = [float(e.stepSize) for e in experiments if e.stepSize]
+        step = system.step if system.step is not None else (min(steps) if steps else None)
+    if stop is None:
+        stops = [float(e.stopTime) for e in experiments if e.stopTime]
+        stop = system.stop if system.stop is not None else (min(stops) if stops else None)
+    if step is None or stop is None:
+        raise UvmsError(f"{path}: give --step and --stop (neither the system nor its FMUs say them)")
+    record = [(k, name) for k, md in mds.items() for name, v in variables(md).items() if v.causality == "output"]
+    return _run(system, record, out_dir, Settings(float(step), float(stop), algorithm, real_time=real_time),
+                {"system": system.name, "system_file": str(path)}, progress)
+
+
+def _check_times(h: float, t_end: float) -> None:
+    if not (h > 0 and t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
+        raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
+
+
+def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, info: dict, progress=None) -> dict:
+    _check_times(settings.step, settings.stop)
+    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record])
+
+    def on_row(t, row):
+        writer.write(t, row)
+        if progress is not None:
+            progress(t, settings.stop)
+
+    wall0 = time.perf_counter()
+    try:
+        outcome = run(system, settings, record, on_row=on_row)
+    except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
+        reason = str(exc) if isinstance(exc, UvmsError) else \
+            "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+        writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
+                       "last_time_s": writer.last_time})
+        raise
+    wall = time.perf_counter() - wall0
+    summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
+               "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
+               "real_time_factor": outcome.end_time / wall if wall > 0 else None}
+    if system.rates:
+        summary["step_multiples"] = dict(system.rates)
+    if outcome.terminated_by is not None:
+        summary["terminated_by"] = outcome.terminated_by
+    writer.finish(summary)
+    return summary
+
+
+def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
+               stop: float | None = None, progress=None, plant: str | None = None,
+               controller_fmu: Path | None = None, real_time: bool = False) -> dict:
+    """Build the scenario's FMUs and co-simulate them. ``plant``: another plant vehicle (shipped
+    name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md."""
+    plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
+    vehicle = None if plant_fmu is not None else plant
+    scen = load_scenario(scenario, plant=vehicle)
+    h = scen.step if step is None else float(step)
+    t_end = scen.duration if stop is None else float(stop)
+    _check_times(h, t_end)
+    fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus")
+    system, _ = default_system(scen, fmus)
+    system = swap_components(system, plant_fmu, controller_fmu)
+    mds = {k: _md(p) for k, p in system.components.items()}
+    record = [(comp, name) for comp in ("plant", "reference", "controller") for name, v in variables(mds[comp]).items()
+              if v.causality == "output" and not name.startswith("h[")]
+    info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
+            **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
+    _run(system, record, out_dir, Settings(h, t_end, algorithm, real_time=real_time), info, progress)
+    summary = json.loads((out_dir / "summary.json").read_text())
+    names = [spec["name"] for spec in scen.tasks]
+    metrics = metrics_from_results(out_dir / "results.csv", names, scen.tasks[0]["type"] == "cg-momentum",
+                                   scen.convergence_time, h)
+    summary.update({"plant": scen.plant_vehicle.name if plant_fmu is None else Path(plant_fmu).stem,
+                    "controller_model": scen.controller_vehicle.name,
+                    "convergence_time_s": scen.convergence_time, **metrics})
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
 
 
 def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict]:
     """The scenario's system: the three FMUs wired by name, the plant started at the scenario's state."""
-    mds = {k: read_model_description(str(p)) for k, p in fmus.items()}
+    mds = {k: _md(p) for k, p in fmus.items()}
     links = interface_connections(mds["plant"], mds["controller"], mds["reference"])
     start = {"plant": {**{f"p_start[{k + 1}]": float(x) for k, x in enumerate(scen.p0)},
                        **{f"q_start[{k + 1}]": float(x) for k, x in enumerate(scen.q0)},
@@ -35,69 +182,3 @@ def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict
                   for k, md in mds.items()}
     name = f"{scen.name}-{scen.plant_vehicle.name}"
     return SystemDescription(name, dict(fmus), links, start, scen.step, scen.duration), connectors
-
-
-def run_system(ssd: Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
-               stop: float | None = None, progress=None) -> dict:
-    """Co-simulate the components of a SystemStructure.ssd, recording every output."""
-    system = read_ssd(ssd)
-    mds = {k: read_model_description(str(p)) for k, p in system.components.items()}
-    if step is None:  # the smallest default step of the components
-        steps = [float(md.defaultExperiment.stepSize) for md in mds.values()
-                 if md.defaultExperiment is not None and md.defaultExperiment.stepSize]
-        step = min(steps) if steps else None
-    stop = stop if stop is not None else system.stop
-    if step is None or stop is None:
-        raise UvmsError(f"{ssd}: give --step and --stop (no default experiment says them)")
-    record = [(k, v.name) for k, md in mds.items() for v in md.modelVariables if v.causality == "output"]
-    return _run(system, record, out_dir, algorithm, float(step), float(stop), {"system": system.name}, progress)
-
-
-def _run(system: SystemDescription, record, out_dir: Path, algorithm: str, h: float, t_end: float,
-         info: dict, progress=None) -> dict:
-    if not (h > 0 and t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
-        raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
-    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record])
-
-    def on_row(t, row):
-        writer.write(t, row)
-        if progress is not None:
-            progress(t, t_end)
-
-    wall0 = time.perf_counter()
-    try:
-        run(system.components, system.connections, Settings(h, t_end, algorithm), record, system.start_values,
-            on_row=on_row)
-    except (UvmsError, KeyboardInterrupt) as exc:
-        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
-        writer.finish({"complete": False, "reason": reason, **info})
-        raise
-    wall = time.perf_counter() - wall0
-    summary = {"complete": True, **info, "algorithm": algorithm, "step_s": h, "stop_s": t_end,
-               "wall_time_s": wall, "real_time_factor": t_end / wall}
-    writer.finish(summary)
-    return summary
-
-
-def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
-               stop: float | None = None, progress=None, plant: str | None = None) -> dict:
-    """Build the scenario's FMUs (``plant``: another plant vehicle, as --plant) and co-simulate them."""
-    scen = load_scenario(scenario, plant=plant)
-    h = scen.step if step is None else float(step)
-    t_end = scen.duration if stop is None else float(stop)
-    if not (h > 0 and t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
-        raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
-    fmus = build_fmus(scenario, vehicle=plant, out_dir=out_dir / "fmus")
-    system, _ = default_system(scen, fmus)
-    mds = {k: read_model_description(str(p)) for k, p in fmus.items()}
-    record = [(comp, v.name) for comp in ("plant", "reference", "controller") for v in mds[comp].modelVariables
-              if v.causality == "output" and not v.name.startswith("h[")]
-    _run(system, record, out_dir, algorithm, h, t_end, {"scenario": scen.name}, progress)
-    summary = json.loads((out_dir / "summary.json").read_text())
-    names = [spec["name"] for spec in scen.tasks]
-    metrics = metrics_from_results(out_dir / "results.csv", names, scen.tasks[0]["type"] == "cg-momentum",
-                                   scen.convergence_time, h)
-    summary.update({"plant": scen.plant_vehicle.name, "controller_model": scen.controller_vehicle.name,
-                    "convergence_time_s": scen.convergence_time, **metrics})
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary

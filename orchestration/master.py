@@ -1,81 +1,34 @@
-"""A fixed-step co-simulation master on fmpy (issue #5, first part: FMI 2.0 co-simulation FMUs).
+"""A fixed-step co-simulation master on fmpy, for FMI 1.0, 2.0 and 3.0 co-simulation FMUs.
 
-Model description, FMI calls and the loop are kept apart, as in fmpy: ``Component`` wraps one FMU
-instance, ``Connection`` (uvms.fmus.connections) says which output feeds which input, and
-``run`` is the loop. The stepping policy is a small swappable function: ``jacobi`` (every component
-steps from t_k with the inputs of t_k; the semantics of ``uvms-cosim simulate`` and of libcosim)
-or ``gauss_seidel`` (components step in the order of the connection graph, each with the outputs its
-predecessors have just produced). Every instance is terminated and freed on every exit path.
+Model description and FMI calls live in orchestration.fmi (``Component``, ``Port``), the system in
+orchestration.system (``SystemDescription``, ``Connection``), and this module is the loop: ``Wiring``
+moves outputs to inputs (with the connections' linear transformations), ``initialize`` propagates
+values to a fixed point, and the stepping policy is a small swappable function:
+
+- ``jacobi``: every component steps from t_k with the inputs of t_k (the semantics of
+  ``uvms-cosim simulate`` and of libcosim);
+- ``gauss_seidel``: components step in the order of the connection graph, each with the outputs its
+  predecessors have just produced.
+
+Both are multi-rate: a component of rate r steps over r base steps every r base steps, and under
+Jacobi its outputs are published when its step ends. Every instance is terminated and freed on
+every exit path.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Callable
+import time
+from dataclasses import dataclass
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
 
-from uvms.fmus.connections import Connection
-from uvms.plant.errors import UvmsError
+from .fmi import Component, CosimError, Terminated
+from .system import Connection, SystemDescription
 
 log = logging.getLogger(__name__)
 
-
-class CosimError(UvmsError):
-    """A component failed: the message names the component and the time."""
-
-
-@dataclass
-class Component:
-    """One FMU instance with its value references."""
-
-    name: str
-    path: Path
-    md: object = None
-    fmu: FMU2Slave | None = None
-    vr: dict[str, int] = field(default_factory=dict)
-
-    def load(self) -> None:
-        try:
-            self.md = read_model_description(str(self.path))
-        except Exception as exc:
-            raise CosimError(f"{self.path}: not a readable FMU ({exc})") from None
-        if self.md.coSimulation is None or self.md.fmiVersion != "2.0":
-            raise CosimError(f"{self.path}: not an FMI 2.0 co-simulation FMU")
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(self.path)),
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
-        self.call("instantiate", 0.0, lambda: self.fmu.instantiate())
-
-    def call(self, what: str, t: float, fn: Callable):
-        try:
-            return fn()
-        except FMICallException as exc:
-            raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({exc})") from None
-        except Exception as exc:
-            raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({exc})") from None
-
-    def get(self, names: list[str], t: float) -> list[float]:
-        return self.call("fmi2GetReal", t, lambda: self.fmu.getReal([self.vr[n] for n in names]))
-
-    def set(self, names: list[str], values, t: float) -> None:
-        if names:
-            self.call("fmi2SetReal", t, lambda: self.fmu.setReal([self.vr[n] for n in names], list(values)))
-
-    def close(self) -> None:
-        if self.fmu is None:
-            return
-        for fn in (self.fmu.terminate, self.fmu.freeInstance):
-            try:
-                fn()
-            except Exception:  # already failed: free what can be freed
-                pass
-        self.fmu = None
+__all__ = ["CosimError", "Settings", "Outcome", "run", "POLICIES"]
 
 
 @dataclass(frozen=True)
@@ -84,66 +37,118 @@ class Settings:
     stop: float
     algorithm: str = "jacobi"
     max_init_iterations: int = 20
+    real_time: bool = False  # pace the loop to the wall clock
 
 
-@dataclass
-class Port:
-    """Preallocated ctypes buffers for one batched fmi2GetReal or fmi2SetReal of a component,
-    with a numpy view of the values."""
-
-    names: list[str]
-    vr: object
-    buffer: object
-    values: np.ndarray
-
-    @staticmethod
-    def of(component: Component, names: list[str]) -> "Port":
-        vr = (fmi2ValueReference * len(names))(*[component.vr[n] for n in names])
-        buffer = (fmi2Real * len(names))()
-        values = np.ctypeslib.as_array(buffer) if names else np.zeros(0)
-        return Port(names, vr, buffer, values)
+@dataclass(frozen=True)
+class Outcome:
+    rows: int
+    end_time: float
+    terminated_by: str | None = None  # a component that ended the run early
 
 
 class Wiring:
-    """Which outputs feed which inputs, as index arrays over the components' ports."""
+    """Which outputs feed which inputs, as index arrays over the components' ports; checks that
+    every connection joins an output to an input of the same unit (or says how to convert)."""
 
     def __init__(self, components: dict[str, Component], links: list[Connection], record: list[tuple[str, str]]):
-        missing = [f"{c.source}.{c.output}" for c in links if c.output not in components[c.source].vr] + \
-                  [f"{c.target}.{c.input}" for c in links if c.input not in components[c.target].vr] + \
-                  [f"{c}.{v}" for c, v in record if v not in components[c].vr]
-        if missing:
-            raise CosimError(f"connections: no variable {missing[0]} in that FMU")
+        for c in links:
+            _check_link(components, c)
+        for comp, var in record:
+            if var not in components[comp].vars:
+                raise CosimError(f"record: no variable {comp}.{var}")
         self.outputs = {}
         for name, comp in components.items():
-            names = list(dict.fromkeys([c.output for c in links if c.source == name] + [v for c, v in record if c == name]))
-            self.outputs[name] = Port.of(comp, names)
+            names = [c.output for c in links if c.source == name] + [v for c, v in record if c == name]
+            self.outputs[name] = comp.port(list(dict.fromkeys(names)))
         self.inputs, self.gather = {}, {}
         for name, comp in components.items():
             feeds = [c for c in links if c.target == name]
-            self.inputs[name] = Port.of(comp, [c.input for c in feeds])
-            self.gather[name] = [(src, np.array([self.outputs[src].names.index(c.output) for c in feeds if c.source == src]),
-                                  np.array([i for i, c in enumerate(feeds) if c.source == src]))
-                                 for src in dict.fromkeys(c.source for c in feeds)]
+            self.inputs[name] = comp.port([c.input for c in feeds])
+            self.gather[name] = []
+            for src in dict.fromkeys(c.source for c in feeds):
+                mine = [(i, c) for i, c in enumerate(feeds) if c.source == src]
+                out_idx = np.array([self.outputs[src].names.index(c.output) for _, c in mine], dtype=int)
+                in_idx = np.array([i for i, _ in mine], dtype=int)
+                factor, offset = np.array([c.factor for _, c in mine]), np.array([c.offset for _, c in mine])
+                affine = None if np.all(factor == 1.0) and np.all(offset == 0.0) else (factor, offset)
+                self.gather[name].append((src, out_idx, in_idx, affine))
         self.record = [(c, self.outputs[c].names.index(v)) for c, v in record]
 
     def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
         port = self.inputs[name]
-        if not port.names:
-            return
-        for src, out_idx, in_idx in self.gather[name]:
-            port.values[in_idx] = self.outputs[src].values[out_idx]
-        comp = components[name]
-        comp.call("fmi2SetReal", t, lambda: comp.fmu.fmi2SetReal(comp.fmu.component, port.vr, len(port.names), port.buffer))
+        if port.names:
+            for src, out_idx, in_idx, affine in self.gather[name]:
+                values = self.outputs[src].values[out_idx]
+                port.values[in_idx] = values if affine is None else affine[0] * values + affine[1]
+            components[name].time = t
+            port.write()
 
     def get_outputs(self, components: dict[str, Component], name: str, t: float) -> None:
-        port = self.outputs[name]
-        if port.names:
-            comp = components[name]
-            comp.call("fmi2GetReal", t, lambda: comp.fmu.fmi2GetReal(comp.fmu.component, port.vr, len(port.names),
-                                                                      port.buffer))
+        components[name].time = t
+        self.outputs[name].read()
 
     def row(self) -> list[float]:
         return [float(self.outputs[c].values[i]) for c, i in self.record]
+
+
+def expand_arrays(components: dict[str, Component], links: list[Connection]) -> list[Connection]:
+    """A connection between whole arrays (``x`` to ``y``, FMI 3.0 arrays or FMI 2.0 ``x[k]`` element
+    families) becomes one connection per element; the sizes must match."""
+    out = []
+    for c in map(lambda c: _oriented(components, c), links):
+        sizes = [_elements(components[e].vars, v) if e in components else 0
+                 for e, v in ((c.source, c.output), (c.target, c.input))]
+        known = all(e in components and (v in components[e].vars or n)
+                    for (e, v), n in zip(((c.source, c.output), (c.target, c.input)), sizes))
+        if sizes == [0, 0] or not known:  # plain scalars, or a missing variable (_check_link names it)
+            out.append(c)
+            continue
+        if 0 in sizes or sizes[0] != sizes[1]:
+            raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: size mismatch "
+                             f"({sizes[0] or 1} -> {sizes[1] or 1} elements)")
+        out += [Connection(c.source, f"{c.output}[{k}]", c.target, f"{c.input}[{k}]", c.factor, c.offset)
+                for k in range(1, sizes[0] + 1)]
+    return out
+
+
+def _oriented(components: dict[str, Component], c: Connection) -> Connection:
+    """Output to input, whichever end the system file named first (SSP and OSP do not say)."""
+    def causality(comp, var):
+        vs = components[comp].vars if comp in components else {}
+        v = vs.get(var) or vs.get(f"{var}[1]")
+        return v.causality if v is not None else None
+    if causality(c.source, c.output) == "input" and causality(c.target, c.input) == "output":
+        return Connection(c.target, c.input, c.source, c.output, c.factor, c.offset)
+    return c
+
+
+def _elements(variables: dict, name: str) -> int:
+    """How many elements ``name[1]``, ``name[2]``, ... there are (0 if ``name`` is itself a variable)."""
+    if name in variables:
+        return 0
+    k = 0
+    while f"{name}[{k + 1}]" in variables:
+        k += 1
+    return k
+
+
+def _check_link(components: dict[str, Component], c: Connection) -> None:
+    what = f"connection {c.source}.{c.output} -> {c.target}.{c.input}"
+    for end, var, role in ((c.source, c.output, "output"), (c.target, c.input, "input")):
+        if end not in components:
+            raise CosimError(f"{what}: {end!r} is not a component")
+        if var not in components[end].vars:
+            raise CosimError(f"{what}: {end} has no variable {var!r}")
+    out, inp = components[c.source].vars[c.output], components[c.target].vars[c.input]
+    if out.causality != "output":
+        raise CosimError(f"{what}: {c.source}.{c.output} is not an output (causality {out.causality})")
+    if inp.causality not in ("input", "parameter"):
+        raise CosimError(f"{what}: {c.target}.{c.input} is not an input (causality {inp.causality})")
+    identity = c.factor == 1.0 and c.offset == 0.0
+    if identity and out.unit and inp.unit and out.unit != inp.unit:
+        raise CosimError(f"{what}: unit mismatch, {out.unit} -> {inp.unit} (give the connection a "
+                         f"linear transformation that converts them)")
 
 
 def order(components: dict[str, Component], links: list[Connection]) -> list[str]:
@@ -163,15 +168,14 @@ def initialize(components: dict[str, Component], wiring: Wiring, settings: Setti
                start_values: dict[str, dict[str, float]]) -> None:
     """Enter initialisation, apply start values, propagate values through the connections until a
     fixed point, and leave initialisation. Non-convergence is an error naming the variable."""
+    unknown = [n for n in start_values if n not in components]
+    if unknown:
+        raise CosimError(f"start values for {unknown[0]!r}: not a component")
     for comp in components.values():
-        comp.call("fmi2SetupExperiment", 0.0, lambda c=comp: c.fmu.setupExperiment(startTime=0.0,
-                                                                                     stopTime=settings.stop))
-        comp.call("fmi2EnterInitializationMode", 0.0, lambda c=comp: c.fmu.enterInitializationMode())
-        values = start_values.get(comp.name, {})
-        unknown = [n for n in values if n not in comp.vr]
-        if unknown:
-            raise CosimError(f"{comp.name}: start value for {unknown[0]!r}: no such variable")
-        comp.set(list(values), list(values.values()), 0.0)
+        comp.enter_initialization(0.0, settings.stop)
+        comp.set_start_values(start_values.get(comp.name, {}))
+        if comp.version == "1.0":  # no initialisation mode: outputs exist once initialised
+            comp.exit_initialization()
     for name in components:
         wiring.get_outputs(components, name, 0.0)
     for _ in range(settings.max_init_iterations):
@@ -186,60 +190,81 @@ def initialize(components: dict[str, Component], wiring: Wiring, settings: Setti
     else:
         k, i = changed[0]
         raise CosimError(f"initialisation: the values did not converge in {settings.max_init_iterations} "
-                         f"iterations (still changing: {k}.{wiring.outputs[k].names[i]})")
+                         f"iterations (an algebraic loop? still changing: {k}.{wiring.outputs[k].names[i]})")
     for comp in components.values():
-        comp.call("fmi2ExitInitializationMode", 0.0, lambda c=comp: c.fmu.exitInitializationMode())
+        if comp.version != "1.0":
+            comp.exit_initialization()
     for name in components:
         wiring.get_outputs(components, name, 0.0)
 
 
-def jacobi(components, wiring: Wiring, links, t, h) -> None:
-    """Every component steps from t with the inputs of t."""
-    for name in components:
+def jacobi(components: dict[str, Component], wiring: Wiring, sequence: list[str], k: int, h: float) -> None:
+    """Every component due at base step k steps from t_k with the inputs of t_k; outputs are
+    published when a component's step ends."""
+    t = k * h
+    due = [name for name in components if k % components[name].rate == 0]
+    for name in due:
         wiring.set_inputs(components, name, t)
-    for comp in components.values():
-        comp.call("fmi2DoStep", t, lambda c=comp: c.fmu.fmi2DoStep(c.fmu.component, t, h, fmi2True))
-    for name in components:
-        wiring.get_outputs(components, name, t + h)
-
-
-def gauss_seidel(components, wiring: Wiring, links, t, h) -> None:
-    """Components step one after the other in graph order, with their predecessors' new outputs."""
-    for name in order(components, links):
-        wiring.set_inputs(components, name, t)
+    for name in due:
         comp = components[name]
-        comp.call("fmi2DoStep", t, lambda c=comp: c.fmu.fmi2DoStep(c.fmu.component, t, h, fmi2True))
-        wiring.get_outputs(components, name, t + h)
+        comp.step(t, comp.rate * h)
+    for name, comp in components.items():
+        if (k + 1) % comp.rate == 0:
+            wiring.get_outputs(components, name, (k + 1) * h)
+
+
+def gauss_seidel(components: dict[str, Component], wiring: Wiring, sequence: list[str], k: int, h: float) -> None:
+    """Components due at base step k step one after the other in graph order, with their
+    predecessors' new outputs."""
+    t = k * h
+    for name in sequence:
+        comp = components[name]
+        if k % comp.rate == 0:
+            wiring.set_inputs(components, name, t)
+            comp.step(t, comp.rate * h)
+            wiring.get_outputs(components, name, t + comp.rate * h)
 
 
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
 
 
-def run(fmus: dict[str, Path], links: list[Connection], settings: Settings, record: list[tuple[str, str]],
-        start_values: dict[str, dict[str, float]] | None = None, on_row=None) -> np.ndarray:
-    """Co-simulate; ``record`` lists (component, variable) to record at every communication point,
-    ``on_row(t, values)`` receives each row as it is made (for streaming to disk). Returns the rows."""
+def run(system: SystemDescription, settings: Settings, record: list[tuple[str, str]], on_row=None) -> Outcome:
+    """Co-simulate ``system``; ``record`` lists (component, variable) to record at every base
+    communication point, ``on_row(t, values)`` receives each row as it is made (to stream it to disk)."""
     if settings.algorithm not in POLICIES:
         raise CosimError(f"--algorithm: {settings.algorithm!r} is not one of {', '.join(POLICIES)}")
-    step = POLICIES[settings.algorithm]
-    components = {name: Component(name, Path(path)) for name, path in fmus.items()}
-    rows = []
+    policy = POLICIES[settings.algorithm]
+    bad = {n: r for n, r in system.rates.items() if n not in system.components or int(r) != r or r < 1}
+    if bad:
+        name = next(iter(bad))
+        raise CosimError(f"step of {name!r}: must be a whole multiple of the base step {settings.step:g} s "
+                         f"of an existing component (got {bad[name]} base steps)")
+    components = {name: Component(name, path, int(system.rates.get(name, 1)))
+                  for name, path in system.components.items()}
+    K = int(round(settings.stop / settings.step))
+    rows, t = 0, 0.0
     try:
         for comp in components.values():
             comp.load()
+        links = expand_arrays(components, system.connections)
         wiring = Wiring(components, links, record)
-        initialize(components, wiring, settings, start_values or {})
-        K = int(round(settings.stop / settings.step))
+        sequence = order(components, links)
+        initialize(components, wiring, settings, system.start_values)
+        wall0 = time.perf_counter()
         for k in range(K + 1):
             t = k * settings.step  # the time grid by multiplication
-            row = wiring.row()
-            rows.append([t] + row)
             if on_row is not None:
-                on_row(t, row)
+                on_row(t, wiring.row())
+            rows += 1
             if k == K:
                 break
-            step(components, wiring, links, t, settings.step)
+            policy(components, wiring, sequence, k, settings.step)
+            if settings.real_time:
+                time.sleep(max(0.0, (k + 1) * settings.step - (time.perf_counter() - wall0)))
+    except Terminated as done:
+        log.info("%s", done)
+        return Outcome(rows, t, done.component)
     finally:
         for comp in components.values():
             comp.close()
-    return np.array(rows)
+    return Outcome(rows, t)

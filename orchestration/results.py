@@ -39,6 +39,7 @@ class ResultsWriter:
         self._csv.writerow(["time"] + columns)
         self.columns = columns
         self.rows = 0
+        self.last_time: float | None = None
         self._flush_every = flush_every
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -53,6 +54,7 @@ class ResultsWriter:
         self._csv.writerow([repr(v) for v in row])
         self._group.append(row)
         self.rows += 1
+        self.last_time = float(t)
         if self.rows % self._flush_every == 0:
             self._file.flush()
         if len(self._group) >= self._group_rows:

@@ -1,21 +1,27 @@
-"""SSP 1.0 system structure descriptions (SystemStructure.ssd): written with ElementTree, read with
-fmpy's SSP reader (which validates against the SSP schema).
+"""SSP 1.0 system structure descriptions: SystemStructure.ssd files and .ssp archives, written with
+ElementTree and read with fmpy's SSP reader (which validates against the SSP schema).
 
 What is kept: components (name, FMU source relative to the .ssd), their connectors, the
-connections, parameter bindings with inline values (start values), and a fixed-step default
-experiment (as an annotation-free ``ssd:DefaultExperiment``). Not yet: linear transformations,
-units checks, .ssp archives, OSP's OspSystemStructure.xml (issue #5).
+connections with their linear transformations (``ssc:LinearTransformation``, SSP 1.0 section 5.3.6),
+parameter bindings with inline values (start values), and the stop time of the default experiment.
+Connections are oriented by the connectors' kinds (SSP: start and end do not say the direction).
+An .ssp archive is the .ssd as ``SystemStructure.ssd`` and its FMUs under ``resources/``; it is
+extracted with archives.safe_extract.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+import zipfile
 from pathlib import Path
 
-from uvms.fmus.connections import Connection
 from uvms.plant.errors import UvmsError
+
+from .archives import parse_xml_safely, safe_extract
+from .system import Connection, SystemDescription
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -24,29 +30,22 @@ ET.register_namespace("ssd", SSD)
 ET.register_namespace("ssc", SSC)
 ET.register_namespace("ssv", SSV)
 
-
-@dataclass
-class SystemDescription:
-    name: str
-    components: dict[str, Path]  # instance name -> FMU file
-    connections: list[Connection]
-    start_values: dict[str, dict[str, float]]
-    step: float | None = None
-    stop: float | None = None
+__all__ = ["SystemDescription", "write_ssd", "write_ssp", "read_ssd", "read_ssp"]
 
 
 def _q(ns: str, tag: str) -> str:
     return f"{{{ns}}}{tag}"
 
 
-def write_ssd(path: Path, system: SystemDescription, connectors: dict[str, list[tuple[str, str]]]) -> None:
-    """Write ``system`` to ``path``; ``connectors`` lists (name, kind) per component."""
+def ssd_text(system: SystemDescription, connectors: dict[str, list[tuple[str, str]]],
+             sources: dict[str, str]) -> str:
+    """The SystemStructure.ssd of ``system``; ``connectors`` lists (name, kind) per component,
+    ``sources`` the FMU reference written for each component."""
     root = ET.Element(_q(SSD, "SystemStructureDescription"), version="1.0", name=system.name)
     sys_el = ET.SubElement(root, _q(SSD, "System"), name=system.name)
     elements = ET.SubElement(sys_el, _q(SSD, "Elements"))
-    for name, fmu in system.components.items():
-        source = os.path.relpath(fmu, path.parent).replace(os.sep, "/")
-        comp = ET.SubElement(elements, _q(SSD, "Component"), name=name, source=source,
+    for name in system.components:
+        comp = ET.SubElement(elements, _q(SSD, "Component"), name=name, source=sources[name],
                              type="application/x-fmu-sharedlibrary")
         conns = ET.SubElement(comp, _q(SSD, "Connectors"))
         for cname, kind in connectors.get(name, []):
@@ -64,58 +63,116 @@ def write_ssd(path: Path, system: SystemDescription, connectors: dict[str, list[
                 ET.SubElement(p, _q(SSV, "Real"), value=repr(float(value)))
     conns = ET.SubElement(sys_el, _q(SSD, "Connections"))
     for c in system.connections:
-        ET.SubElement(conns, _q(SSD, "Connection"), startElement=c.source, startConnector=c.output,
-                      endElement=c.target, endConnector=c.input)
-    if system.step is not None or system.stop is not None:
-        ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(float(system.stop or 0.0)))
+        el = ET.SubElement(conns, _q(SSD, "Connection"), startElement=c.source, startConnector=c.output,
+                           endElement=c.target, endConnector=c.input)
+        if c.factor != 1.0 or c.offset != 0.0:
+            ET.SubElement(el, _q(SSC, "LinearTransformation"), factor=repr(c.factor), offset=repr(c.offset))
+    if system.stop is not None:
+        ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(float(system.stop)))
     ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write_ssd(path: Path, system: SystemDescription, connectors: dict[str, list[tuple[str, str]]]) -> None:
+    """Write ``system`` to ``path``, FMU sources relative to it."""
+    sources = {n: os.path.relpath(f, path.parent).replace(os.sep, "/") for n, f in system.components.items()}
+    _write(path, lambda p: p.write_text(ssd_text(system, connectors, sources)))
+
+
+def write_ssp(path: Path, system: SystemDescription, connectors: dict[str, list[tuple[str, str]]]) -> None:
+    """Write ``system`` as an .ssp archive: SystemStructure.ssd and the FMUs in resources/."""
+    sources = {n: f"resources/{Path(f).name}" for n, f in system.components.items()}
+
+    def write(p: Path) -> None:
+        with zipfile.ZipFile(p, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", ssd_text(system, connectors, sources))
+            for name, fmu in system.components.items():
+                zf.write(fmu, sources[name])
+    _write(path, write)
+
+
+def _write(path: Path, fn) -> None:
     try:
-        path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n")
+        fn(path)
     except OSError as exc:
         raise UvmsError(f"{path}: cannot be written ({exc.strerror})") from None
 
 
-def read_ssd(path: Path) -> SystemDescription:
+def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
+    """Read an .ssp archive, extracted (safely) into ``into`` (default: a new temporary folder)."""
+    path = Path(path)
+    if not path.is_file():
+        raise UvmsError(f"{path}: no such system archive")
+    dest = Path(into) if into is not None else Path(tempfile.mkdtemp(prefix="uvms-ssp-"))
+    if dest.exists():
+        shutil.rmtree(dest)
+    safe_extract(path, dest)
+    ssd = dest / "SystemStructure.ssd"
+    if not ssd.is_file():
+        raise UvmsError(f"{path}: no SystemStructure.ssd in the archive")
+    system = read_ssd(ssd, shown_as=f"{path}!SystemStructure.ssd")
+    system.source = path
+    return system
+
+
+def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
     """Read a SystemStructure.ssd (validated by fmpy against the SSP 1.0 schema)."""
     from fmpy.ssp.ssd import handle_system, ns, validate_tree
-    from lxml import etree
 
     path = Path(path)
+    where = shown_as or str(path)
     if not path.exists():
-        raise UvmsError(f"{path}: no such system description")
-    if path.suffix != ".ssd":
-        raise UvmsError(f"{path}: only SystemStructure.ssd files are read so far (not .ssp archives)")
+        raise UvmsError(f"{where}: no such system description")
+    if path.suffix == ".ssp":
+        return read_ssp(path)
     try:
-        root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True)).getroot()
+        root = parse_xml_safely(path)
         validate_tree(root, "SystemStructureDescription.xsd")
         system = handle_system(root.find("ssd:System", namespaces=ns), filename=str(path))
+    except UvmsError as exc:
+        raise UvmsError(str(exc).replace(str(path), where, 1)) from None
     except Exception as exc:
-        raise UvmsError(f"{path}: not a valid SSP 1.0 system description ({' '.join(str(exc).split())[:200]})") from None
-    ssd = type("SSD", (), {"defaultExperiment": None})()
+        raise UvmsError(f"{where}: not a valid SSP 1.0 system description ({' '.join(str(exc).split())[:200]})") from None
+    kinds = {(e.name, c.name): c.kind for e in system.elements for c in (e.connectors or [])}
     names = {e.name for e in system.elements if e.source is not None}
-    for c in system.connections:
+    links = []
+    for c, el in zip(system.connections, root.findall("ssd:System/ssd:Connections/ssd:Connection", namespaces=ns)):
+        what = f"{where}: connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}"
         for end, role in ((c.startElement, "startElement"), (c.endElement, "endElement")):
             if end not in names:
-                raise UvmsError(f"{path}: connection {c.startElement}.{c.startConnector} -> {c.endElement}."
-                                f"{c.endConnector}: {role} {end!r} is not a component")
+                raise UvmsError(f"{what}: {role} {end!r} is not a component")
+        lt = el.find("ssc:LinearTransformation", namespaces={"ssc": SSC})
+        try:
+            factor, offset = (1.0, 0.0) if lt is None else (float(lt.get("factor", 1.0)), float(lt.get("offset", 0.0)))
+        except ValueError:
+            raise UvmsError(f"{what}: LinearTransformation factor/offset are not numbers") from None
+        link = Connection(c.startElement, c.startConnector, c.endElement, c.endConnector, factor, offset)
+        if kinds.get((c.startElement, c.startConnector)) == "input" and \
+                kinds.get((c.endElement, c.endConnector)) == "output":
+            link = Connection(c.endElement, c.endConnector, c.startElement, c.startConnector, factor, offset)
+        links.append(link)
     components, starts = {}, {}
     for element in system.elements:
         if element.source is None:
             continue
         fmu = (path.parent / element.source).resolve()
         if not fmu.exists():
-            raise UvmsError(f"{path}: component {element.name!r}: its FMU {element.source} does not exist "
+            raise UvmsError(f"{where}: component {element.name!r}: its FMU {element.source} does not exist "
                             f"(build it with `uvms-cosim build`)")
         components[element.name] = fmu
         values = {}
         for binding in getattr(element, "parameterBindings", []) or []:
             for pset in binding.parameterValues:
                 for p in pset.parameters:
-                    values[p.name] = float(p.value)
+                    try:
+                        values[p.name] = float(p.value)
+                    except (TypeError, ValueError):
+                        raise UvmsError(f"{where}: component {element.name!r}: parameter {p.name!r}: "
+                                        f"only real values are supported (got {p.value!r})") from None
         if values:
             starts[element.name] = values
-    links = [Connection(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in system.connections]
     stop = None
-    if getattr(ssd, "defaultExperiment", None) is not None and ssd.defaultExperiment.stopTime is not None:
-        stop = float(ssd.defaultExperiment.stopTime)
-    return SystemDescription(system.name, components, links, starts, None, stop)
+    experiment = root.find("ssd:DefaultExperiment", namespaces=ns)
+    if experiment is not None and experiment.get("stopTime") is not None:
+        stop = float(experiment.get("stopTime"))
+    return SystemDescription(system.name, components, links, starts, None, stop, source=path)

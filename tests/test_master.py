@@ -95,7 +95,10 @@ def test_bad_system_files_are_one_line_errors(tmp_path):
     cases = {
         "missing-fmu.ssd": (shipped, "does not exist (build it with `uvms-cosim build`)"),
         "dangling.ssd": (shipped.replace('endElement="plant"', 'endElement="nobody"', 1), "is not a component"),
-        "broken.ssd": (shipped[:500], "not a valid SSP 1.0 system description"),
+        "broken.ssd": (shipped[:500], "not well-formed XML"),
+        "invalid.ssd": (shipped.replace("<ssd:Elements>", "<ssd:Elementz>", 1).replace("</ssd:Elements>", "</ssd:Elementz>", 1),
+                        "not a valid SSP 1.0 system description"),
+        "entity.ssd": (shipped.replace("?>", "?><!DOCTYPE x [<!ENTITY e \"boom\">]>", 1), "DTDs and entities are not allowed"),
     }
     for name, (text, reason) in cases.items():
         (tmp_path / name).write_text(text)

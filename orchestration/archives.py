@@ -1,0 +1,65 @@
+"""Safe reading of the zip archives the tool is handed (FMUs, .ssp): entries with absolute paths,
+'..' components or symbolic links are refused, as are archives that unpack to more than a size
+limit, before anything is written to disk; and XML is parsed with entity expansion and DTDs
+refused (defusedxml)."""
+
+from __future__ import annotations
+
+import stat
+import zipfile
+from pathlib import Path, PurePosixPath
+
+from uvms.plant.errors import UvmsError
+
+MAX_UNPACKED_BYTES = 4 * 2**30  # 4 GiB: far beyond any FMU of this project, short of filling a disk
+
+
+def check_archive(path: Path) -> list[zipfile.ZipInfo]:
+    """The entries of a zip archive, if every one of them is safe to extract; else a one-line error."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            entries = zf.infolist()
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise UvmsError(f"{path}: not a readable zip archive ({exc})") from None
+    total = 0
+    for e in entries:
+        name = e.filename.replace("\\", "/")
+        parts = PurePosixPath(name).parts
+        if name.startswith("/") or (parts and ":" in parts[0]) or ".." in parts:
+            raise UvmsError(f"{path}: entry {e.filename!r} points outside the archive (absolute path or '..'); refused")
+        if stat.S_ISLNK(e.external_attr >> 16):
+            raise UvmsError(f"{path}: entry {e.filename!r} is a symbolic link; refused")
+        total += e.file_size
+    if total > MAX_UNPACKED_BYTES:
+        raise UvmsError(f"{path}: unpacks to {total / 2**30:.1f} GiB, more than the {MAX_UNPACKED_BYTES / 2**30:g} GiB limit")
+    return entries
+
+
+def safe_extract(path: Path, dest: Path) -> Path:
+    """Extract a checked archive into ``dest``."""
+    check_archive(path)
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    try:
+        with zipfile.ZipFile(path) as zf:
+            zf.extractall(dest)
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise UvmsError(f"{path}: cannot be extracted ({exc})") from None
+    return dest
+
+
+def parse_xml_safely(path: Path, text: bytes | None = None):
+    """An lxml tree of the file, after defusedxml has refused DTDs, entities and external references."""
+    import defusedxml.ElementTree as safe_et
+    from defusedxml import DefusedXmlException
+    from lxml import etree
+
+    data = Path(path).read_bytes() if text is None else text
+    try:
+        safe_et.fromstring(data, forbid_dtd=True)
+    except DefusedXmlException as exc:
+        raise UvmsError(f"{path}: refused: {type(exc).__name__} (DTDs and entities are not allowed)") from None
+    except safe_et.ParseError as exc:
+        raise UvmsError(f"{path}: not well-formed XML ({exc})") from None
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
+    return etree.fromstring(data, parser)

@@ -1,0 +1,27 @@
+"""The system a co-simulation runs, as plain data: what the system-file readers (SSP, OSP) produce
+and the master (orchestration.master) consumes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uvms.fmus.connections import Connection
+
+__all__ = ["Connection", "SystemDescription"]
+
+
+@dataclass
+class SystemDescription:
+    """Components (instance name -> FMU file), connections, start values per component, and
+    optional multi-rate factors (a component steps every ``rates[name]`` base steps), base step
+    and stop time."""
+
+    name: str
+    components: dict[str, Path]
+    connections: list[Connection]
+    start_values: dict[str, dict[str, float]] = field(default_factory=dict)
+    step: float | None = None
+    stop: float | None = None
+    rates: dict[str, int] = field(default_factory=dict)
+    source: Path | None = None  # the file it was read from (for error messages)
