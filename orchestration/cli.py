@@ -311,7 +311,8 @@ def inspect_cmd(path: str) -> None:
 @click.option("--scenario", default="paper", show_default=True, help="Scenario (shipped name or .toml).")
 @click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for the FMUs.")
-def build_cmd(vehicle: str | None, scenario: str, out_dir: str) -> None:
+@click.option("--plant-fmi3", is_flag=True, help="Also build the plant as an FMI 3.0 FMU (pythonfmu3, native arrays).")
+def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool) -> None:
     """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
     its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
@@ -328,6 +329,13 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str) -> None:
     click.echo(f"{'system':10s} {ssd}")
     write_ssp(ssd.with_suffix(".ssp"), system, connectors)
     click.echo(f"{'archive':10s} {ssd.with_suffix('.ssp')}")
+    if plant_fmi3:
+        from uvms.fmus.build3 import build_plant_fmu3
+
+        scen = load_scenario(scenario, plant=vehicle)
+        path = build_plant_fmu3(vehicle or scen.plant_vehicle.name, Path(out_dir), stop_time=scen.duration,
+                                step_size=scen.step)
+        click.echo(f"{'plant3':10s} {path}")
 
 
 class _progress:

@@ -31,7 +31,9 @@ def check_fmu(path: Path) -> list[str]:
         md = read_model_description(str(path))
     except Exception as exc:
         raise UvmsError(f"{path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
-    variables = {v.name: v for v in md.modelVariables}
+    from .fmi import variables as elements
+
+    variables = elements(md)  # FMI 3.0 arrays as their elements name[k]
     if not any(n.startswith("tau_thr[") for n in variables):
         return problems  # not a plant: the generic validation only
     sizes = {}
@@ -48,7 +50,8 @@ def check_fmu(path: Path) -> list[str]:
             unit = units[k] if len(units) > 1 else units[0]
             if v.causality != causality:
                 problems.append(f"{v.name}: causality {v.causality}, expected {causality}")
-            if (v.unit or "") != unit:
+            mixed = len(set(units)) > 1  # an FMI 3.0 array has one unit: a mixed-unit one may declare none
+            if (v.unit or "") != unit and not (mixed and not v.unit and md.fmiVersion == "3.0"):
                 problems.append(f"{v.name}: unit {v.unit or '(none)'}, expected {unit}")
     if n and sizes["theta"] != n:
         problems.append(f"theta: {sizes['theta']} elements for {n} joint torques")

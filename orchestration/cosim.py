@@ -123,7 +123,7 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         outcome = run(system, settings, record, on_row=on_row)
     except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
         reason = str(exc) if isinstance(exc, UvmsError) else \
-            "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+            (f"interrupted ({exc})" if str(exc) else "interrupted") if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
         writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
                        "last_time_s": writer.last_time})
         raise

@@ -18,7 +18,10 @@ every exit path.
 from __future__ import annotations
 
 import logging
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,8 +55,13 @@ class Wiring:
     every connection joins an output to an input of the same unit (or says how to convert)."""
 
     def __init__(self, components: dict[str, Component], links: list[Connection], record: list[tuple[str, str]]):
+        fed = {}
         for c in links:
             _check_link(components, c)
+            other = fed.setdefault((c.target, c.input), c)
+            if other is not c:
+                raise CosimError(f"connections: {c.target}.{c.input} is fed twice ({other.source}.{other.output} "
+                                 f"and {c.source}.{c.output})")
         for comp, var in record:
             if var not in components[comp].vars:
                 raise CosimError(f"record: no variable {comp}.{var}")
@@ -228,6 +236,23 @@ def gauss_seidel(components: dict[str, Component], wiring: Wiring, sequence: lis
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
 
 
+@contextmanager
+def deferred_signals():
+    """SIGINT and SIGTERM noted, not raised where they land: a KeyboardInterrupt raised inside an FMU's
+    own Python code (pythonfmu) would crash the process. The loop checks ``pending`` between steps."""
+    pending: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield pending
+        return
+    previous = {sig: signal.signal(sig, lambda signum, frame: pending.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield pending
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def run(system: SystemDescription, settings: Settings, record: list[tuple[str, str]], on_row=None) -> Outcome:
     """Co-simulate ``system``; ``record`` lists (component, variable) to record at every base
     communication point, ``on_row(t, values)`` receives each row as it is made (to stream it to disk)."""
@@ -241,6 +266,16 @@ def run(system: SystemDescription, settings: Settings, record: list[tuple[str, s
                          f"of an existing component (got {bad[name]} base steps)")
     components = {name: Component(name, path, int(system.rates.get(name, 1)))
                   for name, path in system.components.items()}
+    try:
+        with deferred_signals() as pending:
+            return _loop(components, system, settings, record, on_row, policy, pending)
+    finally:
+        for comp in components.values():
+            comp.close()
+
+
+def _loop(components, system, settings, record, on_row, policy, pending) -> Outcome:
+    """Load, wire, initialise, then record and step over the time grid until the stop time."""
     K = int(round(settings.stop / settings.step))
     rows, t = 0, 0.0
     try:
@@ -258,13 +293,12 @@ def run(system: SystemDescription, settings: Settings, record: list[tuple[str, s
             rows += 1
             if k == K:
                 break
+            if pending:
+                raise KeyboardInterrupt(f"signal {signal.Signals(pending[0]).name} at t = {t:g} s")
             policy(components, wiring, sequence, k, settings.step)
             if settings.real_time:
                 time.sleep(max(0.0, (k + 1) * settings.step - (time.perf_counter() - wall0)))
     except Terminated as done:
         log.info("%s", done)
         return Outcome(rows, t, done.component)
-    finally:
-        for comp in components.values():
-            comp.close()
     return Outcome(rows, t)

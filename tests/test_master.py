@@ -151,3 +151,105 @@ def test_plant_swap_runs_the_controller_against_another_plant(tmp_path):
     assert np.abs(a["plant.p_cg[1]"] - b["plant.p_cg[1]"]).max() > 1e-6  # added mass changes the response
     done = _cli("run", "paper", "--plant", "uvms-heavy", "--stop", "1", "--out", str(tmp_path / "x"))
     assert done.returncode == 2 and "does not match the plant" in done.stderr
+
+
+def _built_system(tmp_path):
+    done = _cli("build", "--out", str(tmp_path / "dist"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    return tmp_path / "dist" / "paper-aiauv.ssd"
+
+
+def test_ssp_archive_runs_like_its_ssd_and_connection_errors_are_named(tmp_path):
+    ssd = _built_system(tmp_path)
+    for system, out in ((ssd, "ssd"), (ssd.with_suffix(".ssp"), "ssp")):
+        done = _cli("run", str(system), "--stop", "0.5", "--out", str(tmp_path / out))
+        assert done.returncode == 0, done.stderr[-2000:]
+    a, b = _read(tmp_path / "ssd" / "results.csv"), _read(tmp_path / "ssp" / "results.csv")
+    assert a.dtype.names == b.dtype.names and len(a) == 51
+    for c in a.dtype.names:
+        assert np.array_equal(a[c], b[c]), c
+    assert (tmp_path / "ssp" / "system" / "SystemStructure.ssd").exists()  # extracted next to the results
+    text = ssd.read_text()
+    i = text.index('startConnector="tau_joint[1]"')
+    j = text.index('endConnector="tau_joint[1]"', i)
+    cases = {  # a joint torque (N.m) wired into a thrust (N); the same input fed twice; a missing variable
+        "unit.ssd": (text[:j] + 'endConnector="tau_thr[2]"' + text[j + len('endConnector="tau_joint[1]"'):],
+                     "unit mismatch, N.m -> N"),
+        "twice.ssd": (text[:j] + 'endConnector="tau_joint[2]"' + text[j + len('endConnector="tau_joint[1]"'):],
+                      "plant.tau_joint[2] is fed twice"),
+        "missing.ssd": (text[:j] + 'endConnector="tau_joint[99]"' + text[j + len('endConnector="tau_joint[1]"'):],
+                        "plant has no variable 'tau_joint[99]'"),
+    }
+    for name, (body, reason) in cases.items():
+        (ssd.parent / name).write_text(body)
+        done = _cli("run", str(ssd.parent / name), "--stop", "0.1", "--out", str(tmp_path / name))
+        assert done.returncode == 2 and reason in done.stderr and done.stderr.count("\n") == 1, (name, done.stderr)
+        assert json.loads((tmp_path / name / "summary.json").read_text())["complete"] is False
+
+
+def test_plant_and_controller_fmus_swap_in_by_file(tmp_path):
+    from uvms.fmus.build import build_fmus
+    other = build_fmus("paper", vehicle="aiauv-rigid", out_dir=tmp_path / "other")
+    done = _cli("run", "paper", "--plant", "aiauv-rigid", "--stop", "0.5", "--out", str(tmp_path / "by-name"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    done = _cli("run", "paper", "--plant", str(other["plant"]), "--controller", str(other["controller"]),
+                "--stop", "0.5", "--out", str(tmp_path / "by-file"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    a, b = _read(tmp_path / "by-name" / "results.csv"), _read(tmp_path / "by-file" / "results.csv")
+    for c in [c for c in a.dtype.names if c.startswith(("plant.theta", "controller.tau"))]:
+        assert np.abs(a[c] - b[c]).max() < 1e-12, c
+    summary = json.loads((tmp_path / "by-file" / "summary.json").read_text())
+    assert summary["plant_fmu"].endswith("UVMSPlant_aiauv_rigid.fmu")
+    # a controller FMU is not a plant: refused with the contract's first problem
+    done = _cli("run", "paper", "--plant", str(other["controller"]), "--stop", "0.1", "--out", str(tmp_path / "x"))
+    assert done.returncode == 2 and "does not meet the plant interface" in done.stderr, done.stderr
+
+
+def test_interrupted_runs_close_and_leave_readable_incomplete_results(tmp_path):
+    import signal
+    import time
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        out = tmp_path / sig.name
+        proc = subprocess.Popen([sys.executable, "-m", "uvms.orchestration.cli", "run", "paper", "--out", str(out)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.time() + 120
+        while time.time() < deadline:  # wait until rows are being written
+            csv = out / "results.csv"
+            if csv.exists() and csv.stat().st_size > 200_000:
+                break
+            time.sleep(0.2)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130 and "Traceback" not in err, err
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["complete"] is False and summary["reason"].startswith(f"interrupted (signal {sig.name} at t = ") and summary["rows"] > 10
+        data = _read(out / "results.csv")
+        assert len(data) >= summary["rows"] - 50 and np.all(np.diff(data["time"]) > 0)
+
+
+def test_real_time_paces_the_run_to_the_wall_clock(tmp_path):
+    done = _cli("run", "paper", "--stop", "1.5", "--real-time", "--out", str(tmp_path / "rt"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
+    assert 1.5 <= summary["wall_time_s"] and summary["real_time_factor"] <= 1.0
+
+
+def test_an_fmi3_plant_from_pythonfmu3_runs_with_the_fmi2_controller(tmp_path):
+    """The plant as another tool's FMU (FMI 3.0, native arrays) swapped in: the same loop to 1e-12."""
+    done = _cli("build", "--plant-fmi3", "--out", str(tmp_path / "dist"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    plant3 = tmp_path / "dist" / "UVMSPlant3_aiauv.fmu"
+    from fmpy import read_model_description
+    assert read_model_description(str(plant3)).fmiVersion == "3.0"
+    done = _cli("validate", str(plant3))
+    assert done.returncode == 0, done.stdout + done.stderr
+    runs = {"fmi2": ("run", "paper"), "fmi3": ("run", "paper", "--plant", str(plant3))}
+    for name, args in runs.items():
+        done = _cli(*args, "--stop", "1", "--out", str(tmp_path / name))
+        assert done.returncode == 0, done.stderr[-2000:]
+    a, b = _read(tmp_path / "fmi2" / "results.csv"), _read(tmp_path / "fmi3" / "results.csv")
+    state = [c for c in a.dtype.names if c.startswith(("plant.p[", "plant.q[", "plant.theta", "plant.nu[",
+                                                       "controller.tau_thr["))]
+    assert len(state) == 3 + 4 + 8 + 8 + 6 + 9 and all(c in b.dtype.names for c in state)
+    for c in state:
+        assert np.abs(a[c] - b[c]).max() < 1e-12, c
