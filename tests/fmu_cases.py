@@ -168,6 +168,39 @@ def libcosim(fmus, tmp_path):
         assert np.abs(np.array(values) - ours[f"plant.{name}"][np.array(steps)]).max() < 1e-9, name
 
 
+def libcosim_ssd(fmus, tmp_path, ssd, master_csv):
+    """libcosim runs the system from the same SystemStructure.ssd as the master; every plant state
+    output and every controller command equals the master's Jacobi results at every step."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    ours = np.genfromtxt(master_csv, delimiter=",", names=True, deletechars="")
+    steps = len(ours) - 1
+    execution = CosimExecution.from_ssp_file(str(ssd), step_size=int(round(0.01 * 1e9)))
+    observer = CosimObserver.create_time_series()
+    execution.add_observer(observer)
+    watched = []
+    for comp in ("plant", "controller"):
+        index = execution.slave_index_from_instance_name(comp)
+        for v in execution.slave_variables(index):
+            name = v.name.decode() if isinstance(v.name, bytes) else v.name
+            if name.startswith(("p[", "q[", "theta[", "nu[", "theta_dot[", "tau_thr[", "tau_joint[")) and \
+                    f"{comp}.{name}" in ours.dtype.names:
+                observer.start_time_series(index, v.reference, CosimVariableType.REAL)
+                watched.append((comp, index, v.reference, name))
+    assert len(watched) == 3 + 4 + 8 + 6 + 8 + 9 + 8
+    assert execution.simulate_until(int(round(steps * 0.01 * 1e9)))
+    worst = 0.0
+    for comp, index, ref, name in watched:
+        _, at, values = observer.time_series_real_samples(index, ref, from_step=0, sample_count=steps + 1)
+        at, values = np.array(at), np.array(values)
+        assert len(values) >= steps - 1 and at.max() >= steps - 1, (name, len(values))
+        worst = max(worst, np.abs(values - ours[f"{comp}.{name}"][at]).max())
+    assert worst < 1e-9, worst
+    print(f"libcosim vs master: {len(watched)} signals x {steps} steps, max difference {worst:.3g}", flush=True)
+
+
 if __name__ == "__main__":
     case, paths, folder = sys.argv[1], json.loads(sys.argv[2]), Path(sys.argv[3])
     fmus = {k: Path(v) for k, v in paths.items()}

@@ -118,3 +118,18 @@ def test_cli_build_writes_three_fmus_and_reports_bad_input(tmp_path, capsys):
     capsys.readouterr()
     assert main(["build", "--vehicle", "uvms-heavy"]) == 2
     assert "does not match the plant" in capsys.readouterr().err
+
+
+def test_libcosim_from_the_same_ssd_matches_the_masters_jacobi_run_at_every_step(fmus, tmp_path):
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.cosim import default_system
+    from uvms.orchestration.ssp import write_ssd
+
+    system, connectors = default_system(load_scenario("paper"), fmus)
+    ssd = Path(fmus["plant"]).parent / "paper-aiauv.ssd"
+    write_ssd(ssd, system, connectors)
+    done = subprocess.run([sys.executable, "-m", "uvms.orchestration.cli", "run", str(ssd), "--stop", "2",
+                           "--out", str(tmp_path / "master")], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = isolated("libcosim_ssd", fmus, tmp_path, str(ssd), str(tmp_path / "master" / "results.csv"))
+    assert "libcosim vs master: 46 signals x 200 steps" in out

@@ -253,3 +253,17 @@ def test_an_fmi3_plant_from_pythonfmu3_runs_with_the_fmi2_controller(tmp_path):
     assert len(state) == 3 + 4 + 8 + 8 + 6 + 9 and all(c in b.dtype.names for c in state)
     for c in state:
         assert np.abs(a[c] - b[c]).max() < 1e-12, c
+
+
+def test_every_shipped_vehicle_runs_closed_loop_through_the_master_as_simulate_does(tmp_path):
+    """space-robot and uvms-heavy with their own scenarios (aiauv and aiauv-rigid: the tests above)."""
+    for scenario in ("space-robot", "uvms-heavy"):
+        done = _cli("run", scenario, "--stop", "2", "--out", str(tmp_path / scenario))
+        assert done.returncode == 0, done.stderr[-2000:]
+        simulate(load_scenario(scenario), tmp_path / f"{scenario}-sim", stop=2.0, feasibility=False)
+        run, sim = _read(tmp_path / scenario / "results.csv"), _read(tmp_path / f"{scenario}-sim" / "results.csv")
+        common = [c for c in sim.dtype.names if c in run.dtype.names and c.startswith(("plant.", "controller.tau"))]
+        assert len(run) == len(sim) == 201 and len(common) > 30
+        for c in common:
+            assert np.abs(run[c] - sim[c]).max() < 1e-9, (scenario, c)
+        assert abs(run["plant.p_cg[1]"][-1] - run["plant.p_cg[1]"][0]) > 1e-3  # the CG transfer has begun
