@@ -34,19 +34,19 @@ class PlantSlave(UvmsSlave):
         self.out = {k: np.zeros(s) for k, s in (("p", 3), ("q", 4), ("theta", n), ("nu", 6), ("theta_dot", n),
                                                    ("p_cg", 3), ("h", 6))}
         self.links = {lk.name: (np.zeros(3), np.zeros(4)) for lk in vehicle.links}
-        self._derived_stale = True
+        self._poses_stale = self._momentum_stale = True
         self.vector("tau_thr", self.tau_thr, C.input, "N", "thruster forces")
         self.vector("tau_joint", self.tau_joint, C.input, "N.m", "joint torques")
         for name, unit, text in (("p", "m", "base position, world NED"), ("q", "1", "base attitude quaternion, scalar first"),
                                  ("theta", "rad", "joint angles"), ("nu", NU_UNITS, "base velocity, body-fixed [linear; angular]"),
                                  ("theta_dot", "rad/s", "joint rates"), ("p_cg", "m", "centre of gravity, world"),
                                  ("h", ["kg.m/s"] * 3 + ["kg.m2/s"] * 3, "total momentum about the CG, world axes [linear; angular] (eq. 16)")):
-            lazy = self._derived if name in ("p_cg", "h") else None
+            lazy = {"p_cg": self._derived_poses, "h": self._derived_momentum}.get(name)
             self.vector(name, self.out[name], C.output, unit, text, refresh=lazy)
         for name, (p, q) in self.links.items():
-            self.vector(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world", refresh=self._derived)
+            self.vector(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world", refresh=self._derived_poses)
             self.vector(f"links.{name}.q", q, C.output, "1", f"attitude of link {name}, scalar first",
-                        refresh=self._derived)
+                        refresh=self._derived_poses)
         for name, arr, unit in (("p_start", self.p_start, "m"), ("q_start", self.q_start, "1"),
                                 ("theta_start", self.theta_start, "rad"), ("nu_start", self.nu_start, NU_UNITS),
                                 ("theta_dot_start", self.theta_dot_start, "rad/s")):
@@ -72,19 +72,22 @@ class PlantSlave(UvmsSlave):
         o = self.out
         o["p"][:], o["q"][:], o["theta"][:] = x[0:3], x[3:7], x[7:7 + n]
         o["nu"][:], o["theta_dot"][:] = x[7 + n:13 + n], x[13 + n:]
-        self._derived_stale = True  # p_cg, h and the link poses are computed when first read
+        self._poses_stale = self._momentum_stale = True  # p_cg, link poses and h are computed when first read
 
-    def _derived(self) -> None:
-        if not self._derived_stale:
+    def _derived_poses(self) -> None:
+        if not self._poses_stale:
             return
-        xi, zeta = self.plant.xi, self.plant.zeta
-        self.out["p_cg"][:] = cg_position(self.model, xi)
-        self.out["h"][:] = momentum(self.model, xi, zeta)
-        R, org = link_poses(self.model, xi)
+        R, org = link_poses(self.model, self.plant.xi)
+        self.out["p_cg"][:] = cg_position(self.model, self.plant.xi, poses=(R, org))
         for i, (p, q) in enumerate(self.links.values()):
             p[:] = org[i]
             q[:] = rot_to_quat(np.ascontiguousarray(R[i]))
-        self._derived_stale = False
+        self._poses_stale = False
+
+    def _derived_momentum(self) -> None:
+        if self._momentum_stale:
+            self.out["h"][:] = momentum(self.model, self.plant.xi, self.plant.zeta)
+            self._momentum_stale = False
 
     def step(self, t: float, h: float) -> None:
         self.plant.time = t

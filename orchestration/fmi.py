@@ -128,21 +128,16 @@ class Component:
         kwargs = dict(guid=self.md.guid, unzipDirectory=unzipped, instanceName=self.name,
                       modelIdentifier=self.md.coSimulation.modelIdentifier)
         if self.version == "1.0":
-            from fmpy.fmi1 import FMU1Slave, fmi1CallbackFunctions, fmi1CallbackLoggerTYPE
-            from fmpy.fmi1 import defaultCallbacks as d1
+            from fmpy.fmi1 import FMU1Slave
             self.fmu = self.call("load", 0.0, lambda: FMU1Slave(**kwargs))
-            callbacks = fmi1CallbackFunctions(logger=fmi1CallbackLoggerTYPE(self._log_fmi12),
-                                              allocateMemory=d1.allocateMemory, freeMemory=d1.freeMemory)
-            self._keep = _with_proxy(callbacks)
-            self.call("fmiInstantiateSlave", 0.0, lambda: self.fmu.instantiate(functions=callbacks))
+            _fmi1_status_checked(self.fmu)
+            _LISTENERS[self.name] = self
+            self.call("fmiInstantiateSlave", 0.0, lambda: self.fmu.instantiate(functions=_callbacks("1.0")))
         elif self.version == "2.0":
-            from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-            from fmpy.fmi2 import defaultCallbacks as d2
+            from fmpy.fmi2 import FMU2Slave
             self.fmu = self.call("load", 0.0, lambda: FMU2Slave(**kwargs))
-            callbacks = fmi2CallbackFunctions(logger=fmi2CallbackLoggerTYPE(self._log_fmi12),
-                                              allocateMemory=d2.allocateMemory, freeMemory=d2.freeMemory)
-            self._keep = _with_proxy(callbacks)
-            self.call("fmi2Instantiate", 0.0, lambda: self.fmu.instantiate(callbacks=callbacks))
+            _LISTENERS[self.name] = self
+            self.call("fmi2Instantiate", 0.0, lambda: self.fmu.instantiate(callbacks=_callbacks("2.0")))
         else:
             from fmpy.fmi3 import FMU3Slave
             kwargs["guid"] = self.md.guid or getattr(self.md, "instantiationToken", None)
@@ -152,9 +147,6 @@ class Component:
             raise CosimError(f"{self.name}: the FMU refused to instantiate ({self.last_message or 'no message'})")
 
     # -- the FMU's log messages go to logging; the last warning or error goes into error messages
-    def _log_fmi12(self, component, instance_name, status, category, message) -> None:
-        self._note(status, message)
-
     def _log_fmi3(self, environment, status, category, message) -> None:
         self._note(status, message)
 
@@ -162,7 +154,8 @@ class Component:
         text = " ".join((message or b"").decode("utf-8", "replace").split())
         if status >= 1:
             self.last_message = text
-        log.log(logging.WARNING if status >= 1 else logging.DEBUG, "%s: %s", self.name, text)
+        # a discard or an error message goes into the error the master raises: logged at info only
+        log.log({0: logging.DEBUG, 1: logging.WARNING}.get(status, logging.INFO), "%s: %s", self.name, text)
 
     def call(self, what: str, t: float, fn: Callable):
         try:
@@ -208,8 +201,11 @@ class Component:
             raise CosimError(f"{self.name}: doStep failed at t = {t:g} s ({detail})") from None
 
     def _terminated(self) -> bool:
+        """FMI 2.0's fmi2GetBooleanStatus(fmi2Terminated) (FMI 1.0 has no such status)."""
+        if self.version != "2.0":
+            return False
         try:
-            return bool(getattr(self.fmu.getBooleanStatus(3), "value", False))  # fmi[12]Terminated = 3
+            return bool(self.fmu.getBooleanStatus(3))  # fmi2Terminated = 3
         except Exception:
             return False
 
@@ -222,6 +218,8 @@ class Component:
                 except Exception:  # already failed: free what can be freed
                     pass
             self.fmu = None
+        if _LISTENERS.get(self.name) is self:
+            del _LISTENERS[self.name]
         if getattr(self, "_unzipped", None) is not None:
             shutil.rmtree(self._unzipped, ignore_errors=True)
             self._unzipped = None
@@ -287,9 +285,44 @@ class Component:
         port.write()
 
 
-def _with_proxy(callbacks):
-    """fmpy's native logger proxy formats the variadic message before it reaches Python."""
-    from fmpy.logging import addLoggerProxy
+def _fmi1_status_checked(fmu) -> None:
+    """fmpy 0.3 declares some FMI 1.0 functions (fmiInitializeSlave, fmiDoStep, ...) as returning a
+    string, so a non-OK status is read as a pointer and crashes the process. Every FMI 1.0 function
+    but the version queries returns fmiStatus: declared so, fmpy checks it (FMICallException)."""
+    for name, fn in getattr(fmu, "_functions", {}).items():
+        if fn.restype is ctypes.c_char_p and name not in ("fmi1GetVersion", "fmi1GetTypesPlatform"):
+            fn.restype = ctypes.c_int
 
-    addLoggerProxy(ctypes.byref(callbacks))
-    return callbacks
+
+_LISTENERS: dict[str, Component] = {}  # instance name -> the component its FMI 1.0/2.0 messages are for
+_CALLBACKS: dict[str, object] = {}
+
+
+def _fmi12_logger(component, instance_name: bytes, status: int, category: bytes, message: bytes) -> None:
+    name = (instance_name or b"").decode("utf-8", "replace")
+    listener = _LISTENERS.get(name)
+    if listener is not None:
+        listener._note(status, message)
+    else:
+        log.log(logging.WARNING if status >= 1 else logging.DEBUG, "%s: %s", name,
+                (message or b"").decode("utf-8", "replace"))
+
+
+def _callbacks(version: str):
+    """The FMI 1.0 / 2.0 callback structures, made once per process and kept alive: fmpy's native
+    logger proxy (which formats the variadic message) holds on to the Python logger it was given,
+    so a per-instance logger freed with its instance would be called after it is gone."""
+    if version not in _CALLBACKS:
+        from fmpy.logging import addLoggerProxy
+        if version == "1.0":
+            from fmpy.fmi1 import defaultCallbacks as d, fmi1CallbackFunctions as Functions
+            from fmpy.fmi1 import fmi1CallbackLoggerTYPE as Logger
+        else:
+            from fmpy.fmi2 import defaultCallbacks as d, fmi2CallbackFunctions as Functions
+            from fmpy.fmi2 import fmi2CallbackLoggerTYPE as Logger
+        callbacks = Functions()
+        callbacks.logger = Logger(_fmi12_logger)
+        callbacks.allocateMemory, callbacks.freeMemory = d.allocateMemory, d.freeMemory
+        addLoggerProxy(ctypes.byref(callbacks))
+        _CALLBACKS[version] = (callbacks, callbacks.logger)
+    return _CALLBACKS[version][0]

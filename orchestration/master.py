@@ -81,7 +81,11 @@ class Wiring:
                 factor, offset = np.array([c.factor for _, c in mine]), np.array([c.offset for _, c in mine])
                 affine = None if np.all(factor == 1.0) and np.all(offset == 0.0) else (factor, offset)
                 self.gather[name].append((src, out_idx, in_idx, affine))
-        self.record = [(c, self.outputs[c].names.index(v)) for c, v in record]
+        recorded = list(dict.fromkeys(c for c, _ in record))
+        self._record = [(self.outputs[c].values, np.array([self.outputs[c].names.index(v) for k, v in record if k == c],
+                                                          dtype=int)) for c in recorded]
+        self._order = np.argsort(np.concatenate([[i for i, (k, _) in enumerate(record) if k == c] for c in recorded])
+                                 .astype(int), kind="stable") if record else np.zeros(0, dtype=int)
 
     def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
         port = self.inputs[name]
@@ -96,8 +100,11 @@ class Wiring:
         components[name].time = t
         self.outputs[name].read()
 
-    def row(self) -> list[float]:
-        return [float(self.outputs[c].values[i]) for c, i in self.record]
+    def row(self) -> np.ndarray:
+        """The recorded values, in the order of ``record``."""
+        if not self._record:
+            return np.zeros(0)
+        return np.concatenate([values[idx] for values, idx in self._record])[self._order]
 
 
 def expand_arrays(components: dict[str, Component], links: list[Connection]) -> list[Connection]:

@@ -1,8 +1,9 @@
 """OSP system structures (OspSystemStructure.xml, the Open Simulation Platform's format read by
 libcosim): simulators with their FMU source, step size and initial values; variable connections;
 the base step size. A simulator's ``stepSize`` must be a whole multiple of ``BaseStepSize``
-(multi-rate). Functions, signal and variable-group connections (OSP's model descriptions) are
-refused with a message rather than ignored.
+(multi-rate). A LinearTransformation function between two signal connections becomes a connection
+with a linear transformation; other functions, and the variable-group connections of OSP's model
+descriptions, are refused with a message rather than ignored.
 """
 
 from __future__ import annotations
@@ -16,7 +17,12 @@ from .system import Connection, SystemDescription
 
 OSP = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 _NS = {"osp": OSP}
-UNSUPPORTED = ("SignalConnection", "VariableGroupConnection", "SignalGroupConnection")
+UNSUPPORTED = ("VariableGroupConnection", "SignalGroupConnection")
+
+
+def _local(el) -> str | None:
+    """The element's name without its namespace (None for comments and processing instructions)."""
+    return el.tag.split("}")[-1] if isinstance(el.tag, str) else None
 
 
 def read_osp(path: Path) -> SystemDescription:
@@ -72,22 +78,45 @@ def read_osp(path: Path) -> SystemDescription:
             values[iv.get("variable")] = number(f"initial value of {name}.{iv.get('variable')}", real.get("value"))
         if values:
             starts[name] = values
-    links = []
-    connections = root.find("osp:Connections", namespaces=_NS)
-    for el in (connections if connections is not None else []):
-        kind = el.tag.split("}")[-1]
-        if kind in UNSUPPORTED:
-            raise UvmsError(f"{path}: {kind}: not supported (use VariableConnection)")
-        if kind != "VariableConnection":
+    functions = {}
+    for fn in root.find("osp:Functions", namespaces=_NS) if root.find("osp:Functions", namespaces=_NS) is not None else []:
+        kind = _local(fn)
+        if kind is None:
             continue
-        ends = el.findall("osp:Variable", namespaces=_NS)
-        if len(ends) != 2:
-            raise UvmsError(f"{path}: a VariableConnection needs two Variable elements")
-        (a, x), (b, y) = [(v.get("simulator"), v.get("name")) for v in ends]
-        for sim_name in (a, b):
-            if sim_name not in components:
-                raise UvmsError(f"{path}: connection {a}.{x} -> {b}.{y}: {sim_name!r} is not a simulator")
-        links.append(Connection(a, x, b, y))
-    if root.find("osp:Functions", namespaces=_NS) is not None and len(root.find("osp:Functions", namespaces=_NS)):
-        raise UvmsError(f"{path}: Functions: not supported")
+        if kind != "LinearTransformation":
+            raise UvmsError(f"{path}: function {fn.get('name')!r}: {kind} is not supported (LinearTransformation is)")
+        functions[fn.get("name")] = (number(f"function {fn.get('name')!r} factor", fn.get("factor", "1")),
+                                     number(f"function {fn.get('name')!r} offset", fn.get("offset", "0")))
+    links, signal_in, signal_out = [], {}, {}
+    connections = root.find("osp:Connections", namespaces=_NS)
+    for el in connections if connections is not None else []:
+        kind = _local(el)
+        if kind in UNSUPPORTED:
+            raise UvmsError(f"{path}: {kind}: not supported (use VariableConnection, or SignalConnection "
+                            f"through a LinearTransformation)")
+        if kind == "VariableConnection":
+            ends = el.findall("osp:Variable", namespaces=_NS)
+            if len(ends) != 2:
+                raise UvmsError(f"{path}: a VariableConnection needs two Variable elements")
+            (a, x), (b, y) = [(v.get("simulator"), v.get("name")) for v in ends]
+            for sim_name in (a, b):
+                if sim_name not in components:
+                    raise UvmsError(f"{path}: connection {a}.{x} -> {b}.{y}: {sim_name!r} is not a simulator")
+            links.append(Connection(a, x, b, y))
+        elif kind == "SignalConnection":
+            var, sig = el.find("osp:Variable", namespaces=_NS), el.find("osp:Signal", namespaces=_NS)
+            if var is None or sig is None:
+                raise UvmsError(f"{path}: a SignalConnection needs one Variable and one Signal")
+            fname = sig.get("function")
+            if fname not in functions:
+                raise UvmsError(f"{path}: SignalConnection to {fname!r}: no such function")
+            if var.get("simulator") not in components:
+                raise UvmsError(f"{path}: SignalConnection: {var.get('simulator')!r} is not a simulator")
+            side = signal_in if sig.get("name") == "in" else signal_out
+            side.setdefault(fname, []).append((var.get("simulator"), var.get("name")))
+    for fname, (factor, offset) in functions.items():  # variable -> in, out -> variables: one link each
+        sources, targets = signal_in.get(fname, []), signal_out.get(fname, [])
+        if len(sources) != 1 or not targets:
+            raise UvmsError(f"{path}: function {fname!r}: needs one input signal and at least one output signal")
+        links += [Connection(*sources[0], *target, factor, offset) for target in targets]
     return SystemDescription(path.stem, components, links, starts, base, None, rates, source=path)

@@ -49,9 +49,9 @@ class ResultsWriter:
         self._group: list[list[float]] = []
         self._group_rows = group_rows
 
-    def write(self, t: float, values: np.ndarray) -> None:
-        row = [float(t)] + [float(v) for v in values]
-        self._csv.writerow([repr(v) for v in row])
+    def write(self, t: float, values) -> None:
+        row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values])
+        self._file.write(",".join(map(repr, row)) + "\n")  # repr: the shortest text that reads back exactly
         self._group.append(row)
         self.rows += 1
         self.last_time = float(t)
@@ -62,9 +62,9 @@ class ResultsWriter:
 
     def _write_group(self) -> None:
         if self._group:
-            columns = list(zip(*self._group))
+            block = np.array(self._group, dtype=float)
             self._parquet.write_table(self._pa.Table.from_arrays(
-                [self._pa.array(c, type=self._pa.float64()) for c in columns], schema=self._schema))
+                [self._pa.array(block[:, j]) for j in range(block.shape[1])], schema=self._schema))
             self._group = []
 
     def finish(self, summary: dict) -> None:

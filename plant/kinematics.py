@@ -62,9 +62,9 @@ def frame_jacobian(model: Model, xi: np.ndarray, name: str) -> np.ndarray:
     return W @ J
 
 
-def cg_position(model: Model, xi: np.ndarray) -> np.ndarray:
-    """Position of the system's centre of gravity in the world frame."""
-    R, o = link_poses(model, xi)
+def cg_position(model: Model, xi: np.ndarray, poses: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Position of the system's centre of gravity in the world frame (``poses``: link_poses(xi) if known)."""
+    R, o = link_poses(model, xi) if poses is None else poses
     a = model.arrays
     return np.einsum("i,ij->j", a.mass, o + np.einsum("ijk,ik->ij", R, a.cg)) / model.total_mass
 

@@ -1,0 +1,358 @@
+/* gain2: a hand-written FMI 2.0 co-simulation FMU, y = k * u (direct feedthrough).
+ *
+ * Test fixture of tests/foreign_fmus.py: an FMU this project did not generate, so that the generic
+ * co-simulation master is exercised on a foreign implementation of the FMI 2.0 API.
+ *
+ *   vr 0  k  parameter, fixed, start 1      settable until fmi2ExitInitializationMode
+ *   vr 1  u  input, continuous, start 0     settable at any time
+ *   vr 2  y  output, continuous, calculated y = k * u, valid as soon as u or k is set
+ *
+ * fmi2DoStep(t, h) refuses h <= 0 and a t that is not the FMU's own time (the previous
+ * communication point; the start time after fmi2SetupExperiment), with fmi2Error and a message.
+ * The FMU state (k, u, time) can be got, set and serialized. */
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define GUID "{8c4e810f-3df3-4a00-8fc2-5c1a4e3e0f12}"
+
+enum { VR_K = 0, VR_U = 1, VR_Y = 2, N_VR = 3 };
+
+typedef enum { INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED } Phase;
+
+typedef struct {
+    double k, u, time;
+} State;
+
+typedef struct {
+    State s;
+    Phase phase;
+    char *name;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+} Instance;
+
+static void fail(Instance *m, const char *fmt, ...) {
+    char msg[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    /* the message is passed as the format: make sure it holds no conversion */
+    for (char *p = msg; *p; p++) if (*p == '%') *p = ' ';
+    if (m && m->logger) m->logger(m->env, m->name, fmi2Error, "logStatusError", msg);
+}
+
+#define INSTANCE(c) Instance *m = (Instance *)(c); if (!m) return fmi2Error
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[]) {
+    INSTANCE(c);
+    (void)loggingOn; (void)nCategories; (void)categories;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    (void)fmuResourceLocation; (void)visible; (void)loggingOn;
+    fmi2CallbackLogger logger = functions ? functions->logger : NULL;
+    fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
+    const char *name = instanceName ? instanceName : "gain2";
+    if (fmuType != fmi2CoSimulation) {
+        if (logger) logger(env, name, fmi2Error, "logStatusError", "gain2: only co-simulation is implemented");
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, GUID) != 0) {
+        if (logger) logger(env, name, fmi2Error, "logStatusError", "gain2: wrong GUID");
+        return NULL;
+    }
+    Instance *m = (Instance *)calloc(1, sizeof(Instance));
+    if (!m) return NULL;
+    m->name = (char *)malloc(strlen(name) + 1);
+    if (!m->name) { free(m); return NULL; }
+    strcpy(m->name, name);
+    m->logger = logger;
+    m->env = env;
+    m->s.k = 1.0;
+    m->s.u = 0.0;
+    m->s.time = 0.0;
+    m->phase = INSTANTIATED;
+    return m;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Instance *m = (Instance *)c;
+    if (!m) return;
+    free(m->name);
+    free(m);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    INSTANCE(c);
+    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    if (m->phase != INSTANTIATED) {
+        fail(m, "fmi2SetupExperiment: only allowed after fmi2Instantiate");
+        return fmi2Error;
+    }
+    m->s.time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    INSTANCE(c);
+    if (m->phase != INSTANTIATED) {
+        fail(m, "fmi2EnterInitializationMode: only allowed after fmi2Instantiate");
+        return fmi2Error;
+    }
+    m->phase = INITIALIZATION;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    INSTANCE(c);
+    if (m->phase != INITIALIZATION) {
+        fail(m, "fmi2ExitInitializationMode: not in initialization mode");
+        return fmi2Error;
+    }
+    m->phase = STEPPING;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    INSTANCE(c);
+    m->phase = TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    INSTANCE(c);
+    m->s.k = 1.0;
+    m->s.u = 0.0;
+    m->s.time = 0.0;
+    m->phase = INSTANTIATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    INSTANCE(c);
+    for (size_t i = 0; i < nvr; i++) {
+        switch (vr[i]) {
+        case VR_K: value[i] = m->s.k; break;
+        case VR_U: value[i] = m->s.u; break;
+        case VR_Y: value[i] = m->s.k * m->s.u; break;
+        default:
+            fail(m, "fmi2GetReal: no Real variable with value reference %u", vr[i]);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    INSTANCE(c);
+    /* check everything first, so that a refused call changes nothing */
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == VR_K) {
+            if (m->phase != INSTANTIATED && m->phase != INITIALIZATION) {
+                fail(m, "fmi2SetReal: k is a fixed parameter, it cannot be set after initialization");
+                return fmi2Error;
+            }
+        } else if (vr[i] == VR_Y) {
+            fail(m, "fmi2SetReal: y is an output, it cannot be set");
+            return fmi2Error;
+        } else if (vr[i] != VR_U) {
+            fail(m, "fmi2SetReal: no Real variable with value reference %u", vr[i]);
+            return fmi2Error;
+        }
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == VR_K) m->s.k = value[i];
+        else m->s.u = value[i];
+    }
+    return fmi2OK;
+}
+
+static fmi2Status no_variable(Instance *m, const char *function, size_t nvr) {
+    if (nvr == 0) return fmi2OK;
+    fail(m, "%s: this FMU has no variable of that type", function);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    INSTANCE(c); (void)vr; (void)value; return no_variable(m, "fmi2GetInteger", nvr);
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    INSTANCE(c); (void)vr; (void)value; return no_variable(m, "fmi2GetBoolean", nvr);
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    INSTANCE(c); (void)vr; (void)value; return no_variable(m, "fmi2GetString", nvr);
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    INSTANCE(c); (void)vr; (void)value; return no_variable(m, "fmi2SetInteger", nvr);
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    INSTANCE(c); (void)vr; (void)value; return no_variable(m, "fmi2SetBoolean", nvr);
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    INSTANCE(c); (void)vr; (void)value; return no_variable(m, "fmi2SetString", nvr);
+}
+
+/* FMU state: a copy of State */
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    INSTANCE(c);
+    State *s = *FMUstate ? (State *)*FMUstate : (State *)malloc(sizeof(State));
+    if (!s) return fmi2Error;
+    *s = m->s;
+    *FMUstate = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    INSTANCE(c);
+    if (!FMUstate) return fmi2Error;
+    m->s = *(State *)FMUstate;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    INSTANCE(c);
+    if (FMUstate) { free(*FMUstate); *FMUstate = NULL; }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    INSTANCE(c); (void)FMUstate;
+    *size = sizeof(State);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    INSTANCE(c);
+    if (!FMUstate || size < sizeof(State)) {
+        fail(m, "fmi2SerializeFMUstate: the buffer is too small");
+        return fmi2Error;
+    }
+    memcpy(serializedState, FMUstate, sizeof(State));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    INSTANCE(c);
+    if (size != sizeof(State)) {
+        fail(m, "fmi2DeSerializeFMUstate: %zu bytes, expected %zu", size, sizeof(State));
+        return fmi2Error;
+    }
+    State *s = *FMUstate ? (State *)*FMUstate : (State *)malloc(sizeof(State));
+    if (!s) return fmi2Error;
+    memcpy(s, serializedState, sizeof(State));
+    *FMUstate = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    INSTANCE(c);
+    /* d y / d u = k, d y / d k = u */
+    for (size_t i = 0; i < nUnknown; i++) {
+        if (vUnknown_ref[i] != VR_Y) {
+            fail(m, "fmi2GetDirectionalDerivative: unknown %u is not the output y", vUnknown_ref[i]);
+            return fmi2Error;
+        }
+        double d = 0.0;
+        for (size_t j = 0; j < nKnown; j++) {
+            if (vKnown_ref[j] == VR_U) d += m->s.k * dvKnown[j];
+            else if (vKnown_ref[j] == VR_K) d += m->s.u * dvKnown[j];
+        }
+        dvUnknown[i] = d;
+    }
+    return fmi2OK;
+}
+
+/* Co-simulation */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    INSTANCE(c); (void)vr; (void)order; (void)value;
+    if (nvr == 0) return fmi2OK;
+    fail(m, "fmi2SetRealInputDerivatives: canInterpolateInputs is false");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    INSTANCE(c); (void)vr; (void)order; (void)value;
+    if (nvr == 0) return fmi2OK;
+    fail(m, "fmi2GetRealOutputDerivatives: maxOutputDerivativeOrder is 0");
+    return fmi2Error;
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    INSTANCE(c);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (m->phase != STEPPING) {
+        fail(m, "fmi2DoStep: not initialized (call fmi2ExitInitializationMode first)");
+        return fmi2Error;
+    }
+    if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize)) {
+        fail(m, "fmi2DoStep: the communication step must be positive (h = %g)", communicationStepSize);
+        return fmi2Error;
+    }
+    if (fabs(currentCommunicationPoint - m->s.time) > 1e-9 * (1.0 + fabs(m->s.time))) {
+        fail(m, "fmi2DoStep: currentCommunicationPoint %.17g is not the FMU's time %.17g",
+             currentCommunicationPoint, m->s.time);
+        return fmi2Error;
+    }
+#ifdef DISCARD_AT /* a test variant (foreign_fmus.build_discarding_gain): no step past DISCARD_AT */
+    if (currentCommunicationPoint >= DISCARD_AT - 1e-12) {
+        fail(m, "fmi2DoStep: cannot step past t = %g", (double)DISCARD_AT);
+        return fmi2Discard;
+    }
+#endif
+    /* y = k * u is algebraic: nothing to integrate */
+    m->s.time = currentCommunicationPoint + communicationStepSize;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    INSTANCE(c);
+    fail(m, "fmi2CancelStep: doStep is never asynchronous");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    INSTANCE(c); (void)s; *value = fmi2OK; return fmi2OK;
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    INSTANCE(c);
+    if (s != fmi2LastSuccessfulTime) { fail(m, "fmi2GetRealStatus: only fmi2LastSuccessfulTime"); return fmi2Discard; }
+    *value = m->s.time;
+    return fmi2OK;
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    INSTANCE(c); (void)s; (void)value; return fmi2Discard;
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    INSTANCE(c);
+    if (s != fmi2Terminated) return fmi2Discard;
+#if defined(DISCARD_AT) && defined(TERMINATE_AT_DISCARD)
+    *value = m->s.time >= DISCARD_AT - 1e-12 ? fmi2True : fmi2False;
+#else
+    *value = fmi2False;
+#endif
+    return fmi2OK;
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    INSTANCE(c); (void)s; (void)value; return fmi2Discard;
+}

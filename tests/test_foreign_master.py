@@ -1,0 +1,111 @@
+"""The master is generic (issue #5, section 5): FMUs this project did not make (FMI 1.0, 2.0 and
+3.0, tests/foreign_fmus.py) run from their own SSP and OSP system files, with linear
+transformations and multi-rate, and give the closed-form recurrences of tests/foreign/README.md."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from foreign_fmus import build_foreign_fmus, expected  # noqa: E402
+
+from uvms.orchestration.cosim import run_system  # noqa: E402
+from uvms.plant.errors import UvmsError  # noqa: E402
+
+SIGNALS = ("fmi1_integrator.x", "fmi2_gain.y", "fmi3_template.y0")
+
+
+@pytest.fixture(scope="module")
+def foreign(tmp_path_factory):
+    return build_foreign_fmus(tmp_path_factory.mktemp("foreign"))
+
+
+def _read(path):
+    return np.genfromtxt(path, delimiter=",", names=True, deletechars="")
+
+
+CASES = [  # system file, algorithm, expected recurrence, with the linear transformation
+    ("ssd", "jacobi", "jacobi", True),
+    ("ssd", "gauss-seidel", "gauss-seidel", True),
+    ("ssd_plain", "jacobi", "jacobi", False),
+    ("osp", "jacobi", "jacobi", True),
+    ("osp_plain", "gauss-seidel", "gauss-seidel", False),
+    ("osp_multirate", "jacobi", "multirate", True),
+    ("osp_plain_multirate", "jacobi", "multirate", False),
+]
+
+
+@pytest.mark.parametrize("system,algorithm,recurrence,transform", CASES)
+def test_foreign_fmus_follow_the_recurrence_of_their_system(foreign, tmp_path, system, algorithm, recurrence, transform):
+    summary = run_system(foreign[system], tmp_path, algorithm=algorithm, stop=2.0)
+    assert summary["complete"] and summary["step_s"] == 0.1  # the base step from the system or the FMUs
+    data, ref = _read(tmp_path / "results.csv"), expected(recurrence, transform=transform)
+    assert len(data) == 21
+    for name in SIGNALS:
+        assert np.abs(data[name] - ref[name]).max() < 1e-12, name
+    if "multirate" in system:
+        assert summary["step_multiples"] == {"fmi1_integrator": 2, "fmi2_gain": 1, "fmi3_template": 1}
+
+
+def test_a_transformation_changes_the_answer(foreign, tmp_path):
+    """Guard for the test above: with and without the transformation the results differ."""
+    with_lt, without = expected("jacobi", transform=True), expected("jacobi", transform=False)
+    assert np.abs(with_lt["fmi1_integrator.x"] - without["fmi1_integrator.x"]).max() > 0.1
+
+
+def test_system_errors_name_the_file_and_the_reason(foreign, tmp_path):
+    osp = foreign["osp"].read_text()
+    ssd = foreign["ssd"].read_text()
+    cases = {
+        "rate.xml": (osp.replace('name="fmi1_integrator" source="integrator1.fmu" stepSize="0.1"',
+                                 'name="fmi1_integrator" source="integrator1.fmu" stepSize="0.15"'),
+                     "stepSize 0.15 is not a whole multiple of BaseStepSize 0.1"),
+        "nofmu.xml": (osp.replace('source="gain2.fmu"', 'source="nothere.fmu"'), "its FMU nothere.fmu does not exist"),
+        "sum.xml": (osp.replace('<LinearTransformation name="scale" factor="2.0" offset="0.5"/>',
+                                '<Sum name="scale" inputCount="2"/>'), "Sum is not supported"),
+        "kind.ssd": (ssd.replace('endConnector="u0"', 'endConnector="y0"', 1), "is not an input"),
+    }
+    for name, (text, reason) in cases.items():
+        path = foreign["ssd"].parent / name
+        path.write_text(text)
+        with pytest.raises(UvmsError, match=reason.replace("(", r"\(").replace(")", r"\)")) as err:
+            run_system(path, tmp_path / name, stop=1.0)
+        assert "\n" not in str(err.value)
+
+
+def test_run_and_inspect_from_the_command_line(foreign, tmp_path):
+    cli = [sys.executable, "-m", "uvms.orchestration.cli"]
+    done = subprocess.run(cli + ["run", str(foreign["osp_multirate"]), "--stop", "2", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "summary.json").read_text())["complete"] is True
+    done = subprocess.run(cli + ["inspect", str(foreign["ssd"])], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "fmi2_gain.y -> fmi3_template.u0  (x 2 + 0.5)" in done.stdout, done.stdout
+
+
+def test_a_discarded_step_ends_the_run_if_the_fmu_terminated_else_fails_naming_it(foreign, tmp_path):
+    from foreign_fmus import build_discarding_gain
+    import shutil
+    for terminate in (True, False):
+        folder = tmp_path / f"terminate-{terminate}"
+        shutil.copytree(foreign["ssd"].parent, folder)
+        build_discarding_gain(folder / "gain2.fmu", 1.0, terminate)
+        if terminate:
+            summary = run_system(folder / "foreign.ssd", folder / "out", stop=2.0)
+            assert summary["complete"] and summary["terminated_by"] == "fmi2_gain" and summary["stop_s"] == 1.0
+            data = _read(folder / "out" / "results.csv")
+            ref = expected("jacobi")
+            assert len(data) == 11 and np.abs(data["fmi1_integrator.x"] - ref["fmi1_integrator.x"][:11]).max() < 1e-12
+        else:
+            with pytest.raises(UvmsError, match=r"fmi2_gain: discarded the step from t = 1 s over 0.1 s "
+                                                r"\(fmi2DoStep: cannot step past t = 1\)"):
+                run_system(folder / "foreign.ssd", folder / "out", stop=2.0)
+            summary = json.loads((folder / "out" / "summary.json").read_text())
+            assert summary["complete"] is False and summary["rows"] == 11 and summary["last_time_s"] == 1.0
+            assert len(_read(folder / "out" / "results.csv")) == 11  # the rows up to the failure stay
