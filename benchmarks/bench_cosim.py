@@ -1,6 +1,7 @@
 """Benchmark of the co-simulation (issue #5): real-time factor of the paper scenario at 100 Hz through
 the fmpy master and the three FMUs, and the ratio of its wall time to `simulate` on the same
-scenario, measured side by side (FMU build and loading excluded from the loop time).
+scenario, measured side by side: stepping loop against stepping loop (simulate's wall time excludes
+its setup too), and with the co-simulation's one-off FMU loading included.
 Run: ``.venv/bin/python benchmarks/bench_cosim.py``."""
 
 from __future__ import annotations
@@ -23,10 +24,14 @@ def main() -> None:
     s = min(sim["wall_time_s"], sim2["wall_time_s"])
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print(f"paper scenario, {scen.duration:g} s at {scen.step:g} s (100 Hz), CSV results written by both:")
+    loop = co["loop_time_s"]
     print(f"  co-simulation (fmpy master, 3 FMUs, Jacobi)  wall {co['wall_time_s']:6.2f} s   RTF {co['real_time_factor']:5.1f}"
           f"   (target >= 10; FMU loading included)")
-    print(f"  in-process simulate                          wall {s:6.2f} s   RTF {scen.duration / s:5.1f}")
-    print(f"  ratio co-simulation / simulate               {co['wall_time_s'] / s:6.2f}   (target <= 1.3)")
+    print(f"    of which loading, instantiating, initialising the FMUs {co['setup_time_s']:.2f} s, "
+          f"stepping loop {loop:.2f} s (RTF {scen.duration / loop:.1f})")
+    print(f"  in-process simulate (stepping loop)          wall {s:6.2f} s   RTF {scen.duration / s:5.1f}")
+    print(f"  ratio co-simulation / simulate, loop to loop {loop / s:6.2f}   (target <= 1.3)")
+    print(f"  ratio with the FMU loading included          {co['wall_time_s'] / s:6.2f}")
 
 
 if __name__ == "__main__":

@@ -130,7 +130,8 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     wall = time.perf_counter() - wall0
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
                "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
-               "real_time_factor": outcome.end_time / wall if wall > 0 else None}
+               "real_time_factor": outcome.end_time / wall if wall > 0 else None,
+               "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s}
     if system.rates:
         summary["step_multiples"] = dict(system.rates)
     if outcome.terminated_by is not None:

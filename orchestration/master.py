@@ -48,6 +48,8 @@ class Outcome:
     rows: int
     end_time: float
     terminated_by: str | None = None  # a component that ended the run early
+    setup_s: float = 0.0  # wall time to load, instantiate and initialise the FMUs
+    loop_s: float = 0.0  # wall time of the stepping loop
 
 
 class Wiring:
@@ -285,6 +287,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
     """Load, wire, initialise, then record and step over the time grid until the stop time."""
     K = int(round(settings.stop / settings.step))
     rows, t = 0, 0.0
+    start = time.perf_counter()
     try:
         for comp in components.values():
             comp.load()
@@ -293,6 +296,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
         sequence = order(components, links)
         initialize(components, wiring, settings, system.start_values)
         wall0 = time.perf_counter()
+        setup = wall0 - start
         for k in range(K + 1):
             t = k * settings.step  # the time grid by multiplication
             if on_row is not None:
@@ -307,5 +311,5 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
                 time.sleep(max(0.0, (k + 1) * settings.step - (time.perf_counter() - wall0)))
     except Terminated as done:
         log.info("%s", done)
-        return Outcome(rows, t, done.component)
-    return Outcome(rows, t)
+        return Outcome(rows, t, done.component, setup, time.perf_counter() - wall0)
+    return Outcome(rows, t, None, setup, time.perf_counter() - wall0)
