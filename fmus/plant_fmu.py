@@ -7,8 +7,8 @@ import numpy as np
 from pythonfmu import Fmi2Causality as C
 from pythonfmu import Fmi2Variability as V
 
-from uvms.plant import Plant, build_model, cg_position, link_poses, load_vehicle, momentum
-from uvms.controller.rotations import rot_to_quat
+from uvms.plant import Plant, build_model, load_vehicle
+from uvms.plant.signals import PlantSignals
 
 from .base import FMUError, UvmsSlave
 
@@ -31,22 +31,21 @@ class PlantSlave(UvmsSlave):
         self.theta_start, self.nu_start, self.theta_dot_start = np.zeros(n), np.zeros(6), np.zeros(n)
         self.current = np.zeros(3)
         self.max_step = np.array([self.plant.max_step])
-        self.out = {k: np.zeros(s) for k, s in (("p", 3), ("q", 4), ("theta", n), ("nu", 6), ("theta_dot", n),
-                                                   ("p_cg", 3), ("h", 6))}
-        self.links = {lk.name: (np.zeros(3), np.zeros(4)) for lk in vehicle.links}
-        self._poses_stale = self._momentum_stale = True
+        self.signals = PlantSignals(self.model)  # the published arrays; derived ones computed when read
+        self.out, self.links = self.signals.out, self.signals.links
         self.vector("tau_thr", self.tau_thr, C.input, "N", "thruster forces")
         self.vector("tau_joint", self.tau_joint, C.input, "N.m", "joint torques")
         for name, unit, text in (("p", "m", "base position, world NED"), ("q", "1", "base attitude quaternion, scalar first"),
                                  ("theta", "rad", "joint angles"), ("nu", NU_UNITS, "base velocity, body-fixed [linear; angular]"),
                                  ("theta_dot", "rad/s", "joint rates"), ("p_cg", "m", "centre of gravity, world"),
                                  ("h", ["kg.m/s"] * 3 + ["kg.m2/s"] * 3, "total momentum about the CG, world axes [linear; angular] (eq. 16)")):
-            lazy = {"p_cg": self._derived_poses, "h": self._derived_momentum}.get(name)
+            lazy = {"p_cg": self.signals.refresh_poses, "h": self.signals.refresh_momentum}.get(name)
             self.vector(name, self.out[name], C.output, unit, text, refresh=lazy)
         for name, (p, q) in self.links.items():
-            self.vector(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world", refresh=self._derived_poses)
+            self.vector(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world",
+                        refresh=self.signals.refresh_poses)
             self.vector(f"links.{name}.q", q, C.output, "1", f"attitude of link {name}, scalar first",
-                        refresh=self._derived_poses)
+                        refresh=self.signals.refresh_poses)
         for name, arr, unit in (("p_start", self.p_start, "m"), ("q_start", self.q_start, "1"),
                                 ("theta_start", self.theta_start, "rad"), ("nu_start", self.nu_start, NU_UNITS),
                                 ("theta_dot_start", self.theta_dot_start, "rad/s")):
@@ -68,26 +67,7 @@ class PlantSlave(UvmsSlave):
         self._publish()
 
     def _publish(self) -> None:
-        x, n = self.plant.x, self.model.n
-        o = self.out
-        o["p"][:], o["q"][:], o["theta"][:] = x[0:3], x[3:7], x[7:7 + n]
-        o["nu"][:], o["theta_dot"][:] = x[7 + n:13 + n], x[13 + n:]
-        self._poses_stale = self._momentum_stale = True  # p_cg, link poses and h are computed when first read
-
-    def _derived_poses(self) -> None:
-        if not self._poses_stale:
-            return
-        R, org = link_poses(self.model, self.plant.xi)
-        self.out["p_cg"][:] = cg_position(self.model, self.plant.xi, poses=(R, org))
-        for i, (p, q) in enumerate(self.links.values()):
-            p[:] = org[i]
-            q[:] = rot_to_quat(np.ascontiguousarray(R[i]))
-        self._poses_stale = False
-
-    def _derived_momentum(self) -> None:
-        if self._momentum_stale:
-            self.out["h"][:] = momentum(self.model, self.plant.xi, self.plant.zeta)
-            self._momentum_stale = False
+        self.signals.publish(self.plant.x)
 
     def step(self, t: float, h: float) -> None:
         self.plant.time = t

@@ -27,8 +27,8 @@ from pythonfmu3.enums import Fmi3Causality as C
 from pythonfmu3.enums import Fmi3Initial, Fmi3Status
 from pythonfmu3.enums import Fmi3Variability as V
 
-from uvms.controller.rotations import rot_to_quat
-from uvms.plant import Plant, build_model, cg_position, link_poses, load_vehicle, momentum
+from uvms.plant import Plant, build_model, load_vehicle
+from uvms.plant.signals import PlantSignals
 
 from .base import CONFIG_FILE, UNITS, FMUError
 
@@ -70,10 +70,8 @@ class PlantSlave3(Fmi3Slave):
         self.theta_start, self.nu_start, self.theta_dot_start = np.zeros(n), np.zeros(6), np.zeros(n)
         self.current = np.zeros(3)
         self.max_step = np.array([self.plant.max_step])
-        self.out = {k: np.zeros(s) for k, s in (("p", 3), ("q", 4), ("theta", n), ("nu", 6), ("theta_dot", n),
-                                                   ("p_cg", 3), ("h", 6))}
-        self.links = {lk.name: (np.zeros(3), np.zeros(4)) for lk in vehicle.links}
-        self._derived_stale = True
+        self.signals = PlantSignals(self.model)  # the published arrays; derived ones computed when read
+        self.out, self.links = self.signals.out, self.signals.links
 
         self.register_variable(Float64("time", causality=C.independent, variability=V.continuous,
                                        description="simulation time", getter=lambda: self.time), nested=False)
@@ -87,12 +85,12 @@ class PlantSlave3(Fmi3Slave):
                                  ("theta_dot", "rad/s", "joint rates"),
                                  ("p_cg", "m", "centre of gravity of the whole vehicle, world"),
                                  ("h", None, "total momentum about the CG, world axes (eq. 16)" + H_TEXT)):
-            lazy = self._derived if name in ("p_cg", "h") else None
+            lazy = {"p_cg": self.signals.refresh_poses, "h": self.signals.refresh_momentum}.get(name)
             self._add(name, self.out[name], C.output, unit, text, refresh=lazy)
         for name, (p, q) in self.links.items():
-            self._add(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world", refresh=self._derived)
+            self._add(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world", refresh=self.signals.refresh_poses)
             self._add(f"links.{name}.q", q, C.output, "1", f"attitude of link {name}, scalar first",
-                      refresh=self._derived)
+                      refresh=self.signals.refresh_poses)
         for name, arr, unit, text in (("p_start", self.p_start, "m", "initial base position"),
                                       ("q_start", self.q_start, "1", "initial base attitude quaternion"),
                                       ("theta_start", self.theta_start, "rad", "initial joint angles"),
@@ -212,23 +210,7 @@ class PlantSlave3(Fmi3Slave):
         self._publish()
 
     def _publish(self) -> None:
-        x, n = self.plant.x, self.model.n
-        o = self.out
-        o["p"][:], o["q"][:], o["theta"][:] = x[0:3], x[3:7], x[7:7 + n]
-        o["nu"][:], o["theta_dot"][:] = x[7 + n:13 + n], x[13 + n:]
-        self._derived_stale = True  # p_cg, h and the link poses are computed when first read
-
-    def _derived(self) -> None:
-        if not self._derived_stale:
-            return
-        xi, zeta = self.plant.xi, self.plant.zeta
-        self.out["p_cg"][:] = cg_position(self.model, xi)
-        self.out["h"][:] = momentum(self.model, xi, zeta)
-        R, org = link_poses(self.model, xi)
-        for i, (p, q) in enumerate(self.links.values()):
-            p[:] = org[i]
-            q[:] = rot_to_quat(np.ascontiguousarray(R[i]))
-        self._derived_stale = False
+        self.signals.publish(self.plant.x)
 
     # -- FMI calls ---------------------------------------------------------------------------
     def _fail(self, message: str, pending: bool = False) -> None:

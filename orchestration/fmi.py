@@ -145,6 +145,9 @@ class Component:
             self.call("fmi3InstantiateCoSimulation", 0.0, lambda: self.fmu.instantiate(logMessage=self._log_fmi3))
         if not getattr(self.fmu, "component", None):
             raise CosimError(f"{self.name}: the FMU refused to instantiate ({self.last_message or 'no message'})")
+        self._component = self.fmu.component
+        if self.version != "3.0":
+            self._do_step = self._raw("fmi1DoStep" if self.version == "1.0" else "fmi2DoStep")
 
     # -- the FMU's log messages go to logging; the last warning or error goes into error messages
     def _log_fmi3(self, environment, status, category, message) -> None:
@@ -184,21 +187,46 @@ class Component:
     def step(self, t: float, h: float) -> None:
         """One doStep from t over h. A discarded step is an error, unless the FMU says it has
         terminated (then ``Terminated``): a fixed-step master cannot redo a step."""
-        try:
-            if self.version == "3.0":
+        if self.version == "3.0":
+            try:
                 _, terminate, _, _ = self.fmu.doStep(t, h)
-                if terminate:
-                    raise Terminated(self.name, t + h)
-            else:
-                self.fmu.doStep(t, h)
-        except FMICallException as exc:
-            if exc.status == DISCARD and self._terminated():
-                raise Terminated(self.name, t) from None
-            detail = self.last_message or " ".join(str(exc).split())
-            if exc.status == DISCARD:
-                raise CosimError(f"{self.name}: discarded the step from t = {t:g} s over {h:g} s ({detail}); "
-                                 f"a fixed-step master cannot redo it (try a smaller --step)") from None
-            raise CosimError(f"{self.name}: doStep failed at t = {t:g} s ({detail})") from None
+            except FMICallException as exc:
+                self._step_failed(t, h, exc.status)
+            if terminate:
+                raise Terminated(self.name, t + h)
+            return
+        status = self._do_step(self._component, t, h, 1)
+        if status > 1:
+            self._step_failed(t, h, status)
+
+    def _step_failed(self, t: float, h: float, status: int) -> None:
+        if status == DISCARD and self._terminated():
+            raise Terminated(self.name, t)
+        detail = self.last_message or f"status {status}"
+        if status == DISCARD:
+            raise CosimError(f"{self.name}: discarded the step from t = {t:g} s over {h:g} s ({detail}); "
+                             f"a fixed-step master cannot redo it (try a smaller --step)")
+        raise CosimError(f"{self.name}: doStep failed at t = {t:g} s ({detail})")
+
+    def _raw(self, name: str):
+        """fmpy's ctypes function ``name`` itself, its status checked by the caller (the hot path:
+        no Python wrapper per call); fmpy's wrapper if fmpy does not expose it."""
+        fn = getattr(self.fmu, "_functions", {}).get(name)
+        if fn is not None and fn.restype is ctypes.c_int:
+            return fn
+        wrapper = getattr(self.fmu, name)
+
+        def checked(*args):
+            try:
+                wrapper(*args)
+                return 0
+            except FMICallException as exc:
+                return exc.status
+        return checked
+
+    def _failed(self, what: str, status: int) -> None:
+        detail = self.last_message or f"status {status}"
+        raise CosimError(f"{self.name}: {what} failed at t = {self.time:g} s ({detail})")
 
     def _terminated(self) -> bool:
         """FMI 2.0's fmi2GetBooleanStatus(fmi2Terminated) (FMI 1.0 has no such status)."""
@@ -240,13 +268,20 @@ class Component:
         vr = (ctypes.c_uint * n)(*[self.vars[k].vr for k in names])
         buffer = (ctypes.c_double * n)()
         values = np.ctypeslib.as_array(buffer) if n else np.zeros(0)
-        get, put = (self.fmu.fmi1GetReal, self.fmu.fmi1SetReal) if self.version == "1.0" else \
-            (self.fmu.fmi2GetReal, self.fmu.fmi2SetReal)
-        tag = "fmiGetReal" if self.version == "1.0" else "fmi2GetReal"
-        return Port(names, values,
-                    lambda: n and self.call(tag, self.time, lambda: get(self.fmu.component, vr, n, buffer)),
-                    lambda: n and self.call(tag.replace("Get", "Set"), self.time,
-                                            lambda: put(self.fmu.component, vr, n, buffer)))
+        prefix = "fmi1" if self.version == "1.0" else "fmi2"
+        get, put = self._raw(f"{prefix}GetReal"), self._raw(f"{prefix}SetReal")
+        component = self._component
+
+        def read():
+            status = get(component, vr, n, buffer) if n else 0
+            if status > 1:
+                self._failed(f"{prefix}GetReal", status)
+
+        def write():
+            status = put(component, vr, n, buffer) if n else 0
+            if status > 1:
+                self._failed(f"{prefix}SetReal", status)
+        return Port(names, values, read, write)
 
     def _port3(self, names: list[str]) -> Port:
         """FMI 3.0: whole arrays are got and set; the elements not named keep their start values."""
@@ -263,17 +298,21 @@ class Component:
         index = np.array([first[self.vars[k].vr] + self.vars[k].offset for k in names], dtype=int)
         values = np.zeros(len(names))
 
+        get, put, component = self._raw("fmi3GetFloat64"), self._raw("fmi3SetFloat64"), self._component
+
         def read():
             if names:
-                self.call("fmi3GetFloat64", self.time,
-                          lambda: self.fmu.fmi3GetFloat64(self.fmu.component, vr, len(refs), buffer, total))
+                status = get(component, vr, len(refs), buffer, total)
+                if status > 1:
+                    self._failed("fmi3GetFloat64", status)
                 values[:] = whole[index]
 
         def write():
             if names:
                 whole[index] = values
-                self.call("fmi3SetFloat64", self.time,
-                          lambda: self.fmu.fmi3SetFloat64(self.fmu.component, vr, len(refs), buffer, total))
+                status = put(component, vr, len(refs), buffer, total)
+                if status > 1:
+                    self._failed("fmi3SetFloat64", status)
         return Port(names, values, read, write)
 
     def set_start_values(self, values: dict[str, float]) -> None:

@@ -111,6 +111,35 @@ def quat_to_rot(q: np.ndarray) -> np.ndarray:
 
 
 @njit(**_JIT)
+def rot_to_quat(R: np.ndarray) -> np.ndarray:
+    """Quaternion of a rotation matrix (Shepperd's method), with w >= 0."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.empty(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+@njit(**_JIT)
+def rots_to_quats(R: np.ndarray) -> np.ndarray:
+    """rot_to_quat of each R[i] (N x 3 x 3 -> N x 4), in one compiled call."""
+    out = np.empty((R.shape[0], 4))
+    for i in range(R.shape[0]):
+        out[i] = rot_to_quat(np.ascontiguousarray(R[i]))
+    return out
+
+
+@njit(**_JIT)
 def quat_rate_matrix(q: np.ndarray) -> np.ndarray:
     """4x3 matrix T_q with q_dot = T_q w, w the body angular velocity (q_dot = 1/2 q (x) [0; w])."""
     w, x, y, z = q[0], q[1], q[2], q[3]
