@@ -17,7 +17,7 @@ from uvms.plant import Model
 
 from .allocation import Saturation, allocate, saturation
 from .control_law import LawOutput, StackedGains, TaskGains, TaskReference, control_forces
-from .errors import ControllerError
+from .errors import ControllerError, SaturationError
 from .hierarchy import HierarchyTerms, hierarchy_terms
 from .tasks import CGMomentumTask, Task
 
@@ -54,11 +54,13 @@ def check_stack(tasks: list[Task], model: Model) -> None:
 class TaskPriorityController:
     """u = controller.update(xi, zeta, references): thruster forces and joint torques."""
 
-    def __init__(self, model: Model, tasks: list[Task], gains: list[TaskGains], clip: bool = False):
+    def __init__(self, model: Model, tasks: list[Task], gains: list[TaskGains], clip: bool = False,
+                 stop_on_saturation: bool = False):
         check_stack(tasks, model)
         if len(gains) != len(tasks):
             raise ControllerError(f"gains: {len(gains)} given for {len(tasks)} tasks")
         self.model, self.tasks, self.gains, self.clip = model, tasks, gains, clip
+        self.stop_on_saturation = stop_on_saturation
         self.stacked_gains = StackedGains.of(gains, tuple(t.dim for t in tasks), isinstance(tasks[0], CGMomentumTask))
         v = model.vehicle
         self.lower = np.array([t.thrust_min for t in v.thrusters] + [-j.torque_limit for j in v.joints])
@@ -74,8 +76,18 @@ class TaskPriorityController:
         tau = h.terms.g + h.p.J_bar.T @ law.F  # J_bar^T F with F of eq. (25): g need not be transformed
         u = allocate(h.terms.B, tau, m)  # eq. (37)-(38)
         sat = saturation(u, self.lower, self.upper, m)
+        if self.stop_on_saturation and sat.count:
+            self._refuse(u, sat)
         if self.clip:
             u = np.clip(u, self.lower, self.upper)
         t3 = time.perf_counter()
         return ControlOutput(u[:m], u[m:], sat, law, h,
                              {"hierarchy": t1 - t0, "law": t2 - t1, "allocation": t3 - t2})
+
+    def _refuse(self, u: np.ndarray, sat: Saturation) -> None:
+        """stop_on_saturation: the first saturating actuator, its command and its limits."""
+        v, m = self.model.vehicle, self.model.m
+        i = int(np.flatnonzero(np.concatenate([sat.thr, sat.joint]))[0])
+        name, unit = (f"thruster {v.thrusters[i].name}", "N") if i < m else (f"joint {v.joints[i - m].name}", "N m")
+        raise SaturationError(f"{name} saturated: command {u[i]:.4g} {unit} beyond [{self.lower[i]:.4g}, "
+                              f"{self.upper[i]:.4g}] {unit} (stop_on_saturation)")

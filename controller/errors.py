@@ -13,3 +13,7 @@ class ScenarioError(UvmsError, ValueError):
 
 class InfeasibleError(UvmsError, ValueError):
     """References violate Assumption 3 (a singularity along the way)."""
+
+
+class SaturationError(UvmsError, RuntimeError):
+    """An actuator saturated in a run that asked to stop on saturation."""

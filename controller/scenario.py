@@ -49,6 +49,7 @@ class Scenario:
     path: Path | None = None  # the scenario file
     plant_path: Path | None = None  # the files the two vehicles were loaded from
     controller_path: Path | None = None
+    stop_on_saturation: bool = False  # a saturating actuator ends the run with an error
 
     @property
     def xi0(self) -> np.ndarray:
@@ -118,7 +119,7 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
     scen = Scenario(doc["name"], doc.get("description", ""), src, plant_vehicle, controller_vehicle, duration, step,
                     conv, bool(doc.get("clip", False)), current, p0, quat_from_rpy(rpy0), theta0,
                     float(feas.get("min_singular_value", 0.01)), bool(feas.get("check_joint_limits", True)),
-                    tuple(doc["tasks"]), path, plant_path, controller_path)
+                    tuple(doc["tasks"]), path, plant_path, controller_path, bool(doc.get("stop_on_saturation", False)))
     build_controller(scen)  # every task, gain and reference is checked now, before any run
     return scen
 
@@ -275,4 +276,5 @@ def build_controller(scen: Scenario, model: Model | None = None) -> tuple[TaskPr
             traj = TaskTrajectory(_trajectory(spec.get("reference"), x0, src, f"{fld}.reference"),
                                   cg_momentum=isinstance(task, CGMomentumTask))
         trajectories.append(traj)
-    return TaskPriorityController(model, tasks, gains, clip=scen.clip), trajectories
+    return TaskPriorityController(model, tasks, gains, clip=scen.clip,
+                                  stop_on_saturation=scen.stop_on_saturation), trajectories

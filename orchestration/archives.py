@@ -63,3 +63,24 @@ def parse_xml_safely(path: Path, text: bytes | None = None):
         raise UvmsError(f"{path}: not well-formed XML ({exc})") from None
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
     return etree.fromstring(data, parser)
+
+
+def read_model_description(path: Path):
+    """fmpy's model description of an FMU, once the archive is checked and its modelDescription.xml
+    has passed defusedxml (fmpy's own parser would expand entities)."""
+    from fmpy import read_model_description as fmpy_read
+
+    path = Path(path)
+    if not path.is_file():
+        raise UvmsError(f"{path}: no such FMU")
+    check_archive(path)
+    try:
+        with zipfile.ZipFile(path) as zf:
+            xml = zf.read("modelDescription.xml")
+    except KeyError:
+        raise UvmsError(f"{path}: not an FMU (no modelDescription.xml)") from None
+    parse_xml_safely(Path(f"{path}!modelDescription.xml"), xml)
+    try:
+        return fmpy_read(str(path))
+    except Exception as exc:
+        raise UvmsError(f"{path}: not a valid FMU model description ({' '.join(str(exc).split())[:160]})") from None

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from uvms.plant.errors import UvmsError
+
+from .archives import read_model_description
 
 # signal -> (causality, unit of each element, size rule: a number or "n"/"m")
 PLANT_CONTRACT = {
@@ -26,9 +27,9 @@ def check_fmu(path: Path) -> list[str]:
     missing, mis-sized, wrong-causality or unit-mismatched variables, each named."""
     if not path.exists():
         raise UvmsError(f"{path}: no such FMU")
+    md = read_model_description(path)
     try:
         problems = [" ".join(str(p).split()) for p in validate_fmu(str(path))]
-        md = read_model_description(str(path))
     except Exception as exc:
         raise UvmsError(f"{path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
     from .fmi import variables as elements

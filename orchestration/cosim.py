@@ -15,13 +15,13 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from fmpy import read_model_description
-
-from uvms.controller.scenario import load_scenario
+from uvms.controller.feasibility import check_feasibility
+from uvms.controller.scenario import build_controller, load_scenario
 from uvms.fmus.build import build_fmus
 from uvms.fmus.connections import interface_connections
 from uvms.plant.errors import UvmsError
 
+from .archives import read_model_description
 from .contract import check_fmu
 from .fmi import variables
 from .master import Settings, run
@@ -50,10 +50,7 @@ def is_system_file(name: str) -> bool:
 
 
 def _md(path: Path):
-    try:
-        return read_model_description(str(path))
-    except Exception as exc:
-        raise UvmsError(f"{path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
+    return read_model_description(path)
 
 
 def swap_components(system: SystemDescription, plant_fmu: Path | None, controller_fmu: Path | None) -> SystemDescription:
@@ -142,7 +139,7 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
 
 def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
                stop: float | None = None, progress=None, plant: str | None = None,
-               controller_fmu: Path | None = None, real_time: bool = False) -> dict:
+               controller_fmu: Path | None = None, real_time: bool = False, feasibility: bool = True) -> dict:
     """Build the scenario's FMUs and co-simulate them. ``plant``: another plant vehicle (shipped
     name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md."""
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
@@ -151,6 +148,10 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     _check_times(h, t_end)
+    if feasibility:  # Assumption 3 checked before anything is built, as simulate does
+        controller, trajectories = build_controller(scen)
+        check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
+                          scen.min_singular_value, scen.source, scen.check_joint_limits)
     fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus")
     system, _ = default_system(scen, fmus)
     system = swap_components(system, plant_fmu, controller_fmu)

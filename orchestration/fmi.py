@@ -20,12 +20,11 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from uvms.plant.errors import UvmsError
 
-from .archives import check_archive, safe_extract
+from .archives import read_model_description, safe_extract
 
 log = logging.getLogger(__name__)
 
@@ -112,11 +111,7 @@ class Component:
     def load(self) -> None:
         if not Path(self.path).is_file():
             raise CosimError(f"{self.path}: no such FMU (component {self.name!r})")
-        check_archive(self.path)
-        try:
-            self.md = read_model_description(str(self.path))
-        except Exception as exc:
-            raise CosimError(f"{self.path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
+        self.md = read_model_description(self.path)
         self.version = self.md.fmiVersion
         if self.md.coSimulation is None:
             raise CosimError(f"{self.path}: not a co-simulation FMU (model exchange only)")

@@ -99,8 +99,13 @@ class Wiring:
             port.write()
 
     def get_outputs(self, components: dict[str, Component], name: str, t: float) -> None:
+        """Read a component's outputs; a non-finite value ends the run, naming it and the time."""
         components[name].time = t
-        self.outputs[name].read()
+        port = self.outputs[name]
+        port.read()
+        if not np.isfinite(port.values).all():
+            i = int(np.flatnonzero(~np.isfinite(port.values))[0])
+            raise CosimError(f"{name}: output {port.names[i]} is {port.values[i]} at t = {t:g} s")
 
     def row(self) -> np.ndarray:
         """The recorded values, in the order of ``record``."""

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uvms.controller.errors import SaturationError
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import Scenario, build_controller
 from uvms.controller.tasks import CGMomentumTask, FramePoseTask
@@ -92,6 +93,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         except (np.linalg.LinAlgError, ZeroDivisionError) as exc:
             raise UvmsError(f"{scen.source}: t = {t:g} s: the task hierarchy is singular at this state "
                             f"(Assumption 3 violated: {exc})") from None
+        except SaturationError as exc:
+            raise UvmsError(f"{scen.source}: t = {t:g} s: {exc}") from None
 
     try:
         refs = [tr.at(0.0) for tr in trajectories]

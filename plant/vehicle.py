@@ -360,6 +360,9 @@ def _build(doc: dict, src: str) -> Vehicle:
         lim = tuple(float(x) for x in j.get("limits", (-np.pi, np.pi)))
         if not lim[0] < lim[1]:
             raise VehicleError(src, f"{fld}.limits", f"lower limit must be below the upper ({lim[0]:g} >= {lim[1]:g})")
+        if max(abs(lim[0]), abs(lim[1])) > 2 * np.pi:
+            raise VehicleError(src, f"{fld}.limits", f"[{lim[0]:g}, {lim[1]:g}] is beyond +-2 pi: limits are in "
+                                                     f"radians (degrees given?)")
         tl = float(j.get("torque_limit", np.inf))
         joints.append(Joint(j["name"], index[j["parent"]], index[child], _unit(j["axis"], src, f"{fld}.axis"),
                             np.asarray(j["origin"], float), _rpy_matrix(j.get("rpy", (0, 0, 0))), tl, lim))
