@@ -82,7 +82,7 @@ class Wiring:
                 in_idx = np.array([i for i, _ in mine], dtype=int)
                 factor, offset = np.array([c.factor for _, c in mine]), np.array([c.offset for _, c in mine])
                 affine = None if np.all(factor == 1.0) and np.all(offset == 0.0) else (factor, offset)
-                self.gather[name].append((src, out_idx, in_idx, affine))
+                self.gather[name].append((src, out_idx, in_idx, affine, [c for _, c in mine]))
         recorded = list(dict.fromkeys(c for c, _ in record))
         self._record = [(self.outputs[c].values, np.array([self.outputs[c].names.index(v) for k, v in record if k == c],
                                                           dtype=int)) for c in recorded]
@@ -92,9 +92,16 @@ class Wiring:
     def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
         port = self.inputs[name]
         if port.names:
-            for src, out_idx, in_idx, affine in self.gather[name]:
+            for src, out_idx, in_idx, affine, links in self.gather[name]:
                 values = self.outputs[src].values[out_idx]
-                port.values[in_idx] = values if affine is None else affine[0] * values + affine[1]
+                if affine is not None:
+                    with np.errstate(over="ignore", invalid="ignore"):
+                        values = affine[0] * values + affine[1]
+                    if not np.isfinite(values).all():
+                        c = links[int(np.flatnonzero(~np.isfinite(values))[0])]
+                        raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: its linear "
+                                         f"transformation gives a non-finite value at t = {t:g} s")
+                port.values[in_idx] = values
             components[name].time = t
             port.write()
 

@@ -420,6 +420,14 @@ def osp_text(multirate: bool, transform: bool = True, fmi3_as_gain2: bool = Fals
 '''
 
 
+def build_logging_gain(fmu: Path, log: Path) -> Path:
+    """gain2.fmu that appends "terminate <instance>" and "free <instance>" to ``log`` when called."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as work:
+        _build_gain2(Path(work), Path(fmu), (f'LIFE_CYCLE_LOG="{Path(log)}"',))
+    return Path(fmu)
+
+
 def build_discarding_gain(fmu: Path, discard_at: float, terminate: bool) -> Path:
     """gain2.fmu that returns fmi2Discard from the step at ``discard_at``; with ``terminate`` it
     then reports fmi2Terminated (it wants the simulation to end), else not (a failed step)."""

@@ -89,9 +89,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     return m;
 }
 
+#ifdef LIFE_CYCLE_LOG /* a test variant: every terminate and free appended to a file */
+static void life_cycle(const char *what, const char *name) {
+    FILE *f = fopen(LIFE_CYCLE_LOG, "a");
+    if (f) { fprintf(f, "%s %s\n", what, name); fclose(f); }
+}
+#else
+#define life_cycle(what, name) ((void)0)
+#endif
+
 void fmi2FreeInstance(fmi2Component c) {
     Instance *m = (Instance *)c;
     if (!m) return;
+    life_cycle("free", m->name);
     free(m->name);
     free(m);
 }
@@ -130,6 +140,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     INSTANCE(c);
+    life_cycle("terminate", m->name);
     m->phase = TERMINATED;
     return fmi2OK;
 }
