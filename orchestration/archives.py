@@ -39,8 +39,8 @@ def safe_extract(path: Path, dest: Path) -> Path:
     """Extract a checked archive into ``dest``."""
     check_archive(path)
     dest = Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
     try:
+        dest.mkdir(parents=True, exist_ok=True)
         with zipfile.ZipFile(path) as zf:
             zf.extractall(dest)
     except (zipfile.BadZipFile, OSError, EOFError) as exc:

@@ -290,7 +290,7 @@ def inspect_cmd(path: str) -> None:
             click.echo(f"system {system.name}: {len(system.components)} components, "
                        f"{len(system.connections)} connections, base step {system.step or '(not given)'}")
             for name, fmu in system.components.items():
-                rate = f"  every {system.rates[name]} base steps" if name in system.rates else ""
+                rate = f"  step {system.step_sizes[name]:g} s" if name in system.step_sizes else ""
                 click.echo(f"  {name:12s} {fmu.name}{rate}")
             for c in system.connections:
                 lt = f"  (x {c.factor:g} + {c.offset:g})" if (c.factor, c.offset) != (1.0, 0.0) else ""

@@ -22,9 +22,9 @@ PLANT_CONTRACT = {
 }
 
 
-def check_fmu(path: Path) -> list[str]:
-    """fmpy's validation problems, then, for an FMU with a ``tau_thr`` input, the plant contract:
-    missing, mis-sized, wrong-causality or unit-mismatched variables, each named."""
+def check_fmu(path: Path, as_plant: bool = False) -> list[str]:
+    """fmpy's validation problems, then, for an FMU with a ``tau_thr`` input (or any, ``as_plant``),
+    the plant contract: missing, mis-sized, wrong-causality or unit-mismatched variables, each named."""
     if not path.exists():
         raise UvmsError(f"{path}: no such FMU")
     md = read_model_description(path)
@@ -36,6 +36,8 @@ def check_fmu(path: Path) -> list[str]:
 
     variables = elements(md)  # FMI 3.0 arrays as their elements name[k]
     if not any(n.startswith("tau_thr[") for n in variables):
+        if as_plant:
+            return problems + ["tau_thr: no thruster inputs tau_thr[1..m]: not a plant (docs/interface.md)"]
         return problems  # not a plant: the generic validation only
     sizes = {}
     for base, (_, _, rule) in PLANT_CONTRACT.items():

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -23,7 +24,7 @@ from uvms.plant.errors import UvmsError
 
 from .archives import read_model_description
 from .contract import check_fmu
-from .fmi import variables
+from .fmi import REAL_TYPES, variables
 from .master import Settings, run
 from .osp import read_osp
 from .results import ResultsWriter, metrics_from_results
@@ -67,7 +68,7 @@ def swap_components(system: SystemDescription, plant_fmu: Path | None, controlle
         if not fmu.is_file():
             raise UvmsError(f"--{role} {fmu}: no such FMU")
         if role == "plant":
-            problems = [p for p in check_fmu(fmu) if ":" in p and p.split(":")[0].split("[")[0] in
+            problems = [p for p in check_fmu(fmu, as_plant=True) if ":" in p and p.split(":")[0].split("[")[0] in
                         ("tau_thr", "tau_joint", "p", "q", "theta", "nu", "theta_dot")]
             if problems:
                 raise UvmsError(f"--plant {fmu}: does not meet the plant interface (docs/interface.md): {problems[0]}")
@@ -96,13 +97,20 @@ def run_system(path: Path, out_dir: Path, algorithm: str = "jacobi", step: float
         stop = system.stop if system.stop is not None else (min(stops) if stops else None)
     if step is None or stop is None:
         raise UvmsError(f"{path}: give --step and --stop (neither the system nor its FMUs say them)")
-    record = [(k, name) for k, md in mds.items() for name, v in variables(md).items() if v.causality == "output"]
+    record = [(k, name) for k, md in mds.items() for name, v in variables(md).items()
+              if v.causality == "output" and v.type in REAL_TYPES]  # every real output (the results are reals)
     return _run(system, record, out_dir, Settings(float(step), float(stop), algorithm, real_time=real_time),
                 {"system": system.name, "system_file": str(path)}, progress)
 
 
+MAX_STEPS = 10**9
+
+
 def _check_times(h: float, t_end: float) -> None:
-    if not (h > 0 and t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
+    if not (math.isfinite(h) and math.isfinite(t_end)) or not (h > 0 and t_end / h <= MAX_STEPS):
+        raise UvmsError(f"--step/--stop: need a finite step > 0 and a finite stop time, at most {MAX_STEPS:.0e} "
+                        f"steps (got {h:g}, {t_end:g})")
+    if not (t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
         raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
 
 
@@ -121,16 +129,19 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
         reason = str(exc) if isinstance(exc, UvmsError) else \
             (f"interrupted ({exc})" if str(exc) else "interrupted") if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
-        writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
-                       "last_time_s": writer.last_time})
+        try:
+            writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
+                           "last_time_s": writer.last_time})
+        except UvmsError:  # the disk is what failed: summary.json still says "running" (incomplete)
+            log.warning("the incomplete run's summary could not be written")
         raise
     wall = time.perf_counter() - wall0
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
                "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
                "real_time_factor": outcome.end_time / wall if wall > 0 else None,
                "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s}
-    if system.rates:
-        summary["step_multiples"] = dict(system.rates)
+    if system.step_sizes:
+        summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:
         summary["terminated_by"] = outcome.terminated_by
     writer.finish(summary)
@@ -157,14 +168,17 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
     system = swap_components(system, plant_fmu, controller_fmu)
     mds = {k: _md(p) for k, p in system.components.items()}
     record = [(comp, name) for comp in ("plant", "reference", "controller") for name, v in variables(mds[comp]).items()
-              if v.causality == "output" and not name.startswith("h[")]
+              if v.causality == "output" and v.type in REAL_TYPES]
     info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
             **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
     _run(system, record, out_dir, Settings(h, t_end, algorithm, real_time=real_time), info, progress)
     summary = json.loads((out_dir / "summary.json").read_text())
     names = [spec["name"] for spec in scen.tasks]
+    v = scen.controller_vehicle
     metrics = metrics_from_results(out_dir / "results.csv", names, scen.tasks[0]["type"] == "cg-momentum",
-                                   scen.convergence_time, h)
+                                   scen.convergence_time, h,
+                                   tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
+                                   [a.name for a in v.thrusters] + [j.name for j in v.joints])
     summary.update({"plant": scen.plant_vehicle.name if plant_fmu is None else Path(plant_fmu).stem,
                     "controller_model": scen.controller_vehicle.name,
                     "convergence_time_s": scen.convergence_time, **metrics})

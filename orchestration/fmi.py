@@ -28,7 +28,7 @@ from .archives import read_model_description, safe_extract
 
 log = logging.getLogger(__name__)
 
-REAL_TYPES = {"Real", "Float64", "Float32"}
+REAL_TYPES = {"Real", "Float64"}
 DISCARD = 2
 
 
@@ -107,6 +107,8 @@ class Component:
     version: str = ""
     last_message: str = ""
     time: float = 0.0  # the communication point of the current call (for error messages)
+    _initialized: bool = False
+    _error: int = 0  # the worst status an FMI call returned (3 error, 4 fatal)
 
     def load(self) -> None:
         if not Path(self.path).is_file():
@@ -158,7 +160,11 @@ class Component:
     def call(self, what: str, t: float, fn: Callable):
         try:
             return fn()
-        except (FMICallException, OSError, ValueError, TypeError, RuntimeError) as exc:
+        except FMICallException as exc:
+            self._error = max(self._error, exc.status)
+            detail = self.last_message or " ".join(str(exc).split())
+            raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({detail})") from None
+        except Exception as exc:  # fmpy raises plain Exceptions too (no binary for this platform, ...)
             detail = self.last_message or " ".join(str(exc).split())
             raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({detail})") from None
 
@@ -178,6 +184,7 @@ class Component:
         fn = (lambda: self.fmu.initialize(tStart=self._start, stopTime=self._stop)) if self.version == "1.0" \
             else self.fmu.exitInitializationMode
         self.call(what[self.version], self._start, fn)
+        self._initialized = True
 
     def step(self, t: float, h: float) -> None:
         """One doStep from t over h. A discarded step is an error, unless the FMU says it has
@@ -195,6 +202,7 @@ class Component:
             self._step_failed(t, h, status)
 
     def _step_failed(self, t: float, h: float, status: int) -> None:
+        self._error = max(self._error, status)
         if status == DISCARD and self._terminated():
             raise Terminated(self.name, t)
         detail = self.last_message or f"status {status}"
@@ -220,6 +228,7 @@ class Component:
         return checked
 
     def _failed(self, what: str, status: int) -> None:
+        self._error = max(self._error, status)
         detail = self.last_message or f"status {status}"
         raise CosimError(f"{self.name}: {what} failed at t = {self.time:g} s ({detail})")
 
@@ -234,13 +243,21 @@ class Component:
 
     def close(self) -> None:
         """Terminate and free the instance, whatever state it is in."""
-        if self.fmu is not None:
-            for fn in (self.fmu.terminate, self.fmu.freeInstance):
+        if self.fmu is not None and getattr(self.fmu, "component", None):
+            # fmiTerminate only in a state that allows it; no call at all after fmiFatal (FMI 2.0, 4.2.4)
+            calls = ([self.fmu.terminate] if self._initialized and self._error < 3 else []) + \
+                    ([self.fmu.freeInstance] if self._error < 4 else [])
+            for fn in calls:
                 try:
                     fn()
                 except Exception:  # already failed: free what can be freed
                     pass
-            self.fmu = None
+        elif self.fmu is not None:
+            try:
+                self.fmu.freeLibrary()
+            except Exception:
+                pass
+        self.fmu = None
         if _LISTENERS.get(self.name) is self:
             del _LISTENERS[self.name]
         if getattr(self, "_unzipped", None) is not None:

@@ -50,6 +50,7 @@ class Outcome:
     terminated_by: str | None = None  # a component that ended the run early
     setup_s: float = 0.0  # wall time to load, instantiate and initialise the FMUs
     loop_s: float = 0.0  # wall time of the stepping loop
+    rates: dict | None = None  # the components' steps in base steps
 
 
 class Wiring:
@@ -172,8 +173,9 @@ def _check_link(components: dict[str, Component], c: Connection) -> None:
     out, inp = components[c.source].vars[c.output], components[c.target].vars[c.input]
     if out.causality != "output":
         raise CosimError(f"{what}: {c.source}.{c.output} is not an output (causality {out.causality})")
-    if inp.causality not in ("input", "parameter"):
-        raise CosimError(f"{what}: {c.target}.{c.input} is not an input (causality {inp.causality})")
+    if inp.causality != "input":
+        raise CosimError(f"{what}: {c.target}.{c.input} is not an input (causality {inp.causality}; parameters "
+                         f"take start values, not connections)")
     identity = c.factor == 1.0 and c.offset == 0.0
     if identity and out.unit and inp.unit and out.unit != inp.unit:
         raise CosimError(f"{what}: unit mismatch, {out.unit} -> {inp.unit} (give the connection a "
@@ -201,8 +203,8 @@ def initialize(components: dict[str, Component], wiring: Wiring, settings: Setti
     if unknown:
         raise CosimError(f"start values for {unknown[0]!r}: not a component")
     for comp in components.values():
+        comp.set_start_values(start_values.get(comp.name, {}))  # before initialisation (initial="approx" too)
         comp.enter_initialization(0.0, settings.stop)
-        comp.set_start_values(start_values.get(comp.name, {}))
         if comp.version == "1.0":  # no initialisation mode: outputs exist once initialised
             comp.exit_initialization()
     for name in components:
@@ -243,15 +245,17 @@ def jacobi(components: dict[str, Component], wiring: Wiring, sequence: list[str]
 
 
 def gauss_seidel(components: dict[str, Component], wiring: Wiring, sequence: list[str], k: int, h: float) -> None:
-    """Components due at base step k step one after the other in graph order, with their
-    predecessors' new outputs."""
+    """Components due at base step k step one after the other in graph order, with the outputs
+    their predecessors have just published; a multi-rate component's outputs are published when
+    its step ends (at the base step that reaches its end time), never ahead of time."""
     t = k * h
     for name in sequence:
         comp = components[name]
         if k % comp.rate == 0:
             wiring.set_inputs(components, name, t)
             comp.step(t, comp.rate * h)
-            wiring.get_outputs(components, name, t + comp.rate * h)
+        if (k + 1) % comp.rate == 0:
+            wiring.get_outputs(components, name, (k + 1) * h)
 
 
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
@@ -274,25 +278,36 @@ def deferred_signals():
             signal.signal(sig, handler)
 
 
+def step_multiples(system: SystemDescription, settings: Settings) -> dict[str, int]:
+    """Each slower component's step as a whole number of base steps, and one that ends on the stop time."""
+    rates, K = {}, int(round(settings.stop / settings.step))
+    for name, size in system.step_sizes.items():
+        if name not in system.components:
+            raise CosimError(f"step size of {name!r}: not a component")
+        ratio = size / settings.step
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise CosimError(f"{name}: its step {size:g} s is not a whole multiple of the base step {settings.step:g} s")
+        rates[name] = int(round(ratio))
+        if K % rates[name]:
+            raise CosimError(f"--stop {settings.stop:g}: not a whole number of {name}'s {size:g} s steps "
+                             f"(it would step past the stop time)")
+    return rates
+
+
 def run(system: SystemDescription, settings: Settings, record: list[tuple[str, str]], on_row=None) -> Outcome:
     """Co-simulate ``system``; ``record`` lists (component, variable) to record at every base
     communication point, ``on_row(t, values)`` receives each row as it is made (to stream it to disk)."""
     if settings.algorithm not in POLICIES:
         raise CosimError(f"--algorithm: {settings.algorithm!r} is not one of {', '.join(POLICIES)}")
     policy = POLICIES[settings.algorithm]
-    bad = {n: r for n, r in system.rates.items() if n not in system.components or int(r) != r or r < 1}
-    if bad:
-        name = next(iter(bad))
-        raise CosimError(f"step of {name!r}: must be a whole multiple of the base step {settings.step:g} s "
-                         f"of an existing component (got {bad[name]} base steps)")
-    components = {name: Component(name, path, int(system.rates.get(name, 1)))
-                  for name, path in system.components.items()}
-    try:
-        with deferred_signals() as pending:
+    rates = step_multiples(system, settings)
+    components = {name: Component(name, path, rates.get(name, 1)) for name, path in system.components.items()}
+    with deferred_signals() as pending:  # the instances are closed with the signals still deferred
+        try:
             return _loop(components, system, settings, record, on_row, policy, pending)
-    finally:
-        for comp in components.values():
-            comp.close()
+        finally:
+            for comp in components.values():
+                comp.close()
 
 
 def _loop(components, system, settings, record, on_row, policy, pending) -> Outcome:
@@ -323,5 +338,6 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
                 time.sleep(max(0.0, (k + 1) * settings.step - (time.perf_counter() - wall0)))
     except Terminated as done:
         log.info("%s", done)
-        return Outcome(rows, t, done.component, setup, time.perf_counter() - wall0)
-    return Outcome(rows, t, None, setup, time.perf_counter() - wall0)
+        return Outcome(rows, t, done.component, setup, time.perf_counter() - wall0,
+                       {n: c.rate for n, c in components.items()})
+    return Outcome(rows, t, None, setup, time.perf_counter() - wall0, {n: c.rate for n, c in components.items()})

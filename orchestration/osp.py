@@ -1,7 +1,7 @@
 """OSP system structures (OspSystemStructure.xml, the Open Simulation Platform's format read by
 libcosim): simulators with their FMU source, step size and initial values; variable connections;
 the base step size. A simulator's ``stepSize`` must be a whole multiple of ``BaseStepSize``
-(multi-rate). A LinearTransformation function between two signal connections becomes a connection
+(multi-rate; checked against the base step actually used, so ``--step`` cannot rescale them). A LinearTransformation function between two signal connections becomes a connection
 with a linear transformation; other functions, and the variable-group connections of OSP's model
 descriptions, are refused with a message rather than ignored.
 """
@@ -51,7 +51,7 @@ def read_osp(path: Path) -> SystemDescription:
         raise UvmsError(f"{path}: Algorithm {algorithm!r}: only fixedStep is supported")
     base_text = root.findtext("osp:BaseStepSize", namespaces=_NS)
     base = number("BaseStepSize", base_text, positive=True) if base_text is not None else None
-    components, starts, rates = {}, {}, {}
+    components, starts, step_sizes, components_seen = {}, {}, {}, set()
     for sim in root.findall("osp:Simulators/osp:Simulator", namespaces=_NS):
         name, source = sim.get("name"), sim.get("source")
         if not name or not source:
@@ -60,21 +60,19 @@ def read_osp(path: Path) -> SystemDescription:
         if not fmu.exists():
             raise UvmsError(f"{path}: simulator {name!r}: its FMU {source} does not exist")
         components[name] = fmu
+        if name in components_seen:
+            raise UvmsError(f"{path}: two simulators are named {name!r}")
+        components_seen.add(name)
         if sim.get("stepSize") is not None:
-            step = number(f"simulator {name!r} stepSize", sim.get("stepSize"), positive=True)
-            if base is None:
-                raise UvmsError(f"{path}: simulator {name!r} has a stepSize but there is no BaseStepSize")
-            ratio = step / base
-            if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-                raise UvmsError(f"{path}: simulator {name!r}: stepSize {step:g} is not a whole multiple "
-                                f"of BaseStepSize {base:g}")
-            rates[name] = int(round(ratio))
+            step_sizes[name] = number(f"simulator {name!r} stepSize", sim.get("stepSize"), positive=True)
         values = {}
         for iv in sim.findall("osp:InitialValues/osp:InitialValue", namespaces=_NS):
             real = iv.find("osp:Real", namespaces=_NS)
             if real is None:
                 raise UvmsError(f"{path}: simulator {name!r}: initial value of {iv.get('variable')!r}: "
                                 f"only Real values are supported")
+            if not iv.get("variable"):
+                raise UvmsError(f"{path}: simulator {name!r}: an InitialValue without a variable")
             values[iv.get("variable")] = number(f"initial value of {name}.{iv.get('variable')}", real.get("value"))
         if values:
             starts[name] = values
@@ -119,4 +117,4 @@ def read_osp(path: Path) -> SystemDescription:
         if len(sources) != 1 or not targets:
             raise UvmsError(f"{path}: function {fname!r}: needs one input signal and at least one output signal")
         links += [Connection(*sources[0], *target, factor, offset) for target in targets]
-    return SystemDescription(path.stem, components, links, starts, base, None, rates, source=path)
+    return SystemDescription(path.stem, components, links, starts, base, None, step_sizes, source=path)

@@ -3,8 +3,9 @@
 The CSV has a ``time`` column, then ``<component>.<variable>`` columns (``plant.p[1]``,
 ``controller.tau_thr[3]``, ...; docs/interface.md). It is flushed as rows arrive, so a run that
 fails or is interrupted leaves everything up to that time readable; summary.json then says
-``"complete": false`` with the reason. A summary is written last, so a results folder with a
-complete summary is a complete run.
+``"complete": false`` with the reason. summary.json says ``"complete": false, "reason": "running"``
+from the start and is rewritten last, so only a finished run's folder says complete (after a hard
+crash, read the CSV: the Parquet copy is readable once closed).
 """
 
 from __future__ import annotations
@@ -26,17 +27,19 @@ class ResultsWriter:
     """Streams rows of floats to results.csv and, in row groups, to results.parquet (the columnar
     copy for long runs); ``finish`` closes both and writes summary.json."""
 
-    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50, group_rows: int = 1000):
+    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50, group_rows: int = 10_000):
         self.dir = Path(out_dir)
+        bad = [c for c in columns if "," in c or '"' in c]
+        if bad:
+            raise UvmsError(f"results: the variable name {bad[0]!r} cannot be a CSV column (a comma or a quote)")
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
-            for stale in ("summary.json",):
-                (self.dir / stale).unlink(missing_ok=True)
+            # until the run ends, the folder says so: a crash leaves it marked incomplete
+            (self.dir / "summary.json").write_text(json.dumps({"complete": False, "reason": "running"}) + "\n")
             self._file = open(self.dir / "results.csv", "w", newline="")
+            csv.writer(self._file).writerow(["time"] + columns)
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the output folder cannot be written ({exc.strerror})") from None
-        self._csv = csv.writer(self._file)
-        self._csv.writerow(["time"] + columns)
         self.columns = columns
         self.rows = 0
         self.last_time: float | None = None
@@ -45,36 +48,48 @@ class ResultsWriter:
         import pyarrow.parquet as pq
 
         self._pa, self._schema = pa, pa.schema([(name, pa.float64()) for name in ["time"] + columns])
-        self._parquet = pq.ParquetWriter(self.dir / "results.parquet", self._schema)
-        self._group: list[list[float]] = []
-        self._group_rows = group_rows
+        # Row groups of 10 000 rows from a preallocated buffer, statistics for the time column only:
+        # the writer keeps every row group's metadata until it is closed, so small groups with
+        # statistics on every column would grow the memory of a long run (issue #7: RSS flat).
+        self._parquet = pq.ParquetWriter(self.dir / "results.parquet", self._schema, write_statistics=["time"])
+        self._group = np.empty((group_rows, 1 + len(columns)))
+        self._filled = 0
 
     def write(self, t: float, values) -> None:
         row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values])
-        self._file.write(",".join(map(repr, row)) + "\n")  # repr: the shortest text that reads back exactly
-        self._group.append(row)
+        try:
+            self._file.write(",".join(map(repr, row)) + "\n")  # repr: the shortest text that reads back exactly
+        except OSError as exc:
+            raise UvmsError(f"{self.dir / 'results.csv'}: cannot be written at t = {t:g} s ({exc.strerror})") from None
+        self._group[self._filled] = row
+        self._filled += 1
         self.rows += 1
         self.last_time = float(t)
         if self.rows % self._flush_every == 0:
             self._file.flush()
-        if len(self._group) >= self._group_rows:
+        if self._filled == len(self._group):
             self._write_group()
 
     def _write_group(self) -> None:
-        if self._group:
-            block = np.array(self._group, dtype=float)
+        if self._filled:
+            block = self._group[:self._filled]
             self._parquet.write_table(self._pa.Table.from_arrays(
                 [self._pa.array(block[:, j]) for j in range(block.shape[1])], schema=self._schema))
-            self._group = []
+            self._filled = 0
 
     def finish(self, summary: dict) -> None:
-        if not self._file.closed:
-            self._file.flush()
-            self._file.close()
-            self._write_group()
-            self._parquet.close()
-        text = json.dumps(_jsonable(summary), indent=2)
-        (self.dir / "summary.json").write_text(text + "\n")
+        """Close the tables and write summary.json (last, so that it marks a finished folder)."""
+        try:
+            if not self._file.closed:
+                try:
+                    self._file.flush()
+                finally:
+                    self._file.close()
+                    self._write_group()
+                    self._parquet.close()
+            (self.dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        except OSError as exc:
+            raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
 
 
 def _jsonable(obj):
@@ -97,7 +112,7 @@ def vector_columns(prefix: str, size: int) -> list[str]:
 
 
 def metrics_from_results(path: Path, task_names: list[str], cg_first: bool, convergence_time: float,
-                         step: float) -> dict:
+                         step: float, pose_tasks: tuple[str, ...] = (), actuators: list[str] | None = None) -> dict:
     """The summary metrics of docs/interface.md computed from a results.csv written by the master.
 
     Errors are the controller's published ones (computed one step earlier, the co-simulation's
@@ -122,5 +137,14 @@ def metrics_from_results(path: Path, task_names: list[str], cg_first: bool, conv
     tau_thr, tau_joint = block("controller.tau_thr["), block("controller.tau_joint[")
     out["thruster_energy"] = float((tau_thr[held] ** 2).sum() * step)
     out["joint_energy"] = float((tau_joint[held] ** 2).sum() * step)
-    out["saturation_count"] = int(block("controller.sat_thr[")[held].sum() + block("controller.sat_joint[")[held].sum())
+    flags = np.hstack([block("controller.sat_thr["), block("controller.sat_joint[")])[held]
+    out["saturation_count"] = int(flags.sum())
+    if actuators is not None and len(actuators) == flags.shape[1]:
+        out["saturation_per_actuator"] = dict(zip(actuators, (int(c) for c in flags.sum(axis=0))))
+    parts = {}
+    for name in pose_tasks:  # the translational and rotational parts of pose errors
+        e = block(f"controller.{name}.error[")
+        for part, cols in (("position", slice(0, 3)), ("orientation", slice(3, 6))):
+            parts[f"{name}.{part}"] = float(np.linalg.norm(e[:, cols], axis=1)[after].max()) if after.any() else 0.0
+    out["task_error_max_parts"] = parts
     return out

@@ -12,7 +12,6 @@ extracted with archives.safe_extract.
 from __future__ import annotations
 
 import os
-import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -20,7 +19,7 @@ from pathlib import Path
 
 from uvms.plant.errors import UvmsError
 
-from .archives import parse_xml_safely, safe_extract
+from .archives import check_archive, parse_xml_safely, safe_extract
 from .system import Connection, SystemDescription
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -99,13 +98,19 @@ def _write(path: Path, fn) -> None:
 
 
 def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
-    """Read an .ssp archive, extracted (safely) into ``into`` (default: a new temporary folder)."""
+    """Read an .ssp archive, extracted (safely) into a new folder next to ``into`` named after it
+    (default: a new temporary folder)."""
     path = Path(path)
     if not path.is_file():
         raise UvmsError(f"{path}: no such system archive")
-    dest = Path(into) if into is not None else Path(tempfile.mkdtemp(prefix="uvms-ssp-"))
-    if dest.exists():
-        shutil.rmtree(dest)
+    check_archive(path)  # before anything is made on disk
+    try:  # a fresh folder: nothing of the user's is overwritten
+        if into is not None:
+            Path(into).parent.mkdir(parents=True, exist_ok=True)
+        dest = Path(tempfile.mkdtemp(prefix=f"{Path(into).name}-" if into else "uvms-ssp-",
+                                     dir=Path(into).parent if into else None))
+    except OSError as exc:
+        raise UvmsError(f"{into}: the folder for the extracted system cannot be made ({exc.strerror})") from None
     safe_extract(path, dest)
     ssd = dest / "SystemStructure.ssd"
     if not ssd.is_file():
@@ -113,6 +118,24 @@ def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
     system = read_ssd(ssd, shown_as=f"{path}!SystemStructure.ssd")
     system.source = path
     return system
+
+
+def _refuse_unsupported(root, where: str) -> None:
+    """What this reader does not implement is refused by name rather than silently ignored."""
+    q = {"ssd": SSD, "ssv": SSV}
+    checks = [("ssd:System/ssd:Elements/ssd:System", "nested systems are not supported"),
+              ("ssd:System/ssd:ParameterBindings", "system-level parameter bindings are not supported "
+                                                   "(bind the values on the components)"),
+              (".//ssd:ParameterMapping", "parameter mappings are not supported"),
+              (".//ssd:ParameterBinding[@source]", "external parameter files (.ssv) are not supported "
+                                                   "(give the values inline)"),
+              ("ssd:System/ssd:Elements/ssd:SignalDictionaryReference", "signal dictionaries are not supported")]
+    for xpath, reason in checks:
+        if root.find(xpath, namespaces=q) is not None:
+            raise UvmsError(f"{where}: {reason}")
+    experiment = root.find("ssd:DefaultExperiment", namespaces=q)
+    if experiment is not None and float(experiment.get("startTime", 0.0)) != 0.0:
+        raise UvmsError(f"{where}: DefaultExperiment startTime {experiment.get('startTime')}: only 0 is supported")
 
 
 def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
@@ -128,13 +151,17 @@ def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
     try:
         root = parse_xml_safely(path)
         validate_tree(root, "SystemStructureDescription.xsd")
+        _refuse_unsupported(root, where)
         system = handle_system(root.find("ssd:System", namespaces=ns), filename=str(path))
     except UvmsError as exc:
         raise UvmsError(str(exc).replace(str(path), where, 1)) from None
     except Exception as exc:
         raise UvmsError(f"{where}: not a valid SSP 1.0 system description ({' '.join(str(exc).split())[:200]})") from None
     kinds = {(e.name, c.name): c.kind for e in system.elements for c in (e.connectors or [])}
-    names = {e.name for e in system.elements if e.source is not None}
+    names = [e.name for e in system.elements if e.source is not None]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise UvmsError(f"{where}: two components are named {duplicates[0]!r}")
     links = []
     for c, el in zip(system.connections, root.findall("ssd:System/ssd:Connections/ssd:Connection", namespaces=ns)):
         what = f"{where}: connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}"

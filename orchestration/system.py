@@ -13,9 +13,9 @@ __all__ = ["Connection", "SystemDescription"]
 
 @dataclass
 class SystemDescription:
-    """Components (instance name -> FMU file), connections, start values per component, and
-    optional multi-rate factors (a component steps every ``rates[name]`` base steps), base step
-    and stop time."""
+    """Components (instance name -> FMU file), connections, start values per component, optional
+    step sizes of components that step slower than the base step (multi-rate: whole multiples of
+    it), the base step and the stop time."""
 
     name: str
     components: dict[str, Path]
@@ -23,5 +23,5 @@ class SystemDescription:
     start_values: dict[str, dict[str, float]] = field(default_factory=dict)
     step: float | None = None
     stop: float | None = None
-    rates: dict[str, int] = field(default_factory=dict)
+    step_sizes: dict[str, float] = field(default_factory=dict)
     source: Path | None = None  # the file it was read from (for error messages)

@@ -104,9 +104,10 @@ def test_scenario_file(tmp_path, capsys, case):
     (["simulate", "paper", "--step", "0.03", "--stop", "1"], "is not a whole number of 0.03 s steps"),
     (["run", "paper", "--step", "0.03", "--stop", "1"], "whole number of steps"),
     (["run", "paper", "--stop", "nan"], "--step/--stop"),
+    (["run", "paper", "--stop", "inf"], "need a finite step > 0 and a finite stop time"),
     (["simulate", "paper", "--stop", "0.05", "--out", "{file}/sub"], "cannot be written"),
     (["run", "paper", "--algorithm", "rk4"], "'rk4' is not one of"),
-], ids=["negative-step", "stop-not-multiple", "run-stop-not-multiple", "run-nan-stop", "unwritable-out",
+], ids=["negative-step", "stop-not-multiple", "run-stop-not-multiple", "run-nan-stop", "run-inf-stop", "unwritable-out",
         "unknown-algorithm"])
 def test_command_line(tmp_path, capsys, args, reason):
     (tmp_path / "file").write_text("")
@@ -195,6 +196,17 @@ SYSTEM_CASES = {
     maxOutputDerivativeOrder="0"
     canRunAsynchronuously="false"''', "")}),
                             "gain2.fmu: not a co-simulation FMU"),
+    "no-binary-for-this-platform": (dict(fmus={"gain2.fmu": lambda f: _rezip(f, lambda n, d: [(n.replace(
+        "binaries/linux64/", "binaries/win64/"), d)])}), "fmi2_gain: load failed at t = 0 s (Cannot find shared library"),
+    "wrong-guid": (dict(fmus={"gain2.fmu": _xml('guid="{8c4e810f', 'guid="{00000000')}),
+                   "fmi2_gain: fmi2Instantiate failed at t = 0 s (gain2: wrong GUID)"),
+    "nested-system": (dict(ssd=lambda t: t.replace("<ssd:Elements>", '<ssd:Elements>\n      <ssd:System name="inner"/>', 1)),
+                      "nested systems are not supported"),
+    "system-level-binding": (dict(ssd=lambda t: t.replace("<ssd:Elements>", '<ssd:ParameterBindings><ssd:ParameterBinding>'
+                                                          '<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="s">'
+                                                          '<ssv:Parameters/></ssv:ParameterSet></ssd:ParameterValues>'
+                                                          '</ssd:ParameterBinding></ssd:ParameterBindings>\n    <ssd:Elements>', 1)),
+                             "system-level parameter bindings are not supported"),
     "entity-in-model-description": (dict(fmus={"gain2.fmu": _xml("?>", '?><!DOCTYPE x [<!ENTITY big "boom">]>')}),
                                     "DTDs and entities are not allowed"),
 }
@@ -214,7 +226,7 @@ def test_an_ssp_archive_with_a_dotdot_entry_is_refused_before_extraction(foreign
         zf.writestr("SystemStructure.ssd", foreign["ssd"].read_text())
         zf.writestr("../outside.txt", "x")
     _cli(["run", str(ssp), "--stop", "1", "--out", str(tmp_path / "out")], "entry '../outside.txt' points outside")
-    assert not (tmp_path / "outside.txt").exists() and not (tmp_path / "out" / "system").exists()
+    assert not (tmp_path / "outside.txt").exists() and not list((tmp_path / "out").glob("system*"))
 
 
 # -- run time: a plant that fails, saturating thrusters ---------------------------------------------

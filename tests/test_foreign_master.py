@@ -54,9 +54,50 @@ def test_foreign_fmus_follow_the_recurrence_of_their_system(foreign, tmp_path, s
 
 
 def test_a_transformation_changes_the_answer(foreign, tmp_path):
-    """Guard for the test above: with and without the transformation the results differ."""
-    with_lt, without = expected("jacobi", transform=True), expected("jacobi", transform=False)
-    assert np.abs(with_lt["fmi1_integrator.x"] - without["fmi1_integrator.x"]).max() > 0.1
+    """Guard for the test above: the master's results with and without the transformation differ."""
+    for system in ("ssd", "ssd_plain"):
+        run_system(foreign[system], tmp_path / system, stop=2.0)
+    a, b = _read(tmp_path / "ssd" / "results.csv"), _read(tmp_path / "ssd_plain" / "results.csv")
+    assert np.abs(a["fmi1_integrator.x"] - b["fmi1_integrator.x"]).max() > 0.1
+
+
+def test_multi_rate_publishes_a_slow_component_only_when_its_step_ends(foreign, tmp_path):
+    for algorithm in ("jacobi", "gauss-seidel"):
+        run_system(foreign["osp_plain_multirate"], tmp_path / algorithm, algorithm=algorithm, stop=2.0)
+        x = _read(tmp_path / algorithm / "results.csv")["fmi1_integrator.x"]
+        assert np.array_equal(x[1::2], x[0:-1:2]), algorithm  # odd rows hold the last published value
+        assert np.all(x[2::2] != x[0:-2:2]), algorithm  # and it changes when the 0.2 s step ends
+
+
+def test_the_base_step_does_not_rescale_a_components_step(foreign, tmp_path):
+    summary = run_system(foreign["osp_plain_multirate"], tmp_path / "a", step=0.05, stop=2.0)
+    assert summary["step_multiples"]["fmi1_integrator"] == 4  # 0.2 s = 4 x 0.05 s
+    with pytest.raises(UvmsError, match="not a whole number of fmi1_integrator's 0.2 s steps"):
+        run_system(foreign["osp_plain_multirate"], tmp_path / "b", stop=0.3)
+    with pytest.raises(UvmsError, match="its step 0.2 s is not a whole multiple of the base step 0.15 s"):
+        run_system(foreign["osp_plain_multirate"], tmp_path / "c", step=0.15, stop=0.3)
+
+
+def test_non_real_outputs_are_not_recorded_and_do_not_stop_a_run(foreign, tmp_path):
+    import shutil
+    import zipfile
+    folder = tmp_path / "system"
+    shutil.copytree(foreign["ssd"].parent, folder)
+    fmu = folder / "gain2.fmu"
+    with zipfile.ZipFile(fmu) as zf:
+        entries = {i.filename: zf.read(i.filename) for i in zf.infolist()}
+    xml = entries["modelDescription.xml"].decode()
+    count = ('    <ScalarVariable name="count" valueReference="9" causality="output" variability="discrete" '
+             'initial="exact">\n      <Integer start="0"/>\n    </ScalarVariable>\n  </ModelVariables>')
+    xml = xml.replace("  </ModelVariables>", count, 1).replace('<Unknown index="3" dependencies="2" dependenciesKind="fixed"/>',
+                                                                '<Unknown index="3" dependencies="2" dependenciesKind="fixed"/>'
+                                                                '\n      <Unknown index="4" dependencies=""/>', 1)
+    entries["modelDescription.xml"] = xml.encode()
+    with zipfile.ZipFile(fmu, "w") as zf:
+        for name, data in entries.items():
+            zf.writestr(name, data)
+    summary = run_system(folder / "foreign.ssd", tmp_path / "out", stop=2.0)
+    assert summary["complete"] and "fmi2_gain.count" not in _read(tmp_path / "out" / "results.csv").dtype.names
 
 
 def test_system_errors_name_the_file_and_the_reason(foreign, tmp_path):
@@ -65,7 +106,7 @@ def test_system_errors_name_the_file_and_the_reason(foreign, tmp_path):
     cases = {
         "rate.xml": (osp.replace('name="fmi1_integrator" source="integrator1.fmu" stepSize="0.1"',
                                  'name="fmi1_integrator" source="integrator1.fmu" stepSize="0.15"'),
-                     "stepSize 0.15 is not a whole multiple of BaseStepSize 0.1"),
+                     "fmi1_integrator: its step 0.15 s is not a whole multiple of the base step 0.1 s"),
         "nofmu.xml": (osp.replace('source="gain2.fmu"', 'source="nothere.fmu"'), "its FMU nothere.fmu does not exist"),
         "sum.xml": (osp.replace('<LinearTransformation name="scale" factor="2.0" offset="0.5"/>',
                                 '<Sum name="scale" inputCount="2"/>'), "Sum is not supported"),

@@ -168,7 +168,7 @@ def test_ssp_archive_runs_like_its_ssd_and_connection_errors_are_named(tmp_path)
     assert a.dtype.names == b.dtype.names and len(a) == 51
     for c in a.dtype.names:
         assert np.array_equal(a[c], b[c]), c
-    assert (tmp_path / "ssp" / "system" / "SystemStructure.ssd").exists()  # extracted next to the results
+    assert len(list((tmp_path / "ssp").glob("system-*/SystemStructure.ssd"))) == 1  # extracted next to the results
     text = ssd.read_text()
     i = text.index('startConnector="tau_joint[1]"')
     j = text.index('endConnector="tau_joint[1]"', i)
