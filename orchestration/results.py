@@ -29,9 +29,8 @@ class ResultsWriter:
 
     def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50, group_rows: int = 10_000):
         self.dir = Path(out_dir)
-        bad = [c for c in columns if "," in c or '"' in c]
-        if bad:
-            raise UvmsError(f"results: the variable name {bad[0]!r} cannot be a CSV column (a comma or a quote)")
+        # FMI 2.0 names multi-dimensional array elements A[1,2]: a comma would split the CSV column
+        columns = [c.replace(",", ";").replace('"', "'") for c in columns]
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
             # until the run ends, the folder says so: a crash leaves it marked incomplete
