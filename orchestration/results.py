@@ -51,7 +51,7 @@ class ResultsWriter:
         # the writer keeps every row group's metadata until it is closed, so small groups with
         # statistics on every column would grow the memory of a long run (issue #7: RSS flat).
         self._parquet = pq.ParquetWriter(self.dir / "results.parquet", self._schema, write_statistics=["time"])
-        self._group = np.empty((group_rows, 1 + len(columns)))
+        self._group = np.zeros((group_rows, 1 + len(columns)))  # resident from the start
         self._filled = 0
 
     def write(self, t: float, values) -> None:
