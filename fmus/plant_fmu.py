@@ -15,6 +15,18 @@ from .base import FMUError, UvmsSlave
 NU_UNITS = ["m/s"] * 3 + ["rad/s"] * 3
 
 
+def apply_start(slave) -> None:
+    """The start parameters of a plant adapter (FMI 2.0 or 3.0) take effect at once, so that the
+    outputs are right during initialisation."""
+    if not slave.max_step[0] > 0:
+        raise FMUError(f"{slave.instance_name}: integrator_max_step: must be positive (got {slave.max_step[0]})")
+    slave.plant.max_step = float(slave.max_step[0])
+    slave.plant.current = slave.current.copy()
+    slave.plant.set_state(p=slave.p_start, q=slave.q_start, theta=slave.theta_start, nu=slave.nu_start,
+                          theta_dot=slave.theta_dot_start)
+    slave.signals.publish(slave.plant.x)
+
+
 class PlantSlave(UvmsSlave):
     """Inputs tau_thr, tau_joint; outputs the state, p_cg, the momentum h and the link poses."""
 
@@ -57,14 +69,7 @@ class PlantSlave(UvmsSlave):
         self._apply_start()
 
     def _apply_start(self) -> None:
-        """Start values take effect at once, so outputs are right during initialisation."""
-        if not self.max_step[0] > 0:
-            raise FMUError(f"{self.instance_name}: integrator_max_step: must be positive (got {self.max_step[0]})")
-        self.plant.max_step = float(self.max_step[0])
-        self.plant.current = self.current.copy()
-        self.plant.set_state(p=self.p_start, q=self.q_start, theta=self.theta_start, nu=self.nu_start,
-                             theta_dot=self.theta_dot_start)
-        self._publish()
+        apply_start(self)
 
     def _publish(self) -> None:
         self.signals.publish(self.plant.x)

@@ -31,6 +31,7 @@ from uvms.plant import Plant, build_model, load_vehicle
 from uvms.plant.signals import PlantSignals
 
 from .base import CONFIG_FILE, UNITS, FMUError
+from .plant_fmu import apply_start
 
 NU_TEXT = " [linear (m/s); angular (rad/s)]: no unit declared, an FMI 3.0 array has one unit"
 H_TEXT = " [linear (kg.m/s); angular (kg.m2/s)]: no unit declared, an FMI 3.0 array has one unit"
@@ -200,14 +201,7 @@ class PlantSlave3(Fmi3Slave):
 
     # -- the plant ---------------------------------------------------------------------------
     def _apply_start(self) -> None:
-        """Start values take effect at once, so outputs are right during initialisation."""
-        if not self.max_step[0] > 0:
-            raise FMUError(f"{self.instance_name}: integrator_max_step: must be positive (got {self.max_step[0]})")
-        self.plant.max_step = float(self.max_step[0])
-        self.plant.current = self.current.copy()
-        self.plant.set_state(p=self.p_start, q=self.q_start, theta=self.theta_start, nu=self.nu_start,
-                             theta_dot=self.theta_dot_start)
-        self._publish()
+        apply_start(self)
 
     def _publish(self) -> None:
         self.signals.publish(self.plant.x)
