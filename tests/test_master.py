@@ -31,6 +31,8 @@ def test_jacobi_cosimulation_equals_simulate_to_1e_9(tmp_path):
     assert len(run) == len(sim) == 901 and len(common) > 100
     for c in common:
         assert np.abs(run[c] - sim[c]).max() < 1e-9, c
+    from fmpy.util import read_csv  # the results are readable by fmpy's own reader
+    assert np.array_equal(read_csv(str(tmp_path / "run" / "results.csv"))["plant.theta[3]"], run["plant.theta[3]"])
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["complete"] is True
     for key in ("cg_error_after", "thruster_energy", "joint_energy"):
