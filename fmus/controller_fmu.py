@@ -119,7 +119,13 @@ class ControllerSlave(UvmsSlave):
 
     def _refresh(self) -> None:
         if self.initialising and self._dirty:  # value propagation: outputs follow the inputs
-            self._compute()
+            try:
+                self._compute()
+            except np.linalg.LinAlgError:
+                # read before any input has arrived (a master reads every output first): the default
+                # inputs may be a singular state; the outputs follow once the real inputs are set, and
+                # a state still singular when initialisation ends is an error then (initialize)
+                pass
 
     def _compute(self) -> None:
         n = self.controller.model.n

@@ -371,6 +371,12 @@ def _write(path: Path, text: str) -> None:
         raise UvmsError(f"{path}: cannot be written ({exc.strerror})") from None
 
 
+from .cli_studies import compare, sweep  # noqa: E402  (issue #6; they use _progress above)
+
+cli.add_command(sweep)
+cli.add_command(compare)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
     try:
