@@ -19,7 +19,9 @@ def main() -> None:
     scen = load_scenario("paper")
     with tempfile.TemporaryDirectory() as tmp:
         sim = simulate(scen, Path(tmp) / "sim", feasibility=False).summary
-        co = cosimulate("paper", Path(tmp) / "run")
+        co = cosimulate("paper", Path(tmp) / "run", feasibility=False)
+        same = (Path(tmp) / "sim" / "results.csv").read_text().split("\n", 1)[0].split(",")[1:]
+        co_same = cosimulate("paper", Path(tmp) / "run-same", feasibility=False, record_patterns=same)
         sim2 = simulate(scen, Path(tmp) / "sim2", feasibility=False).summary
     s = min(sim["wall_time_s"], sim2["wall_time_s"])
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
@@ -32,6 +34,9 @@ def main() -> None:
     print(f"  in-process simulate (stepping loop)          wall {s:6.2f} s   RTF {scen.duration / s:5.1f}")
     print(f"  ratio co-simulation / simulate, loop to loop {loop / s:6.2f}   (target <= 1.3)")
     print(f"  ratio with the FMU loading included          {co['wall_time_s'] / s:6.2f}")
+    print(f"  recording only simulate's {len(same)} signals (not the plant's momentum and 63 link-pose outputs):")
+    print(f"    stepping loop {co_same['loop_time_s']:.2f} s, ratio loop to loop {co_same['loop_time_s'] / s:6.2f}, "
+          f"with the loading {co_same['wall_time_s'] / s:.2f}")
 
 
 if __name__ == "__main__":

@@ -201,8 +201,11 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 @click.option("--out", "out_dir", default="results/run", show_default=True, type=click.Path(file_okay=False))
 @click.option("--real-time", is_flag=True, help="Pace the run to the wall clock (for hardware or a viewer).")
 @click.option("--no-feasibility-check", is_flag=True, help="Scenarios: skip the Assumption 3 pre-simulation.")
+@click.option("--record", "record", multiple=True, metavar="GLOB",
+              help="Record only the outputs matching COMPONENT.VARIABLE globs (repeatable; default: every output).")
 def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorithm: str, step: float | None,
-            stop: float | None, out_dir: str, real_time: bool, no_feasibility_check: bool) -> None:
+            stop: float | None, out_dir: str, real_time: bool, no_feasibility_check: bool,
+            record: tuple[str, ...]) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
     from uvms.orchestration.cosim import cosimulate, is_system_file, run_system
@@ -213,14 +216,15 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
         with _progress(stop or 0.0) as progress, _sigterm_as_interrupt():
             s = run_system(Path(system), Path(out_dir), algorithm=algorithm, step=step, stop=stop,
                            progress=progress, plant_fmu=Path(plant) if plant else None,
-                           controller_fmu=Path(controller_fmu) if controller_fmu else None, real_time=real_time)
+                           controller_fmu=Path(controller_fmu) if controller_fmu else None, real_time=real_time,
+                           record_patterns=list(record))
         click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
     else:
         with _progress(stop or 0.0) as progress, _sigterm_as_interrupt():
             s = cosimulate(system, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress,
                            plant=plant, controller_fmu=Path(controller_fmu) if controller_fmu else None,
-                           real_time=real_time, feasibility=not no_feasibility_check)
+                           real_time=real_time, feasibility=not no_feasibility_check, record_patterns=list(record))
         click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
         if s["cg_error_after"] is not None:

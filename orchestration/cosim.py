@@ -9,6 +9,7 @@ replace the component named ``plant`` / ``controller`` by another FMU.
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import logging
 import math
@@ -82,9 +83,23 @@ def swap_components(system: SystemDescription, plant_fmu: Path | None, controlle
     return replace(system, components=components, start_values=starts)
 
 
+def selected(record: list[tuple[str, str]], patterns: list[str] | None) -> list[tuple[str, str]]:
+    """The recorded signals matching any of the glob ``patterns`` on ``component.variable``
+    (``plant.*``, ``*.tau_thr*``, ``plant.theta[2]``: only ``*`` and ``?`` are wildcards, brackets
+    are literal); all of them when no pattern is given."""
+    if not patterns:
+        return record
+    literal = [p.replace("[", "[[]") for p in patterns]
+    chosen = [(c, v) for c, v in record if any(fnmatch.fnmatchcase(f"{c}.{v}", p) for p in literal)]
+    if not chosen:
+        raise UvmsError(f"--record {' '.join(patterns)}: matches no output")
+    return chosen
+
+
 def run_system(path: Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
                stop: float | None = None, progress=None, plant_fmu: Path | None = None,
-               controller_fmu: Path | None = None, real_time: bool = False) -> dict:
+               controller_fmu: Path | None = None, real_time: bool = False,
+               record_patterns: list[str] | None = None) -> dict:
     """Co-simulate the components of a system file, recording every output."""
     system = swap_components(read_system(path, out_dir), plant_fmu, controller_fmu)
     mds = {k: _md(p) for k, p in system.components.items()}
@@ -99,6 +114,7 @@ def run_system(path: Path, out_dir: Path, algorithm: str = "jacobi", step: float
         raise UvmsError(f"{path}: give --step and --stop (neither the system nor its FMUs say them)")
     record = [(k, name) for k, md in mds.items() for name, v in variables(md).items()
               if v.causality == "output" and v.type in REAL_TYPES]  # every real output (the results are reals)
+    record = selected(record, record_patterns)
     return _run(system, record, out_dir, Settings(float(step), float(stop), algorithm, real_time=real_time),
                 {"system": system.name, "system_file": str(path)}, progress)
 
@@ -150,7 +166,8 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
 
 def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
                stop: float | None = None, progress=None, plant: str | None = None,
-               controller_fmu: Path | None = None, real_time: bool = False, feasibility: bool = True) -> dict:
+               controller_fmu: Path | None = None, real_time: bool = False, feasibility: bool = True,
+               record_patterns: list[str] | None = None) -> dict:
     """Build the scenario's FMUs and co-simulate them. ``plant``: another plant vehicle (shipped
     name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md."""
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
@@ -171,6 +188,10 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
               if v.causality == "output" and v.type in REAL_TYPES]
     info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
             **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
+    needed = ("controller.tau_", "controller.sat_", "plant.p_cg[", f"reference.{scen.tasks[0]['name']}.x_d[",
+              *(f"controller.{t['name']}.error[" for t in scen.tasks))
+    essential = [(c, v) for c, v in record if f"{c}.{v}".startswith(needed)]
+    record = list(dict.fromkeys(selected(record, record_patterns) + essential))  # the metrics need these
     _run(system, record, out_dir, Settings(h, t_end, algorithm, real_time=real_time), info, progress)
     summary = json.loads((out_dir / "summary.json").read_text())
     names = [spec["name"] for spec in scen.tasks]

@@ -269,3 +269,14 @@ def test_every_shipped_vehicle_runs_closed_loop_through_the_master_as_simulate_d
         for c in common:
             assert np.abs(run[c] - sim[c]).max() < 1e-9, (scenario, c)
         assert abs(run["plant.p_cg[1]"][-1] - run["plant.p_cg[1]"][0]) > 1e-3  # the CG transfer has begun
+
+
+def test_record_globs_choose_the_recorded_outputs_and_keep_what_the_metrics_need(tmp_path):
+    done = _cli("run", "paper", "--stop", "0.2", "--record", "plant.theta[2]", "--record", "plant.nu*",
+                "--out", str(tmp_path / "r"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    names = _read(tmp_path / "r" / "results.csv").dtype.names
+    assert "plant.theta[2]" in names and "plant.theta[1]" not in names and "plant.nu[6]" in names
+    assert "controller.tau_thr[1]" in names and "plant.links.link0.p[1]" not in names  # the metrics' inputs stay
+    done = _cli("run", "paper", "--stop", "0.2", "--record", "nothing.*", "--out", str(tmp_path / "x"))
+    assert done.returncode == 2 and "--record nothing.*: matches no output" in done.stderr
