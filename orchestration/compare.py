@@ -155,14 +155,23 @@ def compare(scenario: str | Path = "paper", out_dir: str | Path = "results/compa
     stacks = _stacks(scenario, out / "scenarios", hold_joints)
     doc = {"format": "uvms-sweep", "version": 1, "name": "compare", "keep_timeseries": True,
            "description": "proposed hierarchy against base pose first, over the plant's added-mass scale",
-           "parameters": [{"name": "stack", "target": "scenario", "values": [str(p) for p in stacks.values()]},
+           "parameters": [{"name": "stack", "target": "scenario", "values": [str(p.resolve()) for p in stacks.values()]},
                           {"name": "added_mass_scale", "target": "plant.added_mass_scale",
                            "values": [float(s) for s in added_mass_scales]}]}
     if stop is not None:
         doc["stop"] = float(stop)
+        from uvms.controller.scenario import load_scenario
+        conv = load_scenario(scenario).convergence_time
+        if conv >= stop:  # a short study: its metrics are taken over its second half
+            doc["convergence_time"] = float(stop) / 2
+            log.warning("compare: --stop %g s ends before the scenario's convergence time %g s: the metrics are "
+                        "taken after %g s", stop, conv, stop / 2)
     outcome = run_sweep(sweep_from_dict(doc, "compare", out), out / "sweep", workers=workers, scheduler=scheduler,
                         progress=progress)
-    runs = _metrics(out / "sweep", stacks)
+    runs = _metrics(out / "sweep", stacks, set(outcome.ids))
+    if not runs:
+        first = outcome.failed[0][2] if outcome.failed else "no point finished"
+        raise UvmsError(f"compare: no point ran to the end ({len(outcome.failed)} failed; the first: {first})")
     return _report(out, scenario, stacks, runs, outcome, added_mass_scales)
 
 
@@ -184,15 +193,16 @@ class _Run:
         return float(x[sel].max()) if sel.any() else None
 
 
-def _metrics(sweep_dir: Path, stacks: dict[str, Path]) -> list[_Run]:
+def _metrics(sweep_dir: Path, stacks: dict[str, Path], ids: set[str]) -> list[_Run]:
+    """The runs of this comparison's points (the sweep folder may hold others from earlier runs)."""
     import pyarrow.parquet as pq
 
-    by_path = {str(p): k for k, p in stacks.items()}
+    by_path = {str(p.resolve()): k for k, p in stacks.items()}
     roles = {k: _roles(p) for k, p in stacks.items()}
     runs = []
     for row in pq.read_table(sweep_dir / "points.parquet").to_pylist():
         folder = sweep_dir / "points" / row["id"]
-        if row["status"] != "ok" or not (folder / "results.parquet").exists():
+        if row["id"] not in ids or row["status"] != "ok" or not (folder / "results.parquet").exists():
             continue
         data = pq.read_table(folder / "results.parquet")
 

@@ -311,7 +311,10 @@ def _set_task(doc: dict, target: str, value) -> str | None:
     if task is None:
         return f"no task {name!r} (tasks: {', '.join(t.get('name', '?') for t in doc['tasks'])})"
     if what.startswith("gains."):
-        task["gains"][what.removeprefix("gains.")] = value
+        gain = what.removeprefix("gains.")
+        if gain == "D_h" and task.get("type") != "cg-momentum":
+            return f"task {name!r} ({task.get('type')}) takes no D_h gain (only the cg-momentum task does)"
+        task["gains"][gain] = value
         return None
     parts = task.get("reference")
     periodic = [r for r in (parts if isinstance(parts, list) else [parts]) if r and r.get("type") == "periodic"]
@@ -474,8 +477,13 @@ class PointTable:
             columns += [k for k in r if k not in columns]
         data = {c: _column([r.get(c) for r in rows]) for c in columns}
         tmp = self.path.with_name(self.path.name + ".tmp")
-        pq.write_table(pa.table(data), tmp)
-        os.replace(tmp, self.path)
+        try:
+            pq.write_table(pa.table(data), tmp)
+            with open(tmp, "rb") as f:
+                os.fsync(f.fileno())  # on disk before it replaces the last good table
+            os.replace(tmp, self.path)
+        except OSError as exc:
+            raise SweepError(f"{self.path}: cannot be written ({exc.strerror or exc})") from None
 
 
 def _column(values: list) -> list:
@@ -506,7 +514,8 @@ def _row(spec: SweepSpec, point: Point, record: dict, inputs: str | None) -> dic
         params[p.name] = json.dumps(v) if isinstance(v, list) else v
     row = {"id": point.id, "status": record["status"], "error": record.get("error"), **params,
            "point_wall_time_s": record.get("point_wall_time_s")}
-    row.update(_flatten(record.get("summary") or {}))
+    summary = _flatten(record.get("summary") or {})
+    row.update({k: v for k, v in summary.items() if k not in params})  # a parameter's own value wins
     row.update({"worker": record.get("worker"), "started": record.get("started"),
                 "finished": record.get("finished"), "inputs": inputs})
     return row
@@ -524,6 +533,7 @@ class SweepOutcome:
     ok: int
     failed: list  # (id, params, error) of the points that failed, this run or before
     lost: list
+    ids: list  # the sweep's point ids, in order
 
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, workers: int | None = None, scheduler: str | None = None,
@@ -538,6 +548,31 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, workers: int | None = None, 
         (out / "points").mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SweepError(f"{out}: output folder: cannot be created ({exc.strerror})") from None
+    with _exclusive(out):
+        return _run_locked(spec, out, keep, workers, scheduler, retry_failed, progress)
+
+
+@contextlib.contextmanager
+def _exclusive(out: Path):
+    """One sweep at a time per output folder (both would rewrite the table from their own rows)."""
+    import fcntl
+    try:
+        handle = open(out / ".lock", "w")
+    except OSError as exc:
+        raise SweepError(f"{out}: output folder: cannot be written ({exc.strerror})") from None
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise SweepError(f"{out}: another sweep is running in this folder") from None
+    try:
+        yield
+    finally:
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        handle.close()
+
+
+def _run_locked(spec, out, keep, workers, scheduler, retry_failed, progress) -> SweepOutcome:
     points = sample_points(spec)
     order = [p.id for p in points]
     bases = _Bases(spec)
@@ -584,7 +619,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, workers: int | None = None, 
               for i in order if (r := table.rows.get(i)) and r["status"] == "failed"]
     lost = [i for i in order if table.status(i) == "lost"]
     ok = sum(1 for i in order if table.status(i) == "ok")
-    return SweepOutcome(out, out / TABLE, len(points), skipped, ok, failed, lost)
+    return SweepOutcome(out, out / TABLE, len(points), skipped, ok, failed, lost, order)
 
 
 def _run_on_dask(spec, points, tasks, out, table, order, keep, workers, scheduler, counts, done, total, progress):
@@ -627,8 +662,12 @@ def _submit_and_collect(spec, points, tasks, out, table, order, keep, workers, s
             point = by_key[fut.key]
             if fut.status == "finished":
                 record = fut.result()
-            else:  # the worker died or the cluster went away: run again on resume
-                record = {"status": "lost", "error": _one_line(fut.exception())}
+            else:
+                exc = _exception(fut)
+                if type(exc).__name__ == "KilledWorker":  # it took its workers down: a failure, not luck
+                    record = {"status": "failed", "error": f"the point crashed its worker process ({_one_line(exc)})"}
+                else:  # cancelled, or the cluster went away: run again on resume
+                    record = {"status": "lost", "error": _one_line(exc) if exc else "the cluster went away"}
             _save_files(out / "points" / point.id, record.pop("files", {}))
             table.put(_row(spec, point, record, tasks[point.id]["inputs"]))
             table.write(order)
@@ -647,13 +686,20 @@ def _submit_and_collect(spec, points, tasks, out, table, order, keep, workers, s
                 cluster.close()
 
 
+def _exception(fut):
+    try:
+        return fut.exception(timeout=5)
+    except Exception as exc:  # the scheduler itself is gone
+        return exc
+
+
 def _client(workers: int | None, scheduler: str | None):
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
         try:
             return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError) as exc:
             raise UvmsError(f"--scheduler {scheduler}: cannot connect ({_one_line(exc)})") from None
     if workers is not None and workers < 1:
         raise UvmsError(f"--workers: must be at least 1 (got {workers})")
@@ -680,14 +726,24 @@ class _IgnoreInterrupt(WorkerPlugin):
 
 
 def _save_files(folder: Path, files: dict) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, data in files.items():
-        (folder / name).write_bytes(data)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, data in files.items():
+            (folder / name).write_bytes(data)
+    except OSError as exc:
+        raise SweepError(f"{folder}: cannot be written ({exc.strerror or exc})") from None
 
 
 def _write_manifest(out: Path, spec: SweepSpec, points: list[Point], tasks: dict) -> None:
     """OUT/sweep.json (the sweep and its points) and, per point to run, its input files, so that any
     point can be run again by hand: ``uvms-cosim run OUT/points/<id>/scenario.toml``."""
+    try:
+        _write_manifest_files(out, spec, points, tasks)
+    except OSError as exc:
+        raise SweepError(f"{out}: cannot be written ({exc.strerror or exc})") from None
+
+
+def _write_manifest_files(out: Path, spec: SweepSpec, points: list[Point], tasks: dict) -> None:
     for pid, task in tasks.items():
         folder = out / "points" / pid
         folder.mkdir(parents=True, exist_ok=True)

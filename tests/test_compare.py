@@ -17,10 +17,10 @@ def _row(report: str, label: str) -> tuple[float, float]:
 
 
 def test_compare_writes_its_report_and_the_cg_first_stack_holds_the_cg(tmp_path):
-    out = tmp_path / "compare"
+    out = tmp_path / "compare"  # given relative to the working folder, as the default is
     done = subprocess.run([sys.executable, "-m", "uvms.orchestration.cli", "compare", "--stop", "10",
-                           "--added-mass", "1", "--workers", "2", "--out", str(out)],
-                          capture_output=True, text=True, timeout=600)
+                           "--added-mass", "1", "--workers", "2", "--out", "compare"],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     report = (out / "report.md").read_text()
     for png in ("compare_timeseries.png", "compare_added_mass.png"):

@@ -54,6 +54,23 @@ def test_sweep_file_errors_name_the_file_and_the_field(tmp_path, text, message):
     assert "\n" not in str(err.value)
 
 
+def test_a_gain_the_task_does_not_take_is_refused(tmp_path):
+    spec = _spec(tmp_path, 'scenario = "paper"\n[[parameters]]\ntarget = "tasks.ee.gains.D_h"\nvalues = [1.0]\n')
+    with pytest.raises(SweepError, match=r"task 'ee' \(frame-pose\) takes no D_h gain"):
+        derive_point(sample_points(spec)[0], _Bases(spec))
+
+
+def test_a_second_sweep_in_the_same_folder_is_refused(tmp_path):
+    import fcntl
+    from uvms.orchestration.sweep import run_sweep
+    spec = _spec(tmp_path, 'scenario = "paper"\nstop = 0.1\n[[parameters]]\ntarget = "step"\nvalues = [0.01]\n')
+    (tmp_path / "out").mkdir()
+    with open(tmp_path / "out" / ".lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with pytest.raises(SweepError, match="another sweep is running in this folder"):
+            run_sweep(spec, tmp_path / "out", workers=1)
+
+
 def test_a_task_target_must_name_a_task_of_the_scenario(tmp_path):
     spec = _spec(tmp_path, 'scenario = "paper"\n[[parameters]]\ntarget = "tasks.arm.gains.K"\nvalues = [1.0]\n')
     with pytest.raises(SweepError, match=r"^s.toml: parameters\[tasks.arm.gains.K\].target: paper.toml: no task 'arm' "
