@@ -9,18 +9,26 @@ import stat
 import zipfile
 from pathlib import Path, PurePosixPath
 
+from uvms.plant.documents import regular_file_problem
 from uvms.plant.errors import UvmsError
 
 MAX_UNPACKED_BYTES = 4 * 2**30  # 4 GiB: far beyond any FMU of this project, short of filling a disk
+MAX_ENTRIES = 100_000
+MAX_XML_BYTES = 64 * 2**20  # a modelDescription.xml or system file: parsed in memory
 
 
 def check_archive(path: Path) -> list[zipfile.ZipInfo]:
     """The entries of a zip archive, if every one of them is safe to extract; else a one-line error."""
+    problem = regular_file_problem(Path(path), limit=MAX_UNPACKED_BYTES)
+    if problem is not None:
+        raise UvmsError(f"{path}: {problem}")
     try:
         with zipfile.ZipFile(path) as zf:
             entries = zf.infolist()
     except (zipfile.BadZipFile, OSError) as exc:
         raise UvmsError(f"{path}: not a readable zip archive ({exc})") from None
+    if len(entries) > MAX_ENTRIES:
+        raise UvmsError(f"{path}: {len(entries)} entries, more than the {MAX_ENTRIES} an archive may have")
     total = 0
     for e in entries:
         name = e.filename.replace("\\", "/")
@@ -54,6 +62,10 @@ def parse_xml_safely(path: Path, text: bytes | None = None):
     from defusedxml import DefusedXmlException
     from lxml import etree
 
+    if text is None:
+        problem = regular_file_problem(Path(path), limit=MAX_XML_BYTES)
+        if problem is not None:
+            raise UvmsError(f"{path}: {problem}")
     data = Path(path).read_bytes() if text is None else text
     try:
         safe_et.fromstring(data, forbid_dtd=True)
@@ -71,14 +83,20 @@ def read_model_description(path: Path):
     from fmpy import read_model_description as fmpy_read
 
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise UvmsError(f"{path}: no such FMU")
     check_archive(path)
     try:
         with zipfile.ZipFile(path) as zf:
+            size = zf.getinfo("modelDescription.xml").file_size
+            if size > MAX_XML_BYTES:
+                raise UvmsError(f"{path}: modelDescription.xml unpacks to {size / 2**20:.0f} MiB, more than "
+                                f"{MAX_XML_BYTES / 2**20:.0f} MiB")
             xml = zf.read("modelDescription.xml")
     except KeyError:
         raise UvmsError(f"{path}: not an FMU (no modelDescription.xml)") from None
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise UvmsError(f"{path}: modelDescription.xml cannot be read ({exc})") from None
     parse_xml_safely(Path(f"{path}!modelDescription.xml"), xml)
     try:
         return fmpy_read(str(path))

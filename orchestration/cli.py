@@ -14,6 +14,7 @@ import numpy as np
 from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, input_matrix, load_vehicle,
                         mass_matrix, momentum, shipped_vehicles, to_urdf)
 from uvms.plant.vehicle import check_actuation
+from uvms.orchestration.master import Interrupted
 
 
 @click.group()
@@ -22,6 +23,9 @@ def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
+    logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
+    if not verbose:
+        logging.getLogger("py.warnings").setLevel(logging.ERROR)
 
 
 @cli.group()
@@ -170,10 +174,12 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
                  no_feasibility_check: bool) -> None:
     """Controller and plant stepped in one process at a fixed control step (inputs held)."""
     from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.results import mark_superseded
     from uvms.orchestration.simulate import simulate
 
+    mark_superseded(out_dir)
     scen = load_scenario(scenario, plant=plant)
-    with _progress(stop if stop is not None else scen.duration) as progress:
+    with _progress(stop if stop is not None else scen.duration) as progress, _sigterm_as_interrupt():
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
                           feasibility=not no_feasibility_check)
     s = result.summary
@@ -209,7 +215,9 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
     from uvms.orchestration.cosim import cosimulate, is_system_file, run_system
+    from uvms.orchestration.results import mark_superseded
 
+    mark_superseded(out_dir)
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
@@ -385,6 +393,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
     try:
         cli.main(args=argv, prog_name="uvms-cosim", standalone_mode=False)
+    except Interrupted as exc:  # a run stopped by a signal: its results are marked incomplete
+        click.echo(f"error: {exc}", err=True)
+        return 128 + exc.signal
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         return 130
@@ -398,6 +409,11 @@ def main(argv: list[str] | None = None) -> int:
     except UvmsError as exc:
         click.echo(f"error: {exc}", err=True)
         return 2
+    except Exception as exc:  # a bug, or an input no check foresaw: still one line, the details with -v
+        logging.getLogger(__name__).debug("internal error", exc_info=True)
+        click.echo(f"error: internal error, {type(exc).__name__}: {' '.join(str(exc).split())[:300]} "
+                   f"(run with -vv for the traceback, and please report it)", err=True)
+        return 3
     return 0
 
 

@@ -29,6 +29,7 @@ from .fmi import REAL_TYPES, variables
 from .master import Settings, run
 from .osp import read_osp
 from .results import ResultsWriter, metrics_from_results
+from .simulate import MAX_STEPS
 from .ssp import read_ssd, read_ssp
 from .system import SystemDescription
 
@@ -119,9 +120,6 @@ def run_system(path: Path, out_dir: Path, algorithm: str = "jacobi", step: float
                 {"system": system.name, "system_file": str(path)}, progress)
 
 
-MAX_STEPS = 10**9
-
-
 def _check_times(h: float, t_end: float) -> None:
     if not (math.isfinite(h) and math.isfinite(t_end)) or not (h > 0 and t_end / h <= MAX_STEPS):
         raise UvmsError(f"--step/--stop: need a finite step > 0 and a finite stop time, at most {MAX_STEPS:.0e} "
@@ -144,12 +142,12 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         outcome = run(system, settings, record, on_row=on_row)
     except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
         reason = str(exc) if isinstance(exc, UvmsError) else \
-            (f"interrupted ({exc})" if str(exc) else "interrupted") if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+            "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
         try:
             writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
                            "last_time_s": writer.last_time})
         except UvmsError:  # the disk is what failed: summary.json still says "running" (incomplete)
-            log.warning("the incomplete run's summary could not be written")
+            log.info("the incomplete run's summary could not be written (it still says running)")
         raise
     wall = time.perf_counter() - wall0
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,

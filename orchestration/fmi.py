@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import math
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -58,9 +59,16 @@ class Variable:
     start: float | None
 
 
+MAX_ELEMENTS = 1_000_000  # variables and array elements of one FMU the master will handle
+
+
 def variables(md) -> dict[str, Variable]:
     """The variables of a model description by element name (FMI 3.0 arrays expanded, 1-based)."""
     out = {}
+    total = sum(math.prod(getattr(v, "shape", ()) or (1,)) for v in md.modelVariables)
+    if total > MAX_ELEMENTS:
+        raise CosimError(f"{md.modelName}: {total} variables and array elements, more than the {MAX_ELEMENTS} "
+                         f"this master handles")
     for v in md.modelVariables:
         unit = v.unit or (v.declaredType.unit if getattr(v, "declaredType", None) is not None else None)
         shape = getattr(v, "shape", ()) or ()
@@ -120,7 +128,8 @@ class Component:
         if self.version not in ("1.0", "2.0", "3.0"):
             raise CosimError(f"{self.path}: FMI version {self.version} is not supported (1.0, 2.0, 3.0)")
         self.vars = variables(self.md)
-        self._unzipped = safe_extract(self.path, Path(tempfile.mkdtemp(prefix=f"uvms-{self.name}-")))
+        self._unzipped = Path(tempfile.mkdtemp(prefix=f"uvms-{self.name}-"))  # removed by close(), whatever happens
+        safe_extract(self.path, self._unzipped)
         unzipped = str(self._unzipped)
         kwargs = dict(guid=self.md.guid, unzipDirectory=unzipped, instanceName=self.name,
                       modelIdentifier=self.md.coSimulation.modelIdentifier)

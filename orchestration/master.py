@@ -31,7 +31,15 @@ from .system import Connection, SystemDescription
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CosimError", "Settings", "Outcome", "run", "POLICIES"]
+__all__ = ["CosimError", "Interrupted", "Settings", "Outcome", "run", "POLICIES"]
+
+
+class Interrupted(CosimError):
+    """A run stopped by SIGINT or SIGTERM (taken between steps); ``signal`` is its number."""
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(message)
+        self.signal = signum
 
 
 @dataclass(frozen=True)
@@ -332,7 +340,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             if k == K:
                 break
             if pending:
-                raise KeyboardInterrupt(f"signal {signal.Signals(pending[0]).name} at t = {t:g} s")
+                raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
             policy(components, wiring, sequence, k, settings.step)
             if settings.real_time:
                 time.sleep(max(0.0, (k + 1) * settings.step - (time.perf_counter() - wall0)))

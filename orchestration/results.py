@@ -23,6 +23,18 @@ from uvms.plant.errors import UvmsError
 log = logging.getLogger(__name__)
 
 
+def mark_superseded(out_dir: str | Path) -> None:
+    """Before a new run into ``out_dir`` checks anything: the results there no longer say complete,
+    so that a run refused or failed before it wrote a row leaves nothing that looks finished."""
+    summary = Path(out_dir) / "summary.json"
+    if summary.is_file():
+        try:
+            summary.write_text(json.dumps({"complete": False, "reason": "superseded: a new run into this folder "
+                                           "started and did not finish"}) + "\n")
+        except OSError as exc:
+            raise UvmsError(f"{summary}: cannot be written ({exc.strerror})") from None
+
+
 class ResultsWriter:
     """Streams rows of floats to results.csv and, in row groups, to results.parquet (the columnar
     copy for long runs); ``finish`` closes both and writes summary.json."""
@@ -51,6 +63,7 @@ class ResultsWriter:
         # the writer keeps every row group's metadata until it is closed, so small groups with
         # statistics on every column would grow the memory of a long run (issue #7: RSS flat).
         self._parquet = pq.ParquetWriter(self.dir / "results.parquet", self._schema, write_statistics=["time"])
+        group_rows = max(1, min(group_rows, (16 * 2**20) // (8 * (1 + len(columns)))))  # at most 16 MiB
         self._group = np.zeros((group_rows, 1 + len(columns)))  # resident from the start
         self._filled = 0
 
@@ -58,16 +71,16 @@ class ResultsWriter:
         row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values])
         try:
             self._file.write(",".join(map(repr, row)) + "\n")  # repr: the shortest text that reads back exactly
+            self._group[self._filled] = row
+            self._filled += 1
+            self.rows += 1
+            self.last_time = float(t)
+            if self.rows % self._flush_every == 0:
+                self._file.flush()
+            if self._filled == len(self._group):
+                self._write_group()
         except OSError as exc:
-            raise UvmsError(f"{self.dir / 'results.csv'}: cannot be written at t = {t:g} s ({exc.strerror})") from None
-        self._group[self._filled] = row
-        self._filled += 1
-        self.rows += 1
-        self.last_time = float(t)
-        if self.rows % self._flush_every == 0:
-            self._file.flush()
-        if self._filled == len(self._group):
-            self._write_group()
+            raise UvmsError(f"{self.dir}: the results cannot be written at t = {t:g} s ({exc.strerror})") from None
 
     def _write_group(self) -> None:
         if self._filled:

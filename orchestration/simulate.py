@@ -13,6 +13,7 @@ that the co-simulation of issue #5 is checked against.
 from __future__ import annotations
 
 import logging
+import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,9 @@ from uvms.controller.tasks import CGMomentumTask, FramePoseTask
 from uvms.plant import Plant, build_model, cg_position
 from uvms.plant.errors import UvmsError
 
+MAX_STEPS = 10**8  # 1e8 steps: 11.6 days at 1 kHz; a typo in --step should not fill the disk
+
+from .master import Interrupted, deferred_signals
 from .results import ResultsWriter, vector_columns
 
 log = logging.getLogger(__name__)
@@ -64,6 +68,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         raise UvmsError(f"--step: must be a positive number of seconds (got {step})")
     if not (np.isfinite(t_end) and t_end >= h):
         raise UvmsError(f"--stop: must be a finite time of at least one step ({h:g} s) (got {t_end:g})")
+    if t_end / h > MAX_STEPS:
+        raise UvmsError(f"--step/--stop: {t_end / h:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
     if abs(round(t_end / h) * h - t_end) > 1e-9 * max(1.0, t_end):
         raise UvmsError(f"--stop: {t_end:g} s is not a whole number of {h:g} s steps")
     controller, trajectories = build_controller(scen)
@@ -96,51 +102,54 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         except SaturationError as exc:
             raise UvmsError(f"{scen.source}: t = {t:g} s: {exc}") from None
 
-    try:
-        refs = [tr.at(0.0) for tr in trajectories]
-        held = update(0.0, plant.xi, plant.zeta, refs)  # initialisation: values propagated
-        for k in range(K + 1):
-            t = k * h  # the time grid by multiplication, never accumulated
-            xi, zeta = plant.xi, plant.zeta
-            refs = [tr.at(t) for tr in trajectories]
-            p_cg = cg_position(plant_model, xi)
-            out = held  # the controller's outputs at t_k, computed from its inputs at t_k-1
-            now = update(t, xi, zeta, refs)  # its step from t_k: errors at t_k, command for t_k+1
-            for key in timings:
-                timings[key] += now.timings[key]
-            if t >= t_conv - 1e-12:
-                if cg_first:
-                    stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
-                for task, e in zip(tasks, now.law.x_tilde):
-                    stats["task_error_max"][task.name] = max(stats["task_error_max"][task.name], float(np.linalg.norm(e)))
-                    if isinstance(task, FramePoseTask):
-                        parts[f"{task.name}.position"] = max(parts[f"{task.name}.position"], float(np.linalg.norm(e[0:3])))
-                        parts[f"{task.name}.orientation"] = max(parts[f"{task.name}.orientation"], float(np.linalg.norm(e[3:6])))
+    with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside numba code
+        try:
+            refs = [tr.at(0.0) for tr in trajectories]
+            held = update(0.0, plant.xi, plant.zeta, refs)  # initialisation: values propagated
+            for k in range(K + 1):
+                t = k * h  # the time grid by multiplication, never accumulated
+                if pending:
+                    raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
+                xi, zeta = plant.xi, plant.zeta
+                refs = [tr.at(t) for tr in trajectories]
+                p_cg = cg_position(plant_model, xi)
+                out = held  # the controller's outputs at t_k, computed from its inputs at t_k-1
+                now = update(t, xi, zeta, refs)  # its step from t_k: errors at t_k, command for t_k+1
+                for key in timings:
+                    timings[key] += now.timings[key]
+                if t >= t_conv - 1e-12:
+                    if cg_first:
+                        stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
+                    for task, e in zip(tasks, now.law.x_tilde):
+                        stats["task_error_max"][task.name] = max(stats["task_error_max"][task.name], float(np.linalg.norm(e)))
+                        if isinstance(task, FramePoseTask):
+                            parts[f"{task.name}.position"] = max(parts[f"{task.name}.position"], float(np.linalg.norm(e[0:3])))
+                            parts[f"{task.name}.orientation"] = max(parts[f"{task.name}.orientation"], float(np.linalg.norm(e[3:6])))
+                if writer is not None:
+                    row = [xi[0:3], xi[3:7], xi[7:], zeta[0:6], zeta[6:], p_cg]
+                    row += [a for r in refs for a in (r.x, r.xd, r.xdd)]
+                    row += [a for x, e, s in zip(out.law.x, out.law.x_tilde, out.law.s) for a in (x, e, s)]
+                    row += [out.tau_thr, out.tau_joint, out.saturation.thr.astype(float), out.saturation.joint.astype(float)]
+                    writer.write(t, np.concatenate(row))
+                if k == K:
+                    break
+                sat_counts += np.concatenate([out.saturation.thr, out.saturation.joint])
+                stats["thruster_energy"] += float(out.tau_thr @ out.tau_thr) * h  # inputs held: exact integral
+                stats["joint_energy"] += float(out.tau_joint @ out.tau_joint) * h
+                plant.advance(h, out.tau_thr, out.tau_joint)
+                held = now
+                if progress is not None:
+                    progress(t + h, t_end)
+            stats["saturation_count"] = int(sat_counts.sum())
+            stats["saturation_per_actuator"] = dict(zip([a.name for a in v.thrusters] + [j.name for j in v.joints],
+                                                        sat_counts.tolist()))
+            if not cg_first:
+                stats["cg_error_after"] = None
+        except (UvmsError, KeyboardInterrupt) as exc:
             if writer is not None:
-                row = [xi[0:3], xi[3:7], xi[7:], zeta[0:6], zeta[6:], p_cg]
-                row += [a for r in refs for a in (r.x, r.xd, r.xdd)]
-                row += [a for x, e, s in zip(out.law.x, out.law.x_tilde, out.law.s) for a in (x, e, s)]
-                row += [out.tau_thr, out.tau_joint, out.saturation.thr.astype(float), out.saturation.joint.astype(float)]
-                writer.write(t, np.concatenate(row))
-            if k == K:
-                break
-            sat_counts += np.concatenate([out.saturation.thr, out.saturation.joint])
-            stats["thruster_energy"] += float(out.tau_thr @ out.tau_thr) * h  # inputs held: exact integral
-            stats["joint_energy"] += float(out.tau_joint @ out.tau_joint) * h
-            plant.advance(h, out.tau_thr, out.tau_joint)
-            held = now
-            if progress is not None:
-                progress(t + h, t_end)
-        stats["saturation_count"] = int(sat_counts.sum())
-        stats["saturation_per_actuator"] = dict(zip([a.name for a in v.thrusters] + [j.name for j in v.joints],
-                                                    sat_counts.tolist()))
-        if not cg_first:
-            stats["cg_error_after"] = None
-    except (UvmsError, KeyboardInterrupt) as exc:
-        if writer is not None:
-            reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
-            writer.finish({"complete": False, "reason": reason, "time_reached_s": k * h, "scenario": scen.name})
-        raise
+                reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
+                writer.finish({"complete": False, "reason": reason, "last_time_s": k * h, "scenario": scen.name})
+            raise
     wall = time.perf_counter() - wall0
     if K * h < t_conv - 1e-12:  # no sample after the convergence time: those metrics are undefined
         log.warning("%s: stop %.3g s is before the convergence time %.3g s: no error metrics", scen.source, K * h, t_conv)

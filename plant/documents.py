@@ -3,6 +3,7 @@ checks with one-line errors naming the file and the field."""
 
 from __future__ import annotations
 
+import stat
 import tomllib
 from pathlib import Path
 from typing import Callable
@@ -13,15 +14,39 @@ import numpy as np
 ErrorFactory = Callable[[str, str, str], Exception]  # (file, field, reason) -> the exception to raise
 
 
+MAX_DOCUMENT_BYTES = 16 * 2**20  # vehicle, scenario, sweep and system files: far beyond any real one
+
+
+def regular_file_problem(path: Path, limit: int = MAX_DOCUMENT_BYTES) -> str | None:
+    """Why ``path`` is not a readable document (missing, not a regular file, too large), or None:
+    a device (/dev/zero) or a FIFO would otherwise be read without end."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return "does not exist"
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file"
+    if st.st_size > limit:
+        return f"is {st.st_size / 2**20:.0f} MiB, more than the {limit / 2**20:.0f} MiB a document may have"
+    return None
+
+
 def read_toml(path: Path, error: ErrorFactory) -> dict:
     """The parsed document; a missing, unreadable or malformed file raises ``error``."""
     src = path.name
-    if not path.exists():
-        raise error(str(path), "file", "does not exist")
+    problem = regular_file_problem(path)
+    if problem is not None:
+        raise error(str(path) if problem == "does not exist" else src, "file", problem)
     try:
         return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise error(src, "syntax", str(exc)) from None
+    except RecursionError:
+        raise error(src, "syntax", "nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise error(src, "syntax", " ".join(str(exc).split())[:160]) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(src, "file", f"cannot be read ({exc})") from None
 
@@ -37,9 +62,12 @@ def check_document(doc: dict, schema: dict, src: str, error: ErrorFactory) -> No
 
 
 def first_non_finite(node, path=()):
-    """(path, value) of the first inf or nan number in a parsed TOML document (TOML allows them)."""
+    """(path, value) of the first inf or nan number in a parsed TOML document (TOML allows them), or
+    of an integer beyond the range of a float."""
     if isinstance(node, float) and not np.isfinite(node):
         return path, node
+    if isinstance(node, int) and not isinstance(node, bool) and abs(node) > 1e300:
+        return path, "an integer beyond the float range"
     items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
     for key, child in items:
         found = first_non_finite(child, path + (key,))

@@ -154,6 +154,8 @@ def _read_toml(path: Path, chain: tuple[Path, ...] = ()) -> dict:
     src = path.name
     doc = read_toml(path, VehicleError)
     if "extends" in doc:
+        if not isinstance(doc["extends"], str):
+            raise VehicleError(src, "extends", f"must be a vehicle name or a .toml path (got {doc['extends']!r:.40})")
         base_path = vehicle_path(doc["extends"]) if not str(doc["extends"]).endswith(".toml") \
             else (path.parent / doc["extends"])
         if base_path.resolve() in chain:

@@ -267,3 +267,66 @@ def test_thrusters_saturating_in_a_run_that_stops_on_saturation(tmp_path, capsys
     # the same through the co-simulation: the controller FMU refuses, naming itself and the time
     _cli(["run", str(tmp_path / "sat.toml"), "--out", str(tmp_path / "run"), "--no-feasibility-check", "--stop", "3"],
          "(controller: at t = ", tmp_path / "run")
+
+
+# -- hostile documents, stale results, limits, a disk that fills up ----------------------------------
+@pytest.mark.parametrize("text,reason", [
+    ("x = " + "[" * 100_000 + "]" * 100_000 + "\n", "bad.toml: syntax: nested too deeply"),
+    (test_vehicle_files.AIAUV.replace("mass = 25.761059759", "mass = 1" + "0" * 400, 1),
+     "must be finite (got an integer beyond the float range)"),
+    (test_vehicle_files.AIAUV.replace('format = "uvms-vehicle"', 'format = "uvms-vehicle"\nextends = 5', 1),
+     "bad.toml: extends: must be a vehicle name or a .toml path"),
+], ids=["deep-nesting", "huge-integer", "extends-not-a-name"])
+def test_hostile_vehicle_documents(tmp_path, capsys, text, reason):
+    (tmp_path / "bad.toml").write_text(text)
+    _in_process(capsys, ["vehicle", "check", str(tmp_path / "bad.toml")], reason)
+
+
+def test_a_device_is_not_a_document(capsys):
+    _in_process(capsys, ["vehicle", "check", "/dev/zero"], "file: is not a regular file")
+    _in_process(capsys, ["simulate", "/dev/zero"], "file: is not a regular file")
+
+
+def test_a_failed_run_leaves_no_earlier_complete_summary_behind(foreign, tmp_path):
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "uvms.orchestration.cli", "run", str(foreign["ssd"]), "--stop", "1",
+                           "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and json.loads((out / "summary.json").read_text())["complete"] is True
+    _cli(["run", str(foreign["ssd"]), "--step", "0.3", "--stop", "1", "--out", str(out)], "whole number of steps", out)
+    assert "superseded" in json.loads((out / "summary.json").read_text())["reason"]
+
+
+def test_a_model_description_that_unpacks_too_large_is_refused(foreign, tmp_path):
+    ssd = _variant(foreign, tmp_path, fmus={"gain2.fmu": _xml("</fmiModelDescription>",
+                                                              "<!--" + "x" * (65 * 2**20) + "-->\n</fmiModelDescription>")})
+    _cli(["run", str(ssd), "--stop", "1", "--out", str(tmp_path / "out")], "modelDescription.xml unpacks to 65 MiB")
+
+
+def test_a_connection_between_arrays_of_different_sizes_is_refused(paper_fmus, tmp_path):
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.cosim import default_system
+    from uvms.orchestration.ssp import write_ssd
+    system, connectors = default_system(load_scenario("paper"), paper_fmus)
+    ssd = Path(paper_fmus["plant"]).parent / "size.ssd"
+    write_ssd(ssd, system, connectors)
+    text = ssd.read_text().replace("</ssd:Connections>", '  <ssd:Connection startElement="controller" startConnector='
+                                   '"tau_joint" endElement="plant" endConnector="tau_thr"/>\n    </ssd:Connections>', 1)
+    ssd.write_text(text)
+    _cli(["run", str(ssd), "--stop", "0.1", "--out", str(tmp_path / "out")],
+         "connection controller.tau_joint -> plant.tau_thr: size mismatch (8 -> 9 elements)", tmp_path / "out")
+
+
+def test_a_disk_that_fills_up_mid_run_is_a_one_line_error_and_the_run_is_marked(foreign, tmp_path):
+    import resource
+    import signal
+
+    def small_files():  # files of at most 200 kB: the results stop fitting after a few thousand rows
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "uvms.orchestration.cli", "run", str(foreign["ssd"]), "--stop", "2000",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300, preexec_fn=small_files)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr[-2000:]
+    assert done.stderr.count("\n") == 1 and "the results cannot be written at t = " in done.stderr, done.stderr
+    _no_complete_results(out)

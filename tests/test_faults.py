@@ -61,7 +61,8 @@ def test_an_interrupted_run_frees_every_instance_and_is_marked_incomplete(system
         time.sleep(0.1)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert proc.returncode == 128 + sig and "Traceback" not in err, err
+    assert err.startswith(f"error: interrupted (signal {sig.name} at t = ") and err.count("\n") == 1, err
     assert _life_cycle(tmp_path) == ["terminate fmi2_gain", "free fmi2_gain"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False and summary["reason"].startswith(f"interrupted (signal {sig.name} at t = ")

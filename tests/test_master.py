@@ -222,7 +222,8 @@ def test_interrupted_runs_close_and_leave_readable_incomplete_results(tmp_path):
             time.sleep(0.2)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 130 and "Traceback" not in err, err
+        assert proc.returncode == 128 + sig and "Traceback" not in err, err
+        assert err.startswith(f"error: interrupted (signal {sig.name} at t = ") and err.count("\n") == 1, err
         summary = json.loads((out / "summary.json").read_text())
         assert summary["complete"] is False and summary["reason"].startswith(f"interrupted (signal {sig.name} at t = ") and summary["rows"] > 10
         data = _read(out / "results.csv")
