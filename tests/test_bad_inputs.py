@@ -330,3 +330,13 @@ def test_a_disk_that_fills_up_mid_run_is_a_one_line_error_and_the_run_is_marked(
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr[-2000:]
     assert done.stderr.count("\n") == 1 and "the results cannot be written at t = " in done.stderr, done.stderr
     _no_complete_results(out)
+
+
+@pytest.mark.parametrize("name", ['x"""\nimport os\n"""', "../../escaped/evil"], ids=["code", "path"])
+def test_a_scenario_name_can_carry_neither_code_nor_a_path(tmp_path, capsys, name):
+    """The scenario's name goes into file names and the FMUs it builds: only a plain identifier is taken."""
+    text = PAPER.replace('name = "paper"', f"name = {json.dumps(name)}", 1)
+    (tmp_path / "bad.toml").write_text(text)
+    _in_process(capsys, ["build", "--scenario", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "dist")],
+                "bad.toml: name:")
+    assert not (tmp_path / "dist").exists() and not (tmp_path.parent / "escaped").exists()
