@@ -65,8 +65,7 @@ def frame_jacobian(model: Model, xi: np.ndarray, name: str) -> np.ndarray:
 def cg_position(model: Model, xi: np.ndarray, poses: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Position of the system's centre of gravity in the world frame (``poses``: link_poses(xi) if known)."""
     R, o = link_poses(model, xi) if poses is None else poses
-    a = model.arrays
-    return np.einsum("i,ij->j", a.mass, o + np.einsum("ijk,ik->ij", R, a.cg)) / model.total_mass
+    return rbda.centre_of_gravity(model.arrays, np.ascontiguousarray(R), np.ascontiguousarray(o))
 
 
 def momentum(model: Model, xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
@@ -77,11 +76,15 @@ def momentum(model: Model, xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     linear part is m_tot p_cg_dot.
     """
     xi, zeta = np.asarray(xi, float), np.asarray(zeta, float)
-    M = mass_matrix(model, xi[7:])
-    hb = M[0:6] @ zeta  # [M_b M_bm] zeta: momentum at the base origin, base coordinates
+    a, n = model.arrays, model.n
+    Xup = rbda.joint_transforms(a, np.ascontiguousarray(xi[7:]))
+    v, _ = rbda.link_velocities(a, Xup, np.ascontiguousarray(zeta[0:6]), np.ascontiguousarray(zeta[6:6 + n]))
+    hb = rbda.base_momentum(a, Xup, v)  # [M_b M_bm] zeta: momentum at the base origin, base coordinates
     R0, p = _base_rotation(xi), xi[0:3]
     r = R0.T @ (cg_position(model, xi) - p)  # CG in base coordinates
-    return np.concatenate([R0 @ hb[0:3], R0 @ (hb[3:6] - np.cross(r, hb[0:3]))])
+    lin = hb[0:3]
+    r_x_lin = np.array([r[1] * lin[2] - r[2] * lin[1], r[2] * lin[0] - r[0] * lin[2], r[0] * lin[1] - r[1] * lin[0]])
+    return np.concatenate([R0 @ lin, R0 @ (hb[3:6] - r_x_lin)])  # the shift to the CG: h_c = Ad_cb^{-T} h_b
 
 
 def _base_rotation(xi: np.ndarray) -> np.ndarray:

@@ -91,6 +91,32 @@ def link_velocities(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_d
 
 
 @njit(**_JIT)
+def centre_of_gravity(model: ModelArrays, R: np.ndarray, o: np.ndarray) -> np.ndarray:
+    """sum_i m_i (o_i + R_i c_i) / sum_i m_i: the system's CG in world coordinates, from the link poses."""
+    cg = np.zeros(3)
+    total = 0.0
+    for i in range(model.parent.shape[0]):
+        m = model.mass[i]
+        for r in range(3):
+            cg[r] += m * (o[i, r] + R[i, r, 0] * model.cg[i, 0] + R[i, r, 1] * model.cg[i, 1] + R[i, r, 2] * model.cg[i, 2])
+        total += m
+    return cg / total
+
+
+@njit(**_JIT)
+def base_momentum(model: ModelArrays, Xup: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """h_b = sum_i 0_X*_i (I_i v_i): the spatial momentum of all links at the base origin, base
+    coordinates, i.e. the first six rows of M zeta (eq. 16 before the shift to the CG), in O(n)."""
+    nb = model.parent.shape[0]
+    h = np.zeros((nb, 6))
+    for i in range(nb):
+        mv_to(h[i], model.I[i], v[i])
+    for i in range(nb - 1, 0, -1):  # children before parents: accumulate towards the base
+        mtv_add(h[model.parent[i]], Xup[i], h[i])
+    return h[0].copy()
+
+
+@njit(**_JIT)
 def rnea(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndarray,
          zeta_dot: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
     """Recursive Newton-Euler: the generalised force [f_base; tau] that produces zeta_dot.
