@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -417,10 +418,25 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _exit(status: int) -> None:
+    """End the process with ``status``. After FMUs ran in this process, without the interpreter's
+    teardown: pythonfmu FMUs (an embedded interpreter's objects, freed C++ instances) occasionally
+    corrupt the heap when Python tears itself down, which would turn a finished run into an abort.
+    Everything is on disk and flushed by then (results closed, temporary folders removed)."""
+    from uvms.orchestration.fmi import fmus_were_loaded
+
+    if fmus_were_loaded():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        logging.shutdown()
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    _exit(main())
 
 
 def entry_point() -> None:
     """Console-script wrapper around ``main``."""
-    sys.exit(main())
+    _exit(main())
