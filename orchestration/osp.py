@@ -8,6 +8,7 @@ descriptions, are refused with a message rather than ignored.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from uvms.plant.errors import UvmsError
@@ -39,6 +40,8 @@ def read_osp(path: Path) -> SystemDescription:
             value = float(text)
         except (TypeError, ValueError):
             raise UvmsError(f"{path}: {tag}: not a number ({text!r})") from None
+        if not math.isfinite(value):
+            raise UvmsError(f"{path}: {tag}: must be finite (got {text})")
         if positive and not value > 0:
             raise UvmsError(f"{path}: {tag}: must be positive (got {value:g})")
         return value

@@ -11,6 +11,7 @@ extracted with archives.safe_extract.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -193,9 +194,11 @@ def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
                 for p in pset.parameters:
                     try:
                         values[p.name] = float(p.value)
+                        if not math.isfinite(values[p.name]):
+                            raise ValueError
                     except (TypeError, ValueError):
                         raise UvmsError(f"{where}: component {element.name!r}: parameter {p.name!r}: "
-                                        f"only real values are supported (got {p.value!r})") from None
+                                        f"only finite real values are supported (got {p.value!r})") from None
         if values:
             starts[element.name] = values
     stop = None

@@ -173,13 +173,24 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+def _check_derived_finite(vehicle: Vehicle, src: str) -> None:
+    """Finite inputs can still give overflowing derived values (a CG at 1e200 m): refused by field."""
+    for lk in vehicle.links:
+        for field, value in (("inertia", lk.inertia_cg), ("added_mass", lk.added_mass), ("cg", lk.cg),
+                             ("damping", lk.damping_linear), ("damping", lk.damping_quadratic)):
+            if not np.all(np.isfinite(value)) or np.abs(value).max(initial=0.0) > 1e150:
+                raise VehicleError(src, f"links[{lk.name}].{field}", "derived values overflow: the inputs are too large")
+
+
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
     """Load, validate and return a vehicle (shipped name such as ``aiauv``, or a TOML file)."""
     path = vehicle_path(name_or_path)
     doc = _read_toml(path)
     src = path.name
     check_document(doc, _schema(), src, VehicleError)
-    vehicle = _build(doc, src)
+    with np.errstate(over="ignore", invalid="ignore"):
+        vehicle = _build(doc, src)
+    _check_derived_finite(vehicle, src)
     check_actuation(vehicle)
     log.debug("loaded vehicle %s from %s: n=%d, m=%d", vehicle.name, path, vehicle.n, vehicle.m)
     return vehicle

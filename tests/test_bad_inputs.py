@@ -340,3 +340,15 @@ def test_a_scenario_name_can_carry_neither_code_nor_a_path(tmp_path, capsys, nam
     _in_process(capsys, ["build", "--scenario", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "dist")],
                 "bad.toml: name:")
     assert not (tmp_path / "dist").exists() and not (tmp_path.parent / "escaped").exists()
+
+
+def test_overflowing_derived_vehicle_values_and_non_finite_start_values_are_refused(foreign, tmp_path, capsys):
+    (tmp_path / "bad.toml").write_text(test_vehicle_files.AIAUV.replace('inertia = "from-geometry"    # solid cylinder about the CG',
+                                                                      'inertia = { ixx = 1e200, iyy = 1e200, izz = 1e200 }', 1))
+    _in_process(capsys, ["vehicle", "check", str(tmp_path / "bad.toml")], "bad.toml: links[link0].")
+    ssd = foreign["ssd"].read_text()
+    i = ssd.index('<ssv:Real value="')
+    j = ssd.index('"', i + len('<ssv:Real value="'))
+    (foreign["ssd"].parent / "nan.ssd").write_text(ssd[:i] + '<ssv:Real value="nan' + ssd[j:])
+    _cli(["run", str(foreign["ssd"].parent / "nan.ssd"), "--stop", "1", "--out", str(tmp_path / "out")],
+         "only finite real values are supported (got 'nan')")
