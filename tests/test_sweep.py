@@ -226,3 +226,14 @@ def test_a_sweep_killed_midway_resumes_and_runs_no_finished_point_twice(tmp_path
     # a third run has nothing to do
     again = subprocess.run(_sweep_cmd(spec, out, "--workers", "1"), capture_output=True, text=True, timeout=120)
     assert "(4 finished before)" in again.stdout and _table(out) == after
+
+
+def test_a_damaged_table_is_rebuilt_from_the_points_records(tmp_path):
+    from uvms.orchestration.sweep import PointTable
+    table = PointTable(tmp_path / "points.parquet")
+    for i, status in enumerate(("ok", "failed")):
+        table.put({"id": f"p{i}", "status": status, "error": None if status == "ok" else "boom", "x": float(i)})
+    table.write(["p0", "p1"])
+    (tmp_path / "points.parquet").write_bytes(b"PAR1 cut short")
+    rebuilt = PointTable(tmp_path / "points.parquet")
+    assert rebuilt.status("p0") == "ok" and rebuilt.status("p1") == "failed" and rebuilt.rows["p1"]["error"] == "boom"
