@@ -49,6 +49,7 @@ from uvms.plant.errors import UvmsError
 log = logging.getLogger(__name__)
 
 TABLE = "points.parquet"
+RECORD = "record.json"  # each finished point's row, beside its files: the table can be rebuilt from them
 FINISHED = ("ok", "failed")  # statuses a resumed sweep does not run again
 SCALE_TARGETS = ("plant.added_mass_scale", "plant.damping_scale")
 TEXT_TARGETS = ("scenario", "plant.vehicle")
@@ -456,15 +457,39 @@ class PointTable:
             import pyarrow.parquet as pq
             try:
                 self.rows = {r["id"]: r for r in pq.read_table(path).to_pylist()}
-            except Exception as exc:
-                raise SweepError(f"{path}: table: cannot be read ({_one_line(exc)}); move it away to start afresh") from None
+            except Exception as exc:  # rebuilt from the points' own records (written first, fsynced)
+                self.rows = self._from_records()
+                log.warning("%s: cannot be read (%s): rebuilt from %d point records", path, _one_line(exc),
+                            len(self.rows))
+
+    def _from_records(self) -> dict[str, dict]:
+        rows = {}
+        for record in sorted((self.path.parent / "points").glob(f"*/{RECORD}")):
+            try:
+                row = json.loads(record.read_text())
+                rows[row["id"]] = row
+            except (OSError, ValueError, KeyError):
+                continue  # a record cut short by a crash: its point runs again
+        return rows
 
     def status(self, pid: str) -> str | None:
         row = self.rows.get(pid)
         return row["status"] if row else None
 
     def put(self, row: dict) -> None:
+        """Keep the row, and its record next to the point's files first (durable on its own)."""
         self.rows[row["id"]] = row
+        folder = self.path.parent / "points" / row["id"]
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = folder / (RECORD + ".tmp")
+            with open(tmp, "w") as f:
+                json.dump(row, f, default=str)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, folder / RECORD)
+        except OSError as exc:
+            raise SweepError(f"{folder}: cannot be written ({exc.strerror or exc})") from None
 
     def write(self, order: list[str]) -> None:
         import pyarrow as pa
