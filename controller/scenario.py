@@ -140,7 +140,12 @@ def _vehicle(name: str, src: str, fld: str) -> tuple[Vehicle, Path]:
 
 
 def _gain(value, dim: int, src: str, fld: str) -> np.ndarray:
-    a = np.asarray(value, float)
+    try:
+        a = np.asarray(value, float)
+    except (TypeError, ValueError):
+        raise _err(src, fld, f"must be a number, {dim} numbers or a {dim}x{dim} matrix (rows of one length)") from None
+    if not np.all(np.isfinite(a)) or np.abs(a).max(initial=0.0) > 1e150:
+        raise _err(src, fld, "must be finite and of a sensible size (at most 1e150)")
     if a.ndim == 0:
         G = float(a) * np.eye(dim)
     elif a.ndim == 1 and a.size == dim:

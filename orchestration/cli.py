@@ -254,7 +254,7 @@ class _sigterm_as_interrupt:
         import signal
 
         def handler(signum, frame):
-            raise KeyboardInterrupt
+            raise KeyboardInterrupt("SIGTERM")
         self._previous = signal.signal(signal.SIGTERM, handler)
         return self
 
@@ -392,8 +392,26 @@ cli.add_command(compare)
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
+    import signal
+
+    def sigterm(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+    previous = signal.signal(signal.SIGTERM, sigterm)  # runs take signals between steps; this covers the setup
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args:  # the overview, as --help gives it
+        with cli.make_context("uvms-cosim", ["--help"], resilient_parsing=True) as ctx:
+            click.echo(cli.get_help(ctx))
+        signal.signal(signal.SIGTERM, previous)
+        return 0
     try:
-        cli.main(args=argv, prog_name="uvms-cosim", standalone_mode=False)
+        with cli.make_context("uvms-cosim", args) as ctx:
+            cli.invoke(ctx)
+    except click.exceptions.Exit as exc:  # --help and the like
+        return exc.exit_code
+    except KeyboardInterrupt as exc:  # before a run's loop (building, checking, loading)
+        sig = signal.SIGTERM if str(exc) == "SIGTERM" else signal.SIGINT
+        click.echo(f"error: interrupted (signal {sig.name} while the run was being set up)", err=True)
+        return 128 + sig
     except Interrupted as exc:  # a run stopped by a signal: its results are marked incomplete
         click.echo(f"error: {exc}", err=True)
         return 128 + exc.signal
@@ -410,11 +428,16 @@ def main(argv: list[str] | None = None) -> int:
     except UvmsError as exc:
         click.echo(f"error: {exc}", err=True)
         return 2
+    except BrokenPipeError:  # the reader went away (| head): nothing more to say
+        sys.stdout = open(os.devnull, "w")
+        return 0
     except Exception as exc:  # a bug, or an input no check foresaw: still one line, the details with -v
         logging.getLogger(__name__).debug("internal error", exc_info=True)
         click.echo(f"error: internal error, {type(exc).__name__}: {' '.join(str(exc).split())[:300]} "
                    f"(run with -vv for the traceback, and please report it)", err=True)
         return 3
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 

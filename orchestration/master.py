@@ -87,16 +87,20 @@ class Wiring:
             self.gather[name] = []
             for src in dict.fromkeys(c.source for c in feeds):
                 mine = [(i, c) for i, c in enumerate(feeds) if c.source == src]
-                out_idx = np.array([self.outputs[src].names.index(c.output) for _, c in mine], dtype=int)
+                where = {n: k for k, n in enumerate(self.outputs[src].names)}
+                out_idx = np.array([where[c.output] for _, c in mine], dtype=int)
                 in_idx = np.array([i for i, _ in mine], dtype=int)
                 factor, offset = np.array([c.factor for _, c in mine]), np.array([c.offset for _, c in mine])
                 affine = None if np.all(factor == 1.0) and np.all(offset == 0.0) else (factor, offset)
                 self.gather[name].append((src, out_idx, in_idx, affine, [c for _, c in mine]))
         recorded = list(dict.fromkeys(c for c, _ in record))
-        self._record = [(self.outputs[c].values, np.array([self.outputs[c].names.index(v) for k, v in record if k == c],
-                                                          dtype=int)) for c in recorded]
-        self._order = np.argsort(np.concatenate([[i for i, (k, _) in enumerate(record) if k == c] for c in recorded])
-                                 .astype(int), kind="stable") if record else np.zeros(0, dtype=int)
+        where = {c: {n: k for k, n in enumerate(self.outputs[c].names)} for c in recorded}  # O(1) lookups
+        by_component = {c: [] for c in recorded}
+        for i, (c, v) in enumerate(record):
+            by_component[c].append((i, where[c][v]))
+        self._record = [(self.outputs[c].values, np.array([k for _, k in by_component[c]], dtype=int)) for c in recorded]
+        self._order = np.argsort(np.array([i for c in recorded for i, _ in by_component[c]], dtype=int),
+                                 kind="stable") if record else np.zeros(0, dtype=int)
 
     def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
         port = self.inputs[name]

@@ -263,7 +263,10 @@ def _build_link(d: dict, src: str, rho: float, use_added_mass: bool, use_damping
     geom = d.get("geometry")
     cg = np.asarray(d["cg"], float)
     if d["inertia"] == "from-geometry":
-        Ic = _inertia_from_geometry(geom, mass, src, f"{fld}.inertia")
+        try:
+            Ic = _inertia_from_geometry(geom, mass, src, f"{fld}.inertia")
+        except OverflowError:
+            raise VehicleError(src, f"{fld}.geometry", "derived values overflow: the inputs are too large") from None
     else:
         t = d["inertia"]
         ixy, ixz, iyz = t.get("ixy", 0.0), t.get("ixz", 0.0), t.get("iyz", 0.0)

@@ -352,3 +352,13 @@ def test_overflowing_derived_vehicle_values_and_non_finite_start_values_are_refu
     (foreign["ssd"].parent / "nan.ssd").write_text(ssd[:i] + '<ssv:Real value="nan' + ssd[j:])
     _cli(["run", str(foreign["ssd"].parent / "nan.ssd"), "--stop", "1", "--out", str(tmp_path / "out")],
          "only finite real values are supported (got 'nan')")
+
+
+@pytest.mark.parametrize("gain,reason", [("[[1.0, 2.0], [3.0]]", "rows of one length"), ("1e308", "at most 1e150")],
+                         ids=["ragged-matrix", "huge"])
+def test_gains_that_are_no_matrix_or_absurd_name_their_field(tmp_path, capsys, gain, reason):
+    text = PAPER.replace("gains = { Lambda = 1.0, K = 10.0, D = 10.0 }", f"gains = {{ Lambda = 1.0, K = {gain}, D = 10.0 }}")
+    (tmp_path / "bad.toml").write_text(text)
+    _in_process(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")],
+                f"bad.toml: tasks[tail].gains.K: ")
+    _in_process(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")], reason)

@@ -81,3 +81,17 @@ def test_repeated_runs_are_bit_identical(tmp_path):
     sa, sb = (json.loads((tmp_path / n / "summary.json").read_text()) for n in "ab")
     timing = {"wall_time_s", "real_time_factor", "setup_time_s", "loop_time_s"}
     assert {k: v for k, v in sa.items() if k not in timing} == {k: v for k, v in sb.items() if k not in timing}
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_while_a_run_is_set_up_is_one_line_too(tmp_path, sig):
+    proc = subprocess.Popen(CLI + ["run", "paper", "--out", str(tmp_path / "out")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(1.5)  # the CLI is up, the FMUs are being built or the references checked
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before the signal")
+    assert proc.returncode == 128 + sig and err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith(f"error: interrupted (signal {sig.name} ")
