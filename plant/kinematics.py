@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 from . import rbda
-from .dynamics import mass_matrix
 from .model import Model
 from .spatial import skew
 

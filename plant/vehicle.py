@@ -176,10 +176,10 @@ def _merge(base: dict, over: dict) -> dict:
 def _check_derived_finite(vehicle: Vehicle, src: str) -> None:
     """Finite inputs can still give overflowing derived values (a CG at 1e200 m): refused by field."""
     for lk in vehicle.links:
-        for field, value in (("inertia", lk.inertia_cg), ("added_mass", lk.added_mass), ("cg", lk.cg),
-                             ("damping", lk.damping_linear), ("damping", lk.damping_quadratic)):
+        for name, value in (("inertia", lk.inertia_cg), ("added_mass", lk.added_mass), ("cg", lk.cg),
+                            ("damping", lk.damping_linear), ("damping", lk.damping_quadratic)):
             if not np.all(np.isfinite(value)) or np.abs(value).max(initial=0.0) > 1e150:
-                raise VehicleError(src, f"links[{lk.name}].{field}", "derived values overflow: the inputs are too large")
+                raise VehicleError(src, f"links[{lk.name}].{name}", "derived values overflow: the inputs are too large")
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
