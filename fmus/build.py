@@ -93,16 +93,26 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()
 
 
-def build_fmus(scenario: str | Path = "paper", vehicle: str | Path | None = None,
-               out_dir: str | Path = "fmus/dist") -> dict[str, Path]:
-    """Build UVMSPlant, TaskPriorityController and ReferenceGenerator; returns their paths by kind."""
-    scen = load_scenario(scenario, plant=str(vehicle) if vehicle else None)
+def output_folder(out_dir: str | Path) -> Path:
+    """The FMUs' output folder, made if needed; a one-line error if it cannot be."""
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UvmsError(f"{out}: the output folder cannot be created ({exc.strerror})") from None
-    recorded = os.pathsep.join(p for p in site.getsitepackages() if Path(p).exists())
+    return out
+
+
+def recorded_site_packages() -> str:
+    """The site-packages folders of this environment, as the generated FMU modules record them."""
+    return os.pathsep.join(p for p in site.getsitepackages() if Path(p).exists())
+
+
+def build_fmus(scenario: str | Path = "paper", vehicle: str | Path | None = None,
+               out_dir: str | Path = "fmus/dist") -> dict[str, Path]:
+    """Build UVMSPlant, TaskPriorityController and ReferenceGenerator; returns their paths by kind."""
+    scen = load_scenario(scenario, plant=str(vehicle) if vehicle else None)
+    out, recorded = output_folder(out_dir), recorded_site_packages()
     paths = {}
     with tempfile.TemporaryDirectory(prefix="uvms_fmu_") as tmp:
         files = _resolved_inputs(scen, Path(tmp))

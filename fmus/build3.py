@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import site
 import sys
 import tempfile
 import zipfile
@@ -23,11 +21,10 @@ import tomli_w
 from pythonfmu3.builder import FmuBuilder
 
 from uvms.plant import load_vehicle
-from uvms.plant.errors import UvmsError
 from uvms.plant.vehicle import _read_toml, vehicle_path
 
 from .base import CONFIG_FILE
-from .build import SITE_ENV, SITE_PREAMBLE, _package_version, _slug
+from .build import SITE_ENV, SITE_PREAMBLE, _package_version, _slug, output_folder, recorded_site_packages
 
 log = logging.getLogger(__name__)
 
@@ -58,12 +55,7 @@ def build_plant_fmu3(vehicle: str, out_dir: Path, *, stop_time: float = 40.0, st
     name or a vehicle file; returns its path. The default experiment is that of the paper scenario."""
     veh = load_vehicle(vehicle)  # validated before anything is written
     slug = _slug(veh.name)
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UvmsError(f"{out}: the output folder cannot be created ({exc.strerror})") from None
-    recorded = os.pathsep.join(p for p in site.getsitepackages() if Path(p).exists())
+    out, recorded = output_folder(out_dir), recorded_site_packages()
     module_name = f"uvms_plant3_{slug}"
     target = out / f"{MODEL_NAME}_{slug}.fmu"
     with tempfile.TemporaryDirectory(prefix="uvms_fmu3_") as tmp:

@@ -180,7 +180,7 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 
     mark_superseded(out_dir)
     scen = load_scenario(scenario, plant=plant)
-    with _progress(stop if stop is not None else scen.duration) as progress, _sigterm_as_interrupt():
+    with _progress(stop if stop is not None else scen.duration) as progress:
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
                           feasibility=not no_feasibility_check)
     s = result.summary
@@ -222,7 +222,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
-        with _progress(stop or 0.0) as progress, _sigterm_as_interrupt():
+        with _progress(stop or 0.0) as progress:
             s = run_system(Path(system), Path(out_dir), algorithm=algorithm, step=step, stop=stop,
                            progress=progress, plant_fmu=Path(plant) if plant else None,
                            controller_fmu=Path(controller_fmu) if controller_fmu else None, real_time=real_time,
@@ -230,7 +230,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
         click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
     else:
-        with _progress(stop or 0.0) as progress, _sigterm_as_interrupt():
+        with _progress(stop or 0.0) as progress:
             s = cosimulate(system, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress,
                            plant=plant, controller_fmu=Path(controller_fmu) if controller_fmu else None,
                            real_time=real_time, feasibility=not no_feasibility_check, record_patterns=list(record))
@@ -245,23 +245,6 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
     if s.get("terminated_by"):
         click.echo(f"  ended early: {s['terminated_by']} asked to terminate at t = {s['stop_s']:g} s")
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
-
-
-class _sigterm_as_interrupt:
-    """SIGTERM handled as Ctrl-C, so that a killed run still closes its FMUs and marks its results."""
-
-    def __enter__(self):
-        import signal
-
-        def handler(signum, frame):
-            raise KeyboardInterrupt("SIGTERM")
-        self._previous = signal.signal(signal.SIGTERM, handler)
-        return self
-
-    def __exit__(self, *exc):
-        import signal
-        signal.signal(signal.SIGTERM, self._previous)
-        return False
 
 
 @cli.command("plot")
@@ -394,9 +377,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
     import signal
 
-    def sigterm(signum, frame):
+    def sigterm(signum, frame):  # SIGTERM acts as Ctrl-C for the whole command (runs defer both to a step's end)
         raise KeyboardInterrupt("SIGTERM")
-    previous = signal.signal(signal.SIGTERM, sigterm)  # runs take signals between steps; this covers the setup
+    previous = signal.signal(signal.SIGTERM, sigterm)
     args = list(sys.argv[1:] if argv is None else argv)
     if not args:  # the overview, as --help gives it
         with cli.make_context("uvms-cosim", ["--help"], resilient_parsing=True) as ctx:

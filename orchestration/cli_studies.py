@@ -39,11 +39,6 @@ def _points(total: int):
     return Points(total)
 
 
-def _sigterm_as_interrupt():
-    from .cli import _sigterm_as_interrupt as handler
-    return handler()
-
-
 def _cluster_options(f):
     f = click.option("--scheduler", metavar="ADDRESS",
                      help="Address of a running Dask scheduler (tcp://host:8786) instead of a local cluster.")(f)
@@ -68,7 +63,7 @@ def sweep(spec: str, workers: int | None, scheduler: str | None, out_dir: str | 
     s = load_sweep(spec)
     out = Path(out_dir or f"results/sweeps/{s.name}")
     t0 = time.perf_counter()
-    with _points(len(sample_points(s))) as bar, _sigterm_as_interrupt():
+    with _points(len(sample_points(s))) as bar:  # SIGTERM acts as Ctrl-C: cli.main
         r = run_sweep(s, out, workers=workers, scheduler=scheduler, keep_timeseries=keep_timeseries,
                       retry_failed=retry_failed, progress=bar)
     click.echo(f"{s.name}: {r.total} points, {r.ok} ok, {len(r.failed)} failed"
@@ -104,7 +99,7 @@ def compare(scenario: str, workers: int | None, scheduler: str | None, out_dir: 
     except ValueError:
         raise UvmsError(f"--added-mass: a comma-separated list of numbers (got {scales!r})") from None
     joints = tuple(j.strip() for j in hold_joints.split(",")) if hold_joints else None
-    with _points(2 * len(values)) as bar, _sigterm_as_interrupt():
+    with _points(2 * len(values)) as bar:  # SIGTERM acts as Ctrl-C: cli.main
         r = run_compare(scenario, Path(out_dir), added_mass_scales=values, stop=stop, workers=workers,
                         scheduler=scheduler, hold_joints=joints, progress=bar)
     click.echo(f"{r.report}")

@@ -10,7 +10,6 @@ replace the component named ``plant`` / ``controller`` by another FMU.
 from __future__ import annotations
 
 import fnmatch
-import json
 import logging
 import math
 import time
@@ -52,10 +51,6 @@ def is_system_file(name: str) -> bool:
     return Path(name).suffix in (".ssd", ".ssp", ".xml")
 
 
-def _md(path: Path):
-    return read_model_description(path)
-
-
 def swap_components(system: SystemDescription, plant_fmu: Path | None, controller_fmu: Path | None) -> SystemDescription:
     """The system with its ``plant`` / ``controller`` component replaced (the plant must meet the
     interface contract of docs/interface.md); start values the new FMU lacks are dropped."""
@@ -74,7 +69,7 @@ def swap_components(system: SystemDescription, plant_fmu: Path | None, controlle
                         ("tau_thr", "tau_joint", "p", "q", "theta", "nu", "theta_dot")]
             if problems:
                 raise UvmsError(f"--plant {fmu}: does not meet the plant interface (docs/interface.md): {problems[0]}")
-        names = set(variables(_md(fmu)))
+        names = set(variables(read_model_description(fmu)))
         dropped = [n for n in starts.get(role, {}) if n not in names]
         if dropped:
             log.warning("--%s %s: no start value for %d variable(s) it lacks (%s, ...)", role, fmu, len(dropped),
@@ -103,7 +98,7 @@ def run_system(path: Path, out_dir: Path, algorithm: str = "jacobi", step: float
                record_patterns: list[str] | None = None) -> dict:
     """Co-simulate the components of a system file, recording every output."""
     system = swap_components(read_system(path, out_dir), plant_fmu, controller_fmu)
-    mds = {k: _md(p) for k, p in system.components.items()}
+    mds = {k: read_model_description(p) for k, p in system.components.items()}
     experiments = [md.defaultExperiment for md in mds.values() if md.defaultExperiment is not None]
     if step is None:
         steps = [float(e.stepSize) for e in experiments if e.stepSize]
@@ -128,7 +123,10 @@ def _check_times(h: float, t_end: float) -> None:
         raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
 
 
-def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, info: dict, progress=None) -> dict:
+def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, info: dict, progress=None,
+         metrics=None) -> dict:
+    """Co-simulate into ``out_dir``; ``metrics(csv_path)``: more summary keys, computed from the closed
+    results before summary.json is written (once, last)."""
     _check_times(settings.step, settings.stop)
     writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record])
 
@@ -158,6 +156,9 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:
         summary["terminated_by"] = outcome.terminated_by
+    if metrics is not None:
+        writer.close()
+        summary.update(metrics(out_dir / "results.csv"))
     writer.finish(summary)
     return summary
 
@@ -181,7 +182,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
     fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus")
     system, _ = default_system(scen, fmus)
     system = swap_components(system, plant_fmu, controller_fmu)
-    mds = {k: _md(p) for k, p in system.components.items()}
+    mds = {k: read_model_description(p) for k, p in system.components.items()}
     record = [(comp, name) for comp in ("plant", "reference", "controller") for name, v in variables(mds[comp]).items()
               if v.causality == "output" and v.type in REAL_TYPES]
     info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
@@ -190,24 +191,21 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
               *(f"controller.{t['name']}.error[" for t in scen.tasks))
     essential = [(c, v) for c, v in record if f"{c}.{v}".startswith(needed)]
     record = list(dict.fromkeys(selected(record, record_patterns) + essential))  # the metrics need these
-    _run(system, record, out_dir, Settings(h, t_end, algorithm, real_time=real_time), info, progress)
-    summary = json.loads((out_dir / "summary.json").read_text())
-    names = [spec["name"] for spec in scen.tasks]
     v = scen.controller_vehicle
-    metrics = metrics_from_results(out_dir / "results.csv", names, scen.tasks[0]["type"] == "cg-momentum",
-                                   scen.convergence_time, h,
-                                   tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
-                                   [a.name for a in v.thrusters] + [j.name for j in v.joints])
-    summary.update({"plant": scen.plant_vehicle.name if plant_fmu is None else Path(plant_fmu).stem,
-                    "controller_model": scen.controller_vehicle.name,
-                    "convergence_time_s": scen.convergence_time, **metrics})
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+
+    def metrics(csv: Path) -> dict:
+        return {"plant": scen.plant_vehicle.name if plant_fmu is None else Path(plant_fmu).stem,
+                "controller_model": v.name, "convergence_time_s": scen.convergence_time,
+                **metrics_from_results(csv, [spec["name"] for spec in scen.tasks],
+                                       scen.tasks[0]["type"] == "cg-momentum", scen.convergence_time, h,
+                                       tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
+                                       [a.name for a in v.thrusters] + [j.name for j in v.joints])}
+    return _run(system, record, out_dir, Settings(h, t_end, algorithm, real_time=real_time), info, progress, metrics)
 
 
 def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict]:
     """The scenario's system: the three FMUs wired by name, the plant started at the scenario's state."""
-    mds = {k: _md(p) for k, p in fmus.items()}
+    mds = {k: read_model_description(p) for k, p in fmus.items()}
     links = interface_connections(mds["plant"], mds["controller"], mds["reference"])
     start = {"plant": {**{f"p_start[{k + 1}]": float(x) for k, x in enumerate(scen.p0)},
                        **{f"q_start[{k + 1}]": float(x) for k, x in enumerate(scen.q0)},

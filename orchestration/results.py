@@ -89,8 +89,8 @@ class ResultsWriter:
                 [self._pa.array(block[:, j]) for j in range(block.shape[1])], schema=self._schema))
             self._filled = 0
 
-    def finish(self, summary: dict) -> None:
-        """Close the tables and write summary.json (last, so that it marks a finished folder)."""
+    def close(self) -> None:
+        """Close results.csv and results.parquet (both readable from then on)."""
         try:
             if not self._file.closed:
                 try:
@@ -99,6 +99,13 @@ class ResultsWriter:
                     self._file.close()
                     self._write_group()
                     self._parquet.close()
+        except OSError as exc:
+            raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
+
+    def finish(self, summary: dict) -> None:
+        """Close the tables and write summary.json (last, so that it marks a finished folder)."""
+        self.close()
+        try:
             (self.dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None

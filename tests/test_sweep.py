@@ -177,7 +177,10 @@ def _sweep_cmd(spec: Path, out: Path, *extra: str) -> list[str]:
 
 def _table(out: Path) -> dict:
     path = out / "points.parquet"
-    return {r["id"]: r for r in pq.read_table(path).to_pylist()} if path.exists() else {}
+    if not path.exists():
+        return {}
+    import pyarrow as pa  # one read of the bytes: a snapshot, whatever replaces the file meanwhile
+    return {r["id"]: r for r in pq.read_table(pa.BufferReader(path.read_bytes())).to_pylist()}
 
 
 @pytest.mark.slow
