@@ -11,7 +11,7 @@ import tempfile
 from pathlib import Path
 
 from uvms.controller.scenario import load_scenario
-from uvms.orchestration.cosim import cosimulate
+from uvms.orchestration.cosimulate import cosimulate
 from uvms.orchestration.simulate import simulate
 
 

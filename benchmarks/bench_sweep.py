@@ -17,7 +17,7 @@ from pathlib import Path
 import psutil
 import pyarrow.parquet as pq
 
-from uvms.orchestration.sweep import run_sweep, sweep_from_dict
+from uvms.orchestration.studies.sweep import run_sweep, sweep_from_dict
 
 
 def _spec(points: int, stop: float):

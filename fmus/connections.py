@@ -3,22 +3,10 @@ ReferenceGenerator -> TaskPriorityController <-> UVMSPlant."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from uvms.orchestration.cosim.system import Connection
 
 STATE_SIGNALS = ("p", "q", "theta", "nu", "theta_dot")
 INPUT_SIGNALS = ("tau_thr", "tau_joint")
-
-
-@dataclass(frozen=True)
-class Connection:
-    """``target.input = factor * source.output + offset`` (an SSP linear transformation; identity by default)."""
-
-    source: str  # instance name
-    output: str  # variable name
-    target: str
-    input: str
-    factor: float = 1.0
-    offset: float = 0.0
 
 
 def _names(model_description, causality: str) -> list[str]:

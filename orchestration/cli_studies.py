@@ -58,7 +58,7 @@ def sweep(spec: str, workers: int | None, scheduler: str | None, out_dir: str | 
           retry_failed: bool) -> None:
     """Co-simulate every point of a sweep file (docs/sweep-format.md) on a Dask cluster; per-point
     metrics go to OUT/points.parquet as points finish."""
-    from .sweep import load_sweep, run_sweep, sample_points
+    from .studies.sweep import load_sweep, run_sweep, sample_points
 
     s = load_sweep(spec)
     out = Path(out_dir or f"results/sweeps/{s.name}")
@@ -92,7 +92,7 @@ def compare(scenario: str, workers: int | None, scheduler: str | None, out_dir: 
     report with its plots in OUT."""
     from uvms.plant.errors import UvmsError
 
-    from .compare import compare as run_compare
+    from .studies.compare import compare as run_compare
 
     try:
         values = tuple(float(x) for x in scales.split(",") if x.strip())

@@ -8,7 +8,7 @@ from fmpy.validation import validate_fmu
 
 from uvms.plant.errors import UvmsError
 
-from .archives import read_model_description
+from .cosim.archives import read_model_description
 
 # signal -> (causality, unit of each element, size rule: a number or "n"/"m")
 PLANT_CONTRACT = {
@@ -32,7 +32,7 @@ def check_fmu(path: Path, as_plant: bool = False) -> list[str]:
         problems = [" ".join(str(p).split()) for p in validate_fmu(str(path))]
     except Exception as exc:
         raise UvmsError(f"{path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
-    from .fmi import variables as elements
+    from .cosim.fmi import variables as elements
 
     variables = elements(md)  # FMI 3.0 arrays as their elements name[k]
     if not any(n.startswith("tau_thr[") for n in variables):

@@ -29,8 +29,8 @@ from uvms.plant.errors import UvmsError
 
 MAX_STEPS = 10**8  # 1e8 steps: 11.6 days at 1 kHz; a typo in --step should not fill the disk
 
-from .master import Interrupted, deferred_signals
-from .results import ResultsWriter, vector_columns
+from .cosim.master import Interrupted, deferred_signals
+from .cosim.results import ResultsWriter, vector_columns
 
 log = logging.getLogger(__name__)
 

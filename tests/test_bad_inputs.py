@@ -304,8 +304,8 @@ def test_a_model_description_that_unpacks_too_large_is_refused(foreign, tmp_path
 
 def test_a_connection_between_arrays_of_different_sizes_is_refused(paper_fmus, tmp_path):
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.cosim import default_system
-    from uvms.orchestration.ssp import write_ssd
+    from uvms.orchestration.cosimulate import default_system
+    from uvms.orchestration.cosim.ssp import write_ssd
     system, connectors = default_system(load_scenario("paper"), paper_fmus)
     ssd = Path(paper_fmus["plant"]).parent / "size.ssd"
     write_ssd(ssd, system, connectors)

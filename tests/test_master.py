@@ -73,7 +73,7 @@ def test_the_shipped_system_file_runs_and_matches_the_scenario_run(tmp_path):
     from pathlib import Path
     import shutil
     from uvms.fmus.build import build_fmus
-    from uvms.orchestration.ssp import read_ssd
+    from uvms.orchestration.cosim.ssp import read_ssd
 
     shipped = Path(__file__).parents[1] / "fmus" / "systems" / "paper-aiauv.ssd"
     (tmp_path / "systems").mkdir()

@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 import pytest
 import tomli_w
 
-from uvms.orchestration.sweep import (SweepError, _Bases, derive_point, load_sweep, point_id, sample_points,
+from uvms.orchestration.studies.sweep import (SweepError, _Bases, derive_point, load_sweep, point_id, sample_points,
                                       scaled_vehicle)
 from uvms.plant import build_model, load_vehicle, mass_matrix
 from uvms.plant.vehicle import _read_toml, vehicle_path
@@ -62,7 +62,7 @@ def test_a_gain_the_task_does_not_take_is_refused(tmp_path):
 
 def test_a_second_sweep_in_the_same_folder_is_refused(tmp_path):
     import fcntl
-    from uvms.orchestration.sweep import run_sweep
+    from uvms.orchestration.studies.sweep import run_sweep
     spec = _spec(tmp_path, 'scenario = "paper"\nstop = 0.1\n[[parameters]]\ntarget = "step"\nvalues = [0.01]\n')
     (tmp_path / "out").mkdir()
     with open(tmp_path / "out" / ".lock", "w") as held:
@@ -143,7 +143,7 @@ def test_the_scaled_plant_scales_added_mass_and_damping_and_leaves_the_controlle
 
 def test_compare_derives_a_feasible_base_first_stack_with_the_same_end_effector_task(tmp_path):
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.compare import _stacks
+    from uvms.orchestration.studies.compare import _stacks
 
     stacks = _stacks("paper", tmp_path, None)
     cg, base = (tomllib.loads(p.read_text()) for p in stacks.values())
@@ -232,7 +232,7 @@ def test_a_sweep_killed_midway_resumes_and_runs_no_finished_point_twice(tmp_path
 
 
 def test_a_damaged_table_is_rebuilt_from_the_points_records(tmp_path):
-    from uvms.orchestration.sweep import PointTable
+    from uvms.orchestration.studies.sweep import PointTable
     table = PointTable(tmp_path / "points.parquet")
     for i, status in enumerate(("ok", "failed")):
         table.put({"id": f"p{i}", "status": status, "error": None if status == "ok" else "boom", "x": float(i)})

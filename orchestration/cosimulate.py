@@ -1,4 +1,4 @@
-"""``uvms-cosim run``: a system co-simulated by the fmpy master (orchestration.master), its results
+"""``uvms-cosim run``: a system co-simulated by the fmpy master (orchestration.cosim.master), its results
 streamed to ``OUT/results.csv`` and ``OUT/results.parquet``, and ``OUT/summary.json`` written last.
 
 Two ways in: a scenario, whose three FMUs are built into ``OUT/fmus``, wired by name
@@ -22,15 +22,15 @@ from uvms.fmus.build import build_fmus
 from uvms.fmus.connections import interface_connections
 from uvms.plant.errors import UvmsError
 
-from .archives import read_model_description
+from .cosim.archives import read_model_description
 from .contract import check_fmu
-from .fmi import REAL_TYPES, variables
-from .master import Settings, run
-from .osp import read_osp
-from .results import ResultsWriter, metrics_from_results
+from .cosim.fmi import REAL_TYPES, variables
+from .cosim.master import Settings, run
+from .cosim.osp import read_osp
+from .cosim.results import ResultsWriter, metrics_from_results
 from .simulate import MAX_STEPS
-from .ssp import read_ssd, read_ssp
-from .system import SystemDescription
+from .cosim.ssp import read_ssd, read_ssp
+from .cosim.system import SystemDescription
 
 log = logging.getLogger(__name__)
 

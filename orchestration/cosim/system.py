@@ -1,14 +1,24 @@
 """The system a co-simulation runs, as plain data: what the system-file readers (SSP, OSP) produce
-and the master (orchestration.master) consumes."""
+and the master (orchestration.cosim.master) consumes."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uvms.fmus.connections import Connection
-
 __all__ = ["Connection", "SystemDescription"]
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``target.input = factor * source.output + offset`` (an SSP linear transformation; identity by default)."""
+
+    source: str  # instance name
+    output: str  # variable name
+    target: str
+    input: str
+    factor: float = 1.0
+    offset: float = 0.0
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """A fixed-step co-simulation master on fmpy, for FMI 1.0, 2.0 and 3.0 co-simulation FMUs.
 
-Model description and FMI calls live in orchestration.fmi (``Component``, ``Port``), the system in
-orchestration.system (``SystemDescription``, ``Connection``), and this module is the loop: ``Wiring``
+Model description and FMI calls live in orchestration.cosim.fmi (``Component``, ``Port``), the system in
+orchestration.cosim.system (``SystemDescription``, ``Connection``), and this module is the loop: ``Wiring``
 moves outputs to inputs (with the connections' linear transformations), ``initialize`` propagates
 values to a fixed point, and the stepping policy is a small swappable function:
 

@@ -3,7 +3,7 @@
 The proposed hierarchy (CG position and rotational momentum first) against the usual choice of the
 vehicle base's pose first, with the same end-effector task, the same references and the same
 plant (aiauv, with added mass the controller's model lacks), over a small sweep of the added-mass
-model error. Both stacks run as one sweep (orchestration.sweep) with every time series kept; the
+model error. Both stacks run as one sweep (orchestration.studies.sweep) with every time series kept; the
 report compares thruster effort, joint effort, end-effector tracking error and CG drift, and their
 spread over the added-mass scales, in OUT/report.md with its plots.
 

@@ -105,7 +105,7 @@ class Point:
 
 @lru_cache(maxsize=1)
 def _schema() -> dict:
-    return json.loads((resources.files("uvms.orchestration") / "schema" / "sweep-1.schema.json").read_text())
+    return json.loads((resources.files("uvms.orchestration.studies") / "schema" / "sweep-1.schema.json").read_text())
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
@@ -391,7 +391,7 @@ def _now() -> str:
 
 def _run_here(folder: Path, task: dict) -> tuple[str | None, str]:
     """cosimulate in this process, its printed and logged messages captured."""
-    from uvms.orchestration.cosim import cosimulate
+    from uvms.orchestration.cosimulate import cosimulate
 
     out, handler = io.StringIO(), logging.StreamHandler()
     handler.stream = out
@@ -411,10 +411,10 @@ def _run_here(folder: Path, task: dict) -> tuple[str | None, str]:
 
 
 def _run_isolated(folder: Path, task: dict, timeout: float | None) -> tuple[str | None, str]:
-    """cosimulate in a fresh Python process (``python -m uvms.orchestration.sweep FOLDER``)."""
+    """cosimulate in a fresh Python process (``python -m uvms.orchestration.studies.sweep FOLDER``)."""
     (folder / "task.json").write_text(json.dumps({"algorithm": task["algorithm"], "stop": task["stop"]}))
     try:
-        done = subprocess.run([sys.executable, "-m", "uvms.orchestration.sweep", str(folder)], capture_output=True,
+        done = subprocess.run([sys.executable, "-m", "uvms.orchestration.studies.sweep", str(folder)], capture_output=True,
                               text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return f"timeout: the point ran longer than {timeout:g} s and was stopped", ""

@@ -1,7 +1,7 @@
 """FMI calls: one co-simulation FMU instance, of FMI 1.0, 2.0 or 3.0, behind one small interface.
 
 fmpy's ``FMU1Slave``, ``FMU2Slave`` and ``FMU3Slave`` do the calls; this module hides their
-differences from the master (orchestration.master): the life cycle (FMI 1.0 has no initialisation
+differences from the master (orchestration.cosim.master): the life cycle (FMI 1.0 has no initialisation
 mode, FMI 3.0 takes the start time in ``enterInitializationMode``), batched real-valued get/set through
 preallocated buffers (``Port``), FMI 3.0 arrays seen element by element as ``name[k]`` (the names of
 FMI 2.0 array elements, so connections read the same across versions), and statuses: an error names
