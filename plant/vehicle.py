@@ -325,6 +325,13 @@ def _cylinder(geom, src: str, fld: str):
     return r, L, np.asarray(geom.get("origin", [0, 0, 0]), float)
 
 
+def _duplicates(names: list[str]) -> list[str]:
+    seen, dup = set(), set()
+    for x in names:
+        (dup if x in seen else seen).add(x)
+    return sorted(dup)
+
+
 def _build(doc: dict, src: str) -> Vehicle:
     env = doc.get("environment", {})
     g, rho = float(env.get("gravity", 9.81)), float(env.get("fluid_density", 1025.0))
@@ -333,7 +340,7 @@ def _build(doc: dict, src: str) -> Vehicle:
 
     raw_links = doc["links"]
     names = [lk["name"] for lk in raw_links]
-    dup = sorted({x for x in names if names.count(x) > 1})
+    dup = _duplicates(names)
     if dup:
         raise VehicleError(src, "links", f"duplicate link name(s) {', '.join(dup)}")
     base = doc.get("base", names[0])
@@ -342,8 +349,7 @@ def _build(doc: dict, src: str) -> Vehicle:
 
     # The tree: every link but the base has exactly one parent joint; all reachable from the base.
     raw_joints = doc.get("joints", [])
-    jnames = [j["name"] for j in raw_joints]
-    dup = sorted({x for x in jnames if jnames.count(x) > 1})
+    dup = _duplicates([j["name"] for j in raw_joints])
     if dup:
         raise VehicleError(src, "joints", f"duplicate joint name(s) {', '.join(dup)}")
     parent_joint: dict[str, dict] = {}
@@ -358,10 +364,16 @@ def _build(doc: dict, src: str) -> Vehicle:
             raise VehicleError(src, f"{fld}.child", f"link {j['child']!r} has two parent joints "
                                f"({parent_joint[j['child']]['name']!r} and {j['name']!r}): not a tree")
         parent_joint[j["child"]] = j
-    order = [base]  # breadth-first from the base: parent index < child index
+    children: dict[str, list[str]] = {}
+    for j in raw_joints:
+        children.setdefault(j["parent"], []).append(j["child"])
+    order, placed = [base], {base}  # breadth-first from the base: parent index < child index
     for name in order:
-        order += [j["child"] for j in raw_joints if j["parent"] == name and j["child"] not in order]
-    unreached = [x for x in names if x not in order]
+        for child in children.get(name, ()):
+            if child not in placed:
+                placed.add(child)
+                order.append(child)
+    unreached = [x for x in names if x not in placed]
     if unreached:
         raise VehicleError(src, "joints", f"link(s) {', '.join(unreached)} not connected to the base "
                            f"{base!r} (disconnected or cyclic tree)")
@@ -412,19 +424,33 @@ def _build(doc: dict, src: str) -> Vehicle:
 def check_actuation(vehicle: Vehicle, samples: int = 64, seed: int = 0, tol: float = 1e-6) -> None:
     """Assumption 1: rank B_thr(theta) = 6 at zero and at sampled configurations within the limits."""
     from .model import build_model  # local: the model needs a loaded vehicle
-    from .dynamics import input_matrix
 
     if vehicle.m == 0:
         raise VehicleError(vehicle.source, "thrusters", "none given: Assumption 1 (rank B_thr = 6) cannot hold")
-    model = build_model(vehicle)
+    model = build_model(vehicle, added_mass=False, damping=False, restoring=False)  # kinematics only
     rng = np.random.default_rng(seed)
     lo = np.array([j.limits[0] for j in vehicle.joints])
     hi = np.array([j.limits[1] for j in vehicle.joints])
     configs = [np.zeros(vehicle.n)] + [rng.uniform(lo, hi) for _ in range(samples)]
     for theta in configs:
-        B_thr = input_matrix(model, theta)[0:6, 0:vehicle.m]
-        s = np.linalg.svd(B_thr, compute_uv=False)
+        s = np.linalg.svd(thrust_matrix(model, theta), compute_uv=False)
         if s.size < 6 or s[-1] <= tol * max(s[0], 1.0):
+            shown = np.array2string(theta[:8], precision=3, separator=", ")
+            if theta.size > 8:
+                shown = shown[:-1] + f", ... ({theta.size} joints)]"
             raise VehicleError(vehicle.source, "thrusters",
-                               f"Assumption 1 violated: rank B_thr(theta) < 6 at theta = "
-                               f"{np.array2string(theta, precision=3, separator=', ')}")
+                               f"Assumption 1 violated: rank B_thr(theta) < 6 at theta = {shown}")
+
+
+def thrust_matrix(model, theta: np.ndarray) -> np.ndarray:
+    """B_thr(theta), the 6 x m base block of B(theta) in eq. (3): column k is thruster k's unit wrench
+    [d; r x d] moved to the base frame. From the link poses relative to the base (O(number of links)),
+    not from every link's Jacobian as ``dynamics.input_matrix`` computes the whole B (O(links^2))."""
+    from .kinematics import link_poses
+
+    xi = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.asarray(theta, float)])  # base at the origin
+    R, o = link_poses(model, xi)
+    a = model.arrays
+    d = np.einsum("kij,kj->ki", R[a.thr_link], a.thr_dir)  # directions and points in base coordinates
+    r = o[a.thr_link] + np.einsum("kij,kj->ki", R[a.thr_link], a.thr_pos)
+    return np.vstack([d.T, np.cross(r, d).T])
