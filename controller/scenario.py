@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from uvms.plant import Model, Vehicle, build_model, load_vehicle, shipped_vehicles
-from uvms.plant.documents import check_document, read_toml
-from uvms.plant.vehicle import resolve_file, shipped_files, vehicle_path
+from uvms.plant.documents import check_document, names_a_file, read_toml, shown_name
+from uvms.plant.vehicle import not_shipped, resolve_file, shipped_files, vehicle_path
 from uvms.plant.errors import UvmsError
 
 from .control_law import TaskGains
@@ -26,6 +26,11 @@ from .references import Hold, MinJerk, OrientationMinJerk, Periodic, Quintic, Su
 from .rotations import quat_from_rpy, quat_mul
 from .tasks import (CGMomentumTask, FramePoseTask, FramePositionTask, JointAnglesTask, LinkPointingTask, Task)
 from .terms import configuration_terms
+
+
+MAX_STEPS = 10**8  # steps of a run: 11.6 days at 1 kHz; a typo in a step or a duration should not fill the disk
+MAX_CURRENT = 15.0  # m/s: faster than any water current (the fastest tidal race, Saltstraumen, about 10 m/s)
+MAX_POSITION = 1e7  # m from the world origin (NED is a local frame)
 
 
 @dataclass(frozen=True)
@@ -63,8 +68,8 @@ def shipped_scenarios() -> list[str]:
 def scenario_path(name_or_path: str | Path) -> Path:
     found = resolve_file(name_or_path, "uvms.controller", "scenarios")
     if found is None:
-        raise ScenarioError(f"{name_or_path}: name: no such file and no shipped scenario of that name "
-                            f"(shipped: {', '.join(shipped_scenarios())})")
+        raise ScenarioError(f"{shown_name(name_or_path)}: name: "
+                            f"{not_shipped(name_or_path, 'scenario', shipped_scenarios())}")
     return found
 
 
@@ -98,6 +103,9 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
     duration, step = float(doc["duration"]), float(doc["step"])
     if step > duration:
         raise _err(src, "step", f"{step:g} s is longer than the duration {duration:g} s")
+    if duration / step > MAX_STEPS:  # the step is to blame when it is below any control step (a microsecond)
+        raise _err(src, "step" if step < 1e-6 else "duration", f"{duration:g} s at a step of {step:g} s is "
+                   f"{duration / step:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
     conv = float(doc.get("convergence_time", 0.0))
     if conv >= duration:
         raise _err(src, "convergence_time", f"{conv:g} s is not before the end of the run ({duration:g} s)")
@@ -120,14 +128,45 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
                     conv, bool(doc.get("clip", False)), current, p0, quat_from_rpy(rpy0), theta0,
                     float(feas.get("min_singular_value", 0.01)), bool(feas.get("check_joint_limits", True)),
                     tuple(doc["tasks"]), path, plant_path, controller_path, bool(doc.get("stop_on_saturation", False)))
+    _check_plausible(scen, doc, rpy0)
     build_controller(scen)  # every task, gain and reference is checked now, before any run
     return scen
 
 
+def _check_plausible(scen: Scenario, doc: dict, rpy0: np.ndarray) -> None:
+    """Values that are valid numbers but meaningless for a run (docs/scenario-format.md, "Plausible values")."""
+    src, vehicle, step, current, p0 = scen.source, scen.plant_vehicle, scen.step, scen.current, scen.p0
+    speed = float(np.linalg.norm(current))
+    if speed > MAX_CURRENT:
+        raise _err(src, "current", f"{speed:.3g} m/s is faster than any water current (at most {MAX_CURRENT:g} m/s: "
+                   "ocean currents up to 2.5, the fastest tidal race about 10)")
+    if speed > 0 and vehicle.fluid_density == 0:
+        raise _err(src, "current", f"{vehicle.name} has no fluid (fluid_density = 0): a current has no effect on it")
+    if np.abs(p0).max(initial=0.0) > MAX_POSITION:
+        raise _err(src, "initial.p", f"more than {MAX_POSITION:.0e} m from the origin: the world frame is a local "
+                   "one (NED), positions that far lose their precision")
+    if np.abs(rpy0).max(initial=0.0) > 2 * np.pi:
+        raise _err(src, "initial.rpy", "beyond +-2 pi: angles are in radians (degrees given?)")
+    sigma = float(doc.get("feasibility", {}).get("min_singular_value", 0.01))
+    if sigma >= 1:
+        raise _err(src, "feasibility.min_singular_value", f"{sigma:g}: must be below 1 (a row-normalised Jacobian's "
+                   "smallest singular value is at most 1, so every reference would be refused)")
+    for spec in doc["tasks"]:
+        ref = spec.get("reference")
+        for k, part in enumerate(ref if isinstance(ref, list) else [ref] if ref else []):
+            f = np.abs(np.asarray(part.get("frequency", 0.0), float)).max(initial=0.0) if part.get("type") == \
+                "periodic" else 0.0
+            if f > 0.5 / step:
+                where = f"[{k}]" if isinstance(ref, list) else ""
+                raise _err(src, f"tasks[{spec['name']}].reference{where}.frequency", f"{f:g} Hz is above the Nyquist "
+                           f"frequency of the control step ({0.5 / step:g} Hz at {step:g} s): the controller cannot "
+                           "follow it")
+
+
 def _near(name: str, folder: Path) -> str:
-    """A vehicle named by a relative .toml path is looked for next to the scenario file."""
+    """A vehicle named by a relative path (``names_a_file``) is looked for next to the scenario file."""
     p = Path(name)
-    if p.suffix == ".toml" and not p.is_absolute() and (folder / p).exists():
+    if names_a_file(name) and not p.is_absolute() and (folder / p).exists():
         return str(folder / p)
     return name
 

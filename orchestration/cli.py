@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import logging
 import os
@@ -14,8 +15,10 @@ import numpy as np
 
 from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, input_matrix, load_vehicle,
                         mass_matrix, momentum, shipped_vehicles, to_urdf)
+from uvms.plant.documents import shown_name
 from uvms.plant.vehicle import check_actuation
 from uvms.orchestration.cosim.master import Interrupted
+from uvms.orchestration.outputs import holds_output_folder
 
 
 @click.group()
@@ -113,6 +116,9 @@ def open_loop(name: str, duration: float, step: float, thrusts: tuple[str, ...],
         raise UvmsError(f"--duration: must be positive (got {duration})")
     if not (np.isfinite(step) and 0 < step <= duration):
         raise UvmsError(f"--step: must be positive and at most the duration (got {step})")
+    from uvms.orchestration.simulate import MAX_STEPS
+    if duration / step > MAX_STEPS:  # the limit of run and simulate
+        raise UvmsError(f"--duration/--step: {duration / step:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
     v = load_vehicle(name)
     tau = np.zeros(v.m)
     names = [t.name for t in v.thrusters]
@@ -171,14 +177,13 @@ def open_loop(name: str, duration: float, step: float, thrusts: tuple[str, ...],
 @click.option("--out", "out_dir", default="results/simulate", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for results.csv and summary.json.")
 @click.option("--no-feasibility-check", is_flag=True, help="Skip the Assumption 3 pre-simulation.")
+@holds_output_folder("simulate")  # one at a time per folder; earlier results kept until a run starts
 def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: float | None, out_dir: str,
                  no_feasibility_check: bool) -> None:
     """Controller and plant stepped in one process at a fixed control step (inputs held)."""
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.cosim.results import mark_superseded
     from uvms.orchestration.simulate import simulate
 
-    mark_superseded(out_dir)
     scen = load_scenario(scenario, plant=plant)
     with _progress(stop if stop is not None else scen.duration) as progress:
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
@@ -210,15 +215,14 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 @click.option("--no-feasibility-check", is_flag=True, help="Scenarios: skip the Assumption 3 pre-simulation.")
 @click.option("--record", "record", multiple=True, metavar="GLOB",
               help="Record only the outputs matching COMPONENT.VARIABLE globs (repeatable; default: every output).")
+@holds_output_folder("run")  # one at a time per folder; earlier results kept until a run starts
 def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorithm: str, step: float | None,
             stop: float | None, out_dir: str, real_time: bool, no_feasibility_check: bool,
             record: tuple[str, ...]) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
     from uvms.orchestration.cosimulate import cosimulate, is_system_file, run_system
-    from uvms.orchestration.cosim.results import mark_superseded
 
-    mark_superseded(out_dir)
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
@@ -306,6 +310,7 @@ def inspect_cmd(path: str) -> None:
 @click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for the FMUs.")
 @click.option("--plant-fmi3", is_flag=True, help="Also build the plant as an FMI 3.0 FMU (pythonfmu3, native arrays).")
+@holds_output_folder("build")  # one at a time per folder; earlier results kept until a run starts
 def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool) -> None:
     """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
     its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
@@ -415,6 +420,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout = open(os.devnull, "w")
         return 0
     except Exception as exc:  # a bug, or an input no check foresaw: still one line, the details with -v
+        if isinstance(exc, OSError) and exc.errno == errno.ENAMETOOLONG:  # a name no check foresaw
+            click.echo(f"error: {shown_name(exc.filename)}: not a possible file name (too long for the file system)",
+                       err=True)
+            return 2
         logging.getLogger(__name__).debug("internal error", exc_info=True)
         click.echo(f"error: internal error, {type(exc).__name__}: {' '.join(str(exc).split())[:300]} "
                    f"(run with -vv for the traceback, and please report it)", err=True)

@@ -23,6 +23,7 @@ from uvms.fmus.connections import interface_connections
 from uvms.plant.errors import UvmsError
 
 from .cosim.archives import read_model_description
+from .outputs import staged
 from .contract import check_fmu
 from .cosim.fmi import REAL_TYPES, variables
 from .cosim.master import Settings, run
@@ -179,7 +180,9 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
         controller, trajectories = build_controller(scen)
         check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
-    fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus")
+    with staged(out_dir / "fmus") as building:  # an earlier run's FMUs replaced only once these are built
+        built = build_fmus(scenario, vehicle=vehicle, out_dir=building)
+    fmus = {kind: out_dir / "fmus" / path.name for kind, path in built.items()}
     system, _ = default_system(scen, fmus)
     system = swap_components(system, plant_fmu, controller_fmu)
     mds = {k: read_model_description(p) for k, p in system.components.items()}

@@ -22,12 +22,11 @@ import numpy as np
 
 from uvms.controller.errors import SaturationError
 from uvms.controller.feasibility import check_feasibility
-from uvms.controller.scenario import Scenario, build_controller
+from uvms.controller.scenario import MAX_STEPS, Scenario, build_controller  # noqa: F401 (cosimulate's limit too)
 from uvms.controller.tasks import CGMomentumTask, FramePoseTask
 from uvms.plant import Plant, build_model, cg_position
 from uvms.plant.errors import UvmsError
 
-MAX_STEPS = 10**8  # 1e8 steps: 11.6 days at 1 kHz; a typo in --step should not fill the disk
 
 from .cosim.master import Interrupted, deferred_signals
 from .cosim.results import ResultsWriter, vector_columns

@@ -3,6 +3,9 @@ checks with one-line errors naming the file and the field."""
 
 from __future__ import annotations
 
+import errno
+import os
+import re
 import stat
 import tomllib
 from pathlib import Path
@@ -15,6 +18,26 @@ ErrorFactory = Callable[[str, str, str], Exception]  # (file, field, reason) -> 
 
 
 MAX_DOCUMENT_BYTES = 16 * 2**20  # vehicle, scenario, sweep and system files: far beyond any real one
+SHIPPED_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}")  # the names of shipped documents (and of any document)
+
+
+def names_a_file(name_or_path: str | Path) -> bool:
+    """The one rule for a document argument (a vehicle, a scenario, ``extends``, ``--plant``): a
+    ``Path``, or text with a ``/`` or ending in ``.toml``, is a file; any other text names a shipped
+    document. So a file or folder called ``paper`` or ``aiauv`` in the working directory never shadows
+    the shipped one: write ``./paper`` (or ``paper.toml``) for the file."""
+    if isinstance(name_or_path, Path):
+        return True
+    text = str(name_or_path)
+    return "/" in text or (os.sep in text) or text.endswith(".toml")
+
+
+def shown_name(name) -> str:
+    """A name as an error message shows it: a long one shortened (the message stays one readable line)."""
+    text = str(name)
+    if any(ord(c) < 32 or c == "\x7f" for c in text):
+        text = repr(text)[1:-1]  # a newline would break the line
+    return text if len(text) <= 80 else f"{text[:60]}... ({len(text)} characters)"
 
 
 def regular_file_problem(path: Path, limit: int = MAX_DOCUMENT_BYTES) -> str | None:
@@ -25,6 +48,8 @@ def regular_file_problem(path: Path, limit: int = MAX_DOCUMENT_BYTES) -> str | N
     except FileNotFoundError:
         return "does not exist"
     except OSError as exc:
+        if exc.errno == errno.ENAMETOOLONG:
+            return "is not a possible file name (too long for the file system)"
         return f"cannot be read ({exc.strerror})"
     if not stat.S_ISREG(st.st_mode):
         return "is not a regular file"
@@ -35,10 +60,10 @@ def regular_file_problem(path: Path, limit: int = MAX_DOCUMENT_BYTES) -> str | N
 
 def read_toml(path: Path, error: ErrorFactory) -> dict:
     """The parsed document; a missing, unreadable or malformed file raises ``error``."""
-    src = path.name
+    src = shown_name(path.name)
     problem = regular_file_problem(path)
     if problem is not None:
-        raise error(str(path) if problem == "does not exist" else src, "file", problem)
+        raise error(shown_name(path) if problem == "does not exist" else src, "file", problem)
     try:
         return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:

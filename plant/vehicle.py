@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from .documents import check_document, read_toml
+from .documents import SHIPPED_NAME, check_document, names_a_file, read_toml, shown_name
 from .errors import VehicleError
+from .plausibility import check_angles, check_plausible
 from .hydrodynamics import shift_inertia, strip_theory_added_mass, strip_theory_damping
 
 log = logging.getLogger(__name__)
@@ -122,12 +123,28 @@ def shipped_files(package: str, folder: str) -> list[str]:
 
 
 def resolve_file(name_or_path: str | Path, package: str, folder: str) -> Path | None:
-    """A .toml path or an existing file as given, else the shipped file of that name, else None."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    shipped = Path(str(resources.files(package) / folder / f"{name_or_path}.toml"))
-    return shipped if shipped.exists() else None
+    """A file (``names_a_file``: a Path, or text with a ``/`` or ending in ``.toml``) as given, else the
+    shipped file of that name, else None. A file in the working directory never shadows a shipped name."""
+    if names_a_file(name_or_path):
+        return Path(name_or_path)
+    name = str(name_or_path)
+    if not SHIPPED_NAME.fullmatch(name):
+        return None
+    shipped = Path(str(resources.files(package) / folder / f"{name}.toml"))
+    return shipped if shipped.is_file() else None
+
+
+def not_shipped(name_or_path: str | Path, kind: str, shipped: list[str]) -> str:
+    """The reason a bare name resolved to nothing, with the hint a user who meant a file needs."""
+    name = str(name_or_path)
+    hint = ""
+    try:
+        if Path(name).exists():
+            hint = f"; for the file {name!r} here, write ./{name}"
+    except OSError:
+        pass
+    return f"no shipped {kind} of that name (shipped: {', '.join(shipped)}; a file is given by a path with a '/' " \
+           f"or ending in .toml){hint}"
 
 
 def shipped_vehicles() -> list[str]:
@@ -136,11 +153,10 @@ def shipped_vehicles() -> list[str]:
 
 
 def vehicle_path(name_or_path: str | Path) -> Path:
-    """Resolve a shipped vehicle name or a file path."""
+    """Resolve a shipped vehicle name or a file path (``names_a_file``)."""
     found = resolve_file(name_or_path, "uvms.plant", "vehicles")
     if found is None:
-        raise VehicleError(str(name_or_path), "name", "no such file and no shipped vehicle of that name "
-                           f"(shipped: {', '.join(shipped_vehicles())})")
+        raise VehicleError(shown_name(name_or_path), "name", not_shipped(name_or_path, "vehicle", shipped_vehicles()))
     return found
 
 
@@ -156,8 +172,7 @@ def _read_toml(path: Path, chain: tuple[Path, ...] = ()) -> dict:
     if "extends" in doc:
         if not isinstance(doc["extends"], str):
             raise VehicleError(src, "extends", f"must be a vehicle name or a .toml path (got {doc['extends']!r:.40})")
-        base_path = vehicle_path(doc["extends"]) if not str(doc["extends"]).endswith(".toml") \
-            else (path.parent / doc["extends"])
+        base_path = (path.parent / doc["extends"]) if names_a_file(doc["extends"]) else vehicle_path(doc["extends"])
         if base_path.resolve() in chain:
             raise VehicleError(src, "extends", "the chain of 'extends' is cyclic")
         base = _read_toml(base_path, chain + (path.resolve(),))
@@ -191,6 +206,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     with np.errstate(over="ignore", invalid="ignore"):
         vehicle = _build(doc, src)
     _check_derived_finite(vehicle, src)
+    check_plausible(vehicle, src)
     check_actuation(vehicle)
     log.debug("loaded vehicle %s from %s: n=%d, m=%d", vehicle.name, path, vehicle.n, vehicle.m)
     return vehicle
@@ -392,6 +408,7 @@ def _build(doc: dict, src: str) -> Vehicle:
             raise VehicleError(src, f"{fld}.limits", f"[{lim[0]:g}, {lim[1]:g}] is beyond +-2 pi: limits are in "
                                                      f"radians (degrees given?)")
         tl = float(j.get("torque_limit", np.inf))
+        check_angles(j.get("rpy"), src, f"{fld}.rpy")
         joints.append(Joint(j["name"], index[j["parent"]], index[child], _unit(j["axis"], src, f"{fld}.axis"),
                             np.asarray(j["origin"], float), _rpy_matrix(j.get("rpy", (0, 0, 0))), tl, lim))
 
@@ -415,6 +432,7 @@ def _build(doc: dict, src: str) -> Vehicle:
         for f in lk.get("frames", []):
             if f["name"] in frames or f["name"] in index:
                 raise VehicleError(src, f"links[{lk['name']}].frames[{f['name']}]", "duplicate frame name")
+            check_angles(f.get("rpy"), src, f"links[{lk['name']}].frames[{f['name']}].rpy")
             frames[f["name"]] = Frame(f["name"], index[lk["name"]], np.asarray(f["position"], float),
                                       _rpy_matrix(f.get("rpy", (0, 0, 0))))
     return Vehicle(doc["name"], doc.get("description", ""), src, g, rho, links, tuple(joints),

@@ -43,7 +43,8 @@ import numpy as np
 import tomli_w
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from uvms.plant.documents import check_document, read_toml
+from uvms.orchestration.outputs import exclusive_folder
+from uvms.plant.documents import check_document, names_a_file, read_toml
 from uvms.plant.errors import UvmsError
 
 log = logging.getLogger(__name__)
@@ -54,6 +55,8 @@ FINISHED = ("ok", "failed")  # statuses a resumed sweep does not run again
 SCALE_TARGETS = ("plant.added_mass_scale", "plant.damping_scale")
 TEXT_TARGETS = ("scenario", "plant.vehicle")
 RESERVED = ("id", "status", "error", "point_wall_time_s", "worker", "started", "finished", "inputs")
+MAX_POINTS = 10_000  # points of one sweep: the table is rewritten as each point finishes (docs/sweep-format.md)
+SCHEDULER_TIMEOUT = 15.0  # s for a --scheduler address to answer as a Dask scheduler
 
 
 class SweepError(UvmsError, ValueError):
@@ -117,6 +120,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
 def sweep_from_dict(doc: dict, src: str, folder: Path) -> SweepSpec:
     """A sweep from a parsed document (a sweep file, or one built in code such as ``compare``'s)."""
     check_document(doc, _schema(), src, _err)
+    if len(doc.get("name", "")) > 64:  # it names the default output folder
+        raise _err(src, "name", f"{len(doc['name'])} characters, more than the 64 a name may have")
     params, names = [], set()
     sampling = doc.get("sampling", {})
     method = sampling.get("method", "grid")
@@ -141,6 +146,14 @@ def sweep_from_dict(doc: dict, src: str, folder: Path) -> SweepSpec:
         raise _err(src, "sampling.samples", "grid sampling takes every combination: give values or range and count")
     if "timeout" in doc and not doc.get("isolate", False):
         raise _err(src, "timeout", "needs isolate = true (a point in a worker process cannot be stopped)")
+    if "stop" in doc and doc.get("convergence_time", 0.0) >= doc["stop"]:
+        raise _err(src, "convergence_time", f"{doc['convergence_time']:g} s is not before stop ({doc['stop']:g} s): "
+                   "no point would have error metrics")
+    count = math.prod(len(p.values) if p.values is not None else p.count for p in params) if method == "grid" \
+        else sampling["samples"]
+    if count > MAX_POINTS:  # before anything is sampled (a grid of 1e12 points would not fit in memory)
+        raise _err(src, "parameters" if method == "grid" else "sampling.samples",
+                   f"{count:.4g} points, more than the {MAX_POINTS} a sweep may have: split it into several sweeps")
     return SweepSpec(doc.get("name", Path(src).stem), src, folder, doc.get("scenario"), tuple(params), method,
                      sampling.get("samples"), int(sampling.get("seed", 0)), doc.get("stop"),
                      doc.get("convergence_time"), doc.get("algorithm", "jacobi"),
@@ -255,9 +268,9 @@ class _Bases:
     vehicles: dict = field(default_factory=dict)
 
     def path(self, name: str) -> str:
-        """A .toml path given relative to the sweep file; shipped names as they are."""
+        """A file (``names_a_file``) given relative to the sweep file; shipped names as they are."""
         p = Path(name)
-        if p.suffix == ".toml" and not p.is_absolute():
+        if names_a_file(name) and not p.is_absolute():
             return str((self.spec.folder / p).resolve())
         return name
 
@@ -293,16 +306,41 @@ def derive_point(point: Point, bases: _Bases) -> dict:
             if problem:
                 name = next(q.name for q in spec.parameters if q.target == target)
                 raise _err(spec.source, f"parameters[{name}].target", f"{scen.source}: {problem}")
+    _check_horizon(spec, scen, p.get("step", scen.step))
     plant = _read_toml(scen.plant_path)
     if any(t in p for t in SCALE_TARGETS):
-        plant = scaled_vehicle(plant, bases.vehicle(scen.plant_path), p.get("plant.added_mass_scale", 1.0),
-                               p.get("plant.damping_scale", 1.0))
+        vehicle = bases.vehicle(scen.plant_path)
+        _check_scaled_effects(spec, vehicle, p)
+        plant = scaled_vehicle(plant, vehicle, p.get("plant.added_mass_scale", 1.0), p.get("plant.damping_scale", 1.0))
     controller = _read_toml(scen.controller_path)
     files = {"scenario.toml": doc, "plant.toml": plant, "controller_model.toml": controller}
     files = {name: tomli_w.dumps({k: v for k, v in d.items() if k != "extends"}) for name, d in files.items()}
     task = {"id": point.id, "params": p, "files": files, "stop": spec.stop, "algorithm": spec.algorithm}
     task["inputs"] = hashlib.sha256(json.dumps(task, sort_keys=True).encode()).hexdigest()[:16]
     return task
+
+
+def _check_horizon(spec: SweepSpec, scen, step: float) -> None:
+    """A stop no point could reach: the sweep is refused rather than every point failing alike."""
+    from uvms.controller.scenario import MAX_STEPS
+
+    stop = spec.stop if spec.stop is not None else scen.duration
+    if stop / step > MAX_STEPS:
+        raise _err(spec.source, "stop" if spec.stop is not None else "scenario",
+                   f"{stop:g} s at a step of {step:g} s is {stop / step:.3g} steps, more than the {MAX_STEPS:.0e} a "
+                   "run may have")
+
+
+def _check_scaled_effects(spec: SweepSpec, vehicle, params: dict) -> None:
+    """A scale of an effect the plant does not have would give every point the same run."""
+    for target, has in (("plant.added_mass_scale", any(np.any(lk.added_mass) for lk in vehicle.links)),
+                        ("plant.damping_scale", any(np.any(lk.damping_linear) or np.any(lk.damping_quadratic)
+                                                    for lk in vehicle.links))):
+        if target in params and not has:
+            name = next(q.name for q in spec.parameters if q.target == target)
+            effect = target.removeprefix("plant.").removesuffix("_scale").replace("_", " ")
+            raise _err(spec.source, f"parameters[{name}].target", f"{target}: the plant {vehicle.name} "
+                       f"({vehicle.source}) has no {effect}: every value would give the same run")
 
 
 def _set_task(doc: dict, target: str, value) -> str | None:
@@ -569,32 +607,49 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, workers: int | None = None, 
     ``progress(done, total, counts)`` is called as points finish."""
     out = Path(out_dir)
     keep = spec.keep_timeseries if keep_timeseries is None else keep_timeseries
+    if scheduler:
+        check_scheduler(scheduler)  # before anything is written
     try:
-        (out / "points").mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SweepError(f"{out}: output folder: cannot be created ({exc.strerror})") from None
-    with _exclusive(out):
-        return _run_locked(spec, out, keep, workers, scheduler, retry_failed, progress)
+        with exclusive_folder(out, "sweep"):  # one sweep (or run) at a time: both would rewrite the table
+            return _run_locked(spec, out, keep, workers, scheduler, retry_failed, progress)
+    except SweepError:
+        raise
+    except UvmsError as exc:  # the folder cannot be made, or is held
+        raise SweepError(str(exc)) from None
 
 
-@contextlib.contextmanager
-def _exclusive(out: Path):
-    """One sweep at a time per output folder (both would rewrite the table from their own rows)."""
-    import fcntl
+def check_scheduler(address: str, timeout: float | None = None) -> None:
+    """``address`` answers as a Dask scheduler within ``timeout`` s, else a one-line UvmsError. Dask's
+    own client waits for the handshake without end (dask/distributed#8071): a web server, a worker or
+    any other service at that address would hang the sweep."""
+    import asyncio
+
+    from distributed.core import rpc
+
+    timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
+
+    async def identity():
+        r = rpc(address, timeout=0.8 * timeout)  # refused connections retried until then: "cannot connect"
+        try:
+            return await r.identity()
+        finally:
+            await r.close_rpc()
+
+    async def bounded():
+        return await asyncio.wait_for(identity(), timeout)
+
     try:
-        handle = open(out / ".lock", "w")
-    except OSError as exc:
-        raise SweepError(f"{out}: output folder: cannot be written ({exc.strerror})") from None
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        handle.close()
-        raise SweepError(f"{out}: another sweep is running in this folder") from None
-    try:
-        yield
-    finally:
-        fcntl.flock(handle, fcntl.LOCK_UN)
-        handle.close()
+        info = asyncio.run(bounded())
+    except (asyncio.TimeoutError, TimeoutError):
+        raise UvmsError(f"--scheduler {address}: no Dask scheduler answered within {timeout:g} s (is it the "
+                        "scheduler's address, not a dashboard's or another service's?)") from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise UvmsError(f"--scheduler {address}: cannot connect ({_one_line(exc)})") from None
+    except Exception as exc:  # the peer speaks, but not Dask's protocol
+        raise UvmsError(f"--scheduler {address}: not a Dask scheduler ({_one_line(exc)})") from None
+    if not isinstance(info, dict) or info.get("type") != "Scheduler":
+        kind = info.get("type") if isinstance(info, dict) else type(info).__name__
+        raise UvmsError(f"--scheduler {address}: a Dask {kind}, not a scheduler")
 
 
 def _run_locked(spec, out, keep, workers, scheduler, retry_failed, progress) -> SweepOutcome:

@@ -1,0 +1,146 @@
+"""Output folders of ``run``, ``simulate``, ``build`` and ``sweep``: one command at a time per folder.
+
+Two runs writing into one folder would interleave their rows (and NUL bytes, as each truncates the
+other's file); so each command holds an exclusive lock on ``OUT/.lock`` (``flock``, released by the
+kernel however the process ends) from before it checks its inputs until it ends, and a second
+command on that folder is refused in one line naming the first. Nothing else in the folder is
+touched until a run starts: a command refused while its inputs are checked leaves an earlier
+result as it was, and a folder it had to create is removed again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import functools
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+from uvms.plant.documents import shown_name
+from uvms.plant.errors import UvmsError
+
+LOCK = ".lock"
+
+
+def name_problem(path: str | Path) -> str | None:
+    """Why ``path`` cannot name a file on this system (a part longer than the file system allows,
+    a path longer than PATH_MAX, a NUL or a control character), or None."""
+    text = os.fspath(path)
+    if not text:
+        return "is empty"
+    if any(ord(c) < 32 or c == "\x7f" for c in text):
+        return "contains a control character"
+    where = Path(text).parent if Path(text).parent.exists() else Path(".")
+    try:
+        name_max, path_max = os.pathconf(where, "PC_NAME_MAX"), os.pathconf(where, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    longest = max((len(part.encode(errors="surrogateescape")) for part in Path(text).parts), default=0)
+    if longest > name_max:
+        return f"has a name of {longest} bytes, more than the {name_max} the file system allows"
+    if len(os.fsencode(text)) >= path_max:
+        return f"is {len(os.fsencode(text))} bytes long, more than the {path_max} a path may have"
+    return None
+
+
+@contextlib.contextmanager
+def exclusive_folder(out_dir: str | Path, command: str, option: str = "--out") -> Iterator[Path]:
+    """Hold ``out_dir`` for ``command`` (``run``, ``simulate``, ``build``, ``sweep``): made if needed,
+    refused in one line if another command holds it; a folder made here and left empty is removed."""
+    out = Path(out_dir)
+    problem = name_problem(out)
+    if problem is not None:
+        raise UvmsError(f"{option} {shown_name(out)}: {problem}")
+    created = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise UvmsError(f"{option} {out}: exists and is not a folder") from None
+    except OSError as exc:
+        raise UvmsError(f"{out}: the output folder cannot be written ({exc.strerror})") from None
+    handle = _lock(out, command, option)
+    try:
+        yield out
+    finally:
+        try:
+            if created and {p.name for p in out.iterdir()} == {LOCK}:
+                (out / LOCK).unlink()  # while still holding the lock (see _lock)
+                out.rmdir()
+        except OSError:
+            pass
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        handle.close()
+
+
+def _lock(out: Path, command: str, option: str):
+    """The locked lock file. Its holder may delete it (above): a lock won on a file no longer in the
+    folder is worthless, so it is taken again on the file that is there."""
+    path = out / LOCK
+    for _ in range(100):
+        try:
+            handle = open(path, "a+")
+        except OSError as exc:
+            raise UvmsError(f"{out}: the output folder cannot be written ({exc.strerror})") from None
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                handle.close()
+                raise UvmsError(f"{out}: the output folder cannot be locked ({exc.strerror})") from None
+            handle.seek(0)
+            holder = " ".join(handle.read(200).split())
+            handle.close()
+            what, _, pid = holder.partition(" ")
+            pid = f" (pid {pid})" if pid.isdigit() else ""
+            raise UvmsError(f"{out}: another {what or command} is running in this folder{pid}: wait for it to end "
+                            f"or use another {option}") from None
+        try:
+            same = os.stat(path).st_ino == os.fstat(handle.fileno()).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            handle.seek(0)
+            handle.truncate()
+            handle.write(f"{command} {os.getpid()}\n")
+            handle.flush()
+            return handle
+        handle.close()
+    raise UvmsError(f"{out}: the output folder's lock keeps changing: another command is starting there")
+
+
+def holds_output_folder(command: str):
+    """Decorator of a command taking ``out_dir``: its body runs in ``exclusive_folder(out_dir, command)``."""
+    def decorate(body):
+        @functools.wraps(body)
+        def held(*args, **kwargs):
+            with exclusive_folder(kwargs["out_dir"], command):
+                return body(*args, **kwargs)
+        return held
+    return decorate
+
+
+@contextlib.contextmanager
+def staged(target: Path) -> Iterator[Path]:
+    """A temporary folder beside ``target`` whose files replace those of ``target`` (made if needed)
+    when the block ends without an error; after an error it is removed and ``target`` is as it was
+    (an earlier run's FMUs stay until the new ones are built)."""
+    target = Path(target)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
+    except OSError as exc:
+        raise UvmsError(f"{target.parent}: the output folder cannot be written ({exc.strerror})") from None
+    try:
+        yield tmp
+        try:
+            target.mkdir(exist_ok=True)
+            for item in tmp.iterdir():
+                os.replace(item, target / item.name)
+        except OSError as exc:
+            raise UvmsError(f"{target}: cannot be written ({exc.strerror})") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

@@ -1,0 +1,139 @@
+"""Plausibility of a loaded vehicle: values that are valid numbers but describe no real body.
+
+The schema and ``vehicle._build`` check that a file is well formed (types, positive masses, positive
+definite inertias, a tree). These checks compare its numbers with each other and with what bodies
+in water or space are: link densities against water and materials, displaced volumes against the
+link's geometry, centres against the link's extent, joint ranges and angles against radians, the
+environment against planets and liquids. A file that fails them would load and then diverge or
+run with no effect (a 1e-30 kg link, a CG a kilometre off): it is refused with one line naming the
+field and the plausible range; values a user might mean (a fluid that is not water) log a warning.
+The ranges are in docs/vehicle-format.md.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from .errors import VehicleError
+
+log = logging.getLogger(__name__)
+
+DENSITY = (1.0, 25_000.0)  # kg/m^3 of a link: lighter than air at sea level (1.2), denser than osmium (22 590)
+MASS = (1e-6, 1e8)  # kg of a link: a milligram to a large ship
+VOLUME_OVER_GEOMETRY = (1.1, 2.0)  # displaced volume / the geometry's: warn above the first, refuse above the second
+MIN_EXTENT = 1.0  # m: how far a centre may lie outside its link when the vehicle's links are smaller than this
+MIN_JOINT_RANGE = 1e-3  # rad (0.06 deg): a joint with less range cannot move; it is part of its link
+MAX_ANGLE = 2 * np.pi  # rad, of rpy angles: larger ones are degrees, or meaningless
+GRAVITY = (30.0, 1000.0)  # m/s^2: warn above (Jupiter 24.8), refuse above (the Sun's surface 274)
+FLUID_DENSITY = (900.0, 1100.0, 15_000.0)  # kg/m^3: warn outside water's range; refuse above (mercury 13 546)
+
+
+def check_plausible(vehicle, src: str) -> None:
+    """Refuse (VehicleError) or warn about the values of ``vehicle`` no real body has."""
+    _environment(vehicle, src)
+    sizes = [_extent(vehicle, i) for i in range(len(vehicle.links))]
+    scale = max([MIN_EXTENT] + [float(np.linalg.norm(hi - lo)) for lo, hi in sizes])
+    for i, lk in enumerate(vehicle.links):
+        _mass_and_volume(lk, src)
+        _centres(vehicle, i, sizes[i], scale, src)
+    for j in vehicle.joints:
+        fld = f"joints[{j.name}]"
+        lo, hi = j.limits
+        if hi - lo < MIN_JOINT_RANGE:
+            raise VehicleError(src, f"{fld}.limits", f"a range of {hi - lo:.3g} rad: a joint needs at least "
+                               f"{MIN_JOINT_RANGE:g} rad to move (one that cannot is part of its link)")
+
+
+def _environment(vehicle, src: str) -> None:
+    g, rho = vehicle.gravity, vehicle.fluid_density
+    if g > GRAVITY[1]:
+        raise VehicleError(src, "environment.gravity", f"{g:g} m/s^2 is more than any body's surface gravity "
+                           f"(at most {GRAVITY[1]:g}: Earth 9.81, Jupiter 24.8, the Sun 274)")
+    if g > GRAVITY[0]:
+        log.warning("%s: environment.gravity: %g m/s^2 is more than any planet's (Jupiter 24.8)", src, g)
+    if rho > FLUID_DENSITY[2]:
+        raise VehicleError(src, "environment.fluid_density", f"{rho:g} kg/m^3 is denser than any liquid (at most "
+                           f"{FLUID_DENSITY[2]:g}: water 1000-1030, mercury 13 546; 0 for space)")
+    if rho > 0 and not FLUID_DENSITY[0] <= rho <= FLUID_DENSITY[1]:
+        log.warning("%s: environment.fluid_density: %g kg/m^3 is not water's (1000-1030)", src, rho)
+
+
+def geometry_volume(geom: dict | None) -> float | None:
+    """The volume of a link's geometry (m^3), or None without one."""
+    if geom is None:
+        return None
+    if geom["shape"] == "cylinder":
+        return float(np.pi * geom["radius"] ** 2 * geom["length"])
+    return float(np.prod(geom["size"]))
+
+
+def _mass_and_volume(lk, src: str) -> None:
+    fld = f"links[{lk.name}]"
+    if lk.geometry is not None and lk.geometry["shape"] == "box" and min(lk.geometry["size"]) <= 0:
+        raise VehicleError(src, f"{fld}.geometry.size", f"must be positive (got {_vec(lk.geometry['size'])})")
+    body = geometry_volume(lk.geometry)
+    if body or lk.volume > 0:  # the link's density: its mass over its body (the geometry, else what it displaces)
+        over = f"its geometry's {body:.4g} m^3" if body else f"its displaced volume {lk.volume:.4g} m^3"
+        density = lk.mass / (body or lk.volume)
+        if not DENSITY[0] <= density <= DENSITY[1]:
+            field = "mass" if body or lk.mass < 1.0 else "volume"
+            raise VehicleError(src, f"{fld}.{field}", f"{lk.mass:.3g} kg over {over} is {density:.3g} kg/m^3: a "
+                               f"link's density is {DENSITY[0]:g} to {DENSITY[1]:g} kg/m^3 (water 1025, steel 7850)")
+    if not MASS[0] <= lk.mass <= MASS[1]:
+        raise VehicleError(src, f"{fld}.mass", f"{lk.mass:.3g} kg is not a link's mass (plausible: {MASS[0]:g} to "
+                           f"{MASS[1]:g} kg)")
+    if body and lk.volume > VOLUME_OVER_GEOMETRY[0] * body:
+        reason = (f"{lk.volume:.4g} m^3 displaced by a link whose geometry has {body:.4g} m^3 "
+                  f"({lk.volume / body:.3g} times as much)")
+        if lk.volume > VOLUME_OVER_GEOMETRY[1] * body:
+            raise VehicleError(src, f"{fld}.volume", f"{reason}: a body displaces at most about its own volume "
+                               f"(at most {VOLUME_OVER_GEOMETRY[1]:g} times its geometry's)")
+        log.warning("%s: %s.volume: %s", src, fld, reason)
+
+
+def _extent(vehicle, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """The box (link coordinates) of link i's structure: its origin (the parent joint), its geometry
+    and the joints to its children."""
+    points = [np.zeros(3)] + [j.origin for j in vehicle.joints if j.parent == i]
+    geom = vehicle.links[i].geometry
+    if geom is not None:
+        o = np.asarray(geom.get("origin", [0.0, 0.0, 0.0]), float)
+        if geom["shape"] == "cylinder":
+            r, L = geom["radius"], geom["length"]
+            points += [o + [0.0, -r, -r], o + [L, r, r]]
+        else:
+            half = np.abs(np.asarray(geom["size"], float)) / 2
+            points += [o - half, o + half]
+    pts = np.array(points)
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def _centres(vehicle, i: int, box, scale: float, src: str) -> None:
+    """The CG, centre of buoyancy, damping point, thrusters and frames of link i lie within ``scale``
+    (the size of the vehicle's largest link, at least MIN_EXTENT) of its extent."""
+    lk = vehicle.links[i]
+    fld = f"links[{lk.name}]"
+    points = [(f"{fld}.cg", lk.cg), (f"{fld}.cb", lk.cb), (f"{fld}.damping.at", lk.damping_point)]
+    points += [(f"thrusters[{t.name}].position", t.position) for t in vehicle.thrusters if t.link == i]
+    points += [(f"{fld}.frames[{f.name}].position", f.position) for f in vehicle.frames.values() if f.link == i]
+    lo, hi = box
+    for name, p in points:
+        outside = float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi))))
+        if outside > scale:
+            span = " x ".join(f"[{a:.3g}, {b:.3g}]" for a, b in zip(lo, hi))
+            raise VehicleError(src, name, f"{_vec(p)} m lies "
+                               f"{outside:.4g} m outside the link ({span} m: its geometry and joints); a point of a "
+                               f"link lies within {scale:.3g} m of it (the size of the largest link)")
+
+
+def check_angles(rpy, src: str, fld: str) -> None:
+    """Roll, pitch and yaw (a joint's or a frame's ``rpy``) in radians, within +-2 pi."""
+    if rpy is not None and np.abs(np.asarray(rpy, float)).max(initial=0.0) > MAX_ANGLE:
+        raise VehicleError(src, fld, f"{_vec(rpy)} is beyond "
+                           "+-2 pi: angles are in radians (degrees given?)")
+
+
+def _vec(values) -> str:
+    return "[" + ", ".join(f"{float(x):.4g}" for x in values) + "]"
