@@ -369,7 +369,7 @@ def _write(path: Path, text: str) -> None:
     try:
         path.write_text(text)
     except OSError as exc:
-        raise UvmsError(f"{path}: cannot be written ({exc.strerror})") from None
+        raise UvmsError(f"{shown_name(path)}: cannot be written ({exc.strerror})") from None
 
 
 from .cli_studies import compare, sweep  # noqa: E402  (issue #6; they use _progress above)

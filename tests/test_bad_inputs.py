@@ -287,13 +287,15 @@ def test_a_device_is_not_a_document(capsys):
     _in_process(capsys, ["simulate", "/dev/zero"], "file: is not a regular file")
 
 
-def test_a_failed_run_leaves_no_earlier_complete_summary_behind(foreign, tmp_path):
+def test_a_refused_run_leaves_the_earlier_run_of_the_folder_as_it_was(foreign, tmp_path):
     out = tmp_path / "out"
     done = subprocess.run([sys.executable, "-m", "uvms.orchestration.cli", "run", str(foreign["ssd"]), "--stop", "1",
                            "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and json.loads((out / "summary.json").read_text())["complete"] is True
-    _cli(["run", str(foreign["ssd"]), "--step", "0.3", "--stop", "1", "--out", str(out)], "whole number of steps", out)
-    assert "superseded" in json.loads((out / "summary.json").read_text())["reason"]
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file() and p.name != ".lock"}
+    _cli(["run", str(foreign["ssd"]), "--step", "0.3", "--stop", "1", "--out", str(out)], "whole number of steps")
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file() and p.name != ".lock"} == before
+    assert json.loads((out / "summary.json").read_text())["complete"] is True  # its metrics are still there
 
 
 def test_a_model_description_that_unpacks_too_large_is_refused(foreign, tmp_path):
@@ -362,3 +364,349 @@ def test_gains_that_are_no_matrix_or_absurd_name_their_field(tmp_path, capsys, g
     _in_process(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")],
                 f"bad.toml: tasks[tail].gains.K: ")
     _in_process(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")], reason)
+
+
+# ====================================================================================================
+# Issue #14: names, output folders and earlier results (§2), limits (§6), valid but meaningless inputs (§7).
+# Every case: non-zero exit, one line naming the field (or option) and the reason, no traceback, and where
+# a folder held an earlier result, every byte of it as it was.
+
+AIAUV, SPACE = test_vehicle_files.AIAUV, test_vehicle_files.vehicle_path("space-robot").read_text()
+LONG = "a" * 300  # longer than any file system's name (255 bytes)
+_SWEEP = '''format = "uvms-sweep"
+version = 1
+name = "s"
+scenario = "paper"
+stop = 0.1
+convergence_time = 0.0
+
+[[parameters]]
+target = "tasks.ee.gains.K"
+values = [400.0]
+'''
+
+
+def _refused(capsys, args: list[str], *reasons: str) -> str:
+    """``main(args)`` fails with one line on stderr holding every reason, and no traceback."""
+    capsys.readouterr()
+    code = main(args)
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert code != 0 and len(lines) == 1 and "Traceback" not in err, err
+    for reason in reasons:
+        assert reason in lines[0], err
+    return lines[0]
+
+
+def _edited(text: str, *pairs: str) -> str:
+    """``text`` with replacements (old, new, old, new, ...), the first occurrence of each (each must apply)."""
+    for old, new in zip(pairs[::2], pairs[1::2]):
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return text
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name != ".lock"}
+
+
+@pytest.fixture
+def earlier(tmp_path) -> Path:
+    """An output folder holding a finished run (summary, tables, FMUs): what a refused run must leave as it was."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    out = tmp_path / "earlier"
+    (out / "fmus").mkdir(parents=True)
+    (out / "summary.json").write_text(json.dumps({"complete": True, "scenario": "paper", "cg_error_after": 0.0123,
+                                                  "task_error_max": {"ee": 0.004}, "rows": 3}) + "\n")
+    (out / "results.csv").write_text("time,plant.p[1]\n0.0,0.0\n0.01,0.001\n0.02,0.002\n")
+    pq.write_table(pa.table({"time": [0.0, 0.01, 0.02], "plant.p[1]": [0.0, 0.001, 0.002]}), out / "results.parquet")
+    (out / "fmus" / "UVMSPlant_aiauv.fmu").write_bytes(b"PK\x03\x04 an earlier build")
+    return out
+
+
+# -- §2: one rule for names and paths; names that cannot be file names --------------------------------
+def test_a_file_or_folder_named_like_a_shipped_one_does_not_shadow_it(tmp_path, monkeypatch, capsys):
+    from uvms.controller.scenario import load_scenario, scenario_path
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "paper").mkdir()
+    (tmp_path / "aiauv").write_text("not a vehicle")
+    assert main(["vehicle", "check", "aiauv"]) == 0 and capsys.readouterr().out.startswith("ok: aiauv.toml")
+    assert load_scenario("paper").path == scenario_path("paper") != tmp_path / "paper"
+    _refused(capsys, ["vehicle", "check", "./aiauv"], "aiauv: syntax: ")  # the file, when a path is given
+
+
+@pytest.mark.parametrize("args,reasons", [
+    (["vehicle", "info", "nope"], ("nope: name: no shipped vehicle of that name", "for the file 'nope' here, write ./nope")),
+    (["simulate", LONG, "--out", "{tmp}/o"], ("... (300 characters): name: no shipped scenario",)),
+    (["simulate", LONG + ".toml", "--out", "{tmp}/o"], ("(305 characters): file: is not a possible file name",)),
+    (["simulate", "paper", "--out", "{tmp}/" + LONG], ("--out ", "has a name of 300 bytes, more than the 255")),
+    (["simulate", "paper", "--out", "{tmp}/bad\nname"], ("--out ", "bad\\nname: contains a control character",)),
+    (["run", "paper", "--out", "{tmp}/" + LONG], ("--out ", "has a name of 300 bytes")),
+    (["build", "--out", "{tmp}/" + LONG], ("--out ", "has a name of 300 bytes")),
+    (["simulate", "paper", "--plant", LONG, "--out", "{tmp}/o"], ("--plant: ", "no shipped vehicle of that name")),
+    (["run", "{tmp}/" + LONG + ".ssd", "--out", "{tmp}/o"], ("not a possible file name (too long for the file system)",)),
+    (["vehicle", "urdf", "aiauv", "-o", "{tmp}/" + LONG], ("cannot be written (File name too long)",)),
+    (["plot", "{tmp}/" + LONG], ("not a possible file name (too long for the file system)",)),
+], ids=["bare-name-of-a-file-here", "long-scenario-name", "long-scenario-path", "long-out", "control-char-out",
+        "run-long-out", "build-long-out", "long-plant", "long-system-file", "long-urdf-output", "long-plot-folder"])
+def test_names_that_are_no_shipped_document_or_no_possible_file_name(tmp_path, monkeypatch, capsys, args, reasons):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "nope").write_text("")
+    line = _refused(capsys, [a.replace("{tmp}", str(tmp_path)) for a in args], *reasons)
+    assert len(line) < 400  # the long name is shortened in the message
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("kind,edit,field", [
+    ("scenario", ('name = "paper"', f'name = "{"p" * 100}"'), "bad.toml: name: "),
+    ("scenario", ('name = "tail"', f'name = "{"t" * 100}"'), "bad.toml: tasks[" + "t" * 100 + "].name: "),
+    ("vehicle", ('name = "aiauv"', f'name = "{"v" * 100}"'), "bad.toml: name: "),
+    ("sweep", ('name = "s"', f'name = "{"s" * 100}"'), "s.toml: name: 100 characters, more than the 64"),
+], ids=["scenario-name", "task-name", "vehicle-name", "sweep-name"])
+def test_a_document_name_that_goes_into_file_names_is_bounded(tmp_path, capsys, kind, edit, field):
+    if kind == "sweep":
+        spec = tmp_path / "s.toml"
+        spec.write_text(_edited(_SWEEP, *edit))
+        _refused(capsys, ["sweep", str(spec), "--out", str(tmp_path / "sw")], field)
+        return
+    (tmp_path / "bad.toml").write_text(_edited(PAPER if kind == "scenario" else AIAUV, *edit))
+    args = ["build", "--scenario", str(tmp_path / "bad.toml")] if kind == "scenario" else \
+        ["vehicle", "check", str(tmp_path / "bad.toml")]
+    _refused(capsys, args + (["--out", str(tmp_path / "dist")] if kind == "scenario" else []), field, "is too long")
+    assert not (tmp_path / "dist").exists()
+
+
+# -- §2: a refused run leaves an earlier result as it was ---------------------------------------------
+@pytest.mark.parametrize("args,reason", [
+    (["simulate", "paperr"], "paperr: name: no shipped scenario of that name"),
+    (["simulate", "paper", "--step", "-1"], "--step: must be a positive number"),
+    (["simulate", "paper", "--stop", "0.055"], "is not a whole number of 0.01 s steps"),
+    (["simulate", "paper", "--plant", "aiauvv"], "--plant: aiauvv: name: no shipped vehicle"),
+    (["simulate", "{singular}"], "task 'tail' (priority 3) becomes singular"),
+    (["run", "paperr"], "paperr: name: no shipped scenario"),
+    (["run", "paper", "--algorithm", "rk4"], "'rk4' is not one of"),
+    (["run", "paper", "--step", "0.03", "--stop", "1"], "whole number of steps"),
+    (["run", "{tmp}/missing.ssd"], "missing.ssd"),
+    (["build", "--scenario", "paperr"], "paperr: name: no shipped scenario"),
+], ids=["simulate-misspelled", "simulate-bad-step", "simulate-bad-stop", "simulate-misspelled-plant",
+        "simulate-infeasible", "run-misspelled", "run-bad-flag", "run-bad-step", "run-missing-system",
+        "build-misspelled"])
+def test_a_refused_run_leaves_an_earlier_result_as_it_was(tmp_path, capsys, earlier, args, reason):
+    (tmp_path / "singular.toml").write_text(_edited(PAPER, *[x for pair in SINGULAR for x in pair]))
+    before = _files(earlier)
+    args = [a.replace("{tmp}", str(tmp_path)).replace("{singular}", str(tmp_path / "singular.toml")) for a in args]
+    _refused(capsys, args + ["--out", str(earlier)], reason)
+    assert _files(earlier) == before
+    assert json.loads((earlier / "summary.json").read_text())["complete"] is True
+
+
+def test_a_refused_run_into_a_new_folder_leaves_no_folder(tmp_path, capsys):
+    _refused(capsys, ["simulate", "paperr", "--out", str(tmp_path / "new")], "no shipped scenario")
+    assert not (tmp_path / "new").exists()
+
+
+# -- §2: one run, simulate, build or sweep at a time per output folder ------------------------------
+@pytest.mark.parametrize("holder,args", [
+    ("run", ["simulate", "paper", "--stop", "0.05"]),
+    ("simulate", ["build"]),
+    ("sweep", ["run", "paper", "--stop", "0.05"]),
+    ("build", ["run", "paper", "--stop", "0.05"]),
+], ids=["simulate-while-run", "build-while-simulate", "run-while-sweep", "run-while-build"])
+def test_a_second_command_on_a_held_folder_is_refused(capsys, earlier, holder, args):
+    from uvms.orchestration.outputs import exclusive_folder
+    before = _files(earlier)
+    with exclusive_folder(earlier, holder):  # as another process would hold it (flock: per open file)
+        _refused(capsys, args + ["--out", str(earlier)],
+                 f"{earlier}: another {holder} is running in this folder (pid {os.getpid()}): wait for it to end")
+    assert _files(earlier) == before
+
+
+def test_a_sweep_into_a_folder_a_run_holds_is_refused(tmp_path, capsys):
+    from uvms.orchestration.outputs import exclusive_folder
+    spec = tmp_path / "s.toml"
+    spec.write_text(_SWEEP)
+    with exclusive_folder(tmp_path / "sw", "run"):
+        _refused(capsys, ["sweep", str(spec), "--out", str(tmp_path / "sw")], "another run is running in this folder")
+    assert not (tmp_path / "sw").exists()
+
+
+# -- §6: limits ---------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("edits,reason", [
+    (("values = [400.0]", 'range = [100.0, 900.0]\ncount = 100000\n[[parameters]]\ntarget = "tasks.ee.gains.D"\n'
+      'range = [10.0, 90.0]\ncount = 100000\n[[parameters]]\ntarget = "plant.added_mass_scale"\nrange = [0.0, 2.0]\n'
+      'count = 1000'), "s.toml: parameters: 1e+13 points, more than the 10000 a sweep may have"),
+    (("values = [400.0]", 'range = [100.0, 900.0]', 'convergence_time = 0.0',
+      'convergence_time = 0.0\n[sampling]\nmethod = "random"\nsamples = 10000000'),
+     "s.toml: sampling.samples: 1e+07 points, more than the 10000"),
+    (("stop = 0.1", "stop = 1e300"), "s.toml: stop: 1e+300 s at a step of 0.01 s is 1e+302 steps, more than the 1e+08"),
+    (("convergence_time = 0.0", "convergence_time = 5.0"), "s.toml: convergence_time: 5 s is not before stop (0.1 s)"),
+], ids=["grid-too-many-points", "random-too-many-samples", "stop-beyond-the-step-limit", "convergence-after-stop"])
+def test_a_sweep_beyond_its_limits_is_refused_before_anything_runs(tmp_path, capsys, edits, reason):
+    spec = tmp_path / "s.toml"
+    spec.write_text(_edited(_SWEEP, *edits))
+    _refused(capsys, ["sweep", str(spec), "--out", str(tmp_path / "sw")], reason)
+    assert not (tmp_path / "sw").exists()
+
+
+@pytest.fixture
+def silent_server():
+    """A TCP server that accepts connections and never answers (as a web server waits for a request)."""
+    import socket
+    import threading
+    server = socket.create_server(("127.0.0.1", 0))
+    held = []
+    stop = threading.Event()
+
+    def accept():
+        server.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                held.append(server.accept()[0])
+            except OSError:
+                continue
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    stop.set()
+    thread.join()
+    for conn in held:
+        conn.close()
+    server.close()
+
+
+@pytest.mark.parametrize("address,reason", [
+    ("{silent}", "no Dask scheduler answered within 2 s"),
+    ("http://127.0.0.1:8787", "cannot connect (ValueError: unknown address scheme 'http'"),
+    ("head-node", "cannot connect (ValueError: missing port number in address 'head-node')"),
+], ids=["silent-service", "a-web-address", "no-port"])
+def test_a_scheduler_address_that_is_no_dask_scheduler_is_one_line(tmp_path, capsys, monkeypatch, silent_server,
+                                                                  address, reason):
+    import time
+    from uvms.orchestration.studies import sweep as sweep_module
+    monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT", 2.0)  # 15 s by default
+    spec = tmp_path / "s.toml"
+    spec.write_text(_SWEEP)
+    address = address.replace("{silent}", silent_server)
+    t0 = time.perf_counter()
+    _refused(capsys, ["sweep", str(spec), "--scheduler", address, "--out", str(tmp_path / "sw")],
+             f"--scheduler {address}: {reason}")
+    assert time.perf_counter() - t0 < 10 and not (tmp_path / "sw").exists()
+
+
+@pytest.mark.parametrize("args", [["--duration", "1e9", "--step", "0.001"], ["--duration", "1e300"]],
+                         ids=["long", "absurd"])
+def test_open_loop_has_the_step_limit_of_run_and_simulate(capsys, args):
+    _refused(capsys, ["open-loop", "aiauv", *args], "--duration/--step: ", "steps, more than the 1e+08 a run may have")
+
+
+# -- §7: vehicles valid but meaningless -----------------------------------------------------------------
+_SHOULDER = 'name = "shoulder"\nmass = 25.0'
+_SHOULDER_BOX = 'geometry = { shape = "box", size = [0.18, 0.18, 0.3], origin = [0.0, 0.0, -0.15] }'
+MEANINGLESS_VEHICLES = {
+    "every-link-1e-30-kg": (AIAUV, None, "links[link0].mass", "1e-30 kg over its geometry's 0.02513 m^3 is 3.98e-29 kg/m^3"),
+    "subnormal-mass": (AIAUV, ("mass = 25.761059759", "mass = 1e-320"), "links[link0].mass",
+                       "a link's density is 1 to 25000 kg/m^3"),
+    "denser-than-osmium": (AIAUV, ("mass = 25.761059759", "mass = 5000.0"), "links[link0].mass", "1.99e+05 kg/m^3"),
+    "volume-1000-m3-on-a-0.025-m3-link": (AIAUV, ('volume = "from-geometry"', "volume = 1000.0"), "links[link0].volume",
+                                           "at most 2 times its geometry's"),
+    "volume-without-geometry": (SPACE, (_SHOULDER, _SHOULDER + "\nvolume = 1000.0", _SHOULDER_BOX, ""),
+                                "links[shoulder].volume", "0.025 kg/m^3"),
+    "milligram-link": (SPACE, (_SHOULDER, 'name = "shoulder"\nmass = 1e-9', _SHOULDER_BOX, ""), "links[shoulder].mass",
+                       "plausible: 1e-06 to 1e+08 kg"),
+    "negative-box": (SPACE, ("size = [1.0, 1.0, 1.0]", "size = [-1.0, -1.0, 1.0]"), "links[base].geometry.size",
+                     "must be positive"),
+    "cg-1-km-outside": (AIAUV, ("cg = [0.400, 0.0, 0.01]", "cg = [1000.4, 0.0, 0.01]"), "links[link0].cg",
+                        "lies 999.6 m outside the link"),
+    "cb-outside": (AIAUV, ("cb = [0.400, 0.0, 0.0]", "cb = [0.400, 0.0, 50.0]"), "links[link0].cb", "outside the link"),
+    "damping-point-outside": (AIAUV, ('damping = { method = "strip-theory", cd_normal = 1.1, cd_axial = 0.2, cf = 0.01 }',
+                                      'damping = { method = "coefficients", linear = [1.0, 1.0, 1.0, 0.1, 0.1, 0.1], '
+                                      'at = [0.4, 2000.0, 0.0] }'), "links[link0].damping.at", "outside the link"),
+    "thruster-outside": (AIAUV, ("position = [0.05, -0.15, 0.0]", "position = [0.05, -1500.0, 0.0]"),
+                         "thrusters[tail_port].position", "outside the link"),
+    "frame-outside": (AIAUV, ('position = [0.70, 0.0, 0.0] }', 'position = [700.0, 0.0, 0.0] }'),
+                      "links[link8].frames[end_effector].position", "outside the link"),
+    "joint-range-1e-10": (AIAUV, ("limits = [-1.5708, 1.5708]", "limits = [0.0, 1e-10]"), "joints[joint1].limits",
+                          "a joint needs at least 0.001 rad"),
+    "joint-rpy-1e308": (AIAUV, ('name = "joint1"   # pitch', 'name = "joint1"\nrpy = [1e308, 0.0, 0.0]'),
+                        "joints[joint1].rpy", "beyond +-2 pi: angles are in radians"),
+    "frame-rpy-in-degrees": (AIAUV, ('position = [0.70, 0.0, 0.0] }', 'position = [0.70, 0.0, 0.0], rpy = [0.0, 90.0, 0.0] }'),
+                             "links[link8].frames[end_effector].rpy", "degrees given?"),
+    "gravity-1e308": (AIAUV, ("gravity = 9.81 ", "gravity = 1e308 "), "environment.gravity",
+                      "more than any body's surface gravity (at most 1000"),
+    "fluid-denser-than-mercury": (AIAUV, ("fluid_density = 1025.0", "fluid_density = 1e6"), "environment.fluid_density",
+                                  "denser than any liquid"),
+}
+
+
+@pytest.mark.parametrize("case", list(MEANINGLESS_VEHICLES))
+def test_a_vehicle_valid_but_meaningless_is_refused_naming_field_and_range(tmp_path, capsys, case):
+    import re
+    base, edit, field, reason = MEANINGLESS_VEHICLES[case]
+    text = re.sub(r"^mass = [0-9.]+", "mass = 1e-30", base, flags=re.M) if edit is None else _edited(base, *edit)
+    (tmp_path / "bad.toml").write_text(text)
+    _refused(capsys, ["vehicle", "check", str(tmp_path / "bad.toml")], f"bad.toml: {field}: ", reason)
+
+
+@pytest.mark.parametrize("edit,warning", [
+    (("fluid_density = 1025.0", "fluid_density = 1.2"), "environment.fluid_density: 1.2 kg/m^3 is not water's"),
+    (('volume = "from-geometry"', "volume = 0.03"), "links[link0].volume: 0.03 m^3 displaced by a link whose geometry"),
+    (("gravity = 9.81 ", "gravity = 40.0 "), "environment.gravity: 40 m/s^2 is more than any planet's"),
+], ids=["air", "volume-a-little-over-the-geometry", "heavy-planet"])
+def test_a_value_a_user_might_mean_is_accepted_with_a_warning(tmp_path, capsys, caplog, edit, warning):
+    (tmp_path / "odd.toml").write_text(_edited(AIAUV, *edit))
+    capsys.readouterr()
+    assert main(["vehicle", "check", str(tmp_path / "odd.toml")]) == 0
+    assert capsys.readouterr().out.startswith("ok: odd.toml")
+    warned = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert len(warned) == 1 and f"odd.toml: {warning}" in warned[0], warned
+
+
+# -- §7: scenarios and sweeps valid but meaningless -------------------------------------------------
+SPACE_SCENARIO = test_scenarios.scenario_path("space-robot").read_text()
+MEANINGLESS_SCENARIOS = {
+    "duration-1e300": (PAPER, ("duration = 40.0", "duration = 1e300"), "duration",
+                       "1e+300 s at a step of 0.01 s is 1e+302 steps, more than the 1e+08"),
+    "step-1e-300": (PAPER, ("step = 0.01", "step = 1e-300"), "step", "at a step of 1e-300 s"),
+    "current-100-m-s": (PAPER, ("step = 0.01", "step = 0.01\ncurrent = [100.0, 0.0, 0.0]"), "current",
+                        "100 m/s is faster than any water current"),
+    "current-in-space": (SPACE_SCENARIO, ("step = 0.01", "step = 0.01\ncurrent = [0.5, 0.0, 0.0]"), "current",
+                         "space-robot has no fluid (fluid_density = 0): a current has no effect"),
+    "initial-rpy-in-degrees": (PAPER, ("rpy = [0.0, 0.0, 0.0]", "rpy = [90.0, 0.0, 0.0]"), "initial.rpy", "degrees given?"),
+    "initial-position-1e9": (PAPER, ("p = [0.0, 0.0, 0.0]", "p = [1e9, 0.0, 0.0]"), "initial.p", "the world frame is a local one"),
+    "min-singular-value-above-1": (PAPER, ("min_singular_value = 0.003", "min_singular_value = 2.0"),
+                                   "feasibility.min_singular_value", "must be below 1"),
+    "frequency-above-nyquist": (PAPER, ("frequency = [0.05, 0.05, 0.05]", "frequency = [0.05, 80.0, 0.05]"),
+                                "tasks[ee].reference[1].frequency", "80 Hz is above the Nyquist frequency"),
+}
+
+
+@pytest.mark.parametrize("case", list(MEANINGLESS_SCENARIOS))
+def test_a_scenario_valid_but_meaningless_is_refused_naming_field_and_range(tmp_path, capsys, case):
+    base, edit, field, reason = MEANINGLESS_SCENARIOS[case]
+    (tmp_path / "bad.toml").write_text(_edited(base, *edit))
+    line = _refused(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")],
+                    f"bad.toml: {field}: ", reason)
+    assert "--step" not in line and "--stop" not in line  # the file's field is to blame, not an option
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("edits,reason", [
+    (('scenario = "paper"', 'scenario = "space-robot"', 'target = "tasks.ee.gains.K"', 'target = "plant.damping_scale"',
+      "values = [400.0]", "values = [0.5, 1.0]"),
+     "parameters[plant.damping_scale].target: plant.damping_scale: the plant space-robot (space-robot.toml) has no damping"),
+    (('scenario = "paper"', 'scenario = "space-robot"', 'target = "tasks.ee.gains.K"', 'target = "plant.added_mass_scale"'),
+     "parameters[plant.added_mass_scale].target: plant.added_mass_scale: the plant space-robot (space-robot.toml) has no "
+     "added mass: every value would give the same run"),
+    (('target = "tasks.ee.gains.K"', 'name = "am"\ntarget = "plant.added_mass_scale"', "values = [400.0]",
+      'values = [0.5, 1.0]\n[[parameters]]\ntarget = "plant.vehicle"\nvalues = ["aiauv-rigid"]'),
+     "parameters[am].target: plant.added_mass_scale: the plant aiauv-rigid (aiauv-rigid.toml) has no added mass"),
+], ids=["damping-scale-without-damping", "added-mass-scale-in-space", "added-mass-scale-on-a-rigid-plant"])
+def test_a_sweep_of_an_effect_the_plant_lacks_is_refused(tmp_path, capsys, edits, reason):
+    spec = tmp_path / "s.toml"
+    spec.write_text(_edited(_SWEEP, *edits))
+    _refused(capsys, ["sweep", str(spec), "--out", str(tmp_path / "sw")], f"error: s.toml: {reason}")
+    assert not (tmp_path / "sw").exists()

@@ -5,6 +5,7 @@ naming the component and the time; repeated runs are bit-identical."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -95,3 +96,56 @@ def test_a_signal_while_a_run_is_set_up_is_one_line_too(tmp_path, sig):
         pytest.skip("the run finished before the signal")
     assert proc.returncode == 128 + sig and err.count("\n") == 1 and "Traceback" not in err, err
     assert err.startswith(f"error: interrupted (signal {sig.name} ")
+
+
+def _rows_when_written(out: Path, rows: int, proc) -> None:
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None and not (
+            (out / "results.csv").exists() and len((out / "results.csv").read_text().splitlines()) > rows):
+        time.sleep(0.1)
+
+
+def test_a_second_command_on_the_folder_of_a_running_one_is_refused_and_the_first_is_unharmed(system, tmp_path):
+    """Issue #14 §2: two runs into one folder both exited 0 with their rows interleaved (and NUL bytes)."""
+    out = tmp_path / "out"
+    first = subprocess.Popen(CLI + ["run", str(system), "--stop", "100", "--real-time", "--out", str(out)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _rows_when_written(out, 5, first)
+        for args in (["run", str(system), "--stop", "1"], ["simulate", "paper", "--stop", "0.05"]):
+            second = subprocess.run(CLI + args + ["--out", str(out)], capture_output=True, text=True, timeout=120)
+            assert second.returncode == 2 and second.stderr.count("\n") == 1 and "Traceback" not in second.stderr
+            assert second.stderr == (f"error: {out}: another run is running in this folder (pid {first.pid}): wait "
+                                     "for it to end or use another --out\n"), second.stderr
+        first.send_signal(signal.SIGINT)
+        _, err = first.communicate(timeout=60)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert first.returncode == 128 + signal.SIGINT, err
+    data = (out / "results.csv").read_bytes()
+    assert b"\x00" not in data
+    summary = json.loads((out / "summary.json").read_text())
+    lines = data.decode().splitlines()
+    assert len(lines) - 1 == summary["rows"] and len({len(line.split(",")) for line in lines}) == 1
+    times = [float(line.split(",")[0]) for line in lines[1:]]
+    assert times == sorted(times) and len(set(times)) == len(times)  # one run's rows, in order
+
+
+def test_a_folder_whose_holder_was_killed_is_free_again(tmp_path):
+    """The lock is the kernel's (flock): a process killed with SIGKILL leaves no stale lock behind."""
+    from uvms.orchestration.outputs import exclusive_folder
+    out = tmp_path / "out"
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom uvms.orchestration.outputs import "
+                               "exclusive_folder\nwith exclusive_folder(sys.argv[1], 'run'):\n    print('held', "
+                               "flush=True)\n    time.sleep(600)\n", str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        with pytest.raises(Exception, match=f"another run is running in this folder \\(pid {holder.pid}\\)"):
+            with exclusive_folder(out, "simulate"):
+                pass
+    finally:
+        holder.kill()
+        holder.wait(timeout=30)
+    with exclusive_folder(out, "simulate"):
+        assert (out / ".lock").read_text() == f"simulate {os.getpid()}\n"

@@ -94,3 +94,30 @@ def test_missing_file_and_unknown_name(tmp_path):
         load_vehicle(tmp_path / "nothere.toml")
     with pytest.raises(VehicleError, match="no shipped vehicle of that name"):
         load_vehicle("no-such-vehicle")
+
+
+def test_shipped_vehicles_and_scenarios_pass_the_plausibility_checks_without_a_warning(caplog):
+    """Issue #14 §7: the checks of valid but meaningless values refuse nothing that ships."""
+    from uvms.controller.scenario import load_scenario, shipped_scenarios
+    import logging
+    with caplog.at_level(logging.WARNING):
+        for name in shipped_vehicles():
+            load_vehicle(name)
+        for name in shipped_scenarios():
+            load_scenario(name)
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
+
+
+@pytest.mark.parametrize("name", ["aiauv", "space-robot", "uvms-heavy"])
+def test_the_thrust_matrix_of_the_actuation_check_is_the_base_block_of_B(name):
+    """Assumption 1 is checked on B_thr from the link poses (linear in the number of links); it must be
+    the 6 x m base block of eq. (3)'s B(theta) that the dynamics use."""
+    import numpy as np
+    from uvms.plant import build_model, input_matrix
+    from uvms.plant.vehicle import thrust_matrix
+    model = build_model(load_vehicle(name))
+    rng = np.random.default_rng(14)
+    for _ in range(5):
+        theta = rng.uniform(-1.5, 1.5, model.n)
+        np.testing.assert_allclose(thrust_matrix(model, theta), input_matrix(model, theta)[0:6, 0:model.m],
+                                   rtol=0, atol=1e-12)
