@@ -75,9 +75,9 @@ def vehicle_info(name: str) -> None:
 
 
 @vehicle.command("check")
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", metavar="FILE|NAME")  # not click.Path: a folder named like a shipped vehicle must not shadow it
 def vehicle_check(file: str) -> None:
-    """Validate a vehicle file (schema, physical checks, Assumption 1)."""
+    """Validate a vehicle file or a shipped vehicle (schema, physical checks, Assumption 1)."""
     v = load_vehicle(file)
     check_actuation(v)
     click.echo(f"ok: {v.source}: {v.name}, n = {v.n}, m = {v.m}; rank B_thr = 6 on 65 sampled configurations")

@@ -55,7 +55,7 @@ def exclusive_folder(out_dir: str | Path, command: str, option: str = "--out") -
     problem = name_problem(out)
     if problem is not None:
         raise UvmsError(f"{option} {shown_name(out)}: {problem}")
-    created = not out.exists()
+    created = [p for p in (out, *out.parents) if not p.exists()]  # deepest first: removed again if left empty
     try:
         out.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
@@ -69,8 +69,9 @@ def exclusive_folder(out_dir: str | Path, command: str, option: str = "--out") -
         try:
             if created and {p.name for p in out.iterdir()} == {LOCK}:
                 (out / LOCK).unlink()  # while still holding the lock (see _lock)
-                out.rmdir()
-        except OSError:
+                for folder in created:
+                    folder.rmdir()
+        except OSError:  # not empty: something else was put there meanwhile
             pass
         fcntl.flock(handle, fcntl.LOCK_UN)
         handle.close()

@@ -22,11 +22,10 @@ import numpy as np
 
 from uvms.controller.errors import SaturationError
 from uvms.controller.feasibility import check_feasibility
-from uvms.controller.scenario import MAX_STEPS, Scenario, build_controller  # noqa: F401 (cosimulate's limit too)
+from uvms.controller.scenario import MAX_STEPS, Scenario, build_controller  # MAX_STEPS: cosimulate's limit too
 from uvms.controller.tasks import CGMomentumTask, FramePoseTask
 from uvms.plant import Plant, build_model, cg_position
 from uvms.plant.errors import UvmsError
-
 
 from .cosim.master import Interrupted, deferred_signals
 from .cosim.results import ResultsWriter, vector_columns

@@ -33,11 +33,18 @@ FLUID_DENSITY = (900.0, 1100.0, 15_000.0)  # kg/m^3: warn outside water's range;
 def check_plausible(vehicle, src: str) -> None:
     """Refuse (VehicleError) or warn about the values of ``vehicle`` no real body has."""
     _environment(vehicle, src)
-    sizes = [_extent(vehicle, i) for i in range(len(vehicle.links))]
-    scale = max([MIN_EXTENT] + [float(np.linalg.norm(hi - lo)) for lo, hi in sizes])
-    for i, lk in enumerate(vehicle.links):
+    on = [{"joints": [], "points": []} for _ in vehicle.links]  # what each link carries, in one pass
+    for j in vehicle.joints:
+        on[j.parent]["joints"].append(j.origin)
+    for t in vehicle.thrusters:
+        on[t.link]["points"].append((f"thrusters[{t.name}].position", t.position))
+    for f in vehicle.frames.values():
+        on[f.link]["points"].append((f"links[{vehicle.links[f.link].name}].frames[{f.name}].position", f.position))
+    boxes = [_extent(lk, c["joints"]) for lk, c in zip(vehicle.links, on)]
+    scale = max([MIN_EXTENT] + [float(np.linalg.norm(hi - lo)) for lo, hi in boxes])
+    for lk, box, carried in zip(vehicle.links, boxes, on):
         _mass_and_volume(lk, src)
-        _centres(vehicle, i, sizes[i], scale, src)
+        _centres(lk, box, carried["points"], scale, src)
     for j in vehicle.joints:
         fld = f"joints[{j.name}]"
         lo, hi = j.limits
@@ -93,11 +100,11 @@ def _mass_and_volume(lk, src: str) -> None:
         log.warning("%s: %s.volume: %s", src, fld, reason)
 
 
-def _extent(vehicle, i: int) -> tuple[np.ndarray, np.ndarray]:
-    """The box (link coordinates) of link i's structure: its origin (the parent joint), its geometry
-    and the joints to its children."""
-    points = [np.zeros(3)] + [j.origin for j in vehicle.joints if j.parent == i]
-    geom = vehicle.links[i].geometry
+def _extent(lk, child_joints: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The box (link coordinates) of a link's structure: its origin (the parent joint), its geometry
+    and the origins of the joints to its children."""
+    points = [np.zeros(3)] + child_joints
+    geom = lk.geometry
     if geom is not None:
         o = np.asarray(geom.get("origin", [0.0, 0.0, 0.0]), float)
         if geom["shape"] == "cylinder":
@@ -110,14 +117,11 @@ def _extent(vehicle, i: int) -> tuple[np.ndarray, np.ndarray]:
     return pts.min(axis=0), pts.max(axis=0)
 
 
-def _centres(vehicle, i: int, box, scale: float, src: str) -> None:
-    """The CG, centre of buoyancy, damping point, thrusters and frames of link i lie within ``scale``
-    (the size of the vehicle's largest link, at least MIN_EXTENT) of its extent."""
-    lk = vehicle.links[i]
+def _centres(lk, box, carried: list, scale: float, src: str) -> None:
+    """The CG, centre of buoyancy and damping point of a link, and the points it carries (thrusters,
+    frames), lie within ``scale`` (the size of the vehicle's largest link, at least MIN_EXTENT) of its extent."""
     fld = f"links[{lk.name}]"
-    points = [(f"{fld}.cg", lk.cg), (f"{fld}.cb", lk.cb), (f"{fld}.damping.at", lk.damping_point)]
-    points += [(f"thrusters[{t.name}].position", t.position) for t in vehicle.thrusters if t.link == i]
-    points += [(f"{fld}.frames[{f.name}].position", f.position) for f in vehicle.frames.values() if f.link == i]
+    points = [(f"{fld}.cg", lk.cg), (f"{fld}.cb", lk.cb), (f"{fld}.damping.at", lk.damping_point), *carried]
     lo, hi = box
     for name, p in points:
         outside = float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi))))

@@ -369,10 +369,11 @@ def _build(doc: dict, src: str) -> Vehicle:
     if dup:
         raise VehicleError(src, "joints", f"duplicate joint name(s) {', '.join(dup)}")
     parent_joint: dict[str, dict] = {}
+    known = set(names)
     for j in raw_joints:
         fld = f"joints[{j['name']}]"
         for end in ("parent", "child"):
-            if j[end] not in names:
+            if j[end] not in known:
                 raise VehicleError(src, f"{fld}.{end}", f"no link named {j[end]!r}")
         if j["child"] == base:
             raise VehicleError(src, f"{fld}.child", f"the base link {base!r} cannot be a joint's child")

@@ -431,8 +431,10 @@ def test_a_file_or_folder_named_like_a_shipped_one_does_not_shadow_it(tmp_path, 
     from uvms.controller.scenario import load_scenario, scenario_path
     monkeypatch.chdir(tmp_path)
     (tmp_path / "paper").mkdir()
+    (tmp_path / "aiauv-rigid").mkdir()
     (tmp_path / "aiauv").write_text("not a vehicle")
-    assert main(["vehicle", "check", "aiauv"]) == 0 and capsys.readouterr().out.startswith("ok: aiauv.toml")
+    for name in ("aiauv", "aiauv-rigid"):
+        assert main(["vehicle", "check", name]) == 0 and capsys.readouterr().out.startswith(f"ok: {name}.toml")
     assert load_scenario("paper").path == scenario_path("paper") != tmp_path / "paper"
     _refused(capsys, ["vehicle", "check", "./aiauv"], "aiauv: syntax: ")  # the file, when a path is given
 
@@ -503,7 +505,7 @@ def test_a_refused_run_leaves_an_earlier_result_as_it_was(tmp_path, capsys, earl
 
 
 def test_a_refused_run_into_a_new_folder_leaves_no_folder(tmp_path, capsys):
-    _refused(capsys, ["simulate", "paperr", "--out", str(tmp_path / "new")], "no shipped scenario")
+    _refused(capsys, ["simulate", "paperr", "--out", str(tmp_path / "new" / "sub")], "no shipped scenario")
     assert not (tmp_path / "new").exists()
 
 
