@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from .documents import check_document, read_toml
+from .documents import SHIPPED_NAME, check_document, names_a_file, read_toml, shown_name
 from .errors import VehicleError
+from .plausibility import check_angles, check_plausible
 from .hydrodynamics import shift_inertia, strip_theory_added_mass, strip_theory_damping
 
 log = logging.getLogger(__name__)
@@ -122,12 +123,28 @@ def shipped_files(package: str, folder: str) -> list[str]:
 
 
 def resolve_file(name_or_path: str | Path, package: str, folder: str) -> Path | None:
-    """A .toml path or an existing file as given, else the shipped file of that name, else None."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    shipped = Path(str(resources.files(package) / folder / f"{name_or_path}.toml"))
-    return shipped if shipped.exists() else None
+    """A file (``names_a_file``: a Path, or text with a ``/`` or ending in ``.toml``) as given, else the
+    shipped file of that name, else None. A file in the working directory never shadows a shipped name."""
+    if names_a_file(name_or_path):
+        return Path(name_or_path)
+    name = str(name_or_path)
+    if not SHIPPED_NAME.fullmatch(name):
+        return None
+    shipped = Path(str(resources.files(package) / folder / f"{name}.toml"))
+    return shipped if shipped.is_file() else None
+
+
+def not_shipped(name_or_path: str | Path, kind: str, shipped: list[str]) -> str:
+    """The reason a bare name resolved to nothing, with the hint a user who meant a file needs."""
+    name = str(name_or_path)
+    hint = ""
+    try:
+        if Path(name).exists():
+            hint = f"; for the file {name!r} here, write ./{name}"
+    except OSError:
+        pass
+    return f"no shipped {kind} of that name (shipped: {', '.join(shipped)}; a file is given by a path with a '/' " \
+           f"or ending in .toml){hint}"
 
 
 def shipped_vehicles() -> list[str]:
@@ -136,11 +153,10 @@ def shipped_vehicles() -> list[str]:
 
 
 def vehicle_path(name_or_path: str | Path) -> Path:
-    """Resolve a shipped vehicle name or a file path."""
+    """Resolve a shipped vehicle name or a file path (``names_a_file``)."""
     found = resolve_file(name_or_path, "uvms.plant", "vehicles")
     if found is None:
-        raise VehicleError(str(name_or_path), "name", "no such file and no shipped vehicle of that name "
-                           f"(shipped: {', '.join(shipped_vehicles())})")
+        raise VehicleError(shown_name(name_or_path), "name", not_shipped(name_or_path, "vehicle", shipped_vehicles()))
     return found
 
 
@@ -156,8 +172,7 @@ def _read_toml(path: Path, chain: tuple[Path, ...] = ()) -> dict:
     if "extends" in doc:
         if not isinstance(doc["extends"], str):
             raise VehicleError(src, "extends", f"must be a vehicle name or a .toml path (got {doc['extends']!r:.40})")
-        base_path = vehicle_path(doc["extends"]) if not str(doc["extends"]).endswith(".toml") \
-            else (path.parent / doc["extends"])
+        base_path = (path.parent / doc["extends"]) if names_a_file(doc["extends"]) else vehicle_path(doc["extends"])
         if base_path.resolve() in chain:
             raise VehicleError(src, "extends", "the chain of 'extends' is cyclic")
         base = _read_toml(base_path, chain + (path.resolve(),))
@@ -191,6 +206,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     with np.errstate(over="ignore", invalid="ignore"):
         vehicle = _build(doc, src)
     _check_derived_finite(vehicle, src)
+    check_plausible(vehicle, src)
     check_actuation(vehicle)
     log.debug("loaded vehicle %s from %s: n=%d, m=%d", vehicle.name, path, vehicle.n, vehicle.m)
     return vehicle
@@ -325,6 +341,13 @@ def _cylinder(geom, src: str, fld: str):
     return r, L, np.asarray(geom.get("origin", [0, 0, 0]), float)
 
 
+def _duplicates(names: list[str]) -> list[str]:
+    seen, dup = set(), set()
+    for x in names:
+        (dup if x in seen else seen).add(x)
+    return sorted(dup)
+
+
 def _build(doc: dict, src: str) -> Vehicle:
     env = doc.get("environment", {})
     g, rho = float(env.get("gravity", 9.81)), float(env.get("fluid_density", 1025.0))
@@ -333,7 +356,7 @@ def _build(doc: dict, src: str) -> Vehicle:
 
     raw_links = doc["links"]
     names = [lk["name"] for lk in raw_links]
-    dup = sorted({x for x in names if names.count(x) > 1})
+    dup = _duplicates(names)
     if dup:
         raise VehicleError(src, "links", f"duplicate link name(s) {', '.join(dup)}")
     base = doc.get("base", names[0])
@@ -342,15 +365,15 @@ def _build(doc: dict, src: str) -> Vehicle:
 
     # The tree: every link but the base has exactly one parent joint; all reachable from the base.
     raw_joints = doc.get("joints", [])
-    jnames = [j["name"] for j in raw_joints]
-    dup = sorted({x for x in jnames if jnames.count(x) > 1})
+    dup = _duplicates([j["name"] for j in raw_joints])
     if dup:
         raise VehicleError(src, "joints", f"duplicate joint name(s) {', '.join(dup)}")
     parent_joint: dict[str, dict] = {}
+    known = set(names)
     for j in raw_joints:
         fld = f"joints[{j['name']}]"
         for end in ("parent", "child"):
-            if j[end] not in names:
+            if j[end] not in known:
                 raise VehicleError(src, f"{fld}.{end}", f"no link named {j[end]!r}")
         if j["child"] == base:
             raise VehicleError(src, f"{fld}.child", f"the base link {base!r} cannot be a joint's child")
@@ -358,10 +381,16 @@ def _build(doc: dict, src: str) -> Vehicle:
             raise VehicleError(src, f"{fld}.child", f"link {j['child']!r} has two parent joints "
                                f"({parent_joint[j['child']]['name']!r} and {j['name']!r}): not a tree")
         parent_joint[j["child"]] = j
-    order = [base]  # breadth-first from the base: parent index < child index
+    children: dict[str, list[str]] = {}
+    for j in raw_joints:
+        children.setdefault(j["parent"], []).append(j["child"])
+    order, placed = [base], {base}  # breadth-first from the base: parent index < child index
     for name in order:
-        order += [j["child"] for j in raw_joints if j["parent"] == name and j["child"] not in order]
-    unreached = [x for x in names if x not in order]
+        for child in children.get(name, ()):
+            if child not in placed:
+                placed.add(child)
+                order.append(child)
+    unreached = [x for x in names if x not in placed]
     if unreached:
         raise VehicleError(src, "joints", f"link(s) {', '.join(unreached)} not connected to the base "
                            f"{base!r} (disconnected or cyclic tree)")
@@ -380,6 +409,7 @@ def _build(doc: dict, src: str) -> Vehicle:
             raise VehicleError(src, f"{fld}.limits", f"[{lim[0]:g}, {lim[1]:g}] is beyond +-2 pi: limits are in "
                                                      f"radians (degrees given?)")
         tl = float(j.get("torque_limit", np.inf))
+        check_angles(j.get("rpy"), src, f"{fld}.rpy")
         joints.append(Joint(j["name"], index[j["parent"]], index[child], _unit(j["axis"], src, f"{fld}.axis"),
                             np.asarray(j["origin"], float), _rpy_matrix(j.get("rpy", (0, 0, 0))), tl, lim))
 
@@ -403,6 +433,7 @@ def _build(doc: dict, src: str) -> Vehicle:
         for f in lk.get("frames", []):
             if f["name"] in frames or f["name"] in index:
                 raise VehicleError(src, f"links[{lk['name']}].frames[{f['name']}]", "duplicate frame name")
+            check_angles(f.get("rpy"), src, f"links[{lk['name']}].frames[{f['name']}].rpy")
             frames[f["name"]] = Frame(f["name"], index[lk["name"]], np.asarray(f["position"], float),
                                       _rpy_matrix(f.get("rpy", (0, 0, 0))))
     return Vehicle(doc["name"], doc.get("description", ""), src, g, rho, links, tuple(joints),
@@ -412,19 +443,33 @@ def _build(doc: dict, src: str) -> Vehicle:
 def check_actuation(vehicle: Vehicle, samples: int = 64, seed: int = 0, tol: float = 1e-6) -> None:
     """Assumption 1: rank B_thr(theta) = 6 at zero and at sampled configurations within the limits."""
     from .model import build_model  # local: the model needs a loaded vehicle
-    from .dynamics import input_matrix
 
     if vehicle.m == 0:
         raise VehicleError(vehicle.source, "thrusters", "none given: Assumption 1 (rank B_thr = 6) cannot hold")
-    model = build_model(vehicle)
+    model = build_model(vehicle, added_mass=False, damping=False, restoring=False)  # kinematics only
     rng = np.random.default_rng(seed)
     lo = np.array([j.limits[0] for j in vehicle.joints])
     hi = np.array([j.limits[1] for j in vehicle.joints])
     configs = [np.zeros(vehicle.n)] + [rng.uniform(lo, hi) for _ in range(samples)]
     for theta in configs:
-        B_thr = input_matrix(model, theta)[0:6, 0:vehicle.m]
-        s = np.linalg.svd(B_thr, compute_uv=False)
+        s = np.linalg.svd(thrust_matrix(model, theta), compute_uv=False)
         if s.size < 6 or s[-1] <= tol * max(s[0], 1.0):
+            shown = np.array2string(theta[:8], precision=3, separator=", ")
+            if theta.size > 8:
+                shown = shown[:-1] + f", ... ({theta.size} joints)]"
             raise VehicleError(vehicle.source, "thrusters",
-                               f"Assumption 1 violated: rank B_thr(theta) < 6 at theta = "
-                               f"{np.array2string(theta, precision=3, separator=', ')}")
+                               f"Assumption 1 violated: rank B_thr(theta) < 6 at theta = {shown}")
+
+
+def thrust_matrix(model, theta: np.ndarray) -> np.ndarray:
+    """B_thr(theta), the 6 x m base block of B(theta) in eq. (3): column k is thruster k's unit wrench
+    [d; r x d] moved to the base frame. From the link poses relative to the base (O(number of links)),
+    not from every link's Jacobian as ``dynamics.input_matrix`` computes the whole B (O(links^2))."""
+    from .kinematics import link_poses
+
+    xi = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.asarray(theta, float)])  # base at the origin
+    R, o = link_poses(model, xi)
+    a = model.arrays
+    d = np.einsum("kij,kj->ki", R[a.thr_link], a.thr_dir)  # directions and points in base coordinates
+    r = o[a.thr_link] + np.einsum("kij,kj->ki", R[a.thr_link], a.thr_pos)
+    return np.vstack([d.T, np.cross(r, d).T])
