@@ -250,10 +250,14 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
 @cli.command("plot")
 @click.argument("folder", type=click.Path(file_okay=False))
 def plot_cmd(folder: str) -> None:
-    """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv."""
-    from uvms.orchestration.plots import plot_results
+    """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv; for a
+    system run, each recorded output against time; for an incomplete run, what it wrote."""
+    from uvms.orchestration.figures.plots import plot_results
 
-    for path in plot_results(folder):
+    plotted = plot_results(folder)
+    if plotted.note:
+        click.echo(f"{folder}: {plotted.note}; plotting what is there")
+    for path in plotted.paths:
         click.echo(str(path))
 
 
