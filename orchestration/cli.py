@@ -247,7 +247,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
 
 
-@cli.command("plot")
+@cli.command("plot", short_help="Figs. 3-5 of a run as PNG (any run: the outputs of a system run).")
 @click.argument("folder", type=click.Path(file_okay=False))
 def plot_cmd(folder: str) -> None:
     """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv; for a
@@ -375,6 +375,12 @@ from .cli_studies import compare, sweep  # noqa: E402  (issue #6; they use _prog
 
 cli.add_command(sweep)
 cli.add_command(compare)
+
+from .cli_figures import animate, draw, figure1, workspace  # noqa: E402  (issue #15)
+
+vehicle.add_command(draw)
+for _command in (figure1, workspace, animate):
+    cli.add_command(_command)
 
 
 def main(argv: list[str] | None = None) -> int:

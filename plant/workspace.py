@@ -19,16 +19,20 @@ the limits; kinematics only: no collisions between links, no torque limits):
   between the least and the largest |r_c|.)
 
 Estimation, on voxels of edge ``resolution`` (h): both sets are built joint by joint from the tip, as
-unions over each joint's range of the rotated set of the links beyond it (W_{k-1} = offset +
-union over theta in limits of E_k Rot(a_k, theta) W_k), so no region is missed for want of samples.
-Each rotation is sampled finely enough that no point moves more than h/2 between two angles; a voxel
-belongs to a set when a rotated voxel centre falls in it, and each union is closed morphologically by
-one voxel (gaps from rotating a grid). A volume is the voxel count times h^3 with the boundary voxels
-counted half. The PIW's radii are tested in shells of h/2: a shell counts when points of its middle
-sphere, about h/2 apart, all lie within one voxel of W_cg's voxels (isolated voxels that the sweep
-misses at a set's edge would otherwise cut the radii short by a voxel). On a three-joint arm whose
-workspaces are spherical shells in closed form (tests/test_workspace.py), both volumes come within
-about 5 % at the default resolution. Vehicles must be chains from the base to the frame's link.
+unions over each joint's range of the rotated set of the links beyond it (W_{k-1} = offset + union
+over theta in limits of E_k Rot(a_k, theta) W_k), so that no region is missed for want of samples.
+A rotation about the joint's axis only adds to the cylindrical angle: the set's points are binned in
+rings (radius and height h/2 wide) and angle bins about h/2 long, each ring's angles widened by the
+joint's range, and each widened bin given the ring cell's extreme points (least and largest radius
+and height; points of the set, so no boundary is pulled in). Each union is thinned to one point per
+voxel and closed morphologically by one voxel (gaps from binning). A volume is the voxel count
+times h^3 with the boundary voxels (a face on an empty voxel) counted half. The PIW's radii are
+tested in shells of h/2: a shell counts when points of its middle sphere, about h/2 apart, all lie
+in W_cg's voxels or within h/2 of one (a voxel at a set's edge that no swept point fell in would
+otherwise cut the radii short by a voxel). On a three-joint arm whose workspaces are spherical
+shells in closed form (tests/test_workspace.py) both volumes come within a few per cent at the
+default resolution (the chain's length / 40). Vehicles must be chains from the base to the frame's
+link.
 """
 
 from __future__ import annotations
@@ -72,6 +76,14 @@ class VoxelSet:
         out[inside] = self.occupied[tuple(idx[inside].T)]
         return out
 
+    def near(self, points: np.ndarray, tolerance: float) -> np.ndarray:
+        """Whether each point is in an occupied voxel or ``tolerance`` from one along an axis."""
+        out = self.contains(points)
+        for axis in range(3):
+            for sign in (1.0, -1.0):
+                out |= self.contains(points + sign * tolerance * np.eye(3)[axis])
+        return out
+
     def section(self, axis: int, value: float) -> tuple[np.ndarray, tuple[float, float, float, float]]:
         """The slice through ``value`` along ``axis`` (0 x, 1 y, 2 z): occupancy over the two other axes
         (rows along the first of them) and its extent (lo0, hi0, lo1, hi1)."""
@@ -87,20 +99,22 @@ class VoxelSet:
 
 
 def _voxels(points: np.ndarray, h: float) -> tuple[VoxelSet, np.ndarray]:
-    """The voxels of edge h holding a point, closed by one voxel, and one point per voxel (the first
-    point in it, or the centre of a voxel the closing added): the set's representatives."""
+    """The voxels of edge h holding a point, closed by one voxel, and one point per voxel (one of the
+    points in it, or the centre of a voxel the closing added): the set's representatives."""
     origin = np.floor(points.min(axis=0) / h) * h - 2 * h
     idx = np.floor((points - origin) / h).astype(np.int64)
     shape = idx.max(axis=0) + 3
     if int(np.prod(shape)) > 200_000_000:
         raise UvmsError(f"resolution {h:g} m: a grid of {int(np.prod(shape)):.3g} voxels is too fine")
     flat = np.ravel_multi_index(tuple(idx.T), tuple(shape))
-    keys, first = np.unique(flat, return_index=True)
+    owner = np.full(int(np.prod(shape)), -1, np.int64)
+    owner[flat] = np.arange(len(points))  # one point per voxel (the last written), no sorting
+    keys = np.flatnonzero(owner >= 0)
     grid = np.zeros(tuple(shape), bool)
     grid.flat[keys] = True
     closed = ndimage.binary_closing(grid, border_value=0)
     added = np.argwhere(closed & ~grid)
-    reps = np.concatenate([points[first], origin + (added + 0.5) * h])
+    reps = np.concatenate([points[owner[keys]], origin + (added + 0.5) * h])
     return VoxelSet(origin, h, closed), reps
 
 
@@ -206,7 +220,8 @@ def _sweep(points: np.ndarray, joint: ChainJoint, offset: np.ndarray, h: float) 
     In cylindrical coordinates about the joint's axis, a rotation only adds to the angle: the points
     are binned in rings (radius and height, h/2 wide) and angle bins about h/2 long, each ring's
     occupied angles are widened by the joint's range, and every occupied bin gives one point, at the
-    bin's angle and the mean radius and height of its ring cell.
+    bin's angle, for each of the ring cell's extreme points (least and largest radius and height):
+    points of the set itself, so that no boundary is pulled in.
     """
     lo, hi = joint.limits
     a = joint.E @ joint.axis  # the axis in the parent's axes: E Rot(axis, theta) p = Rot(E axis, theta) E p
@@ -221,15 +236,14 @@ def _sweep(points: np.ndarray, joint: ChainJoint, offset: np.ndarray, h: float) 
     zc = np.floor((z - z.min()) / d).astype(np.int64)
     out = []
     for i in np.unique(ring):
-        sel = ring == i
+        sel = np.flatnonzero(ring == i)
         bins = max(8, int(math.ceil(2 * math.pi * (i + 1))))  # bins of the ring's outer circumference / d
         width = 2 * math.pi / bins
         cells, inv = np.unique(zc[sel], return_inverse=True)
         occ = np.zeros((len(cells), bins), bool)
         k = np.floor((phi[sel] + math.pi) / width).astype(np.int64) % bins
         occ[inv, k] = True
-        r_mean = np.bincount(inv, rho[sel]) / np.bincount(inv)
-        z_mean = np.bincount(inv, z[sel]) / np.bincount(inv)
+        reps = _extremes(inv, len(cells), rho[sel], z[sel])  # cells x 4 indices into sel
         span = int(math.ceil((hi - lo) / width)) + 1
         if span >= bins:
             occ[:] = occ.any(axis=1, keepdims=True)
@@ -239,11 +253,27 @@ def _sweep(points: np.ndarray, joint: ChainJoint, offset: np.ndarray, h: float) 
                                    np.cumsum(np.concatenate([shifted[:, bins - span + 1:], shifted], axis=1), axis=1)],
                                   axis=1)
             occ = (csum[:, span:] - csum[:, :-span]) > 0
+        reps.sort(axis=1)
+        keep = np.ones(reps.shape, bool)
+        keep[:, 1:] = reps[:, 1:] != reps[:, :-1]  # each extreme point once
         c, t = np.nonzero(occ)
-        ang = -math.pi + (t + 0.5) * width
-        out.append(np.outer(r_mean[c] * np.cos(ang), b1) + np.outer(r_mean[c] * np.sin(ang), b2)
-                   + np.outer(z_mean[c], a))
+        counts = keep[c].sum(axis=1)
+        which = sel[reps[c][keep[c]]]
+        ang = np.repeat(-math.pi + (t + 0.5) * width, counts)
+        r_ = rho[which]
+        out.append(np.column_stack([r_ * np.cos(ang), r_ * np.sin(ang), z[which]]) @ np.array([b1, b2, a]))
     return np.concatenate(out) + offset
+
+
+def _extremes(group: np.ndarray, groups: int, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """For each group, the indices of its points of least and largest rho and z (groups x 4)."""
+    out = np.empty((groups, 4), np.int64)
+    for col, key in enumerate((rho, z)):
+        order = np.lexsort((key, group))
+        starts = np.searchsorted(group[order], np.arange(groups))
+        ends = np.append(starts[1:], len(order)) - 1
+        out[:, 2 * col], out[:, 2 * col + 1] = order[starts], order[ends]
+    return out
 
 
 def reachable_sets(chain: Chain, h: float, progress=None) -> tuple[VoxelSet, VoxelSet]:
@@ -345,8 +375,7 @@ def compute_workspace(model: Model, resolution: float | None = None, frame: str 
     fixed, cg = reachable_sets(chain, h, progress)
     rho = np.linalg.norm(cg.centres(), axis=1)
     edges = np.arange(0.0, rho.max() + h, h / 2)
-    near = VoxelSet(cg.origin, h, ndimage.binary_dilation(cg.occupied))  # within one voxel of W_cg
-    shells = np.array([bool(near.contains(sphere_points(0.5 * (a + b), h / 2)).all())
+    shells = np.array([bool(cg.near(sphere_points(0.5 * (a + b), h / 2), h / 2).all())
                        for a, b in zip(edges[:-1], edges[1:])])
     # the reach from the CG on the exact chain (the voxels' extremes are within h of it)
     ws = Workspace(model.vehicle.name, frame, h, fixed, cg, edges, shells,
@@ -354,3 +383,20 @@ def compute_workspace(model: Model, resolution: float | None = None, frame: str 
     log.info("workspace of %s: fixed base %.4g m3, CG held (PIW) %.4g m3, ratio %.3g, voxel %.3g m", ws.vehicle,
              ws.volume_fixed, ws.volume_piw, ws.ratio, h)
     return ws
+
+
+def cross_check(model: Model, ws: Workspace, samples: int = 2000, seed: int = 0) -> dict:
+    """Sample joint configurations (scrambled Halton, deterministic for a seed) within the limits and
+    count those whose frame position, from the plant's own kinematics, lies within one voxel of
+    W_fixed and of W_cg: a check of the sweep against plain sampling."""
+    from scipy.stats import qmc
+
+    if samples < 1:
+        raise UvmsError(f"--samples: at least 1 (got {samples})")
+    lo = np.array([j.limits[0] for j in model.vehicle.joints])
+    hi = np.array([j.limits[1] for j in model.vehicle.joints])
+    thetas = lo + qmc.Halton(d=model.n, scramble=True, seed=seed).random(samples) * (hi - lo)
+    r_b, r_c = frame_positions(model, thetas, ws.frame)
+    near = lambda s: VoxelSet(s.origin, s.h, ndimage.binary_dilation(s.occupied))  # noqa: E731
+    return {"samples": samples, "seed": seed, "inside_fixed": int(near(ws.fixed).contains(r_b).sum()),
+            "inside_cg": int(near(ws.cg_relative).contains(r_c).sum())}

@@ -53,7 +53,7 @@ def _hull(points: np.ndarray) -> np.ndarray:
 
 def setup_view(ax, view: str) -> None:
     i, j = VIEWS[view]
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel(f"{_AXIS[i]} [m]")
     ax.set_ylabel(f"{_AXIS[j]} [m]")
     if not ax.yaxis_inverted():
@@ -128,7 +128,7 @@ def setup_3d(ax, points: np.ndarray, margin: float = 0.1, flat: float = 0.25) ->
 def line_width_points(ax, radius: float, span: float) -> float:
     """A line width in points that draws a capsule of ``radius`` about to scale on 3-D axes of ``span`` metres."""
     width_in = ax.get_figure().get_size_inches()[0] * ax.get_position().width
-    return max(1.0, 2 * radius / span * width_in * 72 * 0.7)
+    return max(1.0, 2 * radius / span * width_in * 72 * 0.45)
 
 
 def draw_body_3d(ax, scene: Scene, span: float, colour=BODY_COLOUR, alpha: float = 1.0) -> list:
