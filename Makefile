@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup main test bench
+.PHONY: setup main test bench images
 setup: $(VENV)/.installed
 
 $(VENV)/.installed: pyproject.toml
@@ -21,3 +21,8 @@ test: setup
 
 bench: setup
 	$(BIN)/python benchmarks/bench_dynamics.py
+
+images: setup  # the README's pictures (docs/img/)
+	$(BIN)/uvms-cosim vehicle draw aiauv -o docs/img/aiauv.png
+	$(BIN)/uvms-cosim simulate paper --out results/images-paper
+	$(BIN)/uvms-cosim animate results/images-paper --still 20 -o docs/img/motion-frame.png

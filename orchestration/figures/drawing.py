@@ -108,8 +108,8 @@ def draw_actuators(ax, scene: Scene, view: str, length: float, numbers: bool = T
             ax.annotate("", xy=p[[i, j]] + length * inplane, xytext=p[[i, j]], zorder=5,
                         arrowprops=dict(arrowstyle="-|>", color=THRUSTER_COLOUR, linewidth=1.4, mutation_scale=9))
         if numbers:
-            ax.annotate(str(n), p[[i, j]], xytext=(-9, -10), textcoords="offset points", color=THRUSTER_COLOUR,
-                        fontsize=7, fontweight="bold", zorder=7)
+            ax.annotate(str(n), p[[i, j]], xytext=(-10, -11), textcoords="offset points", color=THRUSTER_COLOUR,
+                        fontsize=8, fontweight="bold", zorder=7)
 
 
 def setup_3d(ax, points: np.ndarray, margin: float = 0.1, flat: float = 0.25) -> None:

@@ -28,7 +28,8 @@ def draw_vehicle(model: Model, path: str | Path, theta: np.ndarray | None = None
     length = max(3 * typical_radius(model), 0.06 * scene.size())
     pts = scene.points()
     ext = np.ptp(pts, axis=0) + 2 * length
-    if ext[0] > 2.5 * max(ext[1], ext[2]):  # a long body: top and side views the full width
+    long = ext[0] > 2.5 * max(ext[1], ext[2])
+    if long:  # a long body: top and side views the full width, at the same scale
         fig = plt.figure(figsize=(13, 9))
         grid = fig.add_gridspec(3, 3, height_ratios=[1, 1, 1.6], width_ratios=[1, 1, 0.7])
         slots = {"top": grid[0, :], "side": grid[1, :], "rear": grid[2, 0]}
@@ -47,7 +48,9 @@ def draw_vehicle(model: Model, path: str | Path, theta: np.ndarray | None = None
         draw_actuators(ax, scene, view, view_length)
         margin = 1.5 * view_length
         ax.set_xlim(pts[:, i].min() - margin, pts[:, i].max() + margin)
-        ax.set_ylim(pts[:, j].max() + margin, pts[:, j].min() - margin)
+        half = (max(np.ptp(pts[:, 1]), np.ptp(pts[:, 2])) if long and view != "rear" else np.ptp(pts[:, j])) / 2 + margin
+        middle = (pts[:, j].max() + pts[:, j].min()) / 2
+        ax.set_ylim(middle + half, middle - half)
         ax.set_aspect("equal", adjustable="box")
         ax.set_title(VIEW_TITLES[view], fontsize=9)
     ax3 = fig.add_subplot(iso_slot, projection="3d")
