@@ -19,7 +19,6 @@ import numpy as np
 
 from . import Model, Plant, bias_forces, cg_position, mass_matrix, momentum
 from .errors import UvmsError
-from .spatial import quat_to_rot
 
 
 def min_jerk(tau: float) -> tuple[float, float, float]:
@@ -149,7 +148,3 @@ def perform_joint_motion(model: Model, motion: JointMotion, hold: float = 1.0, s
         plant.advance(step, zero_thrust, tau)
     return Reaction(model.vehicle.name, False, np.array(ts), np.array(xis), np.array(cgs), np.array(hs), worst)
 
-
-def base_attitude(xi: np.ndarray) -> np.ndarray:
-    """Base rotation matrix (base to world) of a configuration."""
-    return quat_to_rot(np.ascontiguousarray(xi[3:7]))

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import zipfile
 
 import numpy as np
 import pytest
@@ -153,3 +154,12 @@ def test_animate_needs_to_know_the_vehicle(sim, tmp_path, capsys):
     assert main(["animate", str(folder), "--vehicle", "space-robot"]) == 2
     assert "has 6 joints, the results 8" in capsys.readouterr().err
     assert main(["animate", str(folder), "--vehicle", "aiauv-rigid", "--format", "gif", "--no-viewer"]) == 0
+    capsys.readouterr()
+    (folder / "summary.json").write_text(json.dumps({"complete": False, "reason": "interrupted"}))
+    (folder / "fmus").mkdir()  # the plant FMU a `run` built carries its resolved vehicle file
+    from uvms.plant.vehicle import vehicle_path
+    with zipfile.ZipFile(folder / "fmus" / "UVMSPlant_mine.fmu", "w") as fmu:
+        fmu.writestr("resources/plant.toml", vehicle_path("aiauv").read_text())
+    assert main(["animate", str(folder), "--still", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "incomplete run (interrupted)" in out and (folder / "frame.png").is_file()
