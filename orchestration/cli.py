@@ -251,13 +251,17 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
 
 
-@cli.command("plot")
+@cli.command("plot", short_help="Figs. 3-5 of a run as PNG (any run: the outputs of a system run).")
 @click.argument("folder", type=click.Path(file_okay=False))
 def plot_cmd(folder: str) -> None:
-    """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv."""
-    from uvms.orchestration.plots import plot_results
+    """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv; for a
+    system run, each recorded output against time; for an incomplete run, what it wrote."""
+    from uvms.orchestration.figures.plots import plot_results
 
-    for path in plot_results(folder):
+    plotted = plot_results(folder)
+    if plotted.note:
+        click.echo(f"{folder}: {plotted.note}; plotting what is there")
+    for path in plotted.paths:
         click.echo(str(path))
 
 
@@ -376,6 +380,12 @@ from .cli_studies import compare, sweep  # noqa: E402  (issue #6; they use _prog
 
 cli.add_command(sweep)
 cli.add_command(compare)
+
+from .cli_figures import animate, draw, figure1, workspace  # noqa: E402  (issue #15)
+
+vehicle.add_command(draw)
+for _command in (figure1, workspace, animate):
+    cli.add_command(_command)
 
 
 def main(argv: list[str] | None = None) -> int:
