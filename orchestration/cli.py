@@ -210,30 +210,30 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 @click.option("--no-feasibility-check", is_flag=True, help="Scenarios: skip the Assumption 3 pre-simulation.")
 @click.option("--record", "record", multiple=True, metavar="GLOB",
               help="Record only the outputs matching COMPONENT.VARIABLE globs (repeatable; default: every output).")
+@click.option("--lenient", is_flag=True, help="Load FMUs whose model descriptions have defects (duplicate names, "
+                                              "schema violations): warnings, variables by value reference.")
+@click.option("--keep", is_flag=True, help="Keep the folder an .ssp archive is extracted into (OUT/system).")
 def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorithm: str, step: float | None,
             stop: float | None, out_dir: str, real_time: bool, no_feasibility_check: bool,
-            record: tuple[str, ...]) -> None:
+            record: tuple[str, ...], lenient: bool, keep: bool) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
-    from uvms.orchestration.cosimulate import cosimulate, is_system_file, run_system
+    from uvms.orchestration.cosimulate import RunOptions, cosimulate, is_system_file, run_system
     from uvms.orchestration.cosim.results import mark_superseded
 
     mark_superseded(out_dir)
+    options = RunOptions(algorithm, step, stop, real_time, list(record), plant,
+                         Path(controller_fmu) if controller_fmu else None, lenient, keep, not no_feasibility_check)
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
         with _progress(stop or 0.0) as progress:
-            s = run_system(Path(system), Path(out_dir), algorithm=algorithm, step=step, stop=stop,
-                           progress=progress, plant_fmu=Path(plant) if plant else None,
-                           controller_fmu=Path(controller_fmu) if controller_fmu else None, real_time=real_time,
-                           record_patterns=list(record))
+            s = run_system(Path(system), Path(out_dir), options, progress)
         click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
     else:
         with _progress(stop or 0.0) as progress:
-            s = cosimulate(system, Path(out_dir), algorithm=algorithm, step=step, stop=stop, progress=progress,
-                           plant=plant, controller_fmu=Path(controller_fmu) if controller_fmu else None,
-                           real_time=real_time, feasibility=not no_feasibility_check, record_patterns=list(record))
+            s = cosimulate(system, Path(out_dir), options, progress)
         click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
         if s["cg_error_after"] is not None:
@@ -243,7 +243,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
         click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} "
                    f"N^2 m^2 s, saturation_count {s['saturation_count']}")
     if s.get("terminated_by"):
-        click.echo(f"  ended early: {s['terminated_by']} asked to terminate at t = {s['stop_s']:g} s")
+        click.echo(f"  ended early: {s['ended']}")
     click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
 
 
@@ -259,45 +259,36 @@ def plot_cmd(folder: str) -> None:
 
 @cli.command("validate")
 @click.argument("fmu", type=click.Path(dir_okay=False))
-def validate_cmd(fmu: str) -> None:
+@click.option("--lenient", is_flag=True, help="Model-description problems as warnings, as run --lenient loads it.")
+def validate_cmd(fmu: str, lenient: bool) -> None:
     """fmpy's validation of an FMU plus the interface contract of docs/interface.md (for UVMSPlant-like
-    plants: the state outputs and the inputs with their sizes and units)."""
+    plants: the state outputs and the inputs with their sizes and units), and whether run accepts it."""
     from uvms.orchestration.contract import check_fmu
+    from uvms.orchestration.cosim.fmi import acceptance
 
-    problems = check_fmu(Path(fmu))
+    problems = check_fmu(Path(fmu), lenient=lenient)
+    refusal = acceptance(Path(fmu), lenient)
     for p in problems:
         click.echo(p)
+    run = "run --lenient" if lenient else "run"
+    click.echo(f"{run}: accepts this FMU" if refusal is None else f"{run}: refuses this FMU: {refusal}")
     if problems:
         raise UvmsError(f"{fmu}: {len(problems)} problem(s), the first: {problems[0]}")
+    if refusal is not None:
+        raise UvmsError(f"{fmu}: {run} refuses it: {refusal}")
     click.echo(f"ok: {fmu}")
 
 
 @cli.command("inspect")
 @click.argument("path", type=click.Path(dir_okay=False))
-def inspect_cmd(path: str) -> None:
-    """Variables of an FMU (name, causality, unit) or the components and connections of a system file."""
-    from uvms.orchestration.cosimulate import is_system_file, read_system
+@click.option("--lenient", is_flag=True, help="Read FMUs whose model descriptions have defects (warnings).")
+def inspect_cmd(path: str, lenient: bool) -> None:
+    """Variables of an FMU, or the components (FMI version, generator, FMU, parameter bindings),
+    connections and base step of a system file, as run reads them."""
+    from uvms.orchestration.cosimulate import inspect_fmu, inspect_system, is_system_file
 
-    if is_system_file(path):
-        import tempfile
-
-        with tempfile.TemporaryDirectory(prefix="uvms-inspect-") as tmp:
-            system = read_system(Path(path), Path(tmp))
-            click.echo(f"system {system.name}: {len(system.components)} components, "
-                       f"{len(system.connections)} connections, base step {system.step or '(not given)'}")
-            for name, fmu in system.components.items():
-                rate = f"  step {system.step_sizes[name]:g} s" if name in system.step_sizes else ""
-                click.echo(f"  {name:12s} {fmu.name}{rate}")
-            for c in system.connections:
-                lt = f"  (x {c.factor:g} + {c.offset:g})" if (c.factor, c.offset) != (1.0, 0.0) else ""
-                click.echo(f"  {c.source}.{c.output} -> {c.target}.{c.input}{lt}")
-        return
-    from uvms.orchestration.cosim.archives import read_model_description
-
-    md = read_model_description(Path(path))
-    click.echo(f"{md.modelName}: FMI {md.fmiVersion}, {len(md.modelVariables)} variables, generated by {md.generationTool}")
-    for v in md.modelVariables:
-        click.echo(f"  {v.name:32s} {v.causality:10s} {v.variability:10s} {v.unit or ''}")
+    for line in (inspect_system if is_system_file(path) else inspect_fmu)(Path(path), lenient):
+        click.echo(line)
 
 
 @cli.command("build")
@@ -416,7 +407,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except Exception as exc:  # a bug, or an input no check foresaw: still one line, the details with -v
         logging.getLogger(__name__).debug("internal error", exc_info=True)
-        click.echo(f"error: internal error, {type(exc).__name__}: {' '.join(str(exc).split())[:300]} "
+        from uvms.orchestration.cosim.archives import whole_sentences
+        click.echo(f"error: internal error, {type(exc).__name__}: {whole_sentences(exc, 300)} "
                    f"(run with -vv for the traceback, and please report it)", err=True)
         return 3
     finally:

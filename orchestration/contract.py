@@ -8,7 +8,7 @@ from fmpy.validation import validate_fmu
 
 from uvms.plant.errors import UvmsError
 
-from .cosim.archives import read_model_description
+from .cosim.archives import one_line, read_model_description, warn_once
 
 # signal -> (causality, unit of each element, size rule: a number or "n"/"m")
 PLANT_CONTRACT = {
@@ -22,16 +22,21 @@ PLANT_CONTRACT = {
 }
 
 
-def check_fmu(path: Path, as_plant: bool = False) -> list[str]:
+def check_fmu(path: Path, as_plant: bool = False, lenient: bool = False) -> list[str]:
     """fmpy's validation problems, then, for an FMU with a ``tau_thr`` input (or any, ``as_plant``),
-    the plant contract: missing, mis-sized, wrong-causality or unit-mismatched variables, each named."""
+    the plant contract: missing, mis-sized, wrong-causality or unit-mismatched variables, each named.
+    With ``lenient`` the model description's problems are warnings (logged once), not problems."""
     if not path.exists():
         raise UvmsError(f"{path}: no such FMU")
-    md = read_model_description(path)
+    md = read_model_description(path, lenient=True, quiet=True)  # the contract is checked whatever fmpy finds
     try:
-        problems = [" ".join(str(p).split()) for p in validate_fmu(str(path))]
+        problems = [one_line(p) for p in validate_fmu(str(path))]
     except Exception as exc:
-        raise UvmsError(f"{path}: not a readable FMU ({' '.join(str(exc).split())[:160]})") from None
+        raise UvmsError(f"{path}: not a readable FMU ({one_line(exc)})") from None
+    if lenient:
+        for p in problems:
+            warn_once(str(path), p)
+        problems = []
     from .cosim.fmi import variables as elements
 
     variables = elements(md)  # FMI 3.0 arrays as their elements name[k]

@@ -4,7 +4,8 @@ streamed to ``OUT/results.csv`` and ``OUT/results.parquet``, and ``OUT/summary.j
 Two ways in: a scenario, whose three FMUs are built into ``OUT/fmus``, wired by name
 (docs/interface.md) and started from the scenario's initial state; or a system file (SSP .ssd or
 .ssp, OSP OspSystemStructure.xml) naming any FMUs. In both, ``plant_fmu`` / ``controller_fmu``
-replace the component named ``plant`` / ``controller`` by another FMU.
+replace the component named ``plant`` / ``controller`` by another FMU. The options of a run are one
+``RunOptions``.
 """
 
 from __future__ import annotations
@@ -12,8 +13,9 @@ from __future__ import annotations
 import fnmatch
 import logging
 import math
+import shutil
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from uvms.controller.feasibility import check_feasibility
@@ -24,7 +26,7 @@ from uvms.plant.errors import UvmsError
 
 from .cosim.archives import read_model_description
 from .contract import check_fmu
-from .cosim.fmi import REAL_TYPES, variables
+from .cosim.fmi import variables
 from .cosim.master import Settings, run
 from .cosim.osp import read_osp
 from .cosim.results import ResultsWriter, metrics_from_results
@@ -35,8 +37,35 @@ from .cosim.system import SystemDescription
 log = logging.getLogger(__name__)
 
 
+@dataclass
+class RunOptions:
+    """How ``uvms-cosim run`` runs: the algorithm, base step and stop time (None: the system's or the
+    FMUs'), pacing, what to record (``COMPONENT.VARIABLE`` globs), replacement plant (vehicle or
+    FMU) and controller FMU, ``lenient`` loading of defective model descriptions, whether an
+    extracted .ssp archive is kept (``keep``), and the Assumption 3 check of scenarios."""
+
+    algorithm: str = "jacobi"
+    step: float | None = None
+    stop: float | None = None
+    real_time: bool = False
+    record_patterns: list[str] = field(default_factory=list)
+    plant: str | Path | None = None
+    controller_fmu: Path | None = None
+    lenient: bool = False
+    keep: bool = False
+    feasibility: bool = True
+
+    def settings(self, step: float, stop: float) -> Settings:
+        return Settings(float(step), float(stop), self.algorithm, real_time=self.real_time, lenient=self.lenient)
+
+
+def _options(options: RunOptions | None, kwargs: dict) -> RunOptions:
+    return replace(options or RunOptions(), **kwargs)
+
+
 def read_system(path: Path, out_dir: Path) -> SystemDescription:
-    """A system file by its kind: .ssd, .ssp (extracted into OUT/system) or OSP .xml."""
+    """A system file by its kind: .ssd, .ssp (extracted into OUT/system, removed after the run unless
+    --keep) or OSP .xml."""
     path = Path(path)
     if path.suffix == ".ssd":
         return read_ssd(path)
@@ -51,10 +80,12 @@ def is_system_file(name: str) -> bool:
     return Path(name).suffix in (".ssd", ".ssp", ".xml")
 
 
-def swap_components(system: SystemDescription, plant_fmu: Path | None, controller_fmu: Path | None) -> SystemDescription:
+def swap_components(system: SystemDescription, plant_fmu: Path | None, controller_fmu: Path | None,
+                    lenient: bool = False) -> SystemDescription:
     """The system with its ``plant`` / ``controller`` component replaced (the plant must meet the
     interface contract of docs/interface.md); start values the new FMU lacks are dropped."""
     components, starts = dict(system.components), {k: dict(v) for k, v in system.start_values.items()}
+    shown = dict(system.shown)
     for role, fmu in (("plant", plant_fmu), ("controller", controller_fmu)):
         if fmu is None:
             continue
@@ -65,18 +96,46 @@ def swap_components(system: SystemDescription, plant_fmu: Path | None, controlle
         if not fmu.is_file():
             raise UvmsError(f"--{role} {fmu}: no such FMU")
         if role == "plant":
-            problems = [p for p in check_fmu(fmu, as_plant=True) if ":" in p and p.split(":")[0].split("[")[0] in
-                        ("tau_thr", "tau_joint", "p", "q", "theta", "nu", "theta_dot")]
+            problems = [p for p in check_fmu(fmu, as_plant=True, lenient=lenient) if ":" in p and
+                        p.split(":")[0].split("[")[0] in ("tau_thr", "tau_joint", "p", "q", "theta", "nu", "theta_dot")]
             if problems:
                 raise UvmsError(f"--plant {fmu}: does not meet the plant interface (docs/interface.md): {problems[0]}")
-        names = set(variables(read_model_description(fmu)))
+        names = set(variables(read_model_description(fmu, lenient=lenient)))
         dropped = [n for n in starts.get(role, {}) if n not in names]
         if dropped:
             log.warning("--%s %s: no start value for %d variable(s) it lacks (%s, ...)", role, fmu, len(dropped),
                         dropped[0])
         starts[role] = {n: v for n, v in starts.get(role, {}).items() if n in names}
         components[role] = fmu.resolve()
-    return replace(system, components=components, start_values=starts)
+        shown.pop(role, None)
+    return replace(system, components=components, start_values=starts, shown=shown)
+
+
+def outputs(system: SystemDescription, mds: dict, names: list[str] | None = None) -> list[tuple[str, str]]:
+    """Every output of every type (not clocks) of the components ``names`` (default: all), as
+    (component, variable) in the order of the model descriptions."""
+    return [(k, name) for k in (names or mds) for name, v in variables(mds[k]).items()
+            if v.causality == "output" and v.kind is not None]
+
+
+def kinds(mds: dict, record: list[tuple[str, str]]) -> list:
+    """The value kind of each recorded (component, variable), for the results' column types."""
+    table = {k: variables(md) for k, md in mds.items()}
+    return [table[c][v].kind for c, v in record]
+
+
+def resolve_times(system: SystemDescription, mds: dict, step: float | None = None,
+                  stop: float | None = None) -> tuple[float | None, float | None]:
+    """The base step and stop time a run uses: the options, else the system file's, else the
+    smallest of the FMUs' default experiments (None: nowhere given)."""
+    experiments = [md.defaultExperiment for md in mds.values() if md.defaultExperiment is not None]
+    if step is None:
+        steps = [float(e.stepSize) for e in experiments if e.stepSize]
+        step = system.step if system.step is not None else (min(steps) if steps else None)
+    if stop is None:
+        stops = [float(e.stopTime) for e in experiments if e.stopTime]
+        stop = system.stop if system.stop is not None else (min(stops) if stops else None)
+    return step, stop
 
 
 def selected(record: list[tuple[str, str]], patterns: list[str] | None) -> list[tuple[str, str]]:
@@ -92,27 +151,27 @@ def selected(record: list[tuple[str, str]], patterns: list[str] | None) -> list[
     return chosen
 
 
-def run_system(path: Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
-               stop: float | None = None, progress=None, plant_fmu: Path | None = None,
-               controller_fmu: Path | None = None, real_time: bool = False,
-               record_patterns: list[str] | None = None) -> dict:
-    """Co-simulate the components of a system file, recording every output."""
-    system = swap_components(read_system(path, out_dir), plant_fmu, controller_fmu)
-    mds = {k: read_model_description(p) for k, p in system.components.items()}
-    experiments = [md.defaultExperiment for md in mds.values() if md.defaultExperiment is not None]
-    if step is None:
-        steps = [float(e.stepSize) for e in experiments if e.stepSize]
-        step = system.step if system.step is not None else (min(steps) if steps else None)
-    if stop is None:
-        stops = [float(e.stopTime) for e in experiments if e.stopTime]
-        stop = system.stop if system.stop is not None else (min(stops) if stops else None)
-    if step is None or stop is None:
-        raise UvmsError(f"{path}: give --step and --stop (neither the system nor its FMUs say them)")
-    record = [(k, name) for k, md in mds.items() for name, v in variables(md).items()
-              if v.causality == "output" and v.type in REAL_TYPES]  # every real output (the results are reals)
-    record = selected(record, record_patterns)
-    return _run(system, record, out_dir, Settings(float(step), float(stop), algorithm, real_time=real_time),
-                {"system": system.name, "system_file": str(path)}, progress)
+def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, progress=None, **kwargs) -> dict:
+    """Co-simulate the components of a system file, recording every output (or those the options'
+    globs select). Keyword arguments set fields of ``options``."""
+    options = _options(options, kwargs)
+    system = read_system(path, out_dir)
+    try:
+        plant = Path(options.plant) if options.plant is not None else None
+        system = swap_components(system, plant, options.controller_fmu, options.lenient)
+        mds = {k: read_model_description(p, lenient=options.lenient, shown_as=system.shown.get(k))
+               for k, p in system.components.items()}
+        step, stop = resolve_times(system, mds, options.step, options.stop)
+        missing = [name for name, value in (("--step", step), ("--stop", stop)) if value is None]
+        if missing:
+            raise UvmsError(f"{path}: give {' and '.join(missing)} (neither the system nor its FMUs say "
+                            f"{'them' if len(missing) > 1 else 'it'})")
+        record = selected(outputs(system, mds), options.record_patterns)
+        return _run(system, record, out_dir, options.settings(step, stop),
+                    {"system": system.name, "system_file": str(path)}, progress, kinds=kinds(mds, record))
+    finally:
+        if system.extracted is not None and not options.keep:
+            shutil.rmtree(system.extracted, ignore_errors=True)
 
 
 def _check_times(h: float, t_end: float) -> None:
@@ -124,11 +183,11 @@ def _check_times(h: float, t_end: float) -> None:
 
 
 def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, info: dict, progress=None,
-         metrics=None) -> dict:
+         metrics=None, kinds=None) -> dict:
     """Co-simulate into ``out_dir``; ``metrics(csv_path)``: more summary keys, computed from the closed
-    results before summary.json is written (once, last)."""
+    results before summary.json is written (once, last); ``kinds``: the recorded values' types."""
     _check_times(settings.step, settings.stop)
-    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record])
+    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record], kinds=kinds)
 
     def on_row(t, row):
         writer.write(t, row)
@@ -156,6 +215,7 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:
         summary["terminated_by"] = outcome.terminated_by
+        summary["ended"] = f"{outcome.terminated_by} asked to end the simulation at t = {outcome.end_time:g} s"
     if metrics is not None:
         writer.close()
         summary.update(metrics(out_dir / "results.csv"))
@@ -163,34 +223,35 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     return summary
 
 
-def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", step: float | None = None,
-               stop: float | None = None, progress=None, plant: str | None = None,
-               controller_fmu: Path | None = None, real_time: bool = False, feasibility: bool = True,
-               record_patterns: list[str] | None = None) -> dict:
-    """Build the scenario's FMUs and co-simulate them. ``plant``: another plant vehicle (shipped
-    name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md."""
+def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None = None, progress=None,
+               **kwargs) -> dict:
+    """Build the scenario's FMUs and co-simulate them. ``options.plant``: another plant vehicle
+    (shipped name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md.
+    Keyword arguments set fields of ``options``."""
+    options = _options(options, kwargs)
+    plant = options.plant
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
     vehicle = None if plant_fmu is not None else plant
     scen = load_scenario(scenario, plant=vehicle)
-    h = scen.step if step is None else float(step)
-    t_end = scen.duration if stop is None else float(stop)
+    h = scen.step if options.step is None else float(options.step)
+    t_end = scen.duration if options.stop is None else float(options.stop)
     _check_times(h, t_end)
-    if feasibility:  # Assumption 3 checked before anything is built, as simulate does
+    if options.feasibility:  # Assumption 3 checked before anything is built, as simulate does
         controller, trajectories = build_controller(scen)
         check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
     fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus")
     system, _ = default_system(scen, fmus)
-    system = swap_components(system, plant_fmu, controller_fmu)
-    mds = {k: read_model_description(p) for k, p in system.components.items()}
-    record = [(comp, name) for comp in ("plant", "reference", "controller") for name, v in variables(mds[comp]).items()
-              if v.causality == "output" and v.type in REAL_TYPES]
+    system = swap_components(system, plant_fmu, options.controller_fmu, options.lenient)
+    mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}
+    record = outputs(system, mds, ["plant", "reference", "controller"])
+    controller_fmu = options.controller_fmu
     info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
             **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
     needed = ("controller.tau_", "controller.sat_", "plant.p_cg[", f"reference.{scen.tasks[0]['name']}.x_d[",
               *(f"controller.{t['name']}.error[" for t in scen.tasks))
     essential = [(c, v) for c, v in record if f"{c}.{v}".startswith(needed)]
-    record = list(dict.fromkeys(selected(record, record_patterns) + essential))  # the metrics need these
+    record = list(dict.fromkeys(selected(record, options.record_patterns) + essential))  # the metrics need these
     v = scen.controller_vehicle
 
     def metrics(csv: Path) -> dict:
@@ -200,7 +261,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
                                        scen.tasks[0]["type"] == "cg-momentum", scen.convergence_time, h,
                                        tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
                                        [a.name for a in v.thrusters] + [j.name for j in v.joints])}
-    return _run(system, record, out_dir, Settings(h, t_end, algorithm, real_time=real_time), info, progress, metrics)
+    return _run(system, record, out_dir, options.settings(h, t_end), info, progress, metrics, kinds(mds, record))
 
 
 def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict]:
@@ -215,3 +276,76 @@ def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict
                   for k, md in mds.items()}
     name = f"{scen.name}-{scen.plant_vehicle.name}"
     return SystemDescription(name, dict(fmus), links, start, scen.step, scen.duration), connectors
+
+
+def _where_times(system: SystemDescription, mds: dict) -> tuple[str, str]:
+    """Where the base step and the stop time ``run`` uses without --step/--stop come from."""
+    step, stop = resolve_times(system, mds)
+    kind = "system structure" if system.source is not None and Path(system.source).suffix == ".xml" else "system"
+    step_from = ("not given: run needs --step" if step is None else
+                 f"{step:g} s, the {kind}'s base step" if system.step is not None else
+                 f"{step:g} s, the smallest default-experiment step of the FMUs")
+    stop_from = ("not given: run needs --stop" if stop is None else
+                 f"{stop:g} s, the {kind}'s default experiment" if system.stop is not None else
+                 f"{stop:g} s, the earliest default-experiment stop of the FMUs")
+    return step_from, stop_from
+
+
+def inspect_system(path: Path, lenient: bool = False) -> list[str]:
+    """What ``run`` reads from a system file: its components (instance name, FMI version, generation
+    tool, FMU file, step, parameter bindings), the base step and stop time it will use, and the
+    connections (after variable groups and functions are expanded)."""
+    import tempfile
+
+    from .cosim.fmi import acceptance
+
+    with tempfile.TemporaryDirectory(prefix="uvms-inspect-") as tmp:
+        system = read_system(Path(path), Path(tmp))
+        mds = {k: read_model_description(p, lenient=lenient, shown_as=system.shown.get(k))
+               for k, p in system.components.items()}
+        step_from, stop_from = _where_times(system, mds)
+        lines = [f"system {system.name} ({path}): {len(system.components)} components, "
+                 f"{len(system.connections)} connections",
+                 f"  base step {step_from}", f"  stop time {stop_from}", "  components (instance names):"]
+        base = resolve_times(system, mds)[0]
+        for name, fmu in system.components.items():
+            md, pad = mds[name], " " * 16
+            lines.append(f"  {name:14s}FMI {md.fmiVersion}, {md.modelName}, generated by {md.generationTool or '(not said)'}")
+            lines.append(f"{pad}FMU {system.shown.get(name, fmu)}")
+            if name in system.step_sizes:
+                multiple = f", {system.step_sizes[name] / base:g} x the base step" if base else ""
+                lines.append(f"{pad}step {system.step_sizes[name]:g} s{multiple}")
+            bound = system.start_values.get(name, {})
+            if bound:
+                lines.append(f"{pad}parameter bindings: " + ", ".join(f"{k} = {v!r}" for k, v in bound.items()))
+            refusal = acceptance(fmu, lenient)
+            if refusal is not None:
+                lines.append(f"{pad}run refuses it: {refusal}")
+        lines.append("  connections:")
+        for c in system.connections:
+            lt = f"  (x {c.factor:g} + {c.offset:g})" if (c.factor, c.offset) != (1.0, 0.0) else ""
+            lines.append(f"  {c.source}.{c.output} -> {c.target}.{c.input}{lt}{'  (a term of a sum)' if c.summed else ''}")
+    return lines
+
+
+def inspect_fmu(path: Path, lenient: bool = False) -> list[str]:
+    """An FMU as ``run`` sees it: FMI version, generation tool, file, default experiment, whether run
+    accepts it, and its variables (name, causality, variability, type, unit, start)."""
+    from .cosim.fmi import acceptance
+
+    md = read_model_description(Path(path), lenient=lenient)
+    vs = variables(md)
+    e = md.defaultExperiment
+    refusal = acceptance(Path(path), lenient)
+    lines = [f"{md.modelName}: FMI {md.fmiVersion}, {len(md.modelVariables)} variables ({len(vs)} elements), "
+             f"generated by {md.generationTool or '(not said)'}",
+             f"  FMU {Path(path).resolve()}",
+             f"  default experiment: step {getattr(e, 'stepSize', None) or '(none)'}, stop "
+             f"{getattr(e, 'stopTime', None) or '(none)'}",
+             "  run: accepts this FMU" if refusal is None else f"  run: refuses this FMU: {refusal}"]
+    variability = {v.name: v.variability for v in md.modelVariables}
+    for name, v in vs.items():
+        start = "" if v.start is None else f" start {v.start!r}"
+        lines.append(f"  {name:32s} {v.causality:10s} {variability.get(name.split('[')[0], '') or '':10s} "
+                     f"{v.type:11s} {v.unit or ''}{start}")
+    return lines

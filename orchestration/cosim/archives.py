@@ -5,12 +5,15 @@ refused (defusedxml)."""
 
 from __future__ import annotations
 
+import logging
 import stat
 import zipfile
 from pathlib import Path, PurePosixPath
 
 from uvms.plant.documents import regular_file_problem
 from uvms.plant.errors import UvmsError
+
+log = logging.getLogger(__name__)
 
 MAX_UNPACKED_BYTES = 4 * 2**30  # 4 GiB: far beyond any FMU of this project, short of filling a disk
 MAX_ENTRIES = 100_000
@@ -77,28 +80,115 @@ def parse_xml_safely(path: Path, text: bytes | None = None):
     return etree.fromstring(data, parser)
 
 
-def read_model_description(path: Path):
+def one_line(exc_or_text) -> str:
+    """An exception's (or a text's) message on one line, whole: never cut mid-sentence."""
+    return " ".join(str(exc_or_text).split())
+
+
+def whole_sentences(exc_or_text, limit: int) -> str:
+    """The message on one line, shortened to the sentences that fit in about ``limit`` characters
+    (at least the first, whole), never cut mid-sentence."""
+    text = one_line(exc_or_text)
+    if len(text) <= limit:
+        return text
+    ends = [i + 1 for i, ch in enumerate(text) if ch in ".;" and (i + 1 == len(text) or text[i + 1] == " ")]
+    fitting = [i for i in ends if i <= limit]
+    end = fitting[-1] if fitting else (ends[0] if ends else len(text))
+    return text[:end] + (" ..." if end < len(text) else "")
+
+
+_WARNED: set[tuple[str, str]] = set()  # (FMU, problem) pairs already warned about: each once per process
+
+
+def warn_once(shown: str, problem: str) -> None:
+    """Log a model-description problem of an FMU loaded with --lenient, once per process."""
+    if (shown, problem) not in _WARNED:
+        _WARNED.add((shown, problem))
+        log.warning("%s: %s (loaded anyway: --lenient)", shown, problem)
+
+
+def model_description_problems(md, root) -> list[str]:
+    """What fmpy's strict reading refuses: the XML schema of the FMI version, then the rules of
+    fmpy.validation (unique names, start values, causality/variability, units)."""
+    import os
+
+    import fmpy
+    from fmpy.validation import validate_model_description
+    from lxml import etree
+
+    schema = {"1.0": ("fmi1", "fmiModelDescription.xsd"), "2.0": ("fmi2", "fmi2ModelDescription.xsd")}.get(
+        md.fmiVersion, ("fmi3", "fmi3ModelDescription.xsd"))
+    xsd = etree.XMLSchema(file=os.path.join(os.path.dirname(fmpy.__file__), "schema", *schema))
+    problems = [] if xsd.validate(root) else ["%s (line %d, column %d): %s" % (e.level_name, e.line, e.column, e.message)
+                                              for e in xsd.error_log]  # as fmpy words them
+    try:
+        problems += validate_model_description(md)
+    except Exception as exc:  # a check fmpy could not complete on a defective description
+        problems.append(one_line(exc))
+    return problems
+
+
+def read_model_description(path: Path, lenient: bool = False, shown_as: str | None = None, quiet: bool = False):
     """fmpy's model description of an FMU, once the archive is checked and its modelDescription.xml
-    has passed defusedxml (fmpy's own parser would expand entities)."""
+    has passed defusedxml (fmpy's own parser would expand entities). Problems fmpy's validation finds
+    refuse the FMU, saying that ``--lenient`` exists; with ``lenient`` they are warnings (each once)
+    and the FMU is used as its binary defines it, by value reference. ``shown_as`` names the FMU in
+    messages (an FMU extracted from an .ssp archive is named by the archive and the entry);
+    ``quiet``: no warnings (the caller reports the problems itself)."""
     from fmpy import read_model_description as fmpy_read
+    from fmpy.model_description import ValidationError
 
     path = Path(path)
+    shown = shown_as or str(path)
     if not path.exists():
-        raise UvmsError(f"{path}: no such FMU")
-    check_archive(path)
+        raise UvmsError(f"{shown}: no such FMU")
     try:
+        check_archive(path)
         with zipfile.ZipFile(path) as zf:
             size = zf.getinfo("modelDescription.xml").file_size
             if size > MAX_XML_BYTES:
                 raise UvmsError(f"{path}: modelDescription.xml unpacks to {size / 2**20:.0f} MiB, more than "
                                 f"{MAX_XML_BYTES / 2**20:.0f} MiB")
             xml = zf.read("modelDescription.xml")
+        root = parse_xml_safely(Path(f"{path}!modelDescription.xml"), xml)
     except KeyError:
-        raise UvmsError(f"{path}: not an FMU (no modelDescription.xml)") from None
+        raise UvmsError(f"{shown}: not an FMU (no modelDescription.xml)") from None
     except (zipfile.BadZipFile, OSError) as exc:
-        raise UvmsError(f"{path}: modelDescription.xml cannot be read ({exc})") from None
-    parse_xml_safely(Path(f"{path}!modelDescription.xml"), xml)
+        raise UvmsError(f"{shown}: modelDescription.xml cannot be read ({exc})") from None
+    except UvmsError as exc:
+        raise UvmsError(str(exc).replace(str(path), shown, 1)) from None
     try:
-        return fmpy_read(str(path))
+        md = fmpy_read(str(path), validate=not lenient)
+    except ValidationError as exc:
+        n, first = len(exc.problems), one_line(exc.problems[0]).rstrip(".")
+        raise UvmsError(f"{shown}: its model description has {n} problem{'s' if n > 1 else ''}, the first: "
+                        f"{first}. Run with --lenient to load it anyway (by value reference, the problems as "
+                        f"warnings).") from None
     except Exception as exc:
-        raise UvmsError(f"{path}: not a valid FMU model description ({' '.join(str(exc).split())[:160]})") from None
+        raise UvmsError(f"{shown}: not a valid FMU model description ({one_line(exc)})") from None
+    if lenient and not quiet:
+        for problem in model_description_problems(md, root):
+            warn_once(shown, one_line(problem))
+    if md.fmiVersion == "3.0":
+        _array_starts(md, root)
+    return md
+
+
+def _array_starts(md, root) -> None:
+    """FMI 3.0 String and Binary arrays give one <Start value=.../> per element; fmpy keeps the first."""
+    starts = {v.get("name"): [s.get("value") for s in v.findall("Start")]
+              for v in root.iterfind("ModelVariables/*") if v.tag in ("String", "Binary") and v.find("Dimension") is not None}
+    for v in md.modelVariables:
+        if starts.get(v.name):
+            v.start = starts[v.name]
+
+
+def model_name(path: Path) -> str | None:
+    """The modelName of an FMU's model description, read without validating it (OSP names its
+    extended model description ``<modelName>_OspModelDescription.xml``)."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            xml = zf.read("modelDescription.xml")
+    except (KeyError, zipfile.BadZipFile, OSError):
+        return None
+    return parse_xml_safely(Path(f"{path}!modelDescription.xml"), xml).get("modelName")

@@ -1,12 +1,15 @@
 """FMI calls: one co-simulation FMU instance, of FMI 1.0, 2.0 or 3.0, behind one small interface.
 
 fmpy's ``FMU1Slave``, ``FMU2Slave`` and ``FMU3Slave`` do the calls; this module hides their
-differences from the master (orchestration.cosim.master): the life cycle (FMI 1.0 has no initialisation
-mode, FMI 3.0 takes the start time in ``enterInitializationMode``), batched real-valued get/set through
-preallocated buffers (``Port``), FMI 3.0 arrays seen element by element as ``name[k]`` (the names of
-FMI 2.0 array elements, so connections read the same across versions), and statuses: an error names
-the component, the FMI function, the time and the FMU's own last message; a discarded step asks the
-FMU whether it wants the simulation to end (``Terminated``).
+differences from the master (orchestration.cosim.master): the life cycle (FMI 1.0 has no
+initialisation mode, FMI 3.0 takes the start time in ``enterInitializationMode``), batched get/set
+of every variable type through preallocated buffers (a ``Port`` of one ``Block`` per FMI type, each
+one fmiGet<Type>/fmiSet<Type> call), FMI 3.0 arrays seen element by element as ``name[k]`` (the
+names of FMI 2.0 array elements, so connections read the same across versions), and statuses: an
+error names the component, the FMI function, the time and the FMU's own last message; a discarded
+step asks the FMU whether it wants the simulation to end (``Terminated``); FMI 3.0's
+``terminateSimulation`` is noted (``terminate_at``) so that the master records the values the FMU
+ended with.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import logging
 import math
 import shutil
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -25,11 +29,11 @@ from fmpy.fmi1 import FMICallException
 
 from uvms.plant.errors import UvmsError
 
-from .archives import read_model_description, safe_extract
+from .archives import one_line, read_model_description, safe_extract
+from .values import Kind, coerce, kind_of, start_values
 
 log = logging.getLogger(__name__)
 
-REAL_TYPES = {"Real", "Float64"}
 DISCARD = 2
 
 
@@ -38,7 +42,7 @@ class CosimError(UvmsError):
 
 
 class Terminated(Exception):
-    """A component asked to end the simulation (fmi2Terminated, fmi3 terminateSimulation)."""
+    """A component asked to end the simulation at ``t`` (fmi2Terminated after a discarded step)."""
 
     def __init__(self, component: str, t: float):
         super().__init__(f"{component} ended the simulation at t = {t:g} s")
@@ -47,7 +51,8 @@ class Terminated(Exception):
 
 @dataclass(frozen=True)
 class Variable:
-    """One real-valued element as the master sees it: ``name`` or ``name[k]`` for FMI 3.0 arrays."""
+    """One element as the master sees it: ``name`` or ``name[k]`` for FMI 3.0 arrays; ``type`` its
+    FMI type name (Real, Integer, Float32, ...), ``kind`` how its values move (None: a Clock)."""
 
     name: str
     vr: int
@@ -56,99 +61,198 @@ class Variable:
     causality: str
     type: str
     unit: str | None
-    start: float | None
+    start: object  # the start value, of the variable's kind (None: none given)
+    kind: Kind | None = None
+    items: dict[str, int] | None = None  # an enumeration's items by name
 
 
 MAX_ELEMENTS = 1_000_000  # variables and array elements of one FMU the master will handle
 
 
 def variables(md) -> dict[str, Variable]:
-    """The variables of a model description by element name (FMI 3.0 arrays expanded, 1-based)."""
+    """The variables of a model description by element name (FMI 3.0 arrays expanded, 1-based).
+    A name declared twice (a defect only ``--lenient`` loads) means its first declaration; later
+    ones are named ``<name> (vr <value reference>)``."""
     out = {}
     total = sum(math.prod(getattr(v, "shape", ()) or (1,)) for v in md.modelVariables)
     if total > MAX_ELEMENTS:
         raise CosimError(f"{md.modelName}: {total} variables and array elements, more than the {MAX_ELEMENTS} "
                          f"this master handles")
     for v in md.modelVariables:
-        unit = v.unit or (v.declaredType.unit if getattr(v, "declaredType", None) is not None else None)
+        declared = getattr(v, "declaredType", None)
+        unit = v.unit or (declared.unit if declared is not None else None)
+        kind = kind_of(v.type, md.fmiVersion)
         shape = getattr(v, "shape", ()) or ()
         size = int(np.prod(shape)) if shape else 1
-        starts = _starts(v.start, size)
+        starts = start_values(v.start, kind, size) if kind is not None else [None] * size
+        items = _items(declared) if v.type == "Enumeration" else None
+        name = v.name
+        if name in out or f"{name}[1]" in out:
+            if out.get(name, out.get(f"{name}[1]")).vr == v.valueReference:
+                continue  # the same variable declared twice
+            name = f"{v.name} (vr {v.valueReference})"
         if shape:
             for k in range(size):
-                name = f"{v.name}[{k + 1}]"
-                out[name] = Variable(name, v.valueReference, k, size, v.causality, v.type, unit, starts[k])
+                element = f"{name}[{k + 1}]"
+                out[element] = Variable(element, v.valueReference, k, size, v.causality, v.type, unit, starts[k],
+                                        kind, items)
         else:
-            out[v.name] = Variable(v.name, v.valueReference, 0, 1, v.causality, v.type, unit, starts[0])
+            out[name] = Variable(name, v.valueReference, 0, 1, v.causality, v.type, unit, starts[0], kind, items)
     return out
 
 
-def _starts(text, size: int) -> list[float | None]:
-    try:
-        values = [float(s) for s in str(text).split()] if text is not None else []
-    except ValueError:  # a String or Boolean start
-        values = []
-    return values if len(values) == size else [None] * size
+def _items(declared) -> dict[str, int] | None:
+    if declared is None or not getattr(declared, "items", None):
+        return None
+    return {item.name: int(item.value) if item.value is not None else k + 1 for k, item in enumerate(declared.items)}
 
+
+def refusal(md) -> str | None:
+    """Why ``run`` will not run an FMU of this model description (None: it will)."""
+    if md.fmiVersion not in ("1.0", "2.0", "3.0"):
+        return f"FMI version {md.fmiVersion} is not supported (1.0, 2.0, 3.0)"
+    if md.coSimulation is not None:
+        return None
+    if getattr(md, "scheduledExecution", None) is not None:
+        return ("an FMI 3.0 scheduled-execution FMU (no CoSimulation interface): its model partitions run when a "
+                "scheduler activates their clocks, which this fixed-step co-simulation master does not do")
+    return "not a co-simulation FMU (model exchange only)"
+
+
+def binary_problem(path: Path, md) -> str | None:
+    """Whether the FMU has a binary for this platform (the one fmpy would load)."""
+    import fmpy
+
+    platform = fmpy.platform_tuple if md.fmiVersion == "3.0" else fmpy.platform
+    identifier = md.coSimulation.modelIdentifier
+    entry = f"binaries/{platform}/{identifier}{fmpy.sharedLibraryExtension}"
+    with zipfile.ZipFile(path) as zf:
+        if entry not in zf.namelist():
+            return f"no binary for this platform ({entry} is not in the archive)"
+    return None
+
+
+def acceptance(path: Path, lenient: bool = False) -> str | None:
+    """Why ``run`` (with ``lenient``) would refuse the FMU at ``path``; None if it would accept it."""
+    try:
+        md = read_model_description(path, lenient=lenient)
+    except UvmsError as exc:
+        return str(exc).removeprefix(f"{path}: ")
+    return refusal(md) or binary_problem(Path(path), md)
+
+
+# ------------------------------------------------------------------------------------------------
+# batched get/set
+# ------------------------------------------------------------------------------------------------
 
 @dataclass
-class Port:
-    """One batched get or set of real values of a component, through preallocated buffers:
-    ``values`` holds them in the order of ``names``."""
+class Block:
+    """One batched get or set of one FMI type: ``values`` holds the elements ``names`` in order (a
+    numpy array viewing the C buffer, or a list for strings and binaries)."""
 
     names: list[str]
-    values: np.ndarray
+    kind: Kind
+    values: object
     read: Callable[[], None]
     write: Callable[[], None]
 
 
 @dataclass
+class Port:
+    """A batched get or set of any elements of a component: one ``Block`` per FMI type, and where
+    each name is (block index, index in the block)."""
+
+    names: list[str]
+    blocks: list[Block]
+    where: dict[str, tuple[int, int]]
+    read: Callable[[], None]
+    write: Callable[[], None]
+
+    @property
+    def values(self) -> np.ndarray:
+        """The values of a single-block numeric port (the common all-real case)."""
+        return self.blocks[0].values if self.blocks else np.zeros(0)
+
+
+# FMI type -> (function suffix, ctypes element type) per FMI version
+_C12 = {"Real": ("Real", ctypes.c_double), "Integer": ("Integer", ctypes.c_int),
+        "Enumeration": ("Integer", ctypes.c_int), "String": ("String", ctypes.c_char_p)}
+_C3 = {"Float64": ctypes.c_double, "Float32": ctypes.c_float, "Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8,
+       "Int16": ctypes.c_int16, "UInt16": ctypes.c_uint16, "Int32": ctypes.c_int32, "UInt32": ctypes.c_uint32,
+       "Int64": ctypes.c_int64, "UInt64": ctypes.c_uint64, "Boolean": ctypes.c_bool, "String": ctypes.c_char_p,
+       "Enumeration": ctypes.c_int64}
+
+
+def _view(buffer, ctype) -> np.ndarray:
+    """A numpy array over a ctypes buffer (fmi1Boolean is a char: viewed as bytes 0/1)."""
+    if ctype is ctypes.c_char:
+        return np.frombuffer(buffer, dtype=np.uint8)
+    return np.ctypeslib.as_array(buffer)
+
+
+def _decode(raw) -> str | None:
+    return raw.decode("utf-8", "replace") if raw is not None else None
+
+
+@dataclass
 class Component:
-    """One co-simulation FMU instance; ``rate``: it steps every ``rate`` base steps (multi-rate)."""
+    """One co-simulation FMU instance; ``rate``: it steps every ``rate`` base steps (multi-rate);
+    ``shown``: how messages name its FMU (``archive.ssp!resources/x.fmu`` for an extracted one)."""
 
     name: str
     path: Path
     rate: int = 1
+    lenient: bool = False
+    shown: str | None = None
     md: object = None
     fmu: object = None
     vars: dict[str, Variable] = field(default_factory=dict)
     version: str = ""
     last_message: str = ""
     time: float = 0.0  # the communication point of the current call (for error messages)
+    terminate_at: float | None = None  # FMI 3.0: the FMU asked to end the simulation here
+    _bound: dict = field(default_factory=dict)  # the start values set, by element name
     _initialized: bool = False
     _error: int = 0  # the worst status an FMI call returned (3 error, 4 fatal)
 
     def load(self) -> None:
+        shown = self.shown or str(self.path)
         if not Path(self.path).is_file():
-            raise CosimError(f"{self.path}: no such FMU (component {self.name!r})")
-        self.md = read_model_description(self.path)
+            raise CosimError(f"{shown}: no such FMU (component {self.name!r})")
+        try:
+            self.md = read_model_description(self.path, lenient=self.lenient, shown_as=shown)
+        except UvmsError as exc:
+            raise CosimError(str(exc)) from None
         self.version = self.md.fmiVersion
-        if self.md.coSimulation is None:
-            raise CosimError(f"{self.path}: not a co-simulation FMU (model exchange only)")
-        if self.version not in ("1.0", "2.0", "3.0"):
-            raise CosimError(f"{self.path}: FMI version {self.version} is not supported (1.0, 2.0, 3.0)")
+        reason = refusal(self.md)
+        if reason is not None:
+            raise CosimError(f"{shown}: {reason}")
         self.vars = variables(self.md)
         self._unzipped = Path(tempfile.mkdtemp(prefix=f"uvms-{self.name}-"))  # removed by close(), whatever happens
         safe_extract(self.path, self._unzipped)
         unzipped = str(self._unzipped)
         kwargs = dict(guid=self.md.guid, unzipDirectory=unzipped, instanceName=self.name,
                       modelIdentifier=self.md.coSimulation.modelIdentifier)
+        logging_on = log.isEnabledFor(logging.INFO)  # -v: the FMU's own information messages too
         if self.version == "1.0":
             from fmpy.fmi1 import FMU1Slave
             self.fmu = self.call("load", 0.0, lambda: FMU1Slave(**kwargs))
             _fmi1_status_checked(self.fmu)
             _LISTENERS[self.name] = self
-            self.call("fmiInstantiateSlave", 0.0, lambda: self.fmu.instantiate(functions=_callbacks("1.0")))
+            self.call("fmiInstantiateSlave", 0.0,
+                      lambda: self.fmu.instantiate(functions=_callbacks("1.0"), loggingOn=logging_on))
         elif self.version == "2.0":
             from fmpy.fmi2 import FMU2Slave
             self.fmu = self.call("load", 0.0, lambda: FMU2Slave(**kwargs))
             _LISTENERS[self.name] = self
-            self.call("fmi2Instantiate", 0.0, lambda: self.fmu.instantiate(callbacks=_callbacks("2.0")))
+            self.call("fmi2Instantiate", 0.0,
+                      lambda: self.fmu.instantiate(callbacks=_callbacks("2.0"), loggingOn=logging_on))
         else:
             from fmpy.fmi3 import FMU3Slave
             kwargs["guid"] = self.md.guid or getattr(self.md, "instantiationToken", None)
             self.fmu = self.call("load", 0.0, lambda: FMU3Slave(**kwargs))
-            self.call("fmi3InstantiateCoSimulation", 0.0, lambda: self.fmu.instantiate(logMessage=self._log_fmi3))
+            self.call("fmi3InstantiateCoSimulation", 0.0,
+                      lambda: self.fmu.instantiate(loggingOn=logging_on, logMessage=self._log_fmi3))
         if not getattr(self.fmu, "component", None):
             raise CosimError(f"{self.name}: the FMU refused to instantiate ({self.last_message or 'no message'})")
         self._component = self.fmu.component
@@ -156,7 +260,8 @@ class Component:
         if self.version != "3.0":
             self._do_step = self._raw("fmi1DoStep" if self.version == "1.0" else "fmi2DoStep")
 
-    # -- the FMU's log messages go to logging; the last warning or error goes into error messages
+    # -- the FMU's log messages go to logging (warnings and above shown by default, the rest with -v);
+    #    the last warning or error also goes into the error messages
     def _log_fmi3(self, environment, status, category, message) -> None:
         self._note(status, message)
 
@@ -164,18 +269,18 @@ class Component:
         text = " ".join((message or b"").decode("utf-8", "replace").split())
         if status >= 1:
             self.last_message = text
-        # a discard or an error message goes into the error the master raises: logged at info only
-        log.log({0: logging.DEBUG, 1: logging.WARNING}.get(status, logging.INFO), "%s: %s", self.name, text)
+        log.log({0: logging.INFO, 1: logging.WARNING, 2: logging.WARNING}.get(status, logging.ERROR),
+                "%s: %s", self.name, text)
 
     def call(self, what: str, t: float, fn: Callable):
         try:
             return fn()
         except FMICallException as exc:
             self._error = max(self._error, exc.status)
-            detail = self.last_message or " ".join(str(exc).split())
+            detail = self.last_message or one_line(exc)
             raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({detail})") from None
         except Exception as exc:  # fmpy raises plain Exceptions too (no binary for this platform, ...)
-            detail = self.last_message or " ".join(str(exc).split())
+            detail = self.last_message or one_line(exc)
             raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({detail})") from None
 
     # -- life cycle
@@ -198,14 +303,18 @@ class Component:
 
     def step(self, t: float, h: float) -> None:
         """One doStep from t over h. A discarded step is an error, unless the FMU says it has
-        terminated (then ``Terminated``): a fixed-step master cannot redo a step."""
+        terminated (then ``Terminated``): a fixed-step master cannot redo a step. FMI 3.0's
+        terminateSimulation after a whole step sets ``terminate_at`` (the master records that point
+        and ends); within the step, it ends the run at t."""
         if self.version == "3.0":
             try:
-                _, terminate, _, _ = self.fmu.doStep(t, h)
+                _, terminate, _, last = self.fmu.doStep(t, h)
             except FMICallException as exc:
                 self._step_failed(t, h, exc.status)
             if terminate:
-                raise Terminated(self.name, t + h)
+                if last < t + h - 1e-9 * max(1.0, abs(t + h)):
+                    raise Terminated(self.name, t)
+                self.terminate_at = t + h
             return
         status = self._do_step(self._component, t, h, 1)
         if status > 1:
@@ -276,74 +385,182 @@ class Component:
 
     # -- values
     def port(self, names: list[str]) -> Port:
-        """A batched get/set of the real elements ``names``."""
+        """A batched get/set of the elements ``names``: one block per FMI type, in the order the
+        types first appear."""
+        groups: dict[str, list[str]] = {}
         for n in names:
             v = self.vars[n]
-            if v.type not in REAL_TYPES:
-                raise CosimError(f"{self.name}.{n}: type {v.type}: only real variables can be connected")
-        if self.version in ("1.0", "2.0"):
-            return self._port12(names)
-        return self._port3(names)
+            if v.kind is None:
+                raise CosimError(f"{self.name}.{n}: type {v.type}: not a value this master can get or set "
+                                 f"(clocks belong to scheduled execution)")
+            groups.setdefault(v.type, []).append(n)
+        blocks = [self._block(t, members) for t, members in groups.items()]
+        where = {n: (b, i) for b, block in enumerate(blocks) for i, n in enumerate(block.names)}
+        if len(blocks) == 1:
+            read, write = blocks[0].read, blocks[0].write
+        else:
+            def read():
+                for block in blocks:
+                    block.read()
 
-    def _port12(self, names: list[str]) -> Port:
+            def write():
+                for block in blocks:
+                    block.write()
+        if not blocks:
+            read = write = _nothing
+        return Port(list(names), blocks, where, read, write)
+
+    def _block(self, fmi_type: str, names: list[str]) -> Block:
+        kind = self.vars[names[0]].kind
+        if self.version == "3.0":
+            return self._block3(fmi_type, kind, names)
+        prefix = "fmi1" if self.version == "1.0" else "fmi2"
+        if fmi_type == "Boolean":
+            suffix, ctype = "Boolean", ctypes.c_char if self.version == "1.0" else ctypes.c_int
+        else:
+            suffix, ctype = _C12[fmi_type]
         n = len(names)
         vr = (ctypes.c_uint * n)(*[self.vars[k].vr for k in names])
-        buffer = (ctypes.c_double * n)()
-        values = np.ctypeslib.as_array(buffer) if n else np.zeros(0)
-        prefix = "fmi1" if self.version == "1.0" else "fmi2"
-        get, put = self._raw(f"{prefix}GetReal"), self._raw(f"{prefix}SetReal")
-        component = self._component
+        buffer = (ctype * n)()
+        get, put = self._raw(f"{prefix}Get{suffix}"), self._raw(f"{prefix}Set{suffix}")
+        component, what = self._component, (f"{prefix}Get{suffix}", f"{prefix}Set{suffix}")
+        if ctype is ctypes.c_char_p:  # strings: decoded on reading, encoded on writing (the FMU copies them)
+            values = [None] * n
+
+            def read():
+                status = get(component, vr, n, buffer)
+                if status > 1:
+                    self._failed(what[0], status)
+                values[:] = [_decode(b) for b in buffer]
+
+            def write():
+                buffer[:] = [(s or "").encode("utf-8") for s in values]
+                status = put(component, vr, n, buffer)
+                if status > 1:
+                    self._failed(what[1], status)
+            return Block(names, kind, values, read, write)
+        values = _view(buffer, ctype)
 
         def read():
-            status = get(component, vr, n, buffer) if n else 0
+            status = get(component, vr, n, buffer)
             if status > 1:
-                self._failed(f"{prefix}GetReal", status)
+                self._failed(what[0], status)
 
         def write():
-            status = put(component, vr, n, buffer) if n else 0
+            status = put(component, vr, n, buffer)
             if status > 1:
-                self._failed(f"{prefix}SetReal", status)
-        return Port(names, values, read, write)
+                self._failed(what[1], status)
+        return Block(names, kind, values, read, write)
 
-    def _port3(self, names: list[str]) -> Port:
+    def _block3(self, fmi_type: str, kind: Kind, names: list[str]) -> Block:
         """FMI 3.0: whole arrays are got and set; the elements not named keep their start values."""
         refs = list(dict.fromkeys(self.vars[k].vr for k in names))
         sizes = {self.vars[k].vr: self.vars[k].size for k in names}
-        first = dict(zip(refs, np.cumsum([0] + [sizes[r] for r in refs])[:-1]))
+        first = dict(zip(refs, np.cumsum([0] + [sizes[r] for r in refs])[:-1].tolist()))
         total = int(sum(sizes.values()))
+        index = [first[self.vars[k].vr] + self.vars[k].offset for k in names]
+        identity = index == list(range(total))  # scalars only, each once: the buffer is the values
         vr = (ctypes.c_uint * len(refs))(*refs)
-        buffer = (ctypes.c_double * total)()
-        whole = np.ctypeslib.as_array(buffer) if total else np.zeros(0)
+        nvr = len(refs)
+        component = self._component
+        get_name, set_name = f"fmi3Get{'Int64' if fmi_type == 'Enumeration' else fmi_type}", \
+            f"fmi3Set{'Int64' if fmi_type == 'Enumeration' else fmi_type}"
+        get, put = self._raw(get_name), self._raw(set_name)
+        starts = [None] * total
         for v in self.vars.values():
-            if v.vr in first and v.start is not None:
-                whole[first[v.vr] + v.offset] = v.start
-        index = np.array([first[self.vars[k].vr] + self.vars[k].offset for k in names], dtype=int)
-        values = np.zeros(len(names))
+            if v.vr in first:
+                value = self._bound.get(v.name, v.start)
+                if value is not None:
+                    starts[first[v.vr] + v.offset] = value
 
-        get, put, component = self._raw("fmi3GetFloat64"), self._raw("fmi3SetFloat64"), self._component
+        def check(status, what):
+            if status > 1:
+                self._failed(what, status)
+
+        if fmi_type in ("String", "Binary"):
+            values = [None] * len(names)
+            whole = [s if s is not None else (b"" if fmi_type == "Binary" else "") for s in starts]
+            if fmi_type == "String":
+                buffer = (ctypes.c_char_p * total)()
+
+                def read():
+                    check(get(component, vr, nvr, buffer, total), get_name)
+                    values[:] = [_decode(buffer[i]) for i in index]
+
+                def write():
+                    for k, i in enumerate(index):
+                        whole[i] = values[k] if values[k] is not None else ""
+                    buffer[:] = [s.encode("utf-8") for s in whole]
+                    check(put(component, vr, nvr, buffer, total), set_name)
+            else:
+                pointer = ctypes.POINTER(ctypes.c_uint8)
+                data, lengths = (pointer * total)(), (ctypes.c_size_t * total)()
+                kept: list = []  # the buffers set, alive until the call returned
+
+                def read():
+                    check(get(component, vr, nvr, lengths, data, total), get_name)
+                    values[:] = [ctypes.string_at(data[i], lengths[i]) if data[i] else b"" for i in index]
+
+                def write():
+                    for k, i in enumerate(index):
+                        whole[i] = values[k] if values[k] is not None else b""
+                    kept[:] = [ctypes.create_string_buffer(b, max(1, len(b))) for b in whole]
+                    for i, b in enumerate(kept):
+                        data[i] = ctypes.cast(b, pointer)
+                        lengths[i] = len(whole[i])
+                    check(put(component, vr, nvr, lengths, data, total), set_name)
+            return Block(names, kind, values, read, write)
+
+        ctype = _C3[fmi_type]
+        buffer = (ctype * total)()
+        whole = _view(buffer, ctype)
+        for i, s in enumerate(starts):
+            if s is not None:
+                whole[i] = s
+        if identity:
+            def read():
+                check(get(component, vr, nvr, buffer, total), get_name)
+
+            def write():
+                check(put(component, vr, nvr, buffer, total), set_name)
+            return Block(names, kind, whole, read, write)
+        where = np.array(index, dtype=int)
+        values = np.zeros(len(names), dtype=whole.dtype)
 
         def read():
-            if names:
-                status = get(component, vr, len(refs), buffer, total)
-                if status > 1:
-                    self._failed("fmi3GetFloat64", status)
-                values[:] = whole[index]
+            check(get(component, vr, nvr, buffer, total), get_name)
+            values[:] = whole[where]
 
         def write():
-            if names:
-                whole[index] = values
-                status = put(component, vr, len(refs), buffer, total)
-                if status > 1:
-                    self._failed("fmi3SetFloat64", status)
-        return Port(names, values, read, write)
+            whole[where] = values
+            check(put(component, vr, nvr, buffer, total), set_name)
+        return Block(names, kind, values, read, write)
 
-    def set_start_values(self, values: dict[str, float]) -> None:
+    def set_start_values(self, values: dict[str, object]) -> None:
+        """Start values (parameter bindings, initial values) of any type, each converted to its
+        variable's type; a value that does not fit names the variable and why."""
         unknown = [n for n in values if n not in self.vars]
         if unknown:
             raise CosimError(f"{self.name}: start value for {unknown[0]!r}: no such variable")
-        port = self.port(list(values))
-        port.values[:] = list(values.values())
+        converted = {}
+        for name, value in values.items():
+            v = self.vars[name]
+            if v.kind is None:
+                raise CosimError(f"{self.name}: start value for {name!r}: a {v.type} variable takes no start value")
+            try:
+                converted[name] = coerce(value, v.kind, v.items)
+            except ValueError as exc:
+                raise CosimError(f"{self.name}: start value for {name!r} ({v.type}): {exc}") from None
+        self._bound.update(converted)  # FMI 3.0 arrays set whole later keep these
+        port = self.port(list(converted))
+        for name, value in converted.items():
+            b, i = port.where[name]
+            port.blocks[b].values[i] = value
         port.write()
+
+
+def _nothing() -> None:
+    return None
 
 
 def _fmi1_status_checked(fmu) -> None:
@@ -355,13 +572,15 @@ def _fmi1_status_checked(fmu) -> None:
             fn.restype = ctypes.c_int
 
 
-_LISTENERS: dict[str, Component] = {}
+_LISTENERS: dict[str, Component] = {}  # instance name -> the component its FMI 1.0/2.0 messages are for
 _LOADED: list[str] = []  # the FMUs this process has instantiated
 
 
 def fmus_were_loaded() -> bool:
     """Whether this process has instantiated an FMU (whose code then lives in the process)."""
-    return bool(_LOADED)  # instance name -> the component its FMI 1.0/2.0 messages are for
+    return bool(_LOADED)
+
+
 _CALLBACKS: dict[str, object] = {}
 
 
@@ -371,7 +590,7 @@ def _fmi12_logger(component, instance_name: bytes, status: int, category: bytes,
     if listener is not None:
         listener._note(status, message)
     else:
-        log.log(logging.WARNING if status >= 1 else logging.DEBUG, "%s: %s", name,
+        log.log(logging.WARNING if status >= 1 else logging.INFO, "%s: %s", name,
                 (message or b"").decode("utf-8", "replace"))
 
 

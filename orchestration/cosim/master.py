@@ -1,8 +1,8 @@
 """A fixed-step co-simulation master on fmpy, for FMI 1.0, 2.0 and 3.0 co-simulation FMUs.
 
 Model description and FMI calls live in orchestration.cosim.fmi (``Component``, ``Port``), the system in
-orchestration.cosim.system (``SystemDescription``, ``Connection``), and this module is the loop: ``Wiring``
-moves outputs to inputs (with the connections' linear transformations), ``initialize`` propagates
+orchestration.cosim.system (``SystemDescription``, ``Connection``), the connections as index plans in
+orchestration.cosim.wiring (``Wiring``), and this module is the loop: ``initialize`` propagates
 values to a fixed point, and the stepping policy is a small swappable function:
 
 - ``jacobi``: every component steps from t_k with the inputs of t_k (the semantics of
@@ -11,8 +11,9 @@ values to a fixed point, and the stepping policy is a small swappable function:
   predecessors have just produced.
 
 Both are multi-rate: a component of rate r steps over r base steps every r base steps, and under
-Jacobi its outputs are published when its step ends. Every instance is terminated and freed on
-every exit path.
+Jacobi its outputs are published when its step ends. What to do with an algebraic loop that does
+not converge at initialisation is a policy too (``LOOP_POLICIES``). Every instance is terminated
+and freed on every exit path.
 """
 
 from __future__ import annotations
@@ -24,10 +25,9 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-import numpy as np
-
 from .fmi import Component, CosimError, Terminated
-from .system import Connection, SystemDescription
+from .system import SystemDescription
+from .wiring import Wiring, expand_arrays, loop_through, order
 
 log = logging.getLogger(__name__)
 
@@ -47,8 +47,9 @@ class Settings:
     step: float
     stop: float
     algorithm: str = "jacobi"
-    max_init_iterations: int = 20
+    max_init_iterations: int = 100  # sweeps of initial value propagation before a loop counts as not converging
     real_time: bool = False  # pace the loop to the wall clock
+    lenient: bool = False  # load FMUs whose model descriptions have defects (by value reference, warnings)
 
 
 @dataclass(frozen=True)
@@ -61,185 +62,57 @@ class Outcome:
     rates: dict | None = None  # the components' steps in base steps
 
 
-class Wiring:
-    """Which outputs feed which inputs, as index arrays over the components' ports; checks that
-    every connection joins an output to an input of the same unit (or says how to convert)."""
+# -- initialisation ---------------------------------------------------------------------------------
 
-    def __init__(self, components: dict[str, Component], links: list[Connection], record: list[tuple[str, str]]):
-        fed = {}
-        for c in links:
-            _check_link(components, c)
-            other = fed.setdefault((c.target, c.input), c)
-            if other is not c:
-                raise CosimError(f"connections: {c.target}.{c.input} is fed twice ({other.source}.{other.output} "
-                                 f"and {c.source}.{c.output})")
-        for comp, var in record:
-            if var not in components[comp].vars:
-                raise CosimError(f"record: no variable {comp}.{var}")
-        self.outputs = {}
-        for name, comp in components.items():
-            names = [c.output for c in links if c.source == name] + [v for c, v in record if c == name]
-            self.outputs[name] = comp.port(list(dict.fromkeys(names)))
-        self.inputs, self.gather = {}, {}
-        for name, comp in components.items():
-            feeds = [c for c in links if c.target == name]
-            self.inputs[name] = comp.port([c.input for c in feeds])
-            self.gather[name] = []
-            for src in dict.fromkeys(c.source for c in feeds):
-                mine = [(i, c) for i, c in enumerate(feeds) if c.source == src]
-                where = {n: k for k, n in enumerate(self.outputs[src].names)}
-                out_idx = np.array([where[c.output] for _, c in mine], dtype=int)
-                in_idx = np.array([i for i, _ in mine], dtype=int)
-                factor, offset = np.array([c.factor for _, c in mine]), np.array([c.offset for _, c in mine])
-                affine = None if np.all(factor == 1.0) and np.all(offset == 0.0) else (factor, offset)
-                self.gather[name].append((src, out_idx, in_idx, affine, [c for _, c in mine]))
-        recorded = list(dict.fromkeys(c for c, _ in record))
-        where = {c: {n: k for k, n in enumerate(self.outputs[c].names)} for c in recorded}  # O(1) lookups
-        by_component = {c: [] for c in recorded}
-        for i, (c, v) in enumerate(record):
-            by_component[c].append((i, where[c][v]))
-        self._record = [(self.outputs[c].values, np.array([k for _, k in by_component[c]], dtype=int)) for c in recorded]
-        self._order = np.argsort(np.array([i for c in recorded for i, _ in by_component[c]], dtype=int),
-                                 kind="stable") if record else np.zeros(0, dtype=int)
-
-    def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
-        port = self.inputs[name]
-        if port.names:
-            for src, out_idx, in_idx, affine, links in self.gather[name]:
-                values = self.outputs[src].values[out_idx]
-                if affine is not None:
-                    with np.errstate(over="ignore", invalid="ignore"):
-                        values = affine[0] * values + affine[1]
-                    if not np.isfinite(values).all():
-                        c = links[int(np.flatnonzero(~np.isfinite(values))[0])]
-                        raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: its linear "
-                                         f"transformation gives a non-finite value at t = {t:g} s")
-                port.values[in_idx] = values
-            components[name].time = t
-            port.write()
-
-    def get_outputs(self, components: dict[str, Component], name: str, t: float) -> None:
-        """Read a component's outputs; a non-finite value ends the run, naming it and the time."""
-        components[name].time = t
-        port = self.outputs[name]
-        port.read()
-        if not np.isfinite(port.values).all():
-            i = int(np.flatnonzero(~np.isfinite(port.values))[0])
-            raise CosimError(f"{name}: output {port.names[i]} is {port.values[i]} at t = {t:g} s")
-
-    def row(self) -> np.ndarray:
-        """The recorded values, in the order of ``record``."""
-        if not self._record:
-            return np.zeros(0)
-        return np.concatenate([values[idx] for values, idx in self._record])[self._order]
+def start_from_last_iterate(loop: str, iterations: int) -> None:
+    """Jacobi (libcosim's rule): the run starts from the values the last sweep left, with a warning."""
+    log.warning("initialisation: the algebraic loop %s did not converge in %d iterations; starting from the "
+                "last iterate (Jacobi)", loop, iterations)
 
 
-def expand_arrays(components: dict[str, Component], links: list[Connection]) -> list[Connection]:
-    """A connection between whole arrays (``x`` to ``y``, FMI 3.0 arrays or FMI 2.0 ``x[k]`` element
-    families) becomes one connection per element; the sizes must match."""
-    out = []
-    for c in map(lambda c: _oriented(components, c), links):
-        sizes = [_elements(components[e].vars, v) if e in components else 0
-                 for e, v in ((c.source, c.output), (c.target, c.input))]
-        known = all(e in components and (v in components[e].vars or n)
-                    for (e, v), n in zip(((c.source, c.output), (c.target, c.input)), sizes))
-        if sizes == [0, 0] or not known:  # plain scalars, or a missing variable (_check_link names it)
-            out.append(c)
-            continue
-        if 0 in sizes or sizes[0] != sizes[1]:
-            raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: size mismatch "
-                             f"({sizes[0] or 1} -> {sizes[1] or 1} elements)")
-        out += [Connection(c.source, f"{c.output}[{k}]", c.target, f"{c.input}[{k}]", c.factor, c.offset)
-                for k in range(1, sizes[0] + 1)]
-    return out
+def refuse_loop(loop: str, iterations: int) -> None:
+    """Gauss-Seidel: each step feeds a component its predecessors' new outputs, so inconsistent
+    initial values are not smoothed out by a delay: refused."""
+    raise CosimError(f"initialisation: the algebraic loop {loop} did not converge in {iterations} iterations; "
+                     f"Gauss-Seidel needs consistent initial values (use --algorithm jacobi, which starts from "
+                     f"the last iterate, or break the loop)")
 
 
-def _oriented(components: dict[str, Component], c: Connection) -> Connection:
-    """Output to input, whichever end the system file named first (SSP and OSP do not say)."""
-    def causality(comp, var):
-        vs = components[comp].vars if comp in components else {}
-        v = vs.get(var) or vs.get(f"{var}[1]")
-        return v.causality if v is not None else None
-    if causality(c.source, c.output) == "input" and causality(c.target, c.input) == "output":
-        return Connection(c.target, c.input, c.source, c.output, c.factor, c.offset)
-    return c
+LOOP_POLICIES = {"jacobi": start_from_last_iterate, "gauss-seidel": refuse_loop}
 
 
-def _elements(variables: dict, name: str) -> int:
-    """How many elements ``name[1]``, ``name[2]``, ... there are (0 if ``name`` is itself a variable)."""
-    if name in variables:
-        return 0
-    k = 0
-    while f"{name}[{k + 1}]" in variables:
-        k += 1
-    return k
-
-
-def _check_link(components: dict[str, Component], c: Connection) -> None:
-    what = f"connection {c.source}.{c.output} -> {c.target}.{c.input}"
-    for end, var, role in ((c.source, c.output, "output"), (c.target, c.input, "input")):
-        if end not in components:
-            raise CosimError(f"{what}: {end!r} is not a component")
-        if var not in components[end].vars:
-            raise CosimError(f"{what}: {end} has no variable {var!r}")
-    out, inp = components[c.source].vars[c.output], components[c.target].vars[c.input]
-    if out.causality != "output":
-        raise CosimError(f"{what}: {c.source}.{c.output} is not an output (causality {out.causality})")
-    if inp.causality != "input":
-        raise CosimError(f"{what}: {c.target}.{c.input} is not an input (causality {inp.causality}; parameters "
-                         f"take start values, not connections)")
-    identity = c.factor == 1.0 and c.offset == 0.0
-    if identity and out.unit and inp.unit and out.unit != inp.unit:
-        raise CosimError(f"{what}: unit mismatch, {out.unit} -> {inp.unit} (give the connection a "
-                         f"linear transformation that converts them)")
-
-
-def order(components: dict[str, Component], links: list[Connection]) -> list[str]:
-    """Components in the order of the connection graph (sources first; cycles broken by name order)."""
-    remaining = set(components)
-    result = []
-    while remaining:
-        ready = sorted(n for n in remaining
-                       if not any(c.target == n and c.source in remaining and c.source != n for c in links))
-        pick = ready[0] if ready else sorted(remaining)[0]
-        result.append(pick)
-        remaining.remove(pick)
-    return result
-
-
-def initialize(components: dict[str, Component], wiring: Wiring, settings: Settings,
-               start_values: dict[str, dict[str, float]]) -> None:
-    """Enter initialisation, apply start values, propagate values through the connections until a
-    fixed point, and leave initialisation. Non-convergence is an error naming the variable."""
-    unknown = [n for n in start_values if n not in components]
-    if unknown:
-        raise CosimError(f"start values for {unknown[0]!r}: not a component")
+def initialize(components: dict[str, Component], wiring: Wiring, links, settings: Settings) -> None:
+    """Enter initialisation, propagate values through the connections until a fixed point (reals to
+    1e-12 relative, other values exactly), and leave initialisation. A loop that does not converge
+    is named and handled by the algorithm's loop policy."""
     for comp in components.values():
-        comp.set_start_values(start_values.get(comp.name, {}))  # before initialisation (initial="approx" too)
         comp.enter_initialization(0.0, settings.stop)
         if comp.version == "1.0":  # no initialisation mode: outputs exist once initialised
             comp.exit_initialization()
     for name in components:
         wiring.get_outputs(components, name, 0.0)
+    changed = []
     for _ in range(settings.max_init_iterations):
-        before = {k: p.values.copy() for k, p in wiring.outputs.items()}
+        before = wiring.snapshot()
         for name in components:
             wiring.set_inputs(components, name, 0.0)
         for name in components:
             wiring.get_outputs(components, name, 0.0)
-        changed = [(k, i) for k, p in wiring.outputs.items() for i in np.flatnonzero(p.values != before[k])]
+        changed = wiring.changed(before)
         if not changed:
             break
     else:
-        k, i = changed[0]
-        raise CosimError(f"initialisation: the values did not converge in {settings.max_init_iterations} "
-                         f"iterations (an algebraic loop? still changing: {k}.{wiring.outputs[k].names[i]})")
+        loop = next((path for path in (loop_through(components, links, c) for c in changed) if path), None)
+        what = " -> ".join(loop) if loop else f"(still changing: {changed[0][0]}.{changed[0][1]})"
+        LOOP_POLICIES[settings.algorithm](what, settings.max_init_iterations)
     for comp in components.values():
         if comp.version != "1.0":
             comp.exit_initialization()
     for name in components:
         wiring.get_outputs(components, name, 0.0)
 
+
+# -- stepping policies ------------------------------------------------------------------------------
 
 def jacobi(components: dict[str, Component], wiring: Wiring, sequence: list[str], k: int, h: float) -> None:
     """Every component due at base step k steps from t_k with the inputs of t_k; outputs are
@@ -313,7 +186,8 @@ def run(system: SystemDescription, settings: Settings, record: list[tuple[str, s
         raise CosimError(f"--algorithm: {settings.algorithm!r} is not one of {', '.join(POLICIES)}")
     policy = POLICIES[settings.algorithm]
     rates = step_multiples(system, settings)
-    components = {name: Component(name, path, rates.get(name, 1)) for name, path in system.components.items()}
+    components = {name: Component(name, path, rates.get(name, 1), settings.lenient, system.shown.get(name))
+                  for name, path in system.components.items()}
     with deferred_signals() as pending:  # the instances are closed with the signals still deferred
         try:
             return _loop(components, system, settings, record, on_row, policy, pending)
@@ -323,17 +197,23 @@ def run(system: SystemDescription, settings: Settings, record: list[tuple[str, s
 
 
 def _loop(components, system, settings, record, on_row, policy, pending) -> Outcome:
-    """Load, wire, initialise, then record and step over the time grid until the stop time."""
+    """Load, set the start values, wire, initialise, then record and step over the time grid until
+    the stop time, or until a component asks to end (its last values recorded)."""
     K = int(round(settings.stop / settings.step))
-    rows, t = 0, 0.0
+    rows, t, ended = 0, 0.0, None
     start = time.perf_counter()
+    unknown = [n for n in system.start_values if n not in components]
+    if unknown:
+        raise CosimError(f"start values for {unknown[0]!r}: not a component")
     try:
         for comp in components.values():
             comp.load()
+        for comp in components.values():  # before initialisation (initial="approx" too)
+            comp.set_start_values(system.start_values.get(comp.name, {}))
         links = expand_arrays(components, system.connections)
         wiring = Wiring(components, links, record)
         sequence = order(components, links)
-        initialize(components, wiring, settings, system.start_values)
+        initialize(components, wiring, links, settings)
         wall0 = time.perf_counter()
         setup = wall0 - start
         for k in range(K + 1):
@@ -341,15 +221,17 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             if on_row is not None:
                 on_row(t, wiring.row())
             rows += 1
-            if k == K:
+            if k == K or ended is not None:
                 break
             if pending:
                 raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
             policy(components, wiring, sequence, k, settings.step)
+            ended = next((c.name for c in components.values() if c.terminate_at is not None), None)
             if settings.real_time:
                 time.sleep(max(0.0, (k + 1) * settings.step - (time.perf_counter() - wall0)))
     except Terminated as done:
         log.info("%s", done)
-        return Outcome(rows, t, done.component, setup, time.perf_counter() - wall0,
-                       {n: c.rate for n, c in components.items()})
-    return Outcome(rows, t, None, setup, time.perf_counter() - wall0, {n: c.rate for n, c in components.items()})
+        ended = done.component
+    if ended is not None:
+        log.info("%s ended the simulation at t = %g s", ended, t)
+    return Outcome(rows, t, ended, setup, time.perf_counter() - wall0, {n: c.rate for n, c in components.items()})

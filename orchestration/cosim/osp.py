@@ -1,9 +1,20 @@
 """OSP system structures (OspSystemStructure.xml, the Open Simulation Platform's format read by
-libcosim): simulators with their FMU source, step size and initial values; variable connections;
-the base step size. A simulator's ``stepSize`` must be a whole multiple of ``BaseStepSize``
-(multi-rate; checked against the base step actually used, so ``--step`` cannot rescale them). A LinearTransformation function between two signal connections becomes a connection
-with a linear transformation; other functions, and the variable-group connections of OSP's model
-descriptions, are refused with a message rather than ignored.
+libcosim) as OSP users write them: simulators with their FMU source, step size and initial values
+of every type; variable connections; variable-group connections, which connect the variable groups
+of each FMU's ``<modelName>_OspModelDescription.xml`` (OSP-IS); the functions LinearTransformation,
+Sum and VectorSum fed and read through signal and signal-group connections; the base step size.
+A simulator's ``stepSize`` must be a whole multiple of ``BaseStepSize`` (multi-rate; checked
+against the base step actually used, so ``--step`` cannot rescale them). ``<Algorithm>`` absent
+means fixedStep, as in libcosim; ecco (variable step) is refused.
+
+Variable groups (OSP-IS): a group's element name is its type (``Force``, ``LinearVelocity``,
+``LinearMechanicalPort`` -- one Force and one LinearVelocity of opposite causalities --, ``Generic``,
+...), and it holds ``Variable ref=...`` elements and other groups. Two groups connect when they
+have the same type and the same structure: their sub-groups pair up in the order the model
+description gives, recursively, then their own variables in that order (libcosim's order); each
+pair becomes a variable connection, oriented by causality, so the force of a mechanical port flows
+one way and its velocity the other. A signal group (VectorSum's ``in[i]`` and ``out``) takes the
+variables of a group in that same order, sub-groups flattened.
 """
 
 from __future__ import annotations
@@ -13,17 +24,63 @@ from pathlib import Path
 
 from uvms.plant.errors import UvmsError
 
-from .archives import parse_xml_safely
+from .archives import model_name, parse_xml_safely
 from .system import Connection, SystemDescription
+from .values import system_value
 
 OSP = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 _NS = {"osp": OSP}
-UNSUPPORTED = ("VariableGroupConnection", "SignalGroupConnection")
 
 
 def _local(el) -> str | None:
     """The element's name without its namespace (None for comments and processing instructions)."""
     return el.tag.split("}")[-1] if isinstance(el.tag, str) else None
+
+
+def _children(el, name: str | None = None) -> list:
+    return [c for c in (el if el is not None else []) if _local(c) is not None and (name is None or _local(c) == name)]
+
+
+class Group:
+    """One variable group of an OspModelDescription: its type (element name), name, variables
+    (``ref``) and sub-groups, in document order."""
+
+    def __init__(self, el):
+        self.type, self.name = _local(el), el.get("name")
+        self.variables = [c.get("ref") for c in _children(el, "Variable")]
+        self.groups = [Group(c) for c in _children(el) if _local(c) != "Variable"]
+
+    def flat(self) -> list[str]:
+        """Every variable: the sub-groups' (in order, recursively), then the group's own."""
+        return [v for g in self.groups for v in g.flat()] + self.variables
+
+    def find(self, name: str) -> "Group | None":
+        return self if self.name == name else next((f for g in self.groups if (f := g.find(name))), None)
+
+
+def read_groups(path: Path) -> dict[str, Group]:
+    """The variable groups of an OspModelDescription.xml by name (top-level and nested)."""
+    root = parse_xml_safely(path)
+    if _local(root) != "OspModelDescription":
+        raise UvmsError(f"{path}: not an OspModelDescription (root element {_local(root)})")
+    top = next(iter(_children(root, "VariableGroups")), None)
+    groups = {}
+    for g in (Group(el) for el in _children(top)):
+        groups[g.name] = g
+    return groups
+
+
+def connect_groups(a: tuple[str, Group], b: tuple[str, Group], where: str) -> list[Connection]:
+    """The variable connections of a variable-group connection (libcosim's and OSP-IS's rules)."""
+    (sa, ga), (sb, gb) = a, b
+    what = f"{where}: VariableGroupConnection {sa}.{ga.name} ({ga.type}) <-> {sb}.{gb.name} ({gb.type})"
+    if ga.type != gb.type:
+        raise UvmsError(f"{what}: the groups are of different types")
+    if len(ga.groups) != len(gb.groups) or len(ga.variables) != len(gb.variables):
+        raise UvmsError(f"{what}: the groups differ in size ({len(ga.groups)} groups and {len(ga.variables)} "
+                        f"variables against {len(gb.groups)} and {len(gb.variables)})")
+    links = [c for x, y in zip(ga.groups, gb.groups) for c in connect_groups((sa, x), (sb, y), where)]
+    return links + [Connection(sa, x, sb, y) for x, y in zip(ga.variables, gb.variables)]
 
 
 def read_osp(path: Path) -> SystemDescription:
@@ -49,52 +106,45 @@ def read_osp(path: Path) -> SystemDescription:
     start = root.findtext("osp:StartTime", namespaces=_NS)
     if start is not None and number("StartTime", start) != 0.0:
         raise UvmsError(f"{path}: StartTime {start}: only 0 is supported")
-    algorithm = (root.findtext("osp:Algorithm", namespaces=_NS) or "fixedStep").strip()
-    if algorithm != "fixedStep":
+    algorithm = (root.findtext("osp:Algorithm", namespaces=_NS) or "").strip() or "fixedStep"
+    if algorithm.lower() != "fixedstep":
         raise UvmsError(f"{path}: Algorithm {algorithm!r}: only fixedStep is supported")
     base_text = root.findtext("osp:BaseStepSize", namespaces=_NS)
     base = number("BaseStepSize", base_text, positive=True) if base_text is not None else None
-    components, starts, step_sizes, components_seen = {}, {}, {}, set()
+    components, starts, step_sizes = {}, {}, {}
     for sim in root.findall("osp:Simulators/osp:Simulator", namespaces=_NS):
         name, source = sim.get("name"), sim.get("source")
         if not name or not source:
             raise UvmsError(f"{path}: a Simulator needs both name and source")
+        if name in components:
+            raise UvmsError(f"{path}: two simulators are named {name!r}")
         fmu = (path.parent / source).resolve()
         if not fmu.exists():
             raise UvmsError(f"{path}: simulator {name!r}: its FMU {source} does not exist")
         components[name] = fmu
-        if name in components_seen:
-            raise UvmsError(f"{path}: two simulators are named {name!r}")
-        components_seen.add(name)
         if sim.get("stepSize") is not None:
             step_sizes[name] = number(f"simulator {name!r} stepSize", sim.get("stepSize"), positive=True)
         values = {}
         for iv in sim.findall("osp:InitialValues/osp:InitialValue", namespaces=_NS):
-            real = iv.find("osp:Real", namespaces=_NS)
-            if real is None:
-                raise UvmsError(f"{path}: simulator {name!r}: initial value of {iv.get('variable')!r}: "
-                                f"only Real values are supported")
-            if not iv.get("variable"):
+            variable, typed = iv.get("variable"), next(iter(_children(iv)), None)
+            if not variable:
                 raise UvmsError(f"{path}: simulator {name!r}: an InitialValue without a variable")
-            values[iv.get("variable")] = number(f"initial value of {name}.{iv.get('variable')}", real.get("value"))
+            if typed is None:
+                raise UvmsError(f"{path}: simulator {name!r}: initial value of {variable!r}: no value")
+            try:
+                values[variable] = system_value(_local(typed), typed.get("value"))
+            except ValueError as exc:
+                raise UvmsError(f"{path}: simulator {name!r}: initial value of {variable!r} ({_local(typed)}): "
+                                f"{exc}") from None
         if values:
             starts[name] = values
-    functions = {}
-    for fn in root.find("osp:Functions", namespaces=_NS) if root.find("osp:Functions", namespaces=_NS) is not None else []:
-        kind = _local(fn)
-        if kind is None:
-            continue
-        if kind != "LinearTransformation":
-            raise UvmsError(f"{path}: function {fn.get('name')!r}: {kind} is not supported (LinearTransformation is)")
-        functions[fn.get("name")] = (number(f"function {fn.get('name')!r} factor", fn.get("factor", "1")),
-                                     number(f"function {fn.get('name')!r} offset", fn.get("offset", "0")))
-    links, signal_in, signal_out = [], {}, {}
+    functions = _functions(root, path, number)
+    groups = _model_groups(components, path)
+    links = []
+    signals: dict[tuple[str, str], list[tuple[str, str]]] = {}  # (function, signal) -> simulator variables
     connections = root.find("osp:Connections", namespaces=_NS)
-    for el in connections if connections is not None else []:
+    for el in _children(connections):
         kind = _local(el)
-        if kind in UNSUPPORTED:
-            raise UvmsError(f"{path}: {kind}: not supported (use VariableConnection, or SignalConnection "
-                            f"through a LinearTransformation)")
         if kind == "VariableConnection":
             ends = el.findall("osp:Variable", namespaces=_NS)
             if len(ends) != 2:
@@ -104,20 +154,106 @@ def read_osp(path: Path) -> SystemDescription:
                 if sim_name not in components:
                     raise UvmsError(f"{path}: connection {a}.{x} -> {b}.{y}: {sim_name!r} is not a simulator")
             links.append(Connection(a, x, b, y))
-        elif kind == "SignalConnection":
-            var, sig = el.find("osp:Variable", namespaces=_NS), el.find("osp:Signal", namespaces=_NS)
+        elif kind == "VariableGroupConnection":
+            ends = el.findall("osp:VariableGroup", namespaces=_NS)
+            if len(ends) != 2:
+                raise UvmsError(f"{path}: a VariableGroupConnection needs two VariableGroup elements")
+            a, b = (_group(groups, v.get("simulator"), v.get("name"), components, path) for v in ends)
+            links += connect_groups(a, b, str(path))
+        elif kind in ("SignalConnection", "SignalGroupConnection"):
+            grouped = kind == "SignalGroupConnection"
+            var = el.find("osp:VariableGroup" if grouped else "osp:Variable", namespaces=_NS)
+            sig = el.find("osp:SignalGroup" if grouped else "osp:Signal", namespaces=_NS)
             if var is None or sig is None:
-                raise UvmsError(f"{path}: a SignalConnection needs one Variable and one Signal")
-            fname = sig.get("function")
+                raise UvmsError(f"{path}: a {kind} needs one {'VariableGroup' if grouped else 'Variable'} and one "
+                                f"{'SignalGroup' if grouped else 'Signal'}")
+            simulator, fname = var.get("simulator"), sig.get("function")
+            if simulator not in components:
+                raise UvmsError(f"{path}: {kind}: {simulator!r} is not a simulator")
             if fname not in functions:
-                raise UvmsError(f"{path}: SignalConnection to {fname!r}: no such function")
-            if var.get("simulator") not in components:
-                raise UvmsError(f"{path}: SignalConnection: {var.get('simulator')!r} is not a simulator")
-            side = signal_in if sig.get("name") == "in" else signal_out
-            side.setdefault(fname, []).append((var.get("simulator"), var.get("name")))
-    for fname, (factor, offset) in functions.items():  # variable -> in, out -> variables: one link each
-        sources, targets = signal_in.get(fname, []), signal_out.get(fname, [])
-        if len(sources) != 1 or not targets:
-            raise UvmsError(f"{path}: function {fname!r}: needs one input signal and at least one output signal")
-        links += [Connection(*sources[0], *target, factor, offset) for target in targets]
+                raise UvmsError(f"{path}: {kind} to {fname!r}: no such function")
+            names = _group(groups, simulator, var.get("name"), components, path)[1].flat() if grouped \
+                else [var.get("name")]
+            signals.setdefault((fname, sig.get("name")), []).extend((simulator, n) for n in names)
+    for fname, fn in functions.items():
+        links += fn(signals, f"{path}: function {fname!r}")
     return SystemDescription(path.stem, components, links, starts, base, None, step_sizes, source=path)
+
+
+def _functions(root, path: Path, number) -> dict:
+    """The OSP functions by name, each a function of the signal connections that returns the
+    variable connections it makes."""
+    functions = {}
+    for fn in _children(root.find("osp:Functions", namespaces=_NS)):
+        kind, name = _local(fn), fn.get("name")
+        if name in functions:
+            raise UvmsError(f"{path}: two functions are named {name!r}")
+        if kind == "LinearTransformation":
+            factor = number(f"function {name!r} factor", fn.get("factor", "1"))
+            offset = number(f"function {name!r} offset", fn.get("offset", "0"))
+            functions[name] = _linear(name, factor, offset)
+        elif kind in ("Sum", "VectorSum"):
+            count = number(f"function {name!r} inputCount", fn.get("inputCount"), positive=True)
+            dimension = number(f"function {name!r} dimension", fn.get("dimension", "1"), positive=True)
+            functions[name] = _sum(name, int(count), int(dimension) if kind == "VectorSum" else None)
+        else:
+            raise UvmsError(f"{path}: function {name!r}: {kind} is not supported "
+                            f"(LinearTransformation, Sum and VectorSum are)")
+    return functions
+
+
+def _linear(name: str, factor: float, offset: float):
+    """out = factor * in + offset: a variable into ``in``, ``out`` into one or more variables."""
+    def links(signals, where):
+        sources, targets = signals.get((name, "in"), []), signals.get((name, "out"), [])
+        if len(sources) != 1 or not targets:
+            raise UvmsError(f"{where}: needs one input signal and at least one output signal")
+        return [Connection(*sources[0], *target, factor, offset) for target in targets]
+    return links
+
+
+def _sum(name: str, count: int, dimension: int | None):
+    """Sum (``in[0]`` ... ``in[n-1]`` -> ``out``) or VectorSum (signal groups of ``dimension``):
+    every input term feeds each output element it sums into (``Connection.summed``)."""
+    def links(signals, where):
+        size = dimension or 1
+        outs = signals.get((name, "out"), [])
+        if len(outs) != size:
+            raise UvmsError(f"{where}: its output needs {size} variable{'s' if size > 1 else ''}, got {len(outs)}")
+        out = []
+        for i in range(count):
+            ins = signals.get((name, f"in[{i}]"), [])
+            if len(ins) != size:
+                raise UvmsError(f"{where}: input in[{i}] needs {size} variable{'s' if size > 1 else ''}, got {len(ins)}")
+            out += [Connection(*src, *dst, summed=True) for src, dst in zip(ins, outs)]
+        return out
+    return links
+
+
+def _model_groups(components: dict[str, Path], path: Path) -> dict[str, dict[str, Group] | Path]:
+    """Each simulator's variable groups, from ``<modelName>_OspModelDescription.xml`` next to its
+    FMU or, as libcosim looks, next to the system structure (the expected file when there is none)."""
+    groups = {}
+    for name, fmu in components.items():
+        file = f"{model_name(fmu) or fmu.stem}_OspModelDescription.xml"
+        for folder in (fmu.parent, path.parent):
+            if (folder / file).is_file():
+                groups[name] = read_groups(folder / file)
+                break
+        else:
+            groups[name] = fmu.parent / file
+    return groups
+
+
+def _group(groups, simulator: str, name: str, components, path: Path) -> tuple[str, Group]:
+    if simulator not in components:
+        raise UvmsError(f"{path}: variable group {simulator}.{name}: {simulator!r} is not a simulator")
+    mine = groups[simulator]
+    if isinstance(mine, Path):
+        raise UvmsError(f"{path}: variable group {simulator}.{name}: {simulator} has no OSP model description "
+                        f"({mine.name} is neither next to its FMU nor next to the system structure)")
+    found = next((g for top in mine.values() if (g := top.find(name))), None)
+    if found is None:
+        raise UvmsError(f"{path}: variable group {simulator}.{name}: no such group in its OSP model description "
+                        f"(groups: {', '.join(mine) or 'none'})")
+    return simulator, found

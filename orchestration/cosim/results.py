@@ -1,7 +1,11 @@
 """Results on disk: DIR/results.csv streamed as the run goes, and DIR/summary.json.
 
 The CSV has a ``time`` column, then ``<component>.<variable>`` columns (``plant.p[1]``,
-``controller.tau_thr[3]``, ...; docs/interface.md). It is flushed as rows arrive, so a run that
+``controller.tau_thr[3]``, ...; docs/interface.md) of any FMI type: numbers as numbers (the
+shortest text that reads back exactly; Float32 as the shortest that reads back to the same
+Float32), Booleans as 0/1, strings quoted (CSV quoting, ``""`` for a quote), binaries as quoted
+hexadecimal; results.parquet has the column types of the variables (float64, float32, int8 ...
+uint64, bool, string, binary). It is flushed as rows arrive, so a run that
 fails or is interrupted leaves everything up to that time readable; summary.json then says
 ``"complete": false`` with the reason. summary.json says ``"complete": false, "reason": "running"``
 from the start and is rewritten last, so only a finished run's folder says complete (after a hard
@@ -36,10 +40,12 @@ def mark_superseded(out_dir: str | Path) -> None:
 
 
 class ResultsWriter:
-    """Streams rows of floats to results.csv and, in row groups, to results.parquet (the columnar
-    copy for long runs); ``finish`` closes both and writes summary.json."""
+    """Streams rows to results.csv and, in row groups, to results.parquet (the columnar copy for
+    long runs); ``finish`` closes both and writes summary.json. ``kinds`` (orchestration.cosim.values)
+    gives each column's type; without it every column is a double and rows are float arrays."""
 
-    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50, group_rows: int = 10_000):
+    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50, group_rows: int = 10_000,
+                 kinds: list | None = None):
         self.dir = Path(out_dir)
         # FMI 2.0 names multi-dimensional array elements A[1,2]: a comma would split the CSV column
         columns = [c.replace(",", ";").replace('"', "'") for c in columns]
@@ -58,36 +64,52 @@ class ResultsWriter:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        self._pa, self._schema = pa, pa.schema([(name, pa.float64()) for name in ["time"] + columns])
+        kinds = list(kinds) if kinds is not None else [None] * len(columns)
+        self.typed = any(k is not None and (k.category != "real" or k.dtype != np.float64) for k in kinds)
+        self._pa = pa
+        self._schema = pa.schema([("time", pa.float64())] + [(name, _arrow_type(pa, k)) for name, k in zip(columns, kinds)])
+        self._format = [repr] + [_formatter(k) for k in kinds]
         # Row groups of 10 000 rows from a preallocated buffer, statistics for the time column only:
         # the writer keeps every row group's metadata until it is closed, so small groups with
         # statistics on every column would grow the memory of a long run (issue #7: RSS flat).
         self._parquet = pq.ParquetWriter(self.dir / "results.parquet", self._schema, write_statistics=["time"])
         group_rows = max(1, min(group_rows, (16 * 2**20) // (8 * (1 + len(columns)))))  # at most 16 MiB
-        self._group = np.zeros((group_rows, 1 + len(columns)))  # resident from the start
+        self._group = [] if self.typed else np.zeros((group_rows, 1 + len(columns)))  # resident from the start
+        self._group_rows = group_rows
         self._filled = 0
 
     def write(self, t: float, values) -> None:
-        row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values])
         try:
-            self._file.write(",".join(map(repr, row)) + "\n")  # repr: the shortest text that reads back exactly
-            self._group[self._filled] = row
+            if self.typed:
+                row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else list(values))
+                self._file.write(",".join([f(v) for f, v in zip(self._format, row)]) + "\n")
+                self._group.append(row)
+            else:
+                row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values])
+                self._file.write(",".join(map(repr, row)) + "\n")  # repr: the shortest text that reads back exactly
+                self._group[self._filled] = row
             self._filled += 1
             self.rows += 1
             self.last_time = float(t)
             if self.rows % self._flush_every == 0:
                 self._file.flush()
-            if self._filled == len(self._group):
+            if self._filled == self._group_rows:
                 self._write_group()
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written at t = {t:g} s ({exc.strerror})") from None
 
     def _write_group(self) -> None:
-        if self._filled:
+        if not self._filled:
+            return
+        pa = self._pa
+        if self.typed:
+            arrays = [pa.array([row[j] for row in self._group], type=f.type) for j, f in enumerate(self._schema)]
+            self._group.clear()
+        else:
             block = self._group[:self._filled]
-            self._parquet.write_table(self._pa.Table.from_arrays(
-                [self._pa.array(block[:, j]) for j in range(block.shape[1])], schema=self._schema))
-            self._filled = 0
+            arrays = [pa.array(block[:, j]) for j in range(block.shape[1])]
+        self._parquet.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+        self._filled = 0
 
     def close(self) -> None:
         """Close results.csv and results.parquet (both readable from then on)."""
@@ -109,6 +131,30 @@ class ResultsWriter:
             (self.dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
+
+
+def _quoted(text: str | None) -> str:
+    return '"' + (text or "").replace('"', '""') + '"'
+
+
+def _formatter(kind):
+    """How one value of ``kind`` is written into the CSV."""
+    if kind is None or kind.category == "real":
+        return (lambda v: str(np.float32(v))) if kind is not None and kind.dtype == np.float32 else repr
+    return {"integer": str, "enumeration": str, "boolean": lambda v: "1" if v else "0", "string": _quoted,
+            "binary": lambda v: _quoted((v or b"").hex())}[kind.category]
+
+
+def _arrow_type(pa, kind):
+    if kind is None:
+        return pa.float64()
+    if kind.category == "boolean":
+        return pa.bool_()
+    if kind.category == "string":
+        return pa.string()
+    if kind.category == "binary":
+        return pa.binary()
+    return pa.from_numpy_dtype(kind.dtype)
 
 
 def _jsonable(obj):

@@ -3,16 +3,18 @@ ElementTree and read with fmpy's SSP reader (which validates against the SSP sch
 
 What is kept: components (name, FMU source relative to the .ssd), their connectors, the
 connections with their linear transformations (``ssc:LinearTransformation``, SSP 1.0 section 5.3.6),
-parameter bindings with inline values (start values), and the stop time of the default experiment.
+parameter bindings with inline values of every SSV type (Real, Integer, Boolean, String,
+Enumeration by item name, Binary) as start values, and the stop time of the default experiment.
 Connections are oriented by the connectors' kinds (SSP: start and end do not say the direction).
 An .ssp archive is the .ssd as ``SystemStructure.ssd`` and its FMUs under ``resources/``; it is
-extracted with archives.safe_extract.
+extracted with archives.safe_extract into one folder (``OUT/system`` for a run), and messages name
+its files as ``archive.ssp!entry``.
 """
 
 from __future__ import annotations
 
-import math
 import os
+import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -20,8 +22,9 @@ from pathlib import Path
 
 from uvms.plant.errors import UvmsError
 
-from .archives import check_archive, parse_xml_safely, safe_extract
+from .archives import check_archive, one_line, parse_xml_safely, safe_extract
 from .system import Connection, SystemDescription
+from .values import system_type, system_value
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -60,7 +63,10 @@ def ssd_text(system: SystemDescription, connectors: dict[str, list[tuple[str, st
             params = ET.SubElement(pset, _q(SSV, "Parameters"))
             for vname, value in values.items():
                 p = ET.SubElement(params, _q(SSV, "Parameter"), name=vname)
-                ET.SubElement(p, _q(SSV, "Real"), value=repr(float(value)))
+                kind = system_type(value)
+                text = {"Real": lambda v: repr(float(v)), "Boolean": lambda v: "true" if v else "false",
+                        "Binary": bytes.hex}.get(kind, str)(value)
+                ET.SubElement(p, _q(SSV, kind), value=text)
     conns = ET.SubElement(sys_el, _q(SSD, "Connections"))
     for c in system.connections:
         el = ET.SubElement(conns, _q(SSD, "Connection"), startElement=c.source, startConnector=c.output,
@@ -98,26 +104,43 @@ def _write(path: Path, fn) -> None:
         raise UvmsError(f"{path}: cannot be written ({exc.strerror})") from None
 
 
+EXTRACTED_MARK = ".uvms-extracted"  # in a folder this tool extracted an .ssp archive into (safe to replace)
+
+
 def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
-    """Read an .ssp archive, extracted (safely) into a new folder next to ``into`` named after it
-    (default: a new temporary folder)."""
+    """Read an .ssp archive, extracted (safely) into the folder ``into`` (a new temporary folder by
+    default). ``into`` is replaced if this tool extracted an archive there before, and refused if it
+    holds anything else; the caller removes it after the run (``SystemDescription.extracted``)."""
     path = Path(path)
     if not path.is_file():
         raise UvmsError(f"{path}: no such system archive")
     check_archive(path)  # before anything is made on disk
-    try:  # a fresh folder: nothing of the user's is overwritten
-        if into is not None:
-            Path(into).parent.mkdir(parents=True, exist_ok=True)
-        dest = Path(tempfile.mkdtemp(prefix=f"{Path(into).name}-" if into else "uvms-ssp-",
-                                     dir=Path(into).parent if into else None))
+    dest = Path(into) if into is not None else None
+    try:
+        if dest is None:
+            dest = Path(tempfile.mkdtemp(prefix="uvms-ssp-"))
+        else:
+            if dest.exists():
+                if not (dest / EXTRACTED_MARK).is_file():
+                    raise UvmsError(f"{dest}: exists and is not a folder this tool extracted a system into "
+                                    f"(move it, or choose another --out)")
+                shutil.rmtree(dest)
+            dest.mkdir(parents=True)
+        (dest / EXTRACTED_MARK).write_text(f"{path}\n")
     except OSError as exc:
-        raise UvmsError(f"{into}: the folder for the extracted system cannot be made ({exc.strerror})") from None
-    safe_extract(path, dest)
-    ssd = dest / "SystemStructure.ssd"
-    if not ssd.is_file():
-        raise UvmsError(f"{path}: no SystemStructure.ssd in the archive")
-    system = read_ssd(ssd, shown_as=f"{path}!SystemStructure.ssd")
-    system.source = path
+        raise UvmsError(f"{dest}: the folder for the extracted system cannot be made ({exc.strerror})") from None
+    try:
+        safe_extract(path, dest)
+        ssd = dest / "SystemStructure.ssd"
+        if not ssd.is_file():
+            raise UvmsError(f"{path}: no SystemStructure.ssd in the archive")
+        system = read_ssd(ssd, shown_as=f"{path}!SystemStructure.ssd")
+    except BaseException:
+        shutil.rmtree(dest, ignore_errors=True)
+        raise
+    system.source, system.extracted = path, dest
+    system.shown = {name: f"{path}!{fmu.relative_to(dest.resolve()).as_posix()}"
+                    for name, fmu in system.components.items() if fmu.is_relative_to(dest.resolve())}
     return system
 
 
@@ -157,7 +180,7 @@ def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
     except UvmsError as exc:
         raise UvmsError(str(exc).replace(str(path), where, 1)) from None
     except Exception as exc:
-        raise UvmsError(f"{where}: not a valid SSP 1.0 system description ({' '.join(str(exc).split())[:200]})") from None
+        raise UvmsError(f"{where}: not a valid SSP 1.0 system description ({one_line(exc)})") from None
     kinds = {(e.name, c.name): c.kind for e in system.elements for c in (e.connectors or [])}
     names = [e.name for e in system.elements if e.source is not None]
     duplicates = sorted({n for n in names if names.count(n) > 1})
@@ -193,12 +216,10 @@ def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
             for pset in binding.parameterValues:
                 for p in pset.parameters:
                     try:
-                        values[p.name] = float(p.value)
-                        if not math.isfinite(values[p.name]):
-                            raise ValueError
-                    except (TypeError, ValueError):
-                        raise UvmsError(f"{where}: component {element.name!r}: parameter {p.name!r}: "
-                                        f"only finite real values are supported (got {p.value!r})") from None
+                        values[p.name] = system_value(p.type or "Real", p.value)
+                    except ValueError as exc:
+                        raise UvmsError(f"{where}: component {element.name!r}: parameter {p.name!r} "
+                                        f"({p.type or 'no type'}): {exc}") from None
         if values:
             starts[element.name] = values
     stop = None

@@ -11,7 +11,9 @@ __all__ = ["Connection", "SystemDescription"]
 
 @dataclass(frozen=True)
 class Connection:
-    """``target.input = factor * source.output + offset`` (an SSP linear transformation; identity by default)."""
+    """``target.input = factor * source.output + offset`` (an SSP linear transformation; identity by
+    default). ``summed``: one term of a sum -- the input takes the sum of every term that feeds it
+    (OSP's Sum and VectorSum functions)."""
 
     source: str  # instance name
     output: str  # variable name
@@ -19,19 +21,24 @@ class Connection:
     input: str
     factor: float = 1.0
     offset: float = 0.0
+    summed: bool = False
 
 
 @dataclass
 class SystemDescription:
-    """Components (instance name -> FMU file), connections, start values per component, optional
-    step sizes of components that step slower than the base step (multi-rate: whole multiples of
-    it), the base step and the stop time."""
+    """Components (instance name -> FMU file), connections, start values per component (of any
+    type: float, int, bool, str, bytes or an enumeration item's name), optional step sizes of
+    components that step slower than the base step (multi-rate: whole multiples of it), the base
+    step and the stop time; ``shown``: how messages name a component's FMU when its file is not
+    the user's (an FMU extracted from an .ssp archive: ``archive.ssp!resources/x.fmu``)."""
 
     name: str
     components: dict[str, Path]
     connections: list[Connection]
-    start_values: dict[str, dict[str, float]] = field(default_factory=dict)
+    start_values: dict[str, dict[str, object]] = field(default_factory=dict)
     step: float | None = None
     stop: float | None = None
     step_sizes: dict[str, float] = field(default_factory=dict)
     source: Path | None = None  # the file it was read from (for error messages)
+    shown: dict[str, str] = field(default_factory=dict)
+    extracted: Path | None = None  # the folder an .ssp archive was extracted into (removed after the run)

@@ -1,0 +1,331 @@
+"""The connections of a system as index plans over the components' ports: which outputs feed which
+inputs, with the connections' linear transformations, the conversions between types
+(orchestration.cosim.values), sums (OSP's Sum and VectorSum functions) and range checks, checked
+once when the system is wired; and the graph questions the master asks of them (the order of
+Gauss-Seidel, the algebraic loops of initialisation)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fmi import Component, CosimError
+from .system import Connection
+from .values import connection_problem, narrowing
+
+__all__ = ["Wiring", "expand_arrays", "order", "loop_through"]
+
+
+@dataclass
+class Transfer:
+    """Outputs of one block of a source component into one block of a target's inputs:
+    ``dst[in_idx] = f(src[out_idx])`` with f the linear transformation (``affine``), a range check
+    (``bounds``) or, for strings and binaries, element by element."""
+
+    src: object
+    out_idx: np.ndarray
+    dst: object
+    in_idx: np.ndarray
+    affine: tuple[np.ndarray, np.ndarray] | None
+    bounds: tuple | None
+    links: list[Connection]
+    objects: bool  # strings or binaries (lists, not arrays)
+
+
+class Wiring:
+    """Which outputs feed which inputs, as index arrays over the components' ports; checks that
+    every connection joins an output to an input of a compatible type and the same unit (or says
+    how to convert), and that an input is fed once (or by the terms of one sum)."""
+
+    def __init__(self, components: dict[str, Component], links: list[Connection], record: list[tuple[str, str]]):
+        fed: dict[tuple[str, str], list[Connection]] = {}
+        for c in links:
+            _check_link(components, c)
+            fed.setdefault((c.target, c.input), []).append(c)
+        for terms in fed.values():
+            if len(terms) > 1 and not all(c.summed for c in terms):
+                a, b = terms[0], next(c for c in terms[1:])
+                raise CosimError(f"connections: {a.target}.{a.input} is fed twice ({a.source}.{a.output} "
+                                 f"and {b.source}.{b.output})")
+        for comp, var in record:
+            if var not in components[comp].vars:
+                raise CosimError(f"record: no variable {comp}.{var}")
+        self.outputs = {}
+        for name, comp in components.items():
+            names = [c.output for c in links if c.source == name] + [v for c, v in record if c == name]
+            self.outputs[name] = comp.port(list(dict.fromkeys(names)))
+        self.inputs, self.gather, self.sums = {}, {}, {}
+        for name, comp in components.items():
+            feeds = [c for c in links if c.target == name]
+            port = comp.port(list(dict.fromkeys(c.input for c in feeds)))
+            self.inputs[name] = port
+            self.gather[name] = self._transfers(components, [c for c in feeds if not c.summed], port)
+            summed = [c for c in feeds if c.summed]
+            zero = {}
+            for c in summed:
+                b, i = port.where[c.input]
+                zero.setdefault(b, []).append(i)
+            self.sums[name] = ([(port.blocks[b].values, np.array(sorted(set(i)), dtype=int)) for b, i in zero.items()],
+                               self._transfers(components, summed, port))
+        self._reals = {name: [(b.values, b.names) for b in port.blocks if b.kind.category == "real"]
+                       for name, port in self.outputs.items()}
+        self._plan_record(record)
+
+    def _transfers(self, components, feeds: list[Connection], port) -> list[Transfer]:
+        groups: dict[tuple, list[Connection]] = {}
+        for c in feeds:
+            sb, _ = self.outputs[c.source].where[c.output]
+            tb, _ = port.where[c.input]
+            groups.setdefault((c.source, sb, tb), []).append(c)
+        transfers = []
+        for (src, sb, tb), mine in groups.items():
+            source, target = self.outputs[src].blocks[sb], port.blocks[tb]
+            out_idx = np.array([self.outputs[src].where[c.output][1] for c in mine], dtype=int)
+            in_idx = np.array([port.where[c.input][1] for c in mine], dtype=int)
+            factor, offset = np.array([c.factor for c in mine]), np.array([c.offset for c in mine])
+            affine = None if np.all(factor == 1.0) and np.all(offset == 0.0) else (factor, offset)
+            bounds = None
+            if narrowing(source.kind, target.kind):
+                lo = max(np.iinfo(source.kind.dtype).min, np.iinfo(target.kind.dtype).min)
+                hi = min(np.iinfo(source.kind.dtype).max, np.iinfo(target.kind.dtype).max)
+                dtype = np.asarray(source.values).dtype
+                bounds = (np.asarray(lo, dtype=dtype), np.asarray(hi, dtype=dtype), target.kind.dtype)
+            transfers.append(Transfer(source.values, out_idx, target.values, in_idx, affine, bounds, mine,
+                                      source.kind.category in ("string", "binary")))
+        return transfers
+
+    def _plan_record(self, record: list[tuple[str, str]]) -> None:
+        """How ``row`` gathers the recorded values: one index array per (component, block), then
+        the permutation into the order of ``record``."""
+        plan, positions = [], []
+        by_block: dict[tuple[str, int], list[tuple[int, int]]] = {}
+        for i, (c, v) in enumerate(record):
+            b, k = self.outputs[c].where[v]
+            by_block.setdefault((c, b), []).append((i, k))
+        for (c, b), members in by_block.items():
+            block = self.outputs[c].blocks[b]
+            plan.append((block.values, np.array([k for _, k in members], dtype=int), block.kind.category))
+            positions += [i for i, _ in members]
+        self._record = plan
+        self._order = np.argsort(np.array(positions, dtype=int), kind="stable") if record else np.zeros(0, dtype=int)
+        # all recorded values real and double: one float array per row (the common case, and fast)
+        self.typed = any(cat != "real" or np.asarray(values).dtype != np.float64 for values, _, cat in plan)
+
+    def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
+        port = self.inputs[name]
+        if port.names:
+            for tr in self.gather[name]:
+                _move(tr, t)
+            zero, terms = self.sums[name]
+            if terms:
+                for values, idx in zero:
+                    values[idx] = 0
+                for tr in terms:
+                    _move(tr, t, add=True)
+            components[name].time = t
+            port.write()
+
+    def get_outputs(self, components: dict[str, Component], name: str, t: float) -> None:
+        """Read a component's outputs; a non-finite real value ends the run, naming it and the time."""
+        components[name].time = t
+        self.outputs[name].read()
+        for values, names in self._reals[name]:
+            if not np.isfinite(values).all():
+                i = int(np.flatnonzero(~np.isfinite(values))[0])
+                raise CosimError(f"{name}: output {names[i]} is {values[i]} at t = {t:g} s")
+
+    def row(self):
+        """The recorded values, in the order of ``record``: a float array when every recorded value is
+        a double, else a list of Python values (Booleans as bool, strings, bytes)."""
+        if not self._record:
+            return np.zeros(0)
+        if not self.typed:
+            return np.concatenate([values[idx] for values, idx, _ in self._record])[self._order]
+        flat = []
+        for values, idx, category in self._record:
+            if category in ("string", "binary"):
+                flat += [values[i] for i in idx]
+            elif category == "boolean":
+                flat += values[idx].astype(bool).tolist()
+            else:
+                flat += values[idx].tolist()
+        return [flat[i] for i in self._order]
+
+    def snapshot(self) -> dict:
+        """The outputs as they are (to compare iterations of initialisation)."""
+        return {name: [list(b.values) if isinstance(b.values, list) else b.values.copy() for b in port.blocks]
+                for name, port in self.outputs.items()}
+
+    def changed(self, before: dict, rtol: float = 1e-12) -> list[tuple[str, str]]:
+        """The outputs that moved since ``before``: reals by more than ``rtol`` relative, others at all."""
+        moved = []
+        for name, port in self.outputs.items():
+            for block, old in zip(port.blocks, before[name]):
+                if isinstance(old, list):
+                    moved += [(name, block.names[i]) for i, (a, b) in enumerate(zip(old, block.values)) if a != b]
+                elif block.kind.category == "real":
+                    new = block.values
+                    with np.errstate(invalid="ignore"):
+                        far = np.abs(new - old) > rtol * np.maximum(np.abs(new), np.abs(old))
+                    moved += [(name, block.names[i]) for i in np.flatnonzero(far)]
+                else:
+                    moved += [(name, block.names[i]) for i in np.flatnonzero(block.values != old)]
+        return moved
+
+
+def _move(tr: Transfer, t: float, add: bool = False) -> None:
+    if tr.objects:
+        for o, i in zip(tr.out_idx, tr.in_idx):
+            tr.dst[i] = tr.src[o]
+        return
+    values = tr.src[tr.out_idx]
+    if tr.bounds is not None:
+        lo, hi, dtype = tr.bounds
+        bad = (values < lo) | (values > hi)
+        if bad.any():
+            c = tr.links[int(np.flatnonzero(bad)[0])]
+            raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: the value "
+                             f"{values[bad][0]} at t = {t:g} s is out of the input's range ({dtype})")
+    if tr.affine is not None:
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = tr.affine[0] * values + tr.affine[1]
+        if not np.isfinite(values).all():
+            c = tr.links[int(np.flatnonzero(~np.isfinite(values))[0])]
+            raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: its linear "
+                             f"transformation gives a non-finite value at t = {t:g} s")
+    if add:
+        np.add.at(tr.dst, tr.in_idx, values)
+    else:
+        tr.dst[tr.in_idx] = values
+
+
+def expand_arrays(components: dict[str, Component], links: list[Connection]) -> list[Connection]:
+    """A connection between whole arrays (``x`` to ``y``, FMI 3.0 arrays or FMI 2.0 ``x[k]`` element
+    families) becomes one connection per element; the sizes must match."""
+    out = []
+    for c in map(lambda c: _oriented(components, c), links):
+        sizes = [_elements(components[e].vars, v) if e in components else 0
+                 for e, v in ((c.source, c.output), (c.target, c.input))]
+        known = all(e in components and (v in components[e].vars or n)
+                    for (e, v), n in zip(((c.source, c.output), (c.target, c.input)), sizes))
+        if sizes == [0, 0] or not known:  # plain scalars, or a missing variable (_check_link names it)
+            out.append(c)
+            continue
+        if 0 in sizes or sizes[0] != sizes[1]:
+            raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: size mismatch "
+                             f"({sizes[0] or 1} -> {sizes[1] or 1} elements)")
+        out += [Connection(c.source, f"{c.output}[{k}]", c.target, f"{c.input}[{k}]", c.factor, c.offset, c.summed)
+                for k in range(1, sizes[0] + 1)]
+    return out
+
+
+def _oriented(components: dict[str, Component], c: Connection) -> Connection:
+    """Output to input, whichever end the system file named first (SSP and OSP do not say)."""
+    def causality(comp, var):
+        vs = components[comp].vars if comp in components else {}
+        v = vs.get(var) or vs.get(f"{var}[1]")
+        return v.causality if v is not None else None
+    if causality(c.source, c.output) == "input" and causality(c.target, c.input) in ("output", "calculatedParameter"):
+        return Connection(c.target, c.input, c.source, c.output, c.factor, c.offset, c.summed)
+    return c
+
+
+def _elements(variables: dict, name: str) -> int:
+    """How many elements ``name[1]``, ``name[2]``, ... there are (0 if ``name`` is itself a variable)."""
+    if name in variables:
+        return 0
+    k = 0
+    while f"{name}[{k + 1}]" in variables:
+        k += 1
+    return k
+
+
+def _check_link(components: dict[str, Component], c: Connection) -> None:
+    what = f"connection {c.source}.{c.output} -> {c.target}.{c.input}"
+    for end, var in ((c.source, c.output), (c.target, c.input)):
+        if end not in components:
+            raise CosimError(f"{what}: {end!r} is not a component")
+        if var not in components[end].vars:
+            raise CosimError(f"{what}: {end} has no variable {var!r}")
+    out, inp = components[c.source].vars[c.output], components[c.target].vars[c.input]
+    if out.causality not in ("output", "calculatedParameter"):
+        raise CosimError(f"{what}: {c.source}.{c.output} is not an output (causality {out.causality})")
+    if inp.causality != "input":
+        raise CosimError(f"{what}: {c.target}.{c.input} is not an input (causality {inp.causality}; parameters "
+                         f"take start values, not connections)")
+    for end, v in ((f"{c.source}.{c.output}", out), (f"{c.target}.{c.input}", inp)):
+        if v.kind is None:
+            raise CosimError(f"{what}: {end} is a {v.type}: not a value this master can connect")
+    identity = c.factor == 1.0 and c.offset == 0.0
+    problem = connection_problem(out.kind, inp.kind, transformed=not identity or c.summed)
+    if problem is not None:
+        raise CosimError(f"{what}: type mismatch, {out.type} -> {inp.type} ({problem})")
+    if identity and out.unit and inp.unit and out.unit != inp.unit:
+        raise CosimError(f"{what}: unit mismatch, {out.unit} -> {inp.unit} (give the connection a "
+                         f"linear transformation that converts them)")
+
+
+def order(components: dict[str, Component], links: list[Connection]) -> list[str]:
+    """Components in the order of the connection graph (sources first; cycles broken by name order)."""
+    remaining = set(components)
+    result = []
+    while remaining:
+        ready = sorted(n for n in remaining
+                       if not any(c.target == n and c.source in remaining and c.source != n for c in links))
+        pick = ready[0] if ready else sorted(remaining)[0]
+        result.append(pick)
+        remaining.remove(pick)
+    return result
+
+
+def feedthrough(component: Component) -> dict[str, set[str] | None]:
+    """Which inputs each output depends on directly, from the model structure (None: all of them;
+    FMI 1.0 says nothing: all)."""
+    md, vars_ = component.md, component.vars
+    names_of = {}
+    for name, v in vars_.items():
+        names_of.setdefault(v.vr, []).append(name)
+    deps = {}
+    for unknown in getattr(md, "outputs", []) if md.fmiVersion != "1.0" else []:
+        outputs = names_of.get(unknown.variable.valueReference, [])
+        inputs = None if unknown.dependencies is None else \
+            {n for d in unknown.dependencies for n in names_of.get(d.valueReference, [])}
+        for o in outputs:
+            deps[o] = inputs
+    return deps
+
+
+def loop_through(components: dict[str, Component], links: list[Connection], start: tuple[str, str]) -> list[str] | None:
+    """An algebraic loop through the output ``start`` (component, variable): the variables around it,
+    ``start`` first and last, following connections and direct feedthrough; None if there is none."""
+    into = {}
+    for c in links:
+        into.setdefault((c.source, c.output), []).append((c.target, c.input))
+    deps = {name: feedthrough(comp) for name, comp in components.items()}
+
+    def successors(node):
+        comp, var = node
+        v = components[comp].vars.get(var)
+        if v is not None and v.causality == "input":  # input -> the outputs of its component that depend on it
+            outs = [o for o, d in deps[comp].items() if d is None or var in d]
+            if components[comp].md.fmiVersion == "1.0" or not deps[comp]:
+                outs = [n for n, w in components[comp].vars.items() if w.causality == "output"]
+            return [(comp, o) for o in outs]
+        return into.get(node, [])
+
+    path, seen = [start], {start}
+
+    def walk(node) -> bool:
+        for nxt in successors(node):
+            if nxt == start:
+                path.append(start)
+                return True
+            if nxt not in seen:
+                seen.add(nxt)
+                path.append(nxt)
+                if walk(nxt):
+                    return True
+                path.pop()
+        return False
+    return [f"{c}.{v}" for c, v in path] if walk(start) else None
