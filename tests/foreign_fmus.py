@@ -453,11 +453,186 @@ def build_foreign_fmus(out_dir: Path) -> dict[str, Path]:
              "osp": ("OspSystemStructure.xml", osp_text(False)),
              "osp_multirate": ("OspSystemStructure-multirate.xml", osp_text(True)),
              "osp_plain": ("OspSystemStructure-plain.xml", osp_text(False, transform=False)),
-             "osp_plain_multirate": ("OspSystemStructure-plain-multirate.xml", osp_text(True, transform=False))}
+             "osp_plain_multirate": ("OspSystemStructure-plain-multirate.xml", osp_text(True, transform=False)),
+             "osp_groups": ("OspSystemStructure-groups.xml", osp_groups_text()),
+             "loop_converging": ("loop-converging.ssd", loop_ssd(0.25, 1.0)),
+             "loop_oscillating": ("loop-oscillating.ssd", loop_ssd(-1.0, 1.0))}
+    for model in GROUPS:
+        (out_dir / f"{model}_OspModelDescription.xml").write_text(osp_model_description(model))
     for key, (name, text) in files.items():
         (out_dir / name).write_text(text)
         paths[key] = out_dir / name
     return paths
+
+
+# ------------------------------------------------------------------------------------------------
+# more systems of the same FMUs: OSP variable groups and functions, algebraic loops, a defective
+# model description, a scheduled-execution FMU
+# ------------------------------------------------------------------------------------------------
+
+KP = 0.75  # the probes' gain (gain2.k) in OspSystemStructure-groups.xml
+OSP_MD = "https://open-simulation-platform.com/OspModelDescription/1.0.0"
+GROUPS = {  # <modelName>_OspModelDescription.xml: OSP-IS variable groups of the FMUs
+    "integrator1": """    <LinearMechanicalPort name="flange">
+      <Force name="force"><Variable ref="u" unit="N"/></Force>
+      <LinearVelocity name="velocity"><Variable ref="x" unit="m/s"/></LinearVelocity>
+    </LinearMechanicalPort>
+    <Generic name="state"><Variable ref="x"/></Generic>""",
+    "gain2": """    <LinearMechanicalPort name="flange">
+      <Force name="force"><Variable ref="y" unit="N"/></Force>
+      <LinearVelocity name="velocity"><Variable ref="u" unit="m/s"/></LinearVelocity>
+    </LinearMechanicalPort>
+    <Generic name="in"><Variable ref="u"/></Generic>
+    <Generic name="out"><Variable ref="y"/></Generic>""",
+}
+
+
+def osp_model_description(model: str) -> str:
+    return (f'<?xml version="1.0" encoding="utf-8"?>\n<!-- Test fixture written by tests/foreign_fmus.py -->\n'
+            f'<OspModelDescription xmlns="{OSP_MD}" version="1.0">\n  <VariableGroups>\n{GROUPS[model]}\n'
+            f'  </VariableGroups>\n</OspModelDescription>\n')
+
+
+def osp_groups_text() -> str:
+    """A mass (integrator1: force u in, velocity x out) and a damper (gain2: velocity u in, force y
+    out) joined by one VariableGroupConnection of their LinearMechanicalPorts (u <- y, x -> u, the
+    loop x' = k x), and two probes (gain2, k = KP) reading x + y through a Sum (SignalConnections)
+    and through a VectorSum of dimension 1 (SignalGroupConnections of Generic groups). No
+    <Algorithm>: fixed step, as libcosim reads it."""
+    sims = [("mass", "integrator1.fmu", {"x_start": X_START}), ("damper", "gain2.fmu", {"k": K}),
+            ("probe_sum", "gain2.fmu", {"k": KP}), ("probe_vector", "gain2.fmu", {"k": KP})]
+    simulators = "\n".join(
+        f'''        <Simulator name="{n}" source="{f}" stepSize="{STEP!r}">
+            <InitialValues>{"".join(f'<InitialValue variable="{p}"><Real value="{v!r}"/></InitialValue>' for p, v in ps.items())}</InitialValues>
+        </Simulator>''' for n, f, ps in sims)
+    return f'''<?xml version="1.0" encoding="utf-8"?>
+<!-- Test fixture written by tests/foreign_fmus.py: OSP variable groups (tests/foreign/README.md) -->
+<OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">
+    <StartTime>0.0</StartTime>
+    <BaseStepSize>{STEP!r}</BaseStepSize>
+    <Simulators>
+{simulators}
+    </Simulators>
+    <Functions>
+        <Sum name="total" inputCount="2"/>
+        <VectorSum name="vector_total" inputCount="2" dimension="1"/>
+    </Functions>
+    <Connections>
+        <VariableGroupConnection>
+            <VariableGroup simulator="mass" name="flange"/>
+            <VariableGroup simulator="damper" name="flange"/>
+        </VariableGroupConnection>
+        <SignalConnection><Variable simulator="mass" name="x"/><Signal function="total" name="in[0]"/></SignalConnection>
+        <SignalConnection><Variable simulator="damper" name="y"/><Signal function="total" name="in[1]"/></SignalConnection>
+        <SignalConnection><Signal function="total" name="out"/><Variable simulator="probe_sum" name="u"/></SignalConnection>
+        <SignalGroupConnection><VariableGroup simulator="mass" name="state"/><SignalGroup function="vector_total" name="in[0]"/></SignalGroupConnection>
+        <SignalGroupConnection><VariableGroup simulator="damper" name="out"/><SignalGroup function="vector_total" name="in[1]"/></SignalGroupConnection>
+        <SignalGroupConnection><SignalGroup function="vector_total" name="out"/><VariableGroup simulator="probe_vector" name="in"/></SignalGroupConnection>
+    </Connections>
+</OspSystemStructure>
+'''
+
+
+def expected_groups(n_steps: int = round(STOP / STEP), h: float = STEP) -> dict[str, np.ndarray]:
+    """OspSystemStructure-groups.xml under Jacobi: X = mass.x, G = damper.y, probes P = KP (X + G)
+    (both probes; gain2 has direct feedthrough, so P_0 is consistent and P_{n+1} uses t_n's inputs):
+        X_{n+1} = X_n + h G_n,   G_{n+1} = K X_n,   P_{n+1} = KP (X_n + G_n),
+        X_0 = X_START, G_0 = K X_0, P_0 = KP (X_0 + G_0)."""
+    X, G, P = [X_START], [K * X_START], [KP * (X_START + K * X_START)]
+    for n in range(n_steps):
+        X.append(X[n] + h * G[n])
+        G.append(K * X[n])
+        P.append(KP * (X[n] + G[n]))
+    return {"mass.x": np.array(X), "damper.y": np.array(G), "probe_sum.y": np.array(P), "probe_vector.y": np.array(P)}
+
+
+LOOP_OFFSET = 1.0  # a.y -> b.u carries the linear transformation u = y + 1
+
+
+def loop_ssd(k_a: float, k_b: float) -> str:
+    """Two gains in an algebraic loop through their direct feedthrough: a.u <- b.y, b.u <- a.y + 1.
+    Its fixed point: a.u = k_b / (1 - k_a k_b); it converges when |k_a k_b| < 1."""
+    comps = "\n".join(f'''      <ssd:Component name="{n}" source="gain2.fmu" type="application/x-fmu-sharedlibrary">
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="{n}"><ssv:Parameters>
+            <ssv:Parameter name="k"><ssv:Real value="{k!r}"/></ssv:Parameter>
+          </ssv:Parameters></ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+      </ssd:Component>''' for n, k in (("a", k_a), ("b", k_b)))
+    return f'''<?xml version="1.0" encoding="UTF-8"?>
+<!-- Test fixture written by tests/foreign_fmus.py: an algebraic loop, k_a = {k_a!r}, k_b = {k_b!r} -->
+<ssd:SystemStructureDescription version="1.0" name="loop"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
+  <ssd:System name="loop">
+    <ssd:Elements>
+{comps}
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="a" startConnector="y" endElement="b" endConnector="u">
+        <ssc:LinearTransformation factor="1.0" offset="{LOOP_OFFSET!r}"/>
+      </ssd:Connection>
+      <ssd:Connection startElement="b" startConnector="y" endElement="a" endConnector="u"/>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="1.0"/>
+</ssd:SystemStructureDescription>
+'''
+
+
+def expected_loop(k_a: float, k_b: float, sweeps: int, n_steps: int) -> dict[str, np.ndarray]:
+    """What a Jacobi master that starts from its last initialisation sweep records: the outputs
+    start at a.y = b.y = 0 (inputs at 0), each sweep and then each step maps
+    (a.y, b.y) -> (k_a b.y, k_b (a.y + 1)); row n is that map applied sweeps + n times."""
+    a, b, rows = 0.0, 0.0, []
+    for i in range(sweeps + n_steps):
+        a, b = k_a * b, k_b * (a + LOOP_OFFSET)
+        if i >= sweeps - 1:
+            rows.append((a, b))
+    rows = np.array(rows)
+    return {"a.y": rows[:, 0], "b.y": rows[:, 1]}
+
+
+DUPLICATE = ('    <ScalarVariable name="u" valueReference="0" description="k again, under the input\'s name (an exporter bug)" '
+             'causality="local" variability="fixed" initial="calculated">\n      <Real/>\n    </ScalarVariable>\n')
+
+
+def build_duplicate_name_gain(fmu: Path) -> Path:
+    """gain2.fmu whose model description declares a second variable named ``u`` (value reference 0,
+    k's): a defect fmpy's validation refuses, which ``--lenient`` loads (the name means vr 1)."""
+    with zipfile.ZipFile(fmu) as zf:
+        entries = {i.filename: zf.read(i.filename) for i in zf.infolist()}
+    xml = entries["modelDescription.xml"].decode()
+    xml = xml.replace("  </ModelVariables>", DUPLICATE + "  </ModelVariables>", 1)
+    entries["modelDescription.xml"] = xml.encode()
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in entries.items():
+            zf.writestr(name, data)
+    return Path(fmu)
+
+
+SCHEDULED_XML = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="scheduled3" instantiationToken="{3c1e9b2a-0f4d-4e7a-8b6c-5d2a1f0e9c87}"
+  generationTool="uvms-cosim tests/foreign_fmus.py (model description only)">
+  <ScheduledExecution modelIdentifier="scheduled3"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Clock name="tick" valueReference="1" causality="input" intervalVariability="constant" intervalDecimal="0.1"/>
+    <Float64 name="y" valueReference="2" causality="output" variability="discrete" clocks="1" initial="exact" start="0"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="2"/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_scheduled_execution_fmu(fmu: Path) -> Path:
+    """An FMI 3.0 FMU with only the ScheduledExecution interface (no binary: it is refused before)."""
+    with zipfile.ZipFile(fmu, "w") as zf:
+        zf.writestr("modelDescription.xml", SCHEDULED_XML)
+    return Path(fmu)
 
 
 # ------------------------------------------------------------------------------------------------

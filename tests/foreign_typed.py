@@ -21,7 +21,8 @@ destination fed by the source, every connection between variables of the same ty
   Integer, Boolean, String, Enumeration);
 - ``conversions.ssd``: typed2 -> typed3, each connection a conversion the master allows
   (Integer -> Int16, Integer -> Float32, Boolean -> Int8, Enumeration 32 -> 64 bit, ...);
-- ``integer-only.ssd``: one integer2 component.
+- ``integer-only.ssd``: one integer2 component;
+- ``terminating.ssd``: typed3 (``ender``, stop_at = 1 s, warn_at = 0.5 s) feeding typed2 (``other``).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ import numpy as np
 from foreign_fmus import SOURCES, _compile, _zip
 
 STEP, STOP = 0.1, 2.0
+STOP_AT, WARN_AT = 1.0, 0.5  # terminating.ssd: typed3 asks to end at t = 1 s, and warns at t = 0.5 s
 GUID1 = "{6d3c2f1e-1a4b-4c6e-9f20-7b1d0e5a9c31}"
 GUID2 = "{0b8e4d7a-5c2f-4e19-8a63-2f9c1d7e4b50}"
 TOKEN3 = "{9e4f0c2a-7d31-4b8e-a5c6-1f2e3d4c5b6a}"
@@ -288,7 +290,8 @@ def _ssv(value, t: str) -> str:
 def ssd_text(name: str, components: dict[str, str], links, params: dict[str, dict[str, object]]) -> str:
     elements = []
     for comp, fmu in components.items():
-        types = {**{f"p_{t}": t for t in TYPES12}, **{f"p_{t.lower()}": t for t in TYPES3}}
+        types = {**{f"p_{t}": t for t in TYPES12}, **{f"p_{t.lower()}": t for t in TYPES3},
+                 "stop_at": "Float64", "warn_at": "Float64"}
         ps = "\n".join(f'                <ssv:Parameter name="{p}">{_ssv(v, types[p])}</ssv:Parameter>'
                        for p, v in params.get(comp, {}).items())
         binding = f'''
@@ -381,7 +384,10 @@ def build_typed_fmus(out_dir: Path) -> dict[str, Path]:
              "conversions": ("conversions.ssd", ssd_text("conversions", {"src": "typed2.fmu", "dst": "typed3.fmu"},
                                                          [("src", o, "dst", i) for o, i in CONVERSIONS], {})),
              "integer_only": ("integer-only.ssd", ssd_text("integer-only", {"counter": "integer2.fmu"}, [],
-                                                           {"counter": {"p_int": 7}}))}
+                                                           {"counter": {"p_int": 7}})),
+             "terminating": ("terminating.ssd", ssd_text("terminating", {"ender": "typed3.fmu", "other": "typed2.fmu"},
+                                                        [("ender", "y_int32", "other", "u_int")],
+                                                        {"ender": {"stop_at": STOP_AT, "warn_at": WARN_AT}}))}
     for key, (name, text) in files.items():
         (out_dir / name).write_text(text)
         paths[key] = out_dir / name

@@ -104,7 +104,7 @@ def warn_once(shown: str, problem: str) -> None:
     """Log a model-description problem of an FMU loaded with --lenient, once per process."""
     if (shown, problem) not in _WARNED:
         _WARNED.add((shown, problem))
-        log.warning("%s: %s (loaded anyway: --lenient)", shown, problem)
+        log.warning("%s: model-description problem, loaded anyway (--lenient): %s", shown, problem)
 
 
 def model_description_problems(md, root) -> list[str]:

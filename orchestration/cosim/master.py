@@ -210,7 +210,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             comp.load()
         for comp in components.values():  # before initialisation (initial="approx" too)
             comp.set_start_values(system.start_values.get(comp.name, {}))
-        links = expand_arrays(components, system.connections)
+        links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
         wiring = Wiring(components, links, record)
         sequence = order(components, links)
         initialize(components, wiring, links, settings)

@@ -219,12 +219,12 @@ def _sum(name: str, count: int, dimension: int | None):
         size = dimension or 1
         outs = signals.get((name, "out"), [])
         if len(outs) != size:
-            raise UvmsError(f"{where}: its output needs {size} variable{'s' if size > 1 else ''}, got {len(outs)}")
+            raise UvmsError(f"{where}: its output 'out' is connected to {len(outs)} variable(s), it needs {size}")
         out = []
         for i in range(count):
             ins = signals.get((name, f"in[{i}]"), [])
             if len(ins) != size:
-                raise UvmsError(f"{where}: input in[{i}] needs {size} variable{'s' if size > 1 else ''}, got {len(ins)}")
+                raise UvmsError(f"{where}: its input 'in[{i}]' is connected to {len(ins)} variable(s), it needs {size}")
             out += [Connection(*src, *dst, summed=True) for src, dst in zip(ins, outs)]
         return out
     return links

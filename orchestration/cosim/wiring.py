@@ -200,14 +200,14 @@ def _move(tr: Transfer, t: float, add: bool = False) -> None:
         tr.dst[tr.in_idx] = values
 
 
-def expand_arrays(components: dict[str, Component], links: list[Connection]) -> list[Connection]:
-    """A connection between whole arrays (``x`` to ``y``, FMI 3.0 arrays or FMI 2.0 ``x[k]`` element
-    families) becomes one connection per element; the sizes must match."""
+def expand_arrays(vars_of: dict[str, dict], links: list[Connection]) -> list[Connection]:
+    """The connections as the master makes them (``vars_of``: each component's variables by name):
+    oriented from output to input, and a connection between whole arrays (``x`` to ``y``, FMI 3.0
+    arrays or FMI 2.0 ``x[k]`` element families) as one connection per element; the sizes must match."""
     out = []
-    for c in map(lambda c: _oriented(components, c), links):
-        sizes = [_elements(components[e].vars, v) if e in components else 0
-                 for e, v in ((c.source, c.output), (c.target, c.input))]
-        known = all(e in components and (v in components[e].vars or n)
+    for c in map(lambda c: _oriented(vars_of, c), links):
+        sizes = [_elements(vars_of[e], v) if e in vars_of else 0 for e, v in ((c.source, c.output), (c.target, c.input))]
+        known = all(e in vars_of and (v in vars_of[e] or n)
                     for (e, v), n in zip(((c.source, c.output), (c.target, c.input)), sizes))
         if sizes == [0, 0] or not known:  # plain scalars, or a missing variable (_check_link names it)
             out.append(c)
@@ -220,10 +220,10 @@ def expand_arrays(components: dict[str, Component], links: list[Connection]) -> 
     return out
 
 
-def _oriented(components: dict[str, Component], c: Connection) -> Connection:
+def _oriented(vars_of: dict[str, dict], c: Connection) -> Connection:
     """Output to input, whichever end the system file named first (SSP and OSP do not say)."""
     def causality(comp, var):
-        vs = components[comp].vars if comp in components else {}
+        vs = vars_of.get(comp, {})
         v = vs.get(var) or vs.get(f"{var}[1]")
         return v.causality if v is not None else None
     if causality(c.source, c.output) == "input" and causality(c.target, c.input) in ("output", "calculatedParameter"):
