@@ -493,12 +493,13 @@ def osp_model_description(model: str) -> str:
             f'  </VariableGroups>\n</OspModelDescription>\n')
 
 
-def osp_groups_text() -> str:
+def osp_groups_text(algorithm: bool = False) -> str:
     """A mass (integrator1: force u in, velocity x out) and a damper (gain2: velocity u in, force y
     out) joined by one VariableGroupConnection of their LinearMechanicalPorts (u <- y, x -> u, the
     loop x' = k x), and two probes (gain2, k = KP) reading x + y through a Sum (SignalConnections)
-    and through a VectorSum of dimension 1 (SignalGroupConnections of Generic groups). No
-    <Algorithm>: fixed step, as libcosim reads it."""
+    and through a VectorSum of dimension 1 (SignalGroupConnections of Generic groups). Without
+    ``algorithm`` there is no <Algorithm> element (fixed step for the master; libcosimpy 0.0.6 wants
+    <Algorithm>fixedStep</Algorithm>)."""
     sims = [("mass", "integrator1.fmu", {"x_start": X_START}), ("damper", "gain2.fmu", {"k": K}),
             ("probe_sum", "gain2.fmu", {"k": KP}), ("probe_vector", "gain2.fmu", {"k": KP})]
     simulators = "\n".join(
@@ -509,7 +510,7 @@ def osp_groups_text() -> str:
 <!-- Test fixture written by tests/foreign_fmus.py: OSP variable groups (tests/foreign/README.md) -->
 <OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">
     <StartTime>0.0</StartTime>
-    <BaseStepSize>{STEP!r}</BaseStepSize>
+    <BaseStepSize>{STEP!r}</BaseStepSize>{"<Algorithm>fixedStep</Algorithm>" if algorithm else ""}
     <Simulators>
 {simulators}
     </Simulators>
@@ -683,6 +684,21 @@ def libcosim_check(out_dir: Path) -> dict[str, float]:
                 assert np.allclose(np.array(times) * 1e-9, steps * STEP, atol=1e-12)
                 worst = max(worst, float(np.abs(np.array(values) - want[f"{c}.{var}"][steps]).max()))
             deviations[name] = worst
+    # the variable groups, Sum and VectorSum of OspSystemStructure-groups.xml (read with its last-value
+    # observer after each step: it has no sample before the first)
+    (out_dir / "libcosim-groups.xml").write_text(osp_groups_text(algorithm=True))
+    execution = CosimExecution.from_osp_config_file(str(out_dir / "libcosim-groups.xml"))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    want, worst = expected_groups(), 0.0
+    for n in range(1, n_steps + 1):
+        assert execution.step(1)
+        for key in want:
+            simulator, var = key.split(".")
+            vr = {"x": 2, "y": 2}[var]
+            got = observer.last_real_values(execution.slave_index_from_instance_name(simulator), [vr])[0]
+            worst = max(worst, abs(got - want[key][n]))
+    deviations["libcosim-groups.xml"] = worst
     return deviations
 
 

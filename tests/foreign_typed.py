@@ -304,6 +304,7 @@ def ssd_text(name: str, components: dict[str, str], links, params: dict[str, dic
                         f'{binding}\n      </ssd:Component>')
     conns = "\n".join(f'      <ssd:Connection startElement="{a}" startConnector="{x}" endElement="{b}" endConnector="{y}"/>'
                       for a, x, b, y in links)
+    conns = f"    <ssd:Connections>\n{conns}\n    </ssd:Connections>\n" if links else ""  # none: no element
     nl = "\n"
     return f'''<?xml version="1.0" encoding="UTF-8"?>
 <!-- Test fixture written by tests/foreign_typed.py -->
@@ -315,10 +316,7 @@ def ssd_text(name: str, components: dict[str, str], links, params: dict[str, dic
     <ssd:Elements>
 {nl.join(elements)}
     </ssd:Elements>
-    <ssd:Connections>
-{conns}
-    </ssd:Connections>
-  </ssd:System>
+{conns}  </ssd:System>
   <ssd:DefaultExperiment startTime="0.0" stopTime="{STOP!r}"/>
 </ssd:SystemStructureDescription>
 '''
@@ -402,26 +400,29 @@ def _bound(value):
     return MODE[value] if isinstance(value, str) and value in MODE else value
 
 
-def expected(algorithm: str = "jacobi", n_steps: int = round(STOP / STEP)) -> dict[str, list]:
+def expected(algorithm: str = "jacobi", n_steps: int = round(STOP / STEP), connected: list[str] = TYPES12,
+             b: dict | None = None) -> dict[str, list]:
     """What a master must record in typed.ssd at t_n = n h, n = 0..n_steps, column by column:
     the sources step with their inputs at the start values; the destinations with the source's
-    outputs of t_n (Jacobi) or of t_{n+1}, just produced (Gauss-Seidel: sources step first)."""
+    outputs of t_n (Jacobi) or of t_{n+1}, just produced (Gauss-Seidel: sources step first).
+    ``connected``: the FMI 1.0/2.0 types connected (the others' inputs stay at their start values);
+    ``b``: the bindings (default: typed.ssd's)."""
     out = {"time": [STEP * n for n in range(n_steps + 1)]}
-    b = bindings()
+    b = bindings() if b is None else b
     for v in ("1", "2"):
-        src = [{t: _bound(b[f"fmi{v}_src"].get(f"p_{t}", P12[t])) for t in TYPES12}]
-        dst = [{t: _bound(b[f"fmi{v}_dst"].get(f"p_{t}", P12[t])) for t in TYPES12}]
+        src = [{t: _bound(b.get(f"fmi{v}_src", {}).get(f"p_{t}", P12[t])) for t in TYPES12}]
+        dst = [{t: _bound(b.get(f"fmi{v}_dst", {}).get(f"p_{t}", P12[t])) for t in TYPES12}]
         for k in range(n_steps):
             src.append(_step12(src[k], U12, k + 1))
             feed = src[k] if algorithm == "jacobi" else src[k + 1]
-            dst.append(_step12(dst[k], feed, k + 1))
+            dst.append(_step12(dst[k], {t: feed[t] if t in connected else U12[t] for t in TYPES12}, k + 1))
         for side, series in (("src", src), ("dst", dst)):
             for t in TYPES12:
                 out[f"fmi{v}_{side}.y_{t}"] = [y[t] for y in series]
     for t in TYPES3:
         name = t.lower()
-        p_src = _bound(b["fmi3_src"].get(f"p_{name}", P3[t]))
-        p_dst = _bound(b["fmi3_dst"].get(f"p_{name}", P3[t]))
+        p_src = _bound(b.get("fmi3_src", {}).get(f"p_{name}", P3[t]))
+        p_dst = _bound(b.get("fmi3_dst", {}).get(f"p_{name}", P3[t]))
         if t == "Float32":
             p_src, p_dst = float(np.float32(p_src)), float(np.float32(p_dst))
         for element, (u_src,) in (("y", (U3[t],)), ("ya[1]", (UA3[t][0],)), ("ya[2]", (UA3[t][1],))):
@@ -451,3 +452,86 @@ def expected_conversions(n_steps: int = round(STOP / STEP)) -> dict[str, list]:
             dst.append(_step3(t, dst[k], feed(src[k]), k + 1))
         out[f"dst.y_{name}"] = dst
     return out
+
+
+# ------------------------------------------------------------------------------------------------
+# libcosim (OSP) on the FMI 1.0 / 2.0 chains: ``python tests/foreign_typed.py libcosim OUT_DIR``
+# ------------------------------------------------------------------------------------------------
+LIBCOSIM_TYPES = ["real", "int", "bool", "str"]  # libcosim 0.0.6 cannot transfer enumerations ("yet")
+
+
+def libcosim_osp_text() -> str:
+    """The FMI 1.0 and 2.0 chains of typed.ssd as libcosim reads them: Real, Integer, Boolean and
+    String connections and initial values (Enumeration left out)."""
+    sims, conns = [], []
+    for comp in ("fmi1_src", "fmi1_dst", "fmi2_src", "fmi2_dst"):
+        values = []
+        for t in LIBCOSIM_TYPES:
+            v = bindings()[comp][f"p_{t}"]
+            kind = SSV[t]
+            text = ("true" if v else "false") if kind == "Boolean" else repr(v) if kind == "Real" else str(v)
+            values.append(f'<InitialValue variable="p_{t}"><{kind} value={quoteattr(text)}/></InitialValue>')
+        sims.append(f'    <Simulator name="{comp}" source="{COMPONENTS[comp]}"><InitialValues>{"".join(values)}'
+                    f'</InitialValues></Simulator>')
+    for v in ("1", "2"):
+        conns += [f'    <VariableConnection><Variable simulator="fmi{v}_src" name="y_{t}"/><Variable simulator="fmi{v}_dst" '
+                  f'name="u_{t}"/></VariableConnection>' for t in LIBCOSIM_TYPES]
+    nl = "\n"
+    return f'''<?xml version="1.0" encoding="utf-8"?>
+<OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">
+  <StartTime>0.0</StartTime>
+  <BaseStepSize>{STEP!r}</BaseStepSize>
+  <Algorithm>fixedStep</Algorithm>
+  <Simulators>
+{nl.join(sims)}
+  </Simulators>
+  <Connections>
+{nl.join(conns)}
+  </Connections>
+</OspSystemStructure>
+'''
+
+
+def libcosim_check(out_dir: Path) -> int:
+    """Run the chains in libcosim, read every output after every step with its last-value observer
+    (it has no sample before the first step), and compare with ``expected``; returns the number of
+    values compared (every one must be equal)."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    out_dir = Path(out_dir)
+    (out_dir / "libcosim-typed.xml").write_text(libcosim_osp_text())
+    execution = CosimExecution.from_osp_config_file(str(out_dir / "libcosim-typed.xml"))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    b = bindings()
+    want = expected("jacobi", connected=LIBCOSIM_TYPES,
+                    b={c: {p: v for p, v in ps.items() if p != "p_enum"} for c, ps in b.items()})
+    read = {"real": observer.last_real_values, "int": observer.last_integer_values,
+            "bool": observer.last_boolean_values, "str": observer.last_string_values}
+    compared = 0
+    for n in range(1, round(STOP / STEP) + 1):
+        assert execution.step(1)
+        for comp in ("fmi1_src", "fmi1_dst", "fmi2_src", "fmi2_dst"):
+            index = execution.slave_index_from_instance_name(comp)
+            for t in LIBCOSIM_TYPES:
+                got = read[t](index, [20 + TYPES12.index(t)])[0]
+                if t == "str" and isinstance(got, bytes):
+                    got = got.decode()
+                assert got == want[f"{comp}.y_{t}"][n], (comp, t, n, got, want[f"{comp}.y_{t}"][n])
+                compared += 1
+    return compared
+
+
+if __name__ == "__main__":
+    import os
+    import sys
+
+    if sys.argv[1:2] == ["libcosim"]:
+        build_typed_fmus(Path(sys.argv[2]))
+        print(f"libcosim: {libcosim_check(Path(sys.argv[2]))} values equal", flush=True)
+        print("CASE OK", flush=True)
+        os._exit(0)  # without libcosim's teardown at exit (see tests/fmu_cases.py)
+    raise SystemExit("usage: python tests/foreign_typed.py libcosim OUT_DIR")

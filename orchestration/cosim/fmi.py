@@ -155,6 +155,7 @@ class Block:
     values: object
     read: Callable[[], None]
     write: Callable[[], None]
+    buffer: object = None  # the C buffer ``values`` views, when it does (element access without numpy)
 
 
 @dataclass
@@ -257,8 +258,11 @@ class Component:
             raise CosimError(f"{self.name}: the FMU refused to instantiate ({self.last_message or 'no message'})")
         self._component = self.fmu.component
         _LOADED.append(str(self.path))
-        if self.version != "3.0":
-            self._do_step = self._raw("fmi1DoStep" if self.version == "1.0" else "fmi2DoStep")
+        # the hot path's arguments, made once: ctypes objects passed as they are (no conversion per call)
+        self._handle = ctypes.c_void_p(self._component)
+        self._t, self._h = ctypes.c_double(), ctypes.c_double()
+        self._do_step = self._raw({"1.0": "fmi1DoStep", "2.0": "fmi2DoStep", "3.0": "fmi3DoStep"}[self.version])
+        self.step = self._prepared_step()
 
     # -- the FMU's log messages go to logging (warnings and above shown by default, the rest with -v);
     #    the last warning or error also goes into the error messages
@@ -302,23 +306,38 @@ class Component:
         self._initialized = True
 
     def step(self, t: float, h: float) -> None:
-        """One doStep from t over h. A discarded step is an error, unless the FMU says it has
-        terminated (then ``Terminated``): a fixed-step master cannot redo a step. FMI 3.0's
+        """One doStep from t over h (replaced by the prepared call of ``_prepared_step`` once loaded)."""
+        raise CosimError(f"{self.name}: not loaded")
+
+    def _prepared_step(self) -> Callable[[float, float], None]:
+        """doStep from t over h, its arguments made once. A discarded step is an error, unless the FMU
+        says it has terminated (then ``Terminated``): a fixed-step master cannot redo a step. FMI 3.0's
         terminateSimulation after a whole step sets ``terminate_at`` (the master records that point
         and ends); within the step, it ends the run at t."""
-        if self.version == "3.0":
-            try:
-                _, terminate, _, last = self.fmu.doStep(t, h)
-            except FMICallException as exc:
-                self._step_failed(t, h, exc.status)
-            if terminate:
-                if last < t + h - 1e-9 * max(1.0, abs(t + h)):
+        do_step, handle, tc, hc, failed = self._do_step, self._handle, self._t, self._h, self._step_failed
+        if self.version != "3.0":
+            flag = ctypes.c_char(b"\x01") if self.version == "1.0" else ctypes.c_int(1)  # newStep / noSetFMUStatePrior
+
+            def step(t: float, h: float) -> None:
+                tc.value, hc.value = t, h
+                status = do_step(handle, tc, hc, flag)
+                if status > 1:
+                    failed(t, h, status)
+            return step
+        event, terminate, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
+        args = (ctypes.c_bool(True), ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early),
+                ctypes.byref(last))
+
+        def step(t: float, h: float) -> None:
+            tc.value, hc.value = t, h
+            status = do_step(handle, tc, hc, *args)
+            if status > 1:
+                failed(t, h, status)
+            if terminate.value:
+                if last.value < t + h - 1e-9 * max(1.0, abs(t + h)):  # it stopped within the step
                     raise Terminated(self.name, t)
                 self.terminate_at = t + h
-            return
-        status = self._do_step(self._component, t, h, 1)
-        if status > 1:
-            self._step_failed(t, h, status)
+        return step
 
     def _step_failed(self, t: float, h: float, status: int) -> None:
         self._error = max(self._error, status)
@@ -331,11 +350,16 @@ class Component:
         raise CosimError(f"{self.name}: doStep failed at t = {t:g} s ({detail})")
 
     def _raw(self, name: str):
-        """fmpy's ctypes function ``name`` itself, its status checked by the caller (the hot path:
-        no Python wrapper per call); fmpy's wrapper if fmpy does not expose it."""
-        fn = getattr(self.fmu, "_functions", {}).get(name)
-        if fn is not None and fn.restype is ctypes.c_int:
+        """The FMI function ``name`` (fmpy's name: fmi1DoStep, fmi2GetReal, ...) of the FMU's library,
+        called directly with ctypes objects and its status checked by the caller (the hot path: no
+        Python wrapper, no argument conversion per call); fmpy's wrapper if it cannot be had so."""
+        c_name = f"{self.md.coSimulation.modelIdentifier}_fmi{name[4:]}" if self.version == "1.0" else name
+        try:
+            fn = self.fmu.dll[c_name]  # a new function object: fmpy's declared argument types are not on it
+            fn.restype = ctypes.c_int
             return fn
+        except (AttributeError, TypeError):
+            pass
         wrapper = getattr(self.fmu, name)
 
         def checked(*args):
@@ -423,34 +447,35 @@ class Component:
         vr = (ctypes.c_uint * n)(*[self.vars[k].vr for k in names])
         buffer = (ctype * n)()
         get, put = self._raw(f"{prefix}Get{suffix}"), self._raw(f"{prefix}Set{suffix}")
-        component, what = self._component, (f"{prefix}Get{suffix}", f"{prefix}Set{suffix}")
+        component, what = self._handle, (f"{prefix}Get{suffix}", f"{prefix}Set{suffix}")
+        count = ctypes.c_size_t(n)
         if ctype is ctypes.c_char_p:  # strings: decoded on reading, encoded on writing (the FMU copies them)
             values = [None] * n
 
             def read():
-                status = get(component, vr, n, buffer)
+                status = get(component, vr, count, buffer)
                 if status > 1:
                     self._failed(what[0], status)
                 values[:] = [_decode(b) for b in buffer]
 
             def write():
                 buffer[:] = [(s or "").encode("utf-8") for s in values]
-                status = put(component, vr, n, buffer)
+                status = put(component, vr, count, buffer)
                 if status > 1:
                     self._failed(what[1], status)
             return Block(names, kind, values, read, write)
         values = _view(buffer, ctype)
 
         def read():
-            status = get(component, vr, n, buffer)
+            status = get(component, vr, count, buffer)
             if status > 1:
                 self._failed(what[0], status)
 
         def write():
-            status = put(component, vr, n, buffer)
+            status = put(component, vr, count, buffer)
             if status > 1:
                 self._failed(what[1], status)
-        return Block(names, kind, values, read, write)
+        return Block(names, kind, values, read, write, buffer if ctype is ctypes.c_double else None)
 
     def _block3(self, fmi_type: str, kind: Kind, names: list[str]) -> Block:
         """FMI 3.0: whole arrays are got and set; the elements not named keep their start values."""
@@ -461,8 +486,8 @@ class Component:
         index = [first[self.vars[k].vr] + self.vars[k].offset for k in names]
         identity = index == list(range(total))  # scalars only, each once: the buffer is the values
         vr = (ctypes.c_uint * len(refs))(*refs)
-        nvr = len(refs)
-        component = self._component
+        nvr, total_ = ctypes.c_size_t(len(refs)), ctypes.c_size_t(total)
+        component = self._handle
         get_name, set_name = f"fmi3Get{'Int64' if fmi_type == 'Enumeration' else fmi_type}", \
             f"fmi3Set{'Int64' if fmi_type == 'Enumeration' else fmi_type}"
         get, put = self._raw(get_name), self._raw(set_name)
@@ -484,21 +509,21 @@ class Component:
                 buffer = (ctypes.c_char_p * total)()
 
                 def read():
-                    check(get(component, vr, nvr, buffer, total), get_name)
+                    check(get(component, vr, nvr, buffer, total_), get_name)
                     values[:] = [_decode(buffer[i]) for i in index]
 
                 def write():
                     for k, i in enumerate(index):
                         whole[i] = values[k] if values[k] is not None else ""
                     buffer[:] = [s.encode("utf-8") for s in whole]
-                    check(put(component, vr, nvr, buffer, total), set_name)
+                    check(put(component, vr, nvr, buffer, total_), set_name)
             else:
                 pointer = ctypes.POINTER(ctypes.c_uint8)
                 data, lengths = (pointer * total)(), (ctypes.c_size_t * total)()
                 kept: list = []  # the buffers set, alive until the call returned
 
                 def read():
-                    check(get(component, vr, nvr, lengths, data, total), get_name)
+                    check(get(component, vr, nvr, lengths, data, total_), get_name)
                     values[:] = [ctypes.string_at(data[i], lengths[i]) if data[i] else b"" for i in index]
 
                 def write():
@@ -508,7 +533,7 @@ class Component:
                     for i, b in enumerate(kept):
                         data[i] = ctypes.cast(b, pointer)
                         lengths[i] = len(whole[i])
-                    check(put(component, vr, nvr, lengths, data, total), set_name)
+                    check(put(component, vr, nvr, lengths, data, total_), set_name)
             return Block(names, kind, values, read, write)
 
         ctype = _C3[fmi_type]
@@ -519,21 +544,21 @@ class Component:
                 whole[i] = s
         if identity:
             def read():
-                check(get(component, vr, nvr, buffer, total), get_name)
+                check(get(component, vr, nvr, buffer, total_), get_name)
 
             def write():
-                check(put(component, vr, nvr, buffer, total), set_name)
-            return Block(names, kind, whole, read, write)
+                check(put(component, vr, nvr, buffer, total_), set_name)
+            return Block(names, kind, whole, read, write, buffer if ctype is ctypes.c_double else None)
         where = np.array(index, dtype=int)
         values = np.zeros(len(names), dtype=whole.dtype)
 
         def read():
-            check(get(component, vr, nvr, buffer, total), get_name)
+            check(get(component, vr, nvr, buffer, total_), get_name)
             values[:] = whole[where]
 
         def write():
             whole[where] = values
-            check(put(component, vr, nvr, buffer, total), set_name)
+            check(put(component, vr, nvr, buffer, total_), set_name)
         return Block(names, kind, values, read, write)
 
     def set_start_values(self, values: dict[str, object]) -> None:

@@ -114,33 +114,57 @@ def initialize(components: dict[str, Component], wiring: Wiring, links, settings
 
 # -- stepping policies ------------------------------------------------------------------------------
 
-def jacobi(components: dict[str, Component], wiring: Wiring, sequence: list[str], k: int, h: float) -> None:
+@dataclass(frozen=True)
+class Stepper:
+    """One component as the loop drives it, its calls prepared once: ``rate`` base steps per step."""
+
+    name: str
+    rate: int
+    set_inputs: Callable[[float], None]
+    step: Callable[[float, float], None]
+    get_outputs: Callable[[float], None]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The components in the system's order and in Gauss-Seidel's (``sequence``)."""
+
+    steppers: tuple[Stepper, ...]
+    sequence: tuple[Stepper, ...]
+    single_rate: bool
+
+    @classmethod
+    def of(cls, components: dict[str, Component], wiring: Wiring, sequence: list[str]) -> "Plan":
+        steppers = {n: Stepper(n, c.rate, wiring.setters[n], c.step, wiring.getters[n]) for n, c in components.items()}
+        return cls(tuple(steppers.values()), tuple(steppers[n] for n in sequence),
+                   all(c.rate == 1 for c in components.values()))
+
+
+def jacobi(plan: Plan, k: int, h: float) -> None:
     """Every component due at base step k steps from t_k with the inputs of t_k; outputs are
     published when a component's step ends."""
     t = k * h
-    due = [name for name in components if k % components[name].rate == 0]
-    for name in due:
-        wiring.set_inputs(components, name, t)
-    for name in due:
-        comp = components[name]
-        comp.step(t, comp.rate * h)
-    for name, comp in components.items():
-        if (k + 1) % comp.rate == 0:
-            wiring.get_outputs(components, name, (k + 1) * h)
+    due = plan.steppers if plan.single_rate else [c for c in plan.steppers if k % c.rate == 0]
+    for c in due:
+        c.set_inputs(t)
+    for c in due:
+        c.step(t, c.rate * h)
+    t = (k + 1) * h
+    for c in due if plan.single_rate else [c for c in plan.steppers if (k + 1) % c.rate == 0]:
+        c.get_outputs(t)
 
 
-def gauss_seidel(components: dict[str, Component], wiring: Wiring, sequence: list[str], k: int, h: float) -> None:
+def gauss_seidel(plan: Plan, k: int, h: float) -> None:
     """Components due at base step k step one after the other in graph order, with the outputs
     their predecessors have just published; a multi-rate component's outputs are published when
     its step ends (at the base step that reaches its end time), never ahead of time."""
     t = k * h
-    for name in sequence:
-        comp = components[name]
-        if k % comp.rate == 0:
-            wiring.set_inputs(components, name, t)
-            comp.step(t, comp.rate * h)
-        if (k + 1) % comp.rate == 0:
-            wiring.get_outputs(components, name, (k + 1) * h)
+    for c in plan.sequence:
+        if k % c.rate == 0:
+            c.set_inputs(t)
+            c.step(t, c.rate * h)
+        if (k + 1) % c.rate == 0:
+            c.get_outputs((k + 1) * h)
 
 
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
@@ -212,23 +236,26 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             comp.set_start_values(system.start_values.get(comp.name, {}))
         links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
         wiring = Wiring(components, links, record)
-        sequence = order(components, links)
+        plan = Plan.of(components, wiring, order(components, links))
         initialize(components, wiring, links, settings)
+        may_end = [c for c in components.values() if c.version == "3.0"]  # terminateSimulation after a step
         wall0 = time.perf_counter()
         setup = wall0 - start
+        row, h = wiring.row, settings.step
         for k in range(K + 1):
-            t = k * settings.step  # the time grid by multiplication
+            t = k * h  # the time grid by multiplication
             if on_row is not None:
-                on_row(t, wiring.row())
+                on_row(t, row())
             rows += 1
             if k == K or ended is not None:
                 break
             if pending:
                 raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
-            policy(components, wiring, sequence, k, settings.step)
-            ended = next((c.name for c in components.values() if c.terminate_at is not None), None)
+            policy(plan, k, h)
+            if may_end:
+                ended = next((c.name for c in may_end if c.terminate_at is not None), None)
             if settings.real_time:
-                time.sleep(max(0.0, (k + 1) * settings.step - (time.perf_counter() - wall0)))
+                time.sleep(max(0.0, (k + 1) * h - (time.perf_counter() - wall0)))
     except Terminated as done:
         log.info("%s", done)
         ended = done.component

@@ -84,8 +84,8 @@ class ResultsWriter:
                 row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else list(values))
                 self._file.write(",".join([f(v) for f, v in zip(self._format, row)]) + "\n")
                 self._group.append(row)
-            else:
-                row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values])
+            else:  # doubles: a float array or a list of floats
+                row = [float(t)] + (values.tolist() if isinstance(values, np.ndarray) else list(map(float, values)))
                 self._file.write(",".join(map(repr, row)) + "\n")  # repr: the shortest text that reads back exactly
                 self._group[self._filled] = row
             self._filled += 1

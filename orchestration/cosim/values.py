@@ -116,6 +116,9 @@ def coerce(value, kind: Kind, enum_items: dict[str, int] | None = None):
         info = np.iinfo(kind.dtype)
         if not info.min <= value <= info.max:
             raise ValueError(f"{value} is out of the range of {kind.dtype} [{info.min}, {info.max}]")
+        if c == "enumeration" and enum_items and value not in enum_items.values():
+            items = ", ".join(f"{name} = {number}" for name, number in enum_items.items())
+            raise ValueError(f"{value} is not an item of the enumeration ({items})")
         return int(value)
     if c == "boolean":
         if isinstance(value, bool):

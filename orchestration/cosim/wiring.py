@@ -6,7 +6,9 @@ Gauss-Seidel, the algebraic loops of initialisation)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -31,6 +33,11 @@ class Transfer:
     bounds: tuple | None
     links: list[Connection]
     objects: bool  # strings or binaries (lists, not arrays)
+    src_buffer: object = None  # the C buffers, for element-wise copies of a few doubles
+    dst_buffer: object = None
+
+
+SMALL = 32  # up to this many doubles, copies and checks go element by element (numpy's call overhead is larger)
 
 
 class Wiring:
@@ -68,9 +75,10 @@ class Wiring:
                 zero.setdefault(b, []).append(i)
             self.sums[name] = ([(port.blocks[b].values, np.array(sorted(set(i)), dtype=int)) for b, i in zero.items()],
                                self._transfers(components, summed, port))
-        self._reals = {name: [(b.values, b.names) for b in port.blocks if b.kind.category == "real"]
-                       for name, port in self.outputs.items()}
         self._plan_record(record)
+        # the hot path, prepared once per component: set_inputs(t) and get_outputs(t)
+        self.setters = {name: self._setter(comp, name) for name, comp in components.items()}
+        self.getters = {name: self._getter(comp, name) for name, comp in components.items()}
 
     def _transfers(self, components, feeds: list[Connection], port) -> list[Transfer]:
         groups: dict[tuple, list[Connection]] = {}
@@ -92,7 +100,7 @@ class Wiring:
                 dtype = np.asarray(source.values).dtype
                 bounds = (np.asarray(lo, dtype=dtype), np.asarray(hi, dtype=dtype), target.kind.dtype)
             transfers.append(Transfer(source.values, out_idx, target.values, in_idx, affine, bounds, mine,
-                                      source.kind.category in ("string", "binary")))
+                                      source.kind.category in ("string", "binary"), source.buffer, target.buffer))
         return transfers
 
     def _plan_record(self, record: list[tuple[str, str]]) -> None:
@@ -111,33 +119,69 @@ class Wiring:
         self._order = np.argsort(np.array(positions, dtype=int), kind="stable") if record else np.zeros(0, dtype=int)
         # all recorded values real and double: one float array per row (the common case, and fast)
         self.typed = any(cat != "real" or np.asarray(values).dtype != np.float64 for values, _, cat in plan)
+        # a few doubles straight from the C buffers: a list of floats, without numpy's call overhead
+        buffers = [self.outputs[c].blocks[self.outputs[c].where[v][0]].buffer for c, v in record]
+        self._few = [(buffer, self.outputs[c].where[v][1]) for buffer, (c, v) in zip(buffers, record)] \
+            if not self.typed and len(record) <= SMALL and all(b is not None for b in buffers) else None
 
     def set_inputs(self, components: dict[str, Component], name: str, t: float) -> None:
-        port = self.inputs[name]
-        if port.names:
-            for tr in self.gather[name]:
-                _move(tr, t)
-            zero, terms = self.sums[name]
-            if terms:
-                for values, idx in zero:
-                    values[idx] = 0
-                for tr in terms:
-                    _move(tr, t, add=True)
-            components[name].time = t
-            port.write()
+        """Feed a component's inputs from the outputs last published, and set them (one call per type)."""
+        self.setters[name](t)
 
     def get_outputs(self, components: dict[str, Component], name: str, t: float) -> None:
         """Read a component's outputs; a non-finite real value ends the run, naming it and the time."""
-        components[name].time = t
-        self.outputs[name].read()
-        for values, names in self._reals[name]:
-            if not np.isfinite(values).all():
-                i = int(np.flatnonzero(~np.isfinite(values))[0])
-                raise CosimError(f"{name}: output {names[i]} is {values[i]} at t = {t:g} s")
+        self.getters[name](t)
+
+    def _setter(self, comp: Component, name: str) -> Callable[[float], None]:
+        port = self.inputs[name]
+        if not port.names:
+            return _nothing
+        moves = [_mover(tr) for tr in self.gather[name]]
+        zero, terms = self.sums[name]
+        adds = [_mover(tr, add=True) for tr in terms]
+        write = port.write
+
+        def set_inputs(t: float) -> None:
+            for move in moves:
+                move(t)
+            if adds:
+                for values, idx in zero:
+                    values[idx] = 0
+                for add in adds:
+                    add(t)
+            comp.time = t
+            write()
+        return set_inputs
+
+    def _getter(self, comp: Component, name: str) -> Callable[[float], None]:
+        port, read = self.outputs[name], self.outputs[name].read
+        checks = [(b.values, b.names, b.buffer if b.buffer is not None and len(b.names) <= SMALL else None)
+                  for b in port.blocks if b.kind.category == "real"]
+        isfinite = math.isfinite
+
+        if len(checks) == 1 and checks[0][2] is not None and len(checks[0][1]) == 1:  # one real output
+            values, names, buffer = checks[0]
+
+            def get_outputs(t: float) -> None:
+                comp.time = t
+                read()
+                if not isfinite(buffer[0]):
+                    _check_finite(name, values, names, t)
+            return get_outputs
+
+        def get_outputs(t: float) -> None:
+            comp.time = t
+            read()
+            for values, names, buffer in checks:  # a sum is finite if every term is (overflow: checked again)
+                if not isfinite(sum(buffer[:]) if buffer is not None else values.sum()):
+                    _check_finite(name, values, names, t)
+        return get_outputs
 
     def row(self):
         """The recorded values, in the order of ``record``: a float array when every recorded value is
         a double, else a list of Python values (Booleans as bool, strings, bytes)."""
+        if self._few is not None:
+            return [buffer[i] for buffer, i in self._few]
         if not self._record:
             return np.zeros(0)
         if not self.typed:
@@ -174,11 +218,60 @@ class Wiring:
         return moved
 
 
-def _move(tr: Transfer, t: float, add: bool = False) -> None:
+def _nothing(t: float) -> None:
+    return None
+
+
+def _check_finite(name: str, values, names: list[str], t: float) -> None:
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        raise CosimError(f"{name}: output {names[int(bad[0])]} is {values[int(bad[0])]} at t = {t:g} s")
+
+
+def _mover(tr: Transfer, add: bool = False) -> Callable[[float], None]:
+    """The copy of one transfer, as a function of the time (for messages): element by element for
+    a few doubles, strings and binaries; with numpy's fancy indexing otherwise."""
+    pairs = list(zip(tr.out_idx.tolist(), tr.in_idx.tolist()))
+    src, dst = tr.src, tr.dst
     if tr.objects:
-        for o, i in zip(tr.out_idx, tr.in_idx):
-            tr.dst[i] = tr.src[o]
-        return
+        def move(t: float) -> None:
+            for o, i in pairs:
+                dst[i] = src[o]
+        return move
+    if tr.src_buffer is not None and tr.dst_buffer is not None and len(pairs) <= SMALL and not add:
+        src, dst = tr.src_buffer, tr.dst_buffer
+        if tr.affine is None:
+            if len(pairs) == 1:
+                (o, i), = pairs
+
+                def move(t: float) -> None:
+                    dst[i] = src[o]
+                return move
+
+            def move(t: float) -> None:
+                for o, i in pairs:
+                    dst[i] = src[o]
+            return move
+        terms = [(o, i, float(f), float(c), link) for (o, i), f, c, link in
+                 zip(pairs, tr.affine[0], tr.affine[1], tr.links)]
+        isfinite = math.isfinite
+
+        def move(t: float) -> None:
+            for o, i, f, c, link in terms:
+                value = f * src[o] + c
+                if not isfinite(value):
+                    _non_finite(link, t)
+                dst[i] = value
+        return move
+    return lambda t: _move(tr, t, add)
+
+
+def _non_finite(c: Connection, t: float) -> None:
+    raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: its linear "
+                     f"transformation gives a non-finite value at t = {t:g} s")
+
+
+def _move(tr: Transfer, t: float, add: bool = False) -> None:
     values = tr.src[tr.out_idx]
     if tr.bounds is not None:
         lo, hi, dtype = tr.bounds
@@ -191,9 +284,7 @@ def _move(tr: Transfer, t: float, add: bool = False) -> None:
         with np.errstate(over="ignore", invalid="ignore"):
             values = tr.affine[0] * values + tr.affine[1]
         if not np.isfinite(values).all():
-            c = tr.links[int(np.flatnonzero(~np.isfinite(values))[0])]
-            raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: its linear "
-                             f"transformation gives a non-finite value at t = {t:g} s")
+            _non_finite(tr.links[int(np.flatnonzero(~np.isfinite(values))[0])], t)
     if add:
         np.add.at(tr.dst, tr.in_idx, values)
     else:
