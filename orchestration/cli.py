@@ -420,10 +420,13 @@ def _exit(status: int) -> None:
     """End the process with ``status``. After FMUs ran in this process, without the interpreter's
     teardown: pythonfmu FMUs (an embedded interpreter's objects, freed C++ instances) occasionally
     corrupt the heap when Python tears itself down, which would turn a finished run into an abort.
-    Everything is on disk and flushed by then (results closed, temporary folders removed)."""
+    Everything is on disk and flushed by then (results closed, temporary folders removed). After an
+    interrupt (128 + signal) also without it: a KeyboardInterrupt that crossed an import made while
+    the run was set up leaves the interpreter's "unhandled KeyboardInterrupt" mark, and its
+    teardown would then kill the process with SIGINT instead of exiting with this status."""
     from uvms.orchestration.cosim.fmi import fmus_were_loaded
 
-    if fmus_were_loaded():
+    if fmus_were_loaded() or status > 128:
         sys.stdout.flush()
         sys.stderr.flush()
         logging.shutdown()

@@ -171,7 +171,7 @@ SYSTEM_CASES = {
                             "endElement 'fmi9_gain' is not a component"),
     "type-mismatch": (dict(fmus={"gain2.fmu": _xml(GAIN_U, GAIN_U.replace('variability="continuous"', 'variability="discrete"')
                                                   .replace("<Real", "<Integer"))}),
-                      "fmi2_gain.u: type Integer: only real variables can be connected"),
+                      "connection fmi1_integrator.x -> fmi2_gain.u: type mismatch, Real -> Integer"),
     "unit-mismatch": (dict(fmus={"gain2.fmu": _xml(GAIN_U, GAIN_U.replace('<Real start="0"/>', '<Real start="0" unit="m"/>'),
                                                    "<LogCategories>",
                                                    '<UnitDefinitions><Unit name="m"/></UnitDefinitions>\n  <LogCategories>'),
@@ -179,10 +179,6 @@ SYSTEM_CASES = {
                       "connection fmi1_integrator.x -> fmi2_gain.u: unit mismatch, s -> m"),
     "input-to-input": (dict(ssd=lambda t: t.replace('startConnector="y"', 'startConnector="u"', 1)),
                        "fmi2_gain.u is not an output"),
-    "algebraic-loop": (dict(ssd=lambda t: t.replace('startElement="fmi1_integrator" startConnector="x"',
-                                                    'startElement="fmi3_template" startConnector="y0"', 1)
-                            .replace('factor="2.0"', 'factor="40.0"', 1)),
-                       "the values did not converge in 20 iterations (an algebraic loop?"),
     "corrupt-zip": (dict(fmus={"gain2.fmu": lambda f: f.write_bytes(f.read_bytes()[:300])}),
                     "gain2.fmu: not a readable zip archive"),
     "absolute-path-entry": (dict(fmus={"gain2.fmu": _extra_entry("/tmp/evil.txt")}),

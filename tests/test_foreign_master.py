@@ -78,7 +78,10 @@ def test_the_base_step_does_not_rescale_a_components_step(foreign, tmp_path):
         run_system(foreign["osp_plain_multirate"], tmp_path / "c", step=0.15, stop=0.3)
 
 
-def test_non_real_outputs_are_not_recorded_and_do_not_stop_a_run(foreign, tmp_path):
+def test_an_output_the_fmu_cannot_deliver_fails_naming_it_and_record_can_leave_it_out(foreign, tmp_path):
+    """gain2.fmu with an Integer output declared that its binary does not have: every output of every
+    type is recorded, so the run fails naming the FMI call and the FMU's message; --record globs
+    that leave it out run."""
     import shutil
     import zipfile
     folder = tmp_path / "system"
@@ -96,7 +99,10 @@ def test_non_real_outputs_are_not_recorded_and_do_not_stop_a_run(foreign, tmp_pa
     with zipfile.ZipFile(fmu, "w") as zf:
         for name, data in entries.items():
             zf.writestr(name, data)
-    summary = run_system(folder / "foreign.ssd", tmp_path / "out", stop=2.0)
+    with pytest.raises(UvmsError, match=r"fmi2_gain: fmi2GetInteger failed at t = 0 s \(fmi2GetInteger: this FMU has "
+                                        r"no variable of that type\)"):
+        run_system(folder / "foreign.ssd", tmp_path / "out", stop=2.0)
+    summary = run_system(folder / "foreign.ssd", tmp_path / "out", stop=2.0, record_patterns=["*.x", "*.y", "*.y0"])
     assert summary["complete"] and "fmi2_gain.count" not in _read(tmp_path / "out" / "results.csv").dtype.names
 
 
@@ -108,8 +114,8 @@ def test_system_errors_name_the_file_and_the_reason(foreign, tmp_path):
                                  'name="fmi1_integrator" source="integrator1.fmu" stepSize="0.15"'),
                      "fmi1_integrator: its step 0.15 s is not a whole multiple of the base step 0.1 s"),
         "nofmu.xml": (osp.replace('source="gain2.fmu"', 'source="nothere.fmu"'), "its FMU nothere.fmu does not exist"),
-        "sum.xml": (osp.replace('<LinearTransformation name="scale" factor="2.0" offset="0.5"/>',
-                                '<Sum name="scale" inputCount="2"/>'), "Sum is not supported"),
+        "product.xml": (osp.replace('<LinearTransformation name="scale" factor="2.0" offset="0.5"/>',
+                                    '<Product name="scale" inputCount="2"/>'), "Product is not supported"),
         "kind.ssd": (ssd.replace('endConnector="u0"', 'endConnector="y0"', 1), "is not an input"),
     }
     for name, (text, reason) in cases.items():

@@ -163,14 +163,14 @@ def _built_system(tmp_path):
 
 def test_ssp_archive_runs_like_its_ssd_and_connection_errors_are_named(tmp_path):
     ssd = _built_system(tmp_path)
-    for system, out in ((ssd, "ssd"), (ssd.with_suffix(".ssp"), "ssp")):
-        done = _cli("run", str(system), "--stop", "0.5", "--out", str(tmp_path / out))
+    for system, out, keep in ((ssd, "ssd", ()), (ssd.with_suffix(".ssp"), "ssp", ("--keep",))):
+        done = _cli("run", str(system), "--stop", "0.5", "--out", str(tmp_path / out), *keep)
         assert done.returncode == 0, done.stderr[-2000:]
     a, b = _read(tmp_path / "ssd" / "results.csv"), _read(tmp_path / "ssp" / "results.csv")
     assert a.dtype.names == b.dtype.names and len(a) == 51
     for c in a.dtype.names:
         assert np.array_equal(a[c], b[c]), c
-    assert len(list((tmp_path / "ssp").glob("system-*/SystemStructure.ssd"))) == 1  # extracted next to the results
+    assert (tmp_path / "ssp" / "system" / "SystemStructure.ssd").is_file()  # --keep: OUT/system stays
     text = ssd.read_text()
     i = text.index('startConnector="tau_joint[1]"')
     j = text.index('endConnector="tau_joint[1]"', i)

@@ -213,6 +213,7 @@ class Component:
     time: float = 0.0  # the communication point of the current call (for error messages)
     terminate_at: float | None = None  # FMI 3.0: the FMU asked to end the simulation here
     _bound: dict = field(default_factory=dict)  # the start values set, by element name
+    _held: tuple | None = None  # a discard or error message not yet reported (status, text)
     _initialized: bool = False
     _error: int = 0  # the worst status an FMI call returned (3 error, 4 fatal)
 
@@ -255,7 +256,7 @@ class Component:
             self.call("fmi3InstantiateCoSimulation", 0.0,
                       lambda: self.fmu.instantiate(loggingOn=logging_on, logMessage=self._log_fmi3))
         if not getattr(self.fmu, "component", None):
-            raise CosimError(f"{self.name}: the FMU refused to instantiate ({self.last_message or 'no message'})")
+            raise CosimError(f"{self.name}: the FMU refused to instantiate ({self._detail('no message')})")
         self._component = self.fmu.component
         _LOADED.append(str(self.path))
         # the hot path's arguments, made once: ctypes objects passed as they are (no conversion per call)
@@ -270,21 +271,38 @@ class Component:
         self._note(status, message)
 
     def _note(self, status: int, message: bytes) -> None:
+        """Information (with -v) and warnings are logged as they come. A message of a discard or an
+        error is held: the call it belongs to fails and the master's one-line error carries it; one
+        that no failure took is logged when the next comes, or when the instance is closed."""
         text = " ".join((message or b"").decode("utf-8", "replace").split())
         if status >= 1:
             self.last_message = text
-        log.log({0: logging.INFO, 1: logging.WARNING, 2: logging.WARNING}.get(status, logging.ERROR),
-                "%s: %s", self.name, text)
+        if status < 2:
+            log.log(logging.INFO if status == 0 else logging.WARNING, "%s: %s", self.name, text)
+            return
+        self._release()
+        self._held = (status, text)
+
+    def _release(self) -> None:
+        """Log the held discard or error message, which no failure has reported."""
+        held, self._held = getattr(self, "_held", None), None
+        if held is not None:
+            log.log(logging.WARNING if held[0] == DISCARD else logging.ERROR, "%s: %s", self.name, held[1])
+
+    def _detail(self, fallback: str) -> str:
+        """The FMU's last message for the error being raised (it reports the held one)."""
+        self._held = None
+        return self.last_message or fallback
 
     def call(self, what: str, t: float, fn: Callable):
         try:
             return fn()
         except FMICallException as exc:
             self._error = max(self._error, exc.status)
-            detail = self.last_message or one_line(exc)
+            detail = self._detail(one_line(exc))
             raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({detail})") from None
         except Exception as exc:  # fmpy raises plain Exceptions too (no binary for this platform, ...)
-            detail = self.last_message or one_line(exc)
+            detail = self._detail(one_line(exc))
             raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({detail})") from None
 
     # -- life cycle
@@ -342,8 +360,9 @@ class Component:
     def _step_failed(self, t: float, h: float, status: int) -> None:
         self._error = max(self._error, status)
         if status == DISCARD and self._terminated():
+            self._release()
             raise Terminated(self.name, t)
-        detail = self.last_message or f"status {status}"
+        detail = self._detail(f"status {status}")
         if status == DISCARD:
             raise CosimError(f"{self.name}: discarded the step from t = {t:g} s over {h:g} s ({detail}); "
                              f"a fixed-step master cannot redo it (try a smaller --step)")
@@ -372,7 +391,7 @@ class Component:
 
     def _failed(self, what: str, status: int) -> None:
         self._error = max(self._error, status)
-        detail = self.last_message or f"status {status}"
+        detail = self._detail(f"status {status}")
         raise CosimError(f"{self.name}: {what} failed at t = {self.time:g} s ({detail})")
 
     def _terminated(self) -> bool:
@@ -386,6 +405,7 @@ class Component:
 
     def close(self) -> None:
         """Terminate and free the instance, whatever state it is in."""
+        self._release()
         if self.fmu is not None and getattr(self.fmu, "component", None):
             # fmiTerminate only in a state that allows it; no call at all after fmiFatal (FMI 2.0, 4.2.4)
             calls = ([self.fmu.terminate] if self._initialized and self._error < 3 else []) + \

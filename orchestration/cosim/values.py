@@ -176,7 +176,7 @@ def system_value(type_name: str, text: str | None):
     if type_name == "Real":
         value = float(text)
         if not np.isfinite(value):
-            raise ValueError(f"{text} is not finite")
+            raise ValueError(f"only finite real values are supported (got {text!r})")
         return value
     if type_name == "Integer":
         return int(text)
