@@ -145,9 +145,8 @@ def jacobi(plan: Plan, k: int, h: float) -> None:
     published when a component's step ends."""
     t = k * h
     due = plan.steppers if plan.single_rate else [c for c in plan.steppers if k % c.rate == 0]
-    for c in due:
+    for c in due:  # inputs from the outputs published at t_k: they change only when read below
         c.set_inputs(t)
-    for c in due:
         c.step(t, c.rate * h)
     t = (k + 1) * h
     for c in due if plan.single_rate else [c for c in plan.steppers if (k + 1) % c.rate == 0]:
