@@ -37,7 +37,9 @@ class Transfer:
     dst_buffer: object = None
 
 
-SMALL = 32  # up to this many doubles, copies and checks go element by element (numpy's call overhead is larger)
+# up to this many doubles, copies (SMALL_COPY) and finiteness checks (SMALL) go element by element:
+# numpy's call overhead is larger (about 1 us; an element costs about 0.1 us to copy, 0.01 us to add)
+SMALL_COPY, SMALL = 4, 32
 
 
 class Wiring:
@@ -238,7 +240,7 @@ def _mover(tr: Transfer, add: bool = False) -> Callable[[float], None]:
             for o, i in pairs:
                 dst[i] = src[o]
         return move
-    if tr.src_buffer is not None and tr.dst_buffer is not None and len(pairs) <= SMALL and not add:
+    if tr.src_buffer is not None and tr.dst_buffer is not None and len(pairs) <= SMALL_COPY and not add:
         src, dst = tr.src_buffer, tr.dst_buffer
         if tr.affine is None:
             if len(pairs) == 1:
