@@ -57,6 +57,32 @@ def test_every_type_follows_its_recurrence_exactly(typed, tmp_path, algorithm):
     assert other["fmi3_dst.y_uint64"] != want["fmi3_dst.y_uint64"] and other["fmi1_dst.y_str"] != want["fmi1_dst.y_str"]
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_integer_boolean_string_and_enumeration_chains_in_closed_form(typed, tmp_path, algorithm):
+    """The FMI 2.0 chain (and FMI 1.0's, the same FMU) against closed forms, not a recurrence: the
+    source counts k with its inputs at their starts (0, false, "", item 1); the destination adds,
+    flips, appends and cycles with the source's values of t_{k-1} (Jacobi) or of t_k (Gauss-Seidel)."""
+    run_system(typed["ssd"], tmp_path, algorithm=algorithm)
+    table = pq.read_table(tmp_path / "results.parquet").to_pydict()
+    src, dst = ft.BINDINGS12["src"], ft.BINDINGS12["dst"]
+    lag = 1 if algorithm == "jacobi" else 0
+    for v in ("1", "2"):
+        s, d = f"fmi{v}_src", f"fmi{v}_dst"
+        for k in range(21):
+            assert table[f"{s}.y_int"][k] == src["int"] + k
+            wrapped = (dst["int"] + k * src["int"] + (k * (k + 1) // 2 if lag else k * (k + 3) // 2) + 2**31) % 2**32 - 2**31
+            assert table[f"{d}.y_int"][k] == wrapped, (v, k)
+            assert table[f"{s}.y_bool"][k] == (src["bool"] != (k % 2 == 1))  # flips every step
+            # the destination flips whenever the source it sees is false: at the source's steps j = 0-lag .. k-1-lag
+            seen = [src["bool"] != (j % 2 == 1) for j in range(1 - lag, k + 1 - lag)]
+            assert table[f"{d}.y_bool"][k] == (dst["bool"] != (seen.count(False) % 2 == 1)), (v, k)
+            assert table[f"{s}.y_enum"][k] == (ft.MODE[src["enum"]] - 1 + k) % 3 + 1
+            assert table[f"{s}.y_str"][k] == (src["str"] if k == 0 else str(k))
+            if k >= 2 or (k == 1 and not lag):
+                assert table[f"{d}.y_str"][k] == str(k - lag) + str(k)
+        assert table[f"{d}.y_str"][1] == (src["str"] + "1" if lag else "11")
+
+
 def test_parquet_columns_have_the_variables_types(typed, tmp_path):
     run_system(typed["ssd"], tmp_path)
     schema = pq.read_schema(tmp_path / "results.parquet")
