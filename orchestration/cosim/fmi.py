@@ -440,18 +440,16 @@ class Component:
             groups.setdefault(v.type, []).append(n)
         blocks = [self._block(t, members) for t, members in groups.items()]
         where = {n: (b, i) for b, block in enumerate(blocks) for i, n in enumerate(block.names)}
-        if len(blocks) == 1:
-            read, write = blocks[0].read, blocks[0].write
-        else:
-            def read():
-                for block in blocks:
-                    block.read()
+        if len(blocks) < 2:  # one call, or none
+            return Port(list(names), blocks, where, *((blocks[0].read, blocks[0].write) if blocks else (_nothing,) * 2))
 
-            def write():
-                for block in blocks:
-                    block.write()
-        if not blocks:
-            read = write = _nothing
+        def read():
+            for block in blocks:
+                block.read()
+
+        def write():
+            for block in blocks:
+                block.write()
         return Port(list(names), blocks, where, read, write)
 
     def _block(self, fmi_type: str, names: list[str]) -> Block:

@@ -24,6 +24,7 @@ import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Callable
 
 from .fmi import Component, CosimError, Terminated
 from .system import SystemDescription
