@@ -437,6 +437,15 @@ def build_discarding_gain(fmu: Path, discard_at: float, terminate: bool) -> Path
     return Path(fmu)
 
 
+def build_failing_gain(fmu: Path, call: str, at: float) -> Path:
+    """gain2.fmu whose ``call`` ("set": fmi2SetReal, "get": fmi2GetReal) fails with fmi2Error from
+    t = ``at`` on (once stepping)."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as work:
+        _build_gain2(Path(work), Path(fmu), (f"FAIL_{call.upper()}_AT={at!r}",))
+    return Path(fmu)
+
+
 def build_foreign_fmus(out_dir: Path) -> dict[str, Path]:
     """Build the three foreign FMUs into ``out_dir`` and write the system files next to them.
     Returns {"fmi1_integrator": ..., "fmi2_gain": ..., "fmi3_template": ..., "ssd": ...,

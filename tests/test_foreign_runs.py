@@ -106,3 +106,64 @@ def test_fmu_warnings_are_shown_by_default_and_information_with_v(typed, tmp_pat
     assert done.returncode == 0
     assert "INFO uvms.orchestration.cosim.fmi: ender: typed3: instantiated ender" in done.stderr
     assert "INFO uvms.orchestration.cosim.fmi: other: typed2: instantiated" in done.stderr
+
+
+# -- the compiled Jacobi step (orchestration.cosim.batch) -------------------------------------------
+
+def _without_batch(monkeypatch):
+    from uvms.orchestration.cosim import batch
+    monkeypatch.setattr(batch.Batch, "of", classmethod(lambda cls, components, wiring: None))
+
+
+def _libcosim_loop(foreign, folder: Path) -> Path:
+    """The foreign loop with FMI 1.0 and 2.0 FMUs only (fmi3_template made of gain2): every component
+    qualifies for the compiled step."""
+    import shutil
+    shutil.copytree(foreign["ssd"].parent, folder)
+    (folder / "loop.xml").write_text(ff.osp_text(False, transform=True, fmi3_as_gain2=True))
+    return folder / "loop.xml"
+
+
+def test_the_compiled_jacobi_step_gives_the_python_steps_results_bit_for_bit(foreign, tmp_path, monkeypatch):
+    from uvms.orchestration.cosim import master
+    system = _libcosim_loop(foreign, tmp_path / "system")
+    made = []
+    original = master.Plan.of.__func__
+    monkeypatch.setattr(master.Plan, "of", classmethod(lambda cls, *a: made.append(original(cls, *a)) or made[-1]))
+    run_system(system, tmp_path / "compiled", stop=2.0)
+    assert made[-1].batch is not None  # the compiled step was used
+    _without_batch(monkeypatch)
+    run_system(system, tmp_path / "python", stop=2.0)
+    assert made[-1].batch is None
+    a, b = _table(tmp_path / "compiled"), _table(tmp_path / "python")
+    assert a == b and len(a["time"]) == 21
+    want = ff.expected("jacobi")
+    assert np.abs(np.array(a["fmi1_integrator.x"]) - want["fmi1_integrator.x"]).max() < 1e-12
+
+
+@pytest.mark.parametrize("failing", ["set", "get", "discard", "terminate"])
+def test_a_failure_in_the_compiled_step_reads_as_in_the_python_step(foreign, tmp_path, monkeypatch, failing):
+    outcomes = {}
+    for way in ("compiled", "python"):
+        system = _libcosim_loop(foreign, tmp_path / way / "system")
+        gain = system.parent / "gain2.fmu"
+        if failing in ("set", "get"):
+            ff.build_failing_gain(gain, failing, 1.0)
+        else:
+            ff.build_discarding_gain(gain, 1.0, failing == "terminate")
+        if way == "python":
+            _without_batch(monkeypatch)
+        try:
+            summary = run_system(system, tmp_path / way / "out", stop=2.0)
+            outcomes[way] = ("ended", summary["terminated_by"], summary["stop_s"])
+        except UvmsError as exc:
+            outcomes[way] = ("failed", str(exc))
+        outcomes[way] += (_table(tmp_path / way / "out")["time"][-1],)
+    assert outcomes["compiled"] == outcomes["python"], outcomes
+    messages = {"set": "fmi2_gain: fmi2SetReal failed at t = 1 s (fmi2SetReal: refused at t = 1 (test variant))",
+                "get": "fmi2_gain: fmi2GetReal failed at t = 1 s (fmi2GetReal: refused at t = 1 (test variant))",
+                "discard": "fmi2_gain: discarded the step from t = 1 s over 0.1 s (fmi2DoStep: cannot step past t = 1)"}
+    if failing == "terminate":
+        assert outcomes["compiled"][:3] == ("ended", "fmi2_gain", 1.0)
+    else:
+        assert outcomes["compiled"][1].startswith(messages[failing]), outcomes

@@ -21,6 +21,7 @@ import shutil
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Callable
 
@@ -156,6 +157,13 @@ class Block:
     read: Callable[[], None]
     write: Callable[[], None]
     buffer: object = None  # the C buffer ``values`` views, when it does (element access without numpy)
+    get_call: Callable[[], int] | None = None  # the C get / set itself, returning the status (the hot path
+    set_call: Callable[[], int] | None = None  # checks it); None where the block does more than one call
+    functions: tuple[str, str] = ("", "")  # the FMI functions' names, for messages
+    c_call: tuple | None = None  # FMI 1.0/2.0 Reals: (get, set, value references, count, buffer) as addresses
+
+    def failed(self, component: "Component", which: int, status: int) -> None:
+        component._failed(self.functions[which], status)
 
 
 @dataclass
@@ -214,6 +222,8 @@ class Component:
     terminate_at: float | None = None  # FMI 3.0: the FMU asked to end the simulation here
     _bound: dict = field(default_factory=dict)  # the start values set, by element name
     _held: tuple | None = None  # a discard or error message not yet reported (status, text)
+    handle_address: int = 0  # the instance and its doStep as addresses (orchestration.cosim.batch)
+    step_address: int | None = None
     _initialized: bool = False
     _error: int = 0  # the worst status an FMI call returned (3 error, 4 fatal)
 
@@ -264,6 +274,7 @@ class Component:
         self._t, self._h = ctypes.c_double(), ctypes.c_double()
         self._do_step = self._raw({"1.0": "fmi1DoStep", "2.0": "fmi2DoStep", "3.0": "fmi3DoStep"}[self.version])
         self.step = self._prepared_step()
+        self.handle_address, self.step_address = self._component or 0, _address(self._do_step) or None
 
     # -- the FMU's log messages go to logging (warnings and above shown by default, the rest with -v);
     #    the last warning or error also goes into the error messages
@@ -332,23 +343,24 @@ class Component:
         says it has terminated (then ``Terminated``): a fixed-step master cannot redo a step. FMI 3.0's
         terminateSimulation after a whole step sets ``terminate_at`` (the master records that point
         and ends); within the step, it ends the run at t."""
-        do_step, handle, tc, hc, failed = self._do_step, self._handle, self._t, self._h, self._step_failed
+        tc, hc, failed = self._t, self._h, self._step_failed
         if self.version != "3.0":
             flag = ctypes.c_char(b"\x01") if self.version == "1.0" else ctypes.c_int(1)  # newStep / noSetFMUStatePrior
+            do_step = partial(self._do_step, self._handle, tc, hc, flag)
 
             def step(t: float, h: float) -> None:
                 tc.value, hc.value = t, h
-                status = do_step(handle, tc, hc, flag)
+                status = do_step()
                 if status > 1:
                     failed(t, h, status)
             return step
         event, terminate, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
-        args = (ctypes.c_bool(True), ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early),
-                ctypes.byref(last))
+        do_step = partial(self._do_step, self._handle, tc, hc, ctypes.c_bool(True), ctypes.byref(event),
+                          ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))
 
         def step(t: float, h: float) -> None:
             tc.value, hc.value = t, h
-            status = do_step(handle, tc, hc, *args)
+            status = do_step()
             if status > 1:
                 failed(t, h, status)
             if terminate.value:
@@ -483,17 +495,21 @@ class Component:
                     self._failed(what[1], status)
             return Block(names, kind, values, read, write)
         values = _view(buffer, ctype)
+        get_call, put_call = partial(get, component, vr, count, buffer), partial(put, component, vr, count, buffer)
+        c_call = (_address(get), _address(put), ctypes.addressof(vr), n, ctypes.addressof(buffer)) \
+            if ctype is ctypes.c_double and _address(get) and _address(put) else None
 
         def read():
-            status = get(component, vr, count, buffer)
+            status = get_call()
             if status > 1:
                 self._failed(what[0], status)
 
         def write():
-            status = put(component, vr, count, buffer)
+            status = put_call()
             if status > 1:
                 self._failed(what[1], status)
-        return Block(names, kind, values, read, write, buffer if ctype is ctypes.c_double else None)
+        return Block(names, kind, values, read, write, buffer if ctype is ctypes.c_double else None,
+                     get_call, put_call, what, c_call)
 
     def _block3(self, fmi_type: str, kind: Kind, names: list[str]) -> Block:
         """FMI 3.0: whole arrays are got and set; the elements not named keep their start values."""
@@ -566,7 +582,9 @@ class Component:
 
             def write():
                 check(put(component, vr, nvr, buffer, total_), set_name)
-            return Block(names, kind, whole, read, write, buffer if ctype is ctypes.c_double else None)
+            return Block(names, kind, whole, read, write, buffer if ctype is ctypes.c_double else None,
+                         partial(get, component, vr, nvr, buffer, total_), partial(put, component, vr, nvr, buffer, total_),
+                         (get_name, set_name))
         where = np.array(index, dtype=int)
         values = np.zeros(len(names), dtype=whole.dtype)
 
@@ -604,6 +622,14 @@ class Component:
 
 def _nothing() -> None:
     return None
+
+
+def _address(function) -> int:
+    """The address of a ctypes function (0 for a Python wrapper)."""
+    try:
+        return ctypes.cast(function, ctypes.c_void_p).value or 0
+    except (TypeError, ctypes.ArgumentError):
+        return 0
 
 
 def _fmi1_status_checked(fmu) -> None:

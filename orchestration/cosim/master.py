@@ -26,6 +26,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Callable
 
+from .batch import Batch
 from .fmi import Component, CosimError, Terminated
 from .system import SystemDescription
 from .wiring import Wiring, expand_arrays, loop_through, order
@@ -133,17 +134,21 @@ class Plan:
     steppers: tuple[Stepper, ...]
     sequence: tuple[Stepper, ...]
     single_rate: bool
+    batch: Batch | None = None  # the FMI calls of a Jacobi step compiled in one (when the system allows)
 
     @classmethod
     def of(cls, components: dict[str, Component], wiring: Wiring, sequence: list[str]) -> "Plan":
         steppers = {n: Stepper(n, c.rate, wiring.setters[n], c.step, wiring.getters[n]) for n, c in components.items()}
         return cls(tuple(steppers.values()), tuple(steppers[n] for n in sequence),
-                   all(c.rate == 1 for c in components.values()))
+                   all(c.rate == 1 for c in components.values()), Batch.of(components, wiring))
 
 
 def jacobi(plan: Plan, k: int, h: float) -> None:
     """Every component due at base step k steps from t_k with the inputs of t_k; outputs are
-    published when a component's step ends."""
+    published when a component's step ends. (``plan.batch`` makes the same calls from compiled code.)"""
+    if plan.batch is not None:
+        plan.batch.step(k, h)
+        return
     t = k * h
     due = plan.steppers if plan.single_rate else [c for c in plan.steppers if k % c.rate == 0]
     for c in due:  # inputs from the outputs published at t_k: they change only when read below

@@ -79,6 +79,8 @@ class Wiring:
                                self._transfers(components, summed, port))
         self._plan_record(record)
         # the hot path, prepared once per component: set_inputs(t) and get_outputs(t)
+        self.moves = {name: [_mover(tr) for tr in self.gather[name]] for name in components}
+        self.checks = {name: self._checker(name) for name in components}
         self.setters = {name: self._setter(comp, name) for name, comp in components.items()}
         self.getters = {name: self._getter(comp, name) for name, comp in components.items()}
 
@@ -138,10 +140,32 @@ class Wiring:
         port = self.inputs[name]
         if not port.names:
             return _nothing
-        moves = [_mover(tr) for tr in self.gather[name]]
+        moves = self.moves[name]
         zero, terms = self.sums[name]
         adds = [_mover(tr, add=True) for tr in terms]
         write = port.write
+        if len(port.blocks) == 1 and port.blocks[0].set_call is not None and not adds:  # one C call, inline
+            block = port.blocks[0]
+            call = block.set_call
+            if len(moves) == 1:
+                move, = moves
+
+                def set_inputs(t: float) -> None:
+                    move(t)
+                    comp.time = t
+                    status = call()
+                    if status > 1:
+                        block.failed(comp, 1, status)
+                return set_inputs
+
+            def set_inputs(t: float) -> None:
+                for move in moves:
+                    move(t)
+                comp.time = t
+                status = call()
+                if status > 1:
+                    block.failed(comp, 1, status)
+            return set_inputs
 
         def set_inputs(t: float) -> None:
             for move in moves:
@@ -155,18 +179,35 @@ class Wiring:
             write()
         return set_inputs
 
+    def _checker(self, name: str) -> Callable[[float], None]:
+        """The check of a component's outputs just read: a non-finite real ends the run, naming it."""
+        checks = [(b.values, b.names, b.buffer if b.buffer is not None and len(b.names) <= SMALL else None)
+                  for b in self.outputs[name].blocks if b.kind.category == "real"]
+        isfinite = math.isfinite
+
+        def check(t: float) -> None:
+            for values, names, buffer in checks:  # a sum is finite if every term is (overflow: checked again)
+                if not isfinite(sum(buffer[:]) if buffer is not None else values.sum()):
+                    _check_finite(name, values, names, t)
+        return check
+
     def _getter(self, comp: Component, name: str) -> Callable[[float], None]:
         port, read = self.outputs[name], self.outputs[name].read
         checks = [(b.values, b.names, b.buffer if b.buffer is not None and len(b.names) <= SMALL else None)
                   for b in port.blocks if b.kind.category == "real"]
-        isfinite = math.isfinite
+        isfinite, check = math.isfinite, self.checks[name]
 
-        if len(checks) == 1 and checks[0][2] is not None and len(checks[0][1]) == 1:  # one real output
+        if len(port.blocks) == 1 and len(checks) == 1 and checks[0][2] is not None and len(checks[0][1]) == 1 \
+                and port.blocks[0].get_call is not None:  # one real output: one C call and one check, inline
             values, names, buffer = checks[0]
+            block = port.blocks[0]
+            call = block.get_call
 
             def get_outputs(t: float) -> None:
                 comp.time = t
-                read()
+                status = call()
+                if status > 1:
+                    block.failed(comp, 0, status)
                 if not isfinite(buffer[0]):
                     _check_finite(name, values, names, t)
             return get_outputs
@@ -174,9 +215,7 @@ class Wiring:
         def get_outputs(t: float) -> None:
             comp.time = t
             read()
-            for values, names, buffer in checks:  # a sum is finite if every term is (overflow: checked again)
-                if not isfinite(sum(buffer[:]) if buffer is not None else values.sum()):
-                    _check_finite(name, values, names, t)
+            check(t)
         return get_outputs
 
     def row(self):

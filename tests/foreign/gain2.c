@@ -156,6 +156,12 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     INSTANCE(c);
+#ifdef FAIL_GET_AT /* a test variant (foreign_fmus.build_failing_gain): fmi2GetReal fails from FAIL_GET_AT */
+    if (m->phase == STEPPING && m->s.time >= FAIL_GET_AT - 1e-12) {
+        fail(m, "fmi2GetReal: refused at t = %g (test variant)", m->s.time);
+        return fmi2Error;
+    }
+#endif
     for (size_t i = 0; i < nvr; i++) {
         switch (vr[i]) {
         case VR_K: value[i] = m->s.k; break;
@@ -171,6 +177,12 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     INSTANCE(c);
+#ifdef FAIL_SET_AT /* a test variant (foreign_fmus.build_failing_gain): fmi2SetReal fails from FAIL_SET_AT */
+    if (m->phase == STEPPING && m->s.time >= FAIL_SET_AT - 1e-12) {
+        fail(m, "fmi2SetReal: refused at t = %g (test variant)", m->s.time);
+        return fmi2Error;
+    }
+#endif
     /* check everything first, so that a refused call changes nothing */
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == VR_K) {
