@@ -129,7 +129,7 @@ def test_the_compiled_jacobi_step_gives_the_python_steps_results_bit_for_bit(for
     system = _libcosim_loop(foreign, tmp_path / "system")
     made = []
     original = master.Plan.of.__func__
-    monkeypatch.setattr(master.Plan, "of", classmethod(lambda cls, *a: made.append(original(cls, *a)) or made[-1]))
+    monkeypatch.setattr(master.Plan, "of", classmethod(lambda cls, *a, **kw: made.append(original(cls, *a, **kw)) or made[-1]))
     run_system(system, tmp_path / "compiled", stop=2.0)
     assert made[-1].batch is not None  # the compiled step was used
     _without_batch(monkeypatch)

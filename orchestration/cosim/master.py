@@ -137,10 +137,11 @@ class Plan:
     batch: Batch | None = None  # the FMI calls of a Jacobi step compiled in one (when the system allows)
 
     @classmethod
-    def of(cls, components: dict[str, Component], wiring: Wiring, sequence: list[str]) -> "Plan":
+    def of(cls, components: dict[str, Component], wiring: Wiring, sequence: list[str], compiled: bool = True) -> "Plan":
+        """``compiled``: try the compiled Jacobi step (``Batch``)."""
         steppers = {n: Stepper(n, c.rate, wiring.setters[n], c.step, wiring.getters[n]) for n, c in components.items()}
         return cls(tuple(steppers.values()), tuple(steppers[n] for n in sequence),
-                   all(c.rate == 1 for c in components.values()), Batch.of(components, wiring))
+                   all(c.rate == 1 for c in components.values()), Batch.of(components, wiring) if compiled else None)
 
 
 def jacobi(plan: Plan, k: int, h: float) -> None:
@@ -241,7 +242,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             comp.set_start_values(system.start_values.get(comp.name, {}))
         links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
         wiring = Wiring(components, links, record)
-        plan = Plan.of(components, wiring, order(components, links))
+        plan = Plan.of(components, wiring, order(components, links), compiled=policy is jacobi)
         initialize(components, wiring, links, settings)
         may_end = [c for c in components.values() if c.version == "3.0"]  # terminateSimulation after a step
         wall0 = time.perf_counter()

@@ -54,7 +54,7 @@ class Wiring:
             fed.setdefault((c.target, c.input), []).append(c)
         for terms in fed.values():
             if len(terms) > 1 and not all(c.summed for c in terms):
-                a, b = terms[0], next(c for c in terms[1:])
+                a, b = terms[0], terms[1]
                 raise CosimError(f"connections: {a.target}.{a.input} is fed twice ({a.source}.{a.output} "
                                  f"and {b.source}.{b.output})")
         for comp, var in record:
