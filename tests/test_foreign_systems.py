@@ -241,3 +241,14 @@ def test_give_step_and_stop_says_which_is_missing(foreign, tmp_path):
         run_system(ssd, tmp_path / "out")
     with pytest.raises(UvmsError, match=r"give --stop \(neither the system nor its FMUs say it\)$"):
         run_system(ssd, tmp_path / "out", step=0.5)
+
+
+def test_an_ssp_mapping_transformation_is_refused_by_name(foreign, tmp_path):
+    folder = _copy(foreign, tmp_path)
+    text = (folder / "foreign.ssd").read_text().replace(
+        '<ssc:LinearTransformation factor="2.0" offset="0.5"/>',
+        '<ssc:IntegerMappingTransformation><ssc:MapEntry source="1" target="2"/></ssc:IntegerMappingTransformation>')
+    (folder / "mapping.ssd").write_text(text)
+    with pytest.raises(UvmsError, match="mapping.ssd: connection IntegerMappingTransformations are not supported "
+                                        r"\(linear transformations are\)"):
+        run_system(folder / "mapping.ssd", tmp_path / "out", stop=1.0)

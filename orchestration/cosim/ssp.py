@@ -146,8 +146,12 @@ def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
 
 def _refuse_unsupported(root, where: str) -> None:
     """What this reader does not implement is refused by name rather than silently ignored."""
-    q = {"ssd": SSD, "ssv": SSV}
+    q = {"ssd": SSD, "ssv": SSV, "ssc": SSC}
+    mapping = "ssd:System/ssd:Connections/ssd:Connection/ssc:"
     checks = [("ssd:System/ssd:Elements/ssd:System", "nested systems are not supported"),
+              *((mapping + kind, f"connection {kind}s are not supported (linear transformations are)")
+                for kind in ("BooleanMappingTransformation", "IntegerMappingTransformation",
+                             "EnumerationMappingTransformation")),
               ("ssd:System/ssd:ParameterBindings", "system-level parameter bindings are not supported "
                                                    "(bind the values on the components)"),
               (".//ssd:ParameterMapping", "parameter mappings are not supported"),
