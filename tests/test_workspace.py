@@ -28,6 +28,7 @@ def arm_vehicle(path, base_mass: float, tip_mass: float, L1=1.0, L2=0.6, elbow=2
     massless): the fixed-base workspace is the shell |L1 - L2| < r_min <= r <= L1 + L2 about the
     shoulder, with r_min^2 = L1^2 + L2^2 + 2 L1 L2 cos(elbow), and the virtual manipulator is the same
     arm scaled by the base's mass share mu0: the PIW is that shell scaled by mu0."""
+    side = max(0.3, (base_mass / 2000.0) ** (1 / 3))  # a base of at most 2000 kg/m^3 (plant/plausibility.py)
     path.write_text(f"""format = "uvms-vehicle"
 version = 1
 name = "arm3"
@@ -41,7 +42,7 @@ name = "base"
 mass = {base_mass}
 cg = [0.0, 0.0, 0.0]
 inertia = {{ ixx = 1.0, iyy = 1.0, izz = 1.0 }}
-geometry = {{ shape = "box", size = [0.3, 0.3, 0.3], origin = [0.0, 0.0, 0.0] }}
+geometry = {{ shape = "box", size = [{side}, {side}, {side}], origin = [0.0, 0.0, 0.0] }}
 [[links]]
 name = "shoulder"
 mass = 1e-6
@@ -49,10 +50,9 @@ cg = [0.0, 0.0, 0.0]
 inertia = {{ ixx = 1e-6, iyy = 1e-6, izz = 1e-6 }}
 [[links]]
 name = "upper"
-mass = 1e-6
+mass = 1e-6  # nearly massless: no geometry, so no density to check (plant/plausibility.py)
 cg = [{L1 / 2}, 0.0, 0.0]
 inertia = {{ ixx = 1e-6, iyy = 1e-6, izz = 1e-6 }}
-geometry = {{ shape = "cylinder", radius = 0.03, length = {L1}, origin = [0.0, 0.0, 0.0] }}
 [[links]]
 name = "fore"
 mass = {tip_mass}
