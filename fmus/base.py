@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-import sys
+import struct
 from pathlib import Path
 from typing import Any, Callable
 from xml.etree.ElementTree import Element, SubElement
@@ -32,30 +32,6 @@ UNITS: dict[str, dict[str, int]] = {
 
 CONFIG_FILE = "uvms_fmu.json"
 
-# pythonfmu 0.7.0's binary uses the model module's namespace as the keyword dictionary of the
-# model's constructor: every instantiation empties the module (class included) and so the next
-# instantiation of the FMU in the same process cannot find the class. Each generated module
-# registers a snapshot of itself here, and every instance puts it back (and holds one more
-# reference to the namespace, which the binary releases once too often).
-_MODEL_MODULES: dict[str, dict] = {}
-_HELD: list = []
-
-
-def register_model_module(module) -> None:
-    """Called by the generated FMU module at import: remember its namespace."""
-    _MODEL_MODULES[module.__name__] = dict(vars(module))
-    _HELD.append(vars(module))
-
-
-def _restore_model_module(name: str) -> None:
-    module = sys.modules.get(name)
-    saved = _MODEL_MODULES.get(name)
-    if module is not None and saved is not None:
-        vars(module).update(saved)
-        _HELD.append(vars(module))
-
-
-
 class FMUError(Exception):
     """An error inside an FMU: logged with status fmi2Error, and the call returns fmi2Error."""
 
@@ -65,7 +41,6 @@ class UvmsSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        _restore_model_module(type(self).__module__)
         self.time = 0.0
         self.units: dict[str, str] = {}
         self._targets: dict[int, tuple] = {}  # value reference -> (array, index, name, on_set)
@@ -73,6 +48,9 @@ class UvmsSlave(Fmi2Slave):
         self._set_plans: dict[tuple, tuple] = {}
         self._get_plans: dict[tuple, tuple] = {}
         self._fixed: set[int] = set()  # value references of fixed parameters: set only before initialisation ends
+        self._bridge: dict[int, tuple] = {}  # value reference -> (array, index, settable, on_set, refresh)
+        self._hooks: dict[Callable, int] = {}  # on_set and refresh hooks -> their bit in the binary's masks
+        self._hook_runs: dict[int, tuple] = {}
         self.initialising = True
         folder = Path(self.resources) if self.resources else Path(".")
         cfg = folder / CONFIG_FILE
@@ -85,7 +63,9 @@ class UvmsSlave(Fmi2Slave):
                refresh: Callable[[], None] | None = None) -> list[str]:
         """Register ``name[1]`` ... ``name[len(array)]`` as Real scalars reading and writing ``array``;
         ``unit`` is one unit for all elements or one per element; ``on_set`` runs after a value is
-        set, ``refresh`` before one is read."""
+        set, ``refresh`` before one is read. The array is the variable's storage for the life of the
+        instance: the model updates it in place and never rebinds it (the FMU binary reads and
+        writes its elements directly, see ``_fmi_bridge``)."""
         units = [unit] * array.shape[0] if isinstance(unit, str) else list(unit)
         bad = [u for u in units if u not in UNITS] + ([] if len(units) == array.shape[0] else ["(count)"])
         if bad:
@@ -106,6 +86,8 @@ class UvmsSlave(Fmi2Slave):
                        description=description or None, getter=getter, setter=setter)
             self.register_variable(var, nested=False)
             self._sources[var.value_reference] = (array, k, refresh)
+            self._bridge[var.value_reference] = (array, k, settable and variability != Fmi2Variability.fixed,
+                                                 on_set, refresh)
             if settable:
                 self._targets[var.value_reference] = (array, k, full, on_set)
             if variability == Fmi2Variability.fixed:
@@ -249,6 +231,58 @@ class UvmsSlave(Fmi2Slave):
         except Exception as exc:
             self._fail(f"{self.instance_name}: at t = {self.time:g} s: {exc}")
             return [float("nan")] * len(vrs)
+
+    # -- the binary's fast path (fmus/binary/fmi2_python.c) -----------------------------------
+    # fmi2GetReal and fmi2SetReal of vector elements never reach Python: the binary reads and
+    # writes the elements of the registered arrays, and calls back only to run the hooks those
+    # elements carry (once per call, as get_real / set_real do). Anything else (a fixed parameter,
+    # a scalar with its own getter, an unknown reference, a non-finite value) goes to get_real /
+    # set_real, which check and report it.
+    BRIDGE_VERSION = 1
+    _SLOT = struct.Struct("<QiiII")  # address, set hook, refresh hook, flags (1 read, 2 set), reserved
+
+    def _fmi_bridge(self) -> bytes:
+        """The table of the fast path: the version, then one record per value reference."""
+        records = [self.BRIDGE_VERSION.to_bytes(8, "little")]
+        for vr in range(len(self.vars)):
+            entry = self._bridge.get(vr)
+            address, flags, on_set_bit, refresh_bit = 0, 0, -1, -1
+            if entry is not None:
+                array, k, settable, on_set, refresh = entry
+                usable = array.dtype == np.float64 and array.ndim == 1 and (array.flags.writeable or not settable)
+                on_set_bit, refresh_bit = self._hook_bit(on_set), self._hook_bit(refresh)
+                if usable and on_set_bit < 64 and refresh_bit < 64:
+                    address = array.ctypes.data + k * array.strides[0]
+                    flags = 1 | (2 if settable else 0)
+            records.append(self._SLOT.pack(address, on_set_bit, refresh_bit, flags, 0))
+        return b"".join(records)
+
+    def _hook_bit(self, hook: Callable | None) -> int:
+        if hook is None:
+            return -1
+        return self._hooks.setdefault(hook, len(self._hooks))
+
+    def _run_hooks(self, mask: int) -> None:
+        hooks = self._hook_runs.get(mask)
+        if hooks is None:
+            hooks = self._hook_runs[mask] = tuple(h for h, bit in self._hooks.items() if mask >> bit & 1)
+        for hook in hooks:
+            hook()
+
+    def _fmi_after_set(self, mask: int) -> None:
+        """The on_set hooks of the elements the binary has just set; an error refuses the values."""
+        try:
+            self._run_hooks(mask)
+        except Exception as exc:
+            self._fail(str(exc) if isinstance(exc, FMUError) else f"{self.instance_name}: at t = {self.time:g} s: "
+                       f"setting values: {exc}")
+
+    def _fmi_refresh(self, mask: int) -> None:
+        """The refresh hooks of the elements the binary is about to read."""
+        try:
+            self._run_hooks(mask)
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: at t = {self.time:g} s: {exc}")
 
     def exit_initialization_mode(self) -> None:
         try:

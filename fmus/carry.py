@@ -1,0 +1,167 @@
+"""The model code an FMU carries: this project's ``uvms`` package as it is at build time.
+
+An FMU must not borrow its model from the checkout it was built in (editing or deleting the
+checkout would change or break it). Each FMU therefore carries the subpackages its model needs
+(``uvms.plant``, ``uvms.controller`` and the run-time modules of ``uvms.fmus``) in
+``resources/code/<package>``, and ``uvms.fmus.loader`` imports them from there at run time.
+
+The carried package is named ``uvms_<content hash>``: all FMUs of a process share one interpreter,
+and the host may have its own ``uvms`` imported (this project's CLI does) or FMUs built from other
+versions loaded; under its own name, each version of the code is imported once, apart from the
+others, and two FMUs of the same code share it (and its compiled kernels). The rename is textual:
+every ``uvms.<subpackage>`` in the carried sources (imports, ``importlib.resources`` anchors)
+becomes ``<package>.<subpackage>``; the build refuses code whose imports reach outside what is
+carried. The third-party packages the carried code imports become the FMU's runtime requirements,
+with the version ranges this project declares for them.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import importlib.metadata
+import importlib.util
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uvms.plant.errors import UvmsError
+
+FORMAT = b"uvms-carried-code 1\n"  # part of the hash: a change of layout gives a new package name
+SUBPACKAGES = ("plant", "controller", "fmus")
+DATA_SUFFIXES = (".py", ".toml", ".json")
+# modules of uvms.fmus an FMU runs (the others build FMUs or wire systems, and need the build tools)
+FMUS_RUNTIME = ("__init__", "base", "loader", "plant_fmu", "plant_fmu3", "controller_fmu", "reference_fmu")
+CARRIED_BY_BUILDER = {"pythonfmu"}  # pythonfmu's FmuBuilder puts its own Python files into every FMU
+_REFERENCE = re.compile(rb"\buvms\.(" + b"|".join(s.encode() for s in (*SUBPACKAGES, "orchestration")) + rb")\b")
+
+
+@dataclass(frozen=True)
+class CarriedCode:
+    """The files of the carried package (path inside it -> content, renamed) and what they need."""
+
+    package: str
+    files: dict[str, bytes]
+    sources: dict[str, Path] = field(default_factory=dict)  # module name (uvms.x.y) -> source file
+
+    @property
+    def manifest(self) -> dict[str, str]:
+        """Path inside the package -> sha256 of its content, as the loader checks the code cache."""
+        return {name: hashlib.sha256(data).hexdigest() for name, data in sorted(self.files.items())}
+
+    def write(self, folder: Path) -> Path:
+        """Write the package into ``folder``; returns its root."""
+        root = folder / self.package
+        for name, data in sorted(self.files.items()):
+            path = root / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        return root
+
+    def requirements(self, entry: str) -> tuple[list[str], dict[str, str]]:
+        """The runtime requirements (``numpy>=1.26``, ...) of the modules ``entry`` (``uvms.fmus.plant_fmu``)
+        imports, directly or not, and the import name of each distribution."""
+        seen, todo, third = set(), [entry], set()
+        while todo:
+            name = todo.pop()
+            if name in seen or name not in self.sources:
+                continue
+            seen.add(name)
+            for imported in _imports(self.sources[name], name):
+                if imported.split(".")[0] == "uvms":
+                    if imported.startswith("uvms.orchestration"):
+                        raise UvmsError(f"build: {self.sources[name]} imports {imported}: code an FMU carries "
+                                        f"must not depend on the orchestration (it is not carried)")
+                    parts = imported.split(".")
+                    todo += [".".join(parts[:k]) for k in range(2, len(parts) + 1)]
+                elif imported.split(".")[0] not in sys.stdlib_module_names and imported != "__future__":
+                    third.add(imported.split(".")[0])
+        declared = _declared_requirements()
+        distributions = importlib.metadata.packages_distributions()
+        requires, modules = [], {}
+        for module in sorted(third):
+            dist = (distributions.get(module) or [module])[0]
+            if dist in CARRIED_BY_BUILDER:
+                continue
+            key = _canonical(dist)
+            if key not in declared:
+                raise UvmsError(f"build: the carried code imports {module} ({dist}), which is not a dependency "
+                                f"declared in pyproject.toml: declare it there")
+            requires.append(declared[key])
+            modules[_requirement_name(declared[key])] = module
+        return requires, modules
+
+
+def collect() -> CarriedCode:
+    """The carried package for the sources of this checkout (the ``uvms`` package importable here)."""
+    originals: dict[str, bytes] = {}
+    sources: dict[str, Path] = {}
+    for sub in SUBPACKAGES:
+        spec = importlib.util.find_spec(f"uvms.{sub}")
+        if spec is None or not spec.submodule_search_locations:
+            raise UvmsError(f"build: the package uvms.{sub} cannot be found")
+        root = Path(list(spec.submodule_search_locations)[0])
+        for path in sorted(root.rglob("*")):
+            rel = path.relative_to(root)
+            if not path.is_file() or path.suffix not in DATA_SUFFIXES or any(
+                    p.startswith((".", "__pycache__")) for p in rel.parts):
+                continue
+            if sub == "fmus" and (len(rel.parts) > 1 or path.suffix == ".py" and path.stem not in FMUS_RUNTIME):
+                continue
+            originals[f"{sub}/{rel.as_posix()}"] = path.read_bytes()
+            if path.suffix == ".py":
+                module = ".".join(("uvms", sub, *rel.with_suffix("").parts))
+                sources[module.removesuffix(".__init__")] = path
+    digest = hashlib.sha256(FORMAT)
+    for name, data in sorted(originals.items()):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    package = f"uvms_{digest.hexdigest()[:16]}"
+    files = {name: _REFERENCE.sub(package.encode() + rb".\1", data) if name.endswith(".py") else data
+             for name, data in originals.items()}
+    files["__init__.py"] = b'"""The uvms package of uvms-cosim, as an FMU carries it (see uvms.fmus.carry)."""\n'
+    return CarriedCode(package, files, sources)
+
+
+def _imports(path: Path, module: str) -> set[str]:
+    """The absolute names of the modules a source file imports (anywhere in it)."""
+    tree = ast.parse(path.read_bytes(), str(path))
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                name = ".".join(base + ([node.module] if node.module else []))
+            else:
+                name = node.module or ""
+            found.add(name)
+            found.update(f"{name}.{alias.name}" for alias in node.names)  # submodules imported by name
+    return {n for n in found if n}
+
+
+def _canonical(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def _requirement_name(requirement: str) -> str:
+    return re.match(r"[A-Za-z0-9_.\-]+", requirement).group()
+
+
+def _declared_requirements() -> dict[str, str]:
+    """This project's declared runtime dependencies: canonical name -> requirement (no extras, no markers)."""
+    try:
+        lines = importlib.metadata.requires("uvms-cosim") or []
+    except importlib.metadata.PackageNotFoundError:
+        raise UvmsError("build: uvms-cosim is not installed in this Python (pip install -e .): its declared "
+                        "dependencies give the FMUs' runtime requirements") from None
+    declared = {}
+    for line in lines:
+        if ";" in line:  # an extra (test, bench) or a platform marker: not a runtime need of the model
+            continue
+        name = _requirement_name(line)
+        declared[_canonical(name)] = re.sub(r"\[[^]]*\]", "", line).replace(" ", "")
+    return declared

@@ -1,0 +1,196 @@
+"""Run time of an FMU's carried code: what the generated model module calls before it imports the model.
+
+Each FMU carries the model code it was built from (``resources/code/<package>``: this project's
+``uvms`` package renamed ``uvms_<content hash>``, see ``uvms.fmus.carry``) and needs from the host
+only a Python with the runtime packages listed in ``resources/uvms_fmu.json``. ``prepare``
+  1. makes the runtime packages findable: the folders of ``UVMS_COSIM_SITE_PACKAGES`` first when it
+     is set, else the site-packages the FMU was built with after the host's own (a fallback: the
+     host's packages win);
+  2. checks each listed package (installed, version in range, importable) and raises one line
+     naming the first one that is not, with the command that installs it;
+  3. puts the carried code in this machine's code cache (``$UVMS_COSIM_CACHE``, else
+     ``$XDG_CACHE_HOME/uvms-cosim``, else ``~/.cache/uvms-cosim``), in a folder named after its
+     content, written beside and renamed into place, and imports it from there. Hosts extract
+     FMUs into fresh temporary folders, and numba caches compiled kernels next to their source:
+     from the code cache, a second load on the same machine finds the kernels compiled by the
+     first (or by the build), whatever folder the host extracted the FMU into.
+This module uses the standard library only: it runs before anything else of the FMU's is importable.
+It is copied into each FMU as ``resources/<package>_loader.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.metadata
+import json
+import logging
+import os
+import re
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+CONFIG = "uvms_fmu.json"
+RUNTIME = "uvms_python.txt"
+SITE_ENV = "UVMS_COSIM_SITE_PACKAGES"
+CACHE_ENV = "UVMS_COSIM_CACHE"
+COMPLETE = "COMPLETE"  # written last into a code-cache entry: the content hash it holds
+
+
+class FMURuntimeError(Exception):
+    """The FMU cannot run in this Python: one line, reported by the FMU binary as fmi2Error."""
+
+
+def prepare(resources: str | Path) -> str:
+    """Get the FMU whose resources folder is ``resources`` ready to import its model; returns the name
+    of the carried package."""
+    folder = Path(resources)
+    config = json.loads((folder / CONFIG).read_text())
+    package = config["package"]
+    if package in sys.modules:  # another instance (or another FMU of the same code) got it ready
+        return package
+    _add_site_packages(folder)
+    check_runtime(config, model=config.get("model", "FMU"))
+    _install(folder / "code" / package, package, config["files"])
+    return package
+
+
+def _add_site_packages(folder: Path) -> None:
+    explicit = os.environ.get(SITE_ENV)
+    if explicit:
+        for path in reversed([p for p in explicit.split(os.pathsep) if p]):
+            if path not in sys.path:
+                sys.path.insert(0, path)
+        return
+    recorded = _runtime_record(folder).get("SITE_PACKAGES", "")
+    for path in recorded.split(os.pathsep):
+        if path and path not in sys.path and Path(path).is_dir():
+            sys.path.append(path)  # after the host's own: a host's numpy already loaded stays the one
+
+
+def _runtime_record(folder: Path) -> dict[str, str]:
+    try:
+        lines = (folder / RUNTIME).read_text().splitlines()
+    except OSError:
+        return {}
+    return dict(line.split("=", 1) for line in lines if "=" in line)
+
+
+# -- the runtime packages ---------------------------------------------------------------------
+_SPEC = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*((?:[<>=!~]=?\s*[0-9][0-9A-Za-z.*+!\-]*\s*,?\s*)*)$")
+
+
+def _release(text: str) -> tuple[int, ...]:
+    """The numeric release of a version ('2.4.6rc1' -> (2, 4, 6)); pre-release tags are ignored."""
+    numbers = []
+    for part in text.split("."):
+        digits = re.match(r"\d+", part)
+        if not digits:
+            break
+        numbers.append(int(digits.group()))
+        if digits.group() != part:
+            break
+    return tuple(numbers)
+
+
+def satisfies(version: str, specifier: str) -> bool:
+    """Whether ``version`` meets a specifier such as ``>=1.26,<3`` (release numbers compared)."""
+    have = _release(version)
+    for clause in filter(None, (c.strip() for c in specifier.split(","))):
+        op, want = re.match(r"([<>=!~]=?)\s*(.+)", clause).groups()
+        bound = _release(want)
+        width = max(len(have), len(bound))
+        a, b = have + (0,) * (width - len(have)), bound + (0,) * (width - len(bound))
+        ok = {">=": a >= b, ">": a > b, "<=": a <= b, "<": a < b, "==": a == b, "!=": a != b,
+              "~=": a >= b and a[:len(bound) - 1] == b[:len(bound) - 1]}[op]
+        if not ok:
+            return False
+    return True
+
+
+def _install_command(requirement: str) -> str:
+    exe = sys.executable if sys.executable and Path(sys.executable).name.startswith("python") else \
+        f"python{sys.version_info.major}.{sys.version_info.minor}"
+    return f"{exe} -m pip install '{requirement}'"
+
+
+def check_runtime(config: dict, model: str = "FMU") -> None:
+    """Raise FMURuntimeError naming the first runtime need this Python does not meet."""
+    python = config.get("requires_python", "")
+    here = ".".join(map(str, sys.version_info[:3]))
+    if python and not satisfies(here, python):
+        raise FMURuntimeError(f"{model}: needs Python {python}, this process runs Python {here}")
+    for requirement in config.get("requires", []):
+        match = _SPEC.match(requirement)
+        if match is None:
+            raise FMURuntimeError(f"{model}: {CONFIG}: unreadable requirement {requirement!r}")
+        name, specifier = match.group(1), match.group(2).replace(" ", "")
+        module = config.get("modules", {}).get(name, name.replace("-", "_"))
+        where = f" (the FMU looks in this process's sys.path and {SITE_ENV})"
+        try:
+            installed = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            raise FMURuntimeError(f"{model}: the Python package {name} is missing{where}; install it with: "
+                                  f"{_install_command(requirement)}") from None
+        if specifier and not satisfies(installed, specifier):
+            raise FMURuntimeError(f"{model}: the Python package {name} {installed} is installed, the FMU needs "
+                                  f"{requirement}; install it with: {_install_command(requirement)}")
+        try:
+            importlib.import_module(module)
+        except Exception as exc:  # a broken install, or one that refuses this environment (numba: numpy too new)
+            text = " ".join(str(exc).split())
+            raise FMURuntimeError(f"{model}: the Python package {name} {installed} cannot be imported ({text}); "
+                                  f"reinstall it with: {_install_command(requirement)}") from None
+
+
+# -- the carried code --------------------------------------------------------------------------
+def cache_root() -> Path:
+    """This machine's code cache for FMUs (see the module docstring)."""
+    explicit = os.environ.get(CACHE_ENV)
+    if explicit:
+        return Path(explicit)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path(os.path.expanduser("~")) / ".cache") / "uvms-cosim"
+
+
+def _digest(folder: Path, files: dict[str, str]) -> bool:
+    """Whether ``folder`` holds exactly the listed files with the listed sha256 digests."""
+    try:
+        return all(hashlib.sha256((folder / name).read_bytes()).hexdigest() == digest for name, digest in files.items())
+    except OSError:
+        return False
+
+
+def _install(source: Path, package: str, files: dict[str, str]) -> None:
+    """Put the carried package into the code cache (once per machine) and make it importable from there."""
+    try:
+        target = cache_root() / "code" / package
+        if not ((target / COMPLETE).is_file() and _digest(target / package, files)):
+            target.parent.mkdir(parents=True, exist_ok=True)
+            staging = Path(tempfile.mkdtemp(prefix=f".{package}-", dir=target.parent))
+            try:
+                shutil.copytree(source, staging / package)
+                if not _digest(staging / package, files):
+                    raise FMURuntimeError(f"the FMU's carried code ({source}) does not match its manifest")
+                (staging / COMPLETE).write_text(package + "\n")
+                if target.exists():  # damaged or incomplete: replaced
+                    shutil.rmtree(target, ignore_errors=True)
+                try:
+                    os.rename(staging, target)
+                except OSError:  # another process put the same code there first
+                    if not (target / COMPLETE).is_file():
+                        raise
+            finally:
+                shutil.rmtree(staging, ignore_errors=True)
+        folder = str(target)
+    except FMURuntimeError:
+        raise
+    except OSError as exc:  # no writable cache: the code runs from the extracted FMU (compiled at every load)
+        logging.getLogger(__name__).warning("%s: no writable code cache (%s): the compiled kernels are not kept "
+                                            "for the next load", package, exc)
+        folder = str(source.parent)
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    importlib.invalidate_caches()
