@@ -271,6 +271,11 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
     entries[f"binaries/linux64/{identifier}.so"] = binary.read_bytes()
     entries["resources/uvms_python.txt"] = runtime.encode()
     entries["modelDescription.xml"] = _reproducible_description(entries)
+    _write_archive(target, entries)
+
+
+def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
+    """A zip of ``entries`` in name order, fixed dates and modes, flushed to disk."""
     with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
@@ -281,19 +286,20 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
         os.fsync(dst.fp.fileno())
 
 
-def _reproducible_description(entries: dict[str, bytes]) -> bytes:
-    """modelDescription.xml with a GUID that is a digest of the FMU's content (description and
-    resources), and the generation date only when SOURCE_DATE_EPOCH sets it."""
+def _reproducible_description(entries: dict[str, bytes], token: str = "guid") -> bytes:
+    """modelDescription.xml with a GUID (FMI 3.0: instantiation token) that is a digest of the FMU's
+    content (description and resources), and the generation date only when SOURCE_DATE_EPOCH sets it."""
     text = entries["modelDescription.xml"].decode()
     stamp = os.environ.get("SOURCE_DATE_EPOCH")
     date = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(int(stamp))) if stamp and stamp.isdigit() else None
     text = re.sub(r'\s+generationDateAndTime="[^"]*"', f' generationDateAndTime="{date}"' if date else "", text, count=1)
-    digest = hashlib.sha256(re.sub(r'guid="[^"]*"', 'guid=""', text, count=1).encode())
+    attribute = re.compile(rf'\b{token}="[^"]*"')
+    digest = hashlib.sha256(attribute.sub(f'{token}=""', text, count=1).encode())
     for name in sorted(entries):
         if name.startswith("resources/"):
             digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
     guid = uuid.uuid5(GUID_NAMESPACE, digest.hexdigest())
-    return re.sub(r'guid="[^"]*"', f'guid="{guid}"', text, count=1).encode()
+    return attribute.sub(f'{token}="{guid}"', text, count=1).encode()
 
 
 def check_fmu_runs(path: Path, step: float) -> None:

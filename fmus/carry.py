@@ -33,7 +33,6 @@ SUBPACKAGES = ("plant", "controller", "fmus")
 DATA_SUFFIXES = (".py", ".toml", ".json")
 # modules of uvms.fmus an FMU runs (the others build FMUs or wire systems, and need the build tools)
 FMUS_RUNTIME = ("__init__", "base", "loader", "plant_fmu", "plant_fmu3", "controller_fmu", "reference_fmu")
-CARRIED_BY_BUILDER = {"pythonfmu"}  # pythonfmu's FmuBuilder puts its own Python files into every FMU
 _REFERENCE = re.compile(rb"\buvms\.(" + b"|".join(s.encode() for s in (*SUBPACKAGES, "orchestration")) + rb")\b")
 
 
@@ -59,9 +58,11 @@ class CarriedCode:
             path.write_bytes(data)
         return root
 
-    def requirements(self, entry: str) -> tuple[list[str], dict[str, str]]:
+    def requirements(self, entry: str, carried_by_builder: set[str] = frozenset({"pythonfmu"})
+                     ) -> tuple[list[str], dict[str, str]]:
         """The runtime requirements (``numpy>=1.26``, ...) of the modules ``entry`` (``uvms.fmus.plant_fmu``)
-        imports, directly or not, and the import name of each distribution."""
+        imports, directly or not, and the import name of each distribution; the distributions the FMU
+        builder puts into every FMU (pythonfmu's FmuBuilder: pythonfmu) are not requirements."""
         seen, todo, third = set(), [entry], set()
         while todo:
             name = todo.pop()
@@ -82,7 +83,7 @@ class CarriedCode:
         requires, modules = [], {}
         for module in sorted(third):
             dist = (distributions.get(module) or [module])[0]
-            if dist in CARRIED_BY_BUILDER:
+            if dist in carried_by_builder:
                 continue
             key = _canonical(dist)
             if key not in declared:
