@@ -167,6 +167,15 @@ def _remove_stale_staging(out: Path) -> None:
             continue
 
 
+def fmu_file_names(scen: Scenario) -> dict[str, str]:
+    """The file name of each FMU ``build_fmus`` makes for a scenario."""
+    return {kind: f"{spec.model_name}_{_file_slug(kind, scen)}.fmu" for kind, spec in KINDS.items()}
+
+
+def _file_slug(kind: str, scen: Scenario) -> str:
+    return _slug(scen.plant_vehicle.name if kind == "plant" else f"{scen.name}_{scen.plant_vehicle.name}")
+
+
 def build_fmus(scenario: str | Path = "paper", vehicle: str | Path | None = None, out_dir: str | Path = "fmus/dist",
                kinds: tuple[str, ...] = tuple(KINDS), staging: Staging | None = None) -> dict[str, Path]:
     """Build UVMSPlant, TaskPriorityController and ReferenceGenerator (or the ``kinds`` asked for);
@@ -178,6 +187,14 @@ def build_fmus(scenario: str | Path = "paper", vehicle: str | Path | None = None
             staged = build_fmus(scenario, vehicle, out_dir, kinds, own)
             own.commit()
         return {kind: own.final(path.name) for kind, path in staged.items()}
+    try:
+        return _build_all(scen, kinds, staging)
+    except OSError as exc:  # disk full, a file size limit, a folder that cannot be written: one line
+        where = exc.filename or staging.out
+        raise UvmsError(f"build: {where}: cannot be written ({exc.strerror or exc})") from None
+
+
+def _build_all(scen: Scenario, kinds: tuple[str, ...], staging: Staging) -> dict[str, Path]:
     carried = collect()
     runtime = _runtime_record()
     paths = {}
@@ -186,16 +203,12 @@ def build_fmus(scenario: str | Path = "paper", vehicle: str | Path | None = None
         binary = compile_binary(work)
         inputs = _resolved_inputs(scen, work)
         for kind in kinds:
-            spec = KINDS[kind]
-            slug = _slug(scen.plant_vehicle.name if kind == "plant" else f"{scen.name}_{scen.plant_vehicle.name}")
+            spec, slug = KINDS[kind], _file_slug(kind, scen)
             name = f"{spec.model_name}_{slug}.fmu"
             target = staging.path(name)
             log.info("building %s", staging.final(name))
             built = _build_one(kind, spec, scen, slug, carried, inputs, runtime, work)
-            try:
-                _repack(built, target, spec.model_name, binary, runtime)
-            except OSError as exc:
-                raise UvmsError(f"{staging.final(name)}: cannot be written ({exc.strerror})") from None
+            _repack(built, target, spec.model_name, binary, runtime)
             check_fmu_runs(target, scen.step)
             paths[kind] = target
     return paths

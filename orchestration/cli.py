@@ -310,23 +310,25 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
     """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
     its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
-    from uvms.fmus.build import build_fmus
+    from uvms.fmus.build import Staging, build_fmus
     from uvms.orchestration.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
-    fmus = build_fmus(scenario, vehicle, out_dir)
+    scen = load_scenario(scenario, plant=vehicle)
+    with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
+        fmus = build_fmus(scenario, vehicle, out_dir, staging=staging)
+        system, connectors = default_system(scen, fmus)
+        ssd = staging.path(f"{system.name}.ssd")
+        write_ssd(ssd, system, connectors)
+        write_ssp(staging.path(f"{system.name}.ssp"), system, connectors)
+        staging.commit()
     for kind, path in fmus.items():
-        click.echo(f"{kind:10s} {path}")
-    system, connectors = default_system(load_scenario(scenario, plant=vehicle), fmus)
-    ssd = Path(out_dir) / f"{system.name}.ssd"
-    write_ssd(ssd, system, connectors)
-    click.echo(f"{'system':10s} {ssd}")
-    write_ssp(ssd.with_suffix(".ssp"), system, connectors)
-    click.echo(f"{'archive':10s} {ssd.with_suffix('.ssp')}")
+        click.echo(f"{kind:10s} {staging.final(path.name)}")
+    click.echo(f"{'system':10s} {staging.final(ssd.name)}")
+    click.echo(f"{'archive':10s} {staging.final(ssd.with_suffix('.ssp').name)}")
     if plant_fmi3:
         from uvms.fmus.build3 import build_plant_fmu3
 
-        scen = load_scenario(scenario, plant=vehicle)
         path = build_plant_fmu3(vehicle or scen.plant_vehicle.name, Path(out_dir), stop_time=scen.duration,
                                 step_size=scen.step)
         click.echo(f"{'plant3':10s} {path}")
@@ -424,25 +426,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _exit(status: int) -> None:
-    """End the process with ``status``. After FMUs ran in this process, without the interpreter's
-    teardown: pythonfmu FMUs (an embedded interpreter's objects, freed C++ instances) occasionally
-    corrupt the heap when Python tears itself down, which would turn a finished run into an abort.
-    Everything is on disk and flushed by then (results closed, temporary folders removed)."""
-    from uvms.orchestration.cosim.fmi import fmus_were_loaded
-
-    if fmus_were_loaded():
-        sys.stdout.flush()
-        sys.stderr.flush()
-        logging.shutdown()
-        os._exit(status)
-    sys.exit(status)
-
-
 if __name__ == "__main__":
-    _exit(main())
+    sys.exit(main())
 
 
 def entry_point() -> None:
-    """Console-script wrapper around ``main``."""
-    _exit(main())
+    """Console-script wrapper around ``main``. The process ends as any Python program does, with the
+    interpreter's teardown, also after FMUs ran in it: their binary (fmus/binary/fmi2_python.c)
+    leaves nothing to tear down that could abort the exit."""
+    sys.exit(main())

@@ -12,13 +12,15 @@ from __future__ import annotations
 import fnmatch
 import logging
 import math
+import os
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
-from uvms.fmus.build import build_fmus
+from uvms.fmus.build import KINDS, build_fmus, fmu_file_names
 from uvms.fmus.connections import interface_connections
 from uvms.plant.errors import UvmsError
 
@@ -179,9 +181,18 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
         controller, trajectories = build_controller(scen)
         check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
-    fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus")
-    system, _ = default_system(scen, fmus)
-    system = swap_components(system, plant_fmu, controller_fmu)
+    # A given FMU is used as it is and never rebuilt over, even when it lies in OUT/fmus under the name
+    # of the FMU the build makes: that one is then built aside (its description wires the system).
+    given = {"plant": plant_fmu, "controller": Path(controller_fmu) if controller_fmu is not None else None}
+    names = fmu_file_names(scen)
+    clash = tuple(k for k, fmu in given.items() if fmu is not None and _same_file(fmu, out_dir / "fmus" / names[k]))
+    with tempfile.TemporaryDirectory(prefix="uvms-aside-") as aside:
+        fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus",
+                          kinds=tuple(k for k in KINDS if k not in clash))
+        if clash:
+            fmus.update(build_fmus(scenario, vehicle=vehicle, out_dir=aside, kinds=clash))
+        system, _ = default_system(scen, fmus)
+        system = swap_components(system, plant_fmu, controller_fmu)
     mds = {k: read_model_description(p) for k, p in system.components.items()}
     record = [(comp, name) for comp in ("plant", "reference", "controller") for name, v in variables(mds[comp]).items()
               if v.causality == "output" and v.type in REAL_TYPES]
@@ -201,6 +212,13 @@ def cosimulate(scenario: str | Path, out_dir: Path, algorithm: str = "jacobi", s
                                        tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
                                        [a.name for a in v.thrusters] + [j.name for j in v.joints])}
     return _run(system, record, out_dir, Settings(h, t_end, algorithm, real_time=real_time), info, progress, metrics)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
 def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict]:

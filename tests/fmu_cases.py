@@ -1,15 +1,11 @@
-"""Test bodies that load FMUs, each run in a fresh process by tests/test_fmus.py.
-
-pythonfmu 0.7.0's binary empties the model's Python module at every instantiation (the adapters
-repair it) and slows down when two instances of one FMU are created and freed many times in a
-process, so every case that instantiates FMUs gets a process of its own:
-``python tests/fmu_cases.py CASE FMUS_JSON TMPDIR``.
+"""Test bodies that load FMUs, each run in a fresh process by tests/test_fmus.py and
+tests/test_fmu_artifacts.py: a host process as users have them, which ends as Python programs do
+(the interpreter's teardown included): ``python tests/fmu_cases.py CASE FMUS_JSON TMPDIR [ARGS]``.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import sys
 import zipfile
 from pathlib import Path
@@ -201,14 +197,87 @@ def libcosim_ssd(fmus, tmp_path, ssd, master_csv):
     print(f"libcosim vs master: {len(watched)} signals x {steps} steps, max difference {worst:.3g}", flush=True)
 
 
+def two_plants_alternately(fmus, tmp_path):
+    """Two instances of the plant in one process, stepped in turn with different inputs and start
+    states: each follows its own trajectory, that of a library plant alone (state kept apart)."""
+    unzipped = extract(str(fmus["plant"]))  # one extraction, one binary: two instances of it
+    md = read_model_description(str(fmus["plant"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    setups = [({"tau_thr[1]": 30.0, "tau_thr[2]": 30.0}, [0.3, -0.2, 0.25, 0, 0, 0, 0, 0]),
+              ({"tau_joint[2]": 4.0, "tau_thr[5]": -12.0}, [0, 0.1, 0, -0.3, 0, 0.2, 0, 0])]
+    instances, references = [], []
+    for k, (inputs, theta) in enumerate(setups):
+        f = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=f"plant{k}")
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.setReal([vr[f"theta_start[{i + 1}]"] for i in range(8)], theta)
+        f.exitInitializationMode()
+        f.setReal([vr[n] for n in inputs], list(inputs.values()))
+        instances.append(f)
+        plant = Plant(build_model(load_vehicle("aiauv")))
+        plant.set_state(theta=theta)
+        tau_thr, tau_joint = np.zeros(9), np.zeros(8)
+        for name, value in inputs.items():
+            (tau_thr if name.startswith("tau_thr") else tau_joint)[int(name.split("[")[1][:-1]) - 1] = value
+        references.append((plant, tau_thr, tau_joint))
+    outputs = [vr[f"theta[{i + 1}]"] for i in range(8)] + [vr[f"nu[{i + 1}]"] for i in range(6)] + \
+        [vr[f"p_cg[{i + 1}]"] for i in range(3)]
+    for step in range(40):
+        for f, (plant, tau_thr, tau_joint) in zip(instances, references):
+            f.doStep(step * 0.01, 0.01)
+            plant.advance(0.01, tau_thr, tau_joint)
+    from uvms.plant import cg_position
+    for f, (plant, _, _) in zip(instances, references):
+        expected = [*plant.xi[7:15], *plant.zeta[0:6], *cg_position(plant.model, plant.xi)]
+        assert np.allclose(f.getReal(outputs), expected, rtol=0, atol=1e-12), f.instanceName
+    a, b = (f.getReal(outputs) for f in instances)
+    assert not np.allclose(a, b)
+    for f in instances:
+        f.terminate()
+        f.freeInstance()
+
+
+def _run(f, vr, inputs: dict, steps: int) -> list[float]:
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    if inputs:
+        f.setReal([vr[n] for n in inputs], list(inputs.values()))
+    for step in range(steps):
+        f.doStep(step * 0.01, 0.01)
+    return f.getReal([v for n, v in vr.items() if not n.endswith("_start]")])
+
+
+INPUTS = {"plant": {"tau_thr[1]": 25.0, "tau_joint[3]": 2.0}, "reference": {},
+          "controller": {"theta[2]": 0.1, "q[1]": 1.0}}
+
+
+def reset_and_free_without_terminate(fmus, tmp_path):
+    """fmi2Reset gives an instance as new: the same calls then give the same values, bit for bit;
+    freeInstance without terminate is clean, and the FMU loads again in the same process."""
+    for kind, path in fmus.items():
+        md = read_model_description(str(path))
+        vr = {v.name: v.valueReference for v in md.modelVariables if v.causality in ("output", "parameter")}
+        vr.update({v.name: v.valueReference for v in md.modelVariables if v.name in INPUTS[kind]})
+        fresh = []
+        for round_ in range(2):  # the second time: a new library load after a free without terminate
+            f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"{kind}{round_}")
+            f.instantiate()
+            first = _run(f, vr, INPUTS[kind], 20)
+            f.reset()
+            again = _run(f, vr, INPUTS[kind], 20)
+            assert again == first, kind
+            fresh.append(first)
+            f.freeInstance()  # no terminate
+        assert fresh[0] == fresh[1], kind
+
+
 if __name__ == "__main__":
     case, paths, folder = sys.argv[1], json.loads(sys.argv[2]), Path(sys.argv[3])
     fmus = {k: Path(v) for k, v in paths.items()}
     extra = sys.argv[4:]
     globals()[case](fmus, folder, *extra)
     print("CASE OK", flush=True)
-    # The checks are done. The process ends here without the interpreter's teardown: once, in one
-    # of several fresh-clone runs, the libcosim case died of heap corruption while libcosim and
-    # pythonfmu were torn down at exit (not reproduced in 26 further runs). That exit path is
-    # therefore not covered here; see the closing note of issue #4.
-    os._exit(0)

@@ -92,6 +92,10 @@ static struct {
     PyObject *(*TupleNew)(Py_ssize_t);
     PyObject *(*SysGetObject)(const char *);
     int (*SequenceContains)(PyObject *, PyObject *);
+    int (*GivenExceptionMatches)(PyObject *, PyObject *);
+    void (*ErrRestore)(PyObject *, PyObject *, PyObject *);
+    int (*AddPendingCall)(int (*)(void *), void *);
+    PyObject **Exception;
     PyObject *None;
 } py;
 
@@ -114,6 +118,8 @@ static int resolve_api(void) {
     SYM(ListSetItem, "PyList_SetItem") SYM(ListSetSlice, "PyList_SetSlice") SYM(ListInsert, "PyList_Insert")
     SYM(DictNew, "PyDict_New") SYM(DictSetItemString, "PyDict_SetItemString") SYM(TupleNew, "PyTuple_New")
     SYM(SysGetObject, "PySys_GetObject") SYM(SequenceContains, "PySequence_Contains") SYM(None, "_Py_NoneStruct")
+    SYM(GivenExceptionMatches, "PyErr_GivenExceptionMatches") SYM(ErrRestore, "PyErr_Restore")
+    SYM(AddPendingCall, "Py_AddPendingCall") SYM(Exception, "PyExc_Exception")
 #undef SYM
     /* public from Python 3.13, private before */
     *(void **)&py.IsFinalizing = dlsym(RTLD_DEFAULT, "Py_IsFinalizing");
@@ -198,11 +204,31 @@ static void note(Instance *self, fmi2Status status, const char *category, const 
     host_log(&self->host, self->name, status, category, text);
 }
 
+/* An interrupt (KeyboardInterrupt, SystemExit: not an Exception) raised in the model's code belongs to
+ * the host: Python ran the host's signal handler while the model ran. The FMI call fails, and the same
+ * exception is raised again in the host's own code as soon as it runs (a pending call). */
+static PyObject *interrupt[3];
+
+static int raise_interrupt(void *unused) {
+    (void)unused;
+    if (!interrupt[0]) return 0;
+    py.ErrRestore(interrupt[0], interrupt[1], interrupt[2]); /* the references go with it */
+    interrupt[0] = interrupt[1] = interrupt[2] = NULL;
+    return -1;
+}
+
 /* The pending Python exception as one line: the message of the project's own errors, "Type: message"
- * for others. Clears it. Needs the GIL. */
+ * for others. Clears it (an interrupt is handed back to the host). Needs the GIL. */
 static void exception_line(char *out, size_t n) {
     PyObject *type = NULL, *value = NULL, *tb = NULL;
     py.ErrFetch(&type, &value, &tb);
+    if (type && !py.GivenExceptionMatches(type, *py.Exception) && !interrupt[0]) {
+        py.IncRef(type);
+        if (value) py.IncRef(value);
+        if (tb) py.IncRef(tb);
+        interrupt[0] = type, interrupt[1] = value, interrupt[2] = tb;
+        if (py.AddPendingCall(raise_interrupt, NULL) != 0) raise_interrupt(NULL), py.ErrClear();
+    }
     const char *tname = "Exception";
     PyObject *tn = type ? py.GetAttrString(type, "__name__") : NULL;
     if (tn) tname = py.UnicodeAsUTF8AndSize(tn, NULL);

@@ -152,7 +152,6 @@ class Component:
         if not getattr(self.fmu, "component", None):
             raise CosimError(f"{self.name}: the FMU refused to instantiate ({self.last_message or 'no message'})")
         self._component = self.fmu.component
-        _LOADED.append(str(self.path))
         if self.version != "3.0":
             self._do_step = self._raw("fmi1DoStep" if self.version == "1.0" else "fmi2DoStep")
 
@@ -356,12 +355,6 @@ def _fmi1_status_checked(fmu) -> None:
 
 
 _LISTENERS: dict[str, Component] = {}
-_LOADED: list[str] = []  # the FMUs this process has instantiated
-
-
-def fmus_were_loaded() -> bool:
-    """Whether this process has instantiated an FMU (whose code then lives in the process)."""
-    return bool(_LOADED)  # instance name -> the component its FMI 1.0/2.0 messages are for
 _CALLBACKS: dict[str, object] = {}
 
 

@@ -1,0 +1,241 @@
+"""The FMUs as artifacts for other tools (issue #12): hosts that end without freeing, other ways to
+end an instance, the carried model code (relocated FMUs, runtime packages), reproducible and atomic
+builds, and a user's plant FMU in OUT/fmus."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import site
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from uvms.fmus.build import build_fmus
+from uvms.plant import Plant, build_model, load_vehicle
+
+from exit_hosts import compile_c_host, exit_loop
+
+HERE = Path(__file__).parent
+ROOT = HERE.parent
+SITE = next(p for p in site.getsitepackages() if Path(p, "fmpy").is_dir())  # this venv's packages
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    return build_fmus("paper", out_dir=tmp_path_factory.mktemp("fmus"))
+
+
+def isolated(case: str, fmus, tmp_path, *args: str) -> str:
+    """Run a case of tests/fmu_cases.py in a fresh process, which ends as Python programs do."""
+    done = subprocess.run([sys.executable, str(HERE / "fmu_cases.py"), case,
+                           json.dumps({k: str(v) for k, v in fmus.items()}), str(tmp_path), *args],
+                          capture_output=True, text=True, timeout=600, cwd=str(HERE))
+    assert done.returncode == 0 and "CASE OK" in done.stdout, (done.returncode, done.stdout[-3000:],
+                                                               done.stderr[-3000:])
+    return done.stdout
+
+
+# -- other hosts, other exits ------------------------------------------------------------------
+def test_two_plant_instances_in_one_process_stepped_in_turn_keep_their_states_apart(fmus, tmp_path):
+    isolated("two_plants_alternately", fmus, tmp_path)
+
+
+def test_reset_gives_a_new_instance_and_free_without_terminate_is_clean(fmus, tmp_path):
+    isolated("reset_and_free_without_terminate", fmus, tmp_path)
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+def test_a_c_host_without_python_resets_frees_without_terminate_or_never_frees(fmus, tmp_path):
+    host = compile_c_host(tmp_path)
+    for kind, path in fmus.items():
+        with zipfile.ZipFile(path) as z:
+            z.extractall(tmp_path / kind)
+        md = read_model_description(str(path))
+        outs = [str(v.valueReference) for v in md.modelVariables if v.causality == "output"][:4]
+        args = [str(tmp_path / kind), md.coSimulation.modelIdentifier, md.guid, "15", "0.01", *outs]
+        done = subprocess.run(["env", "-i", str(host), "-t", "-r", *args], capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, (kind, done.stderr[-2000:])
+        first, again = done.stdout.splitlines()
+        assert first == again and first.startswith("t=0.150000 "), done.stdout  # reset: a new instance
+        done = subprocess.run(["env", "-i", str(host), "-k", *args], capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0 and done.stdout.splitlines() == [first], (kind, done.stderr[-2000:])
+
+
+@pytest.mark.slow
+def test_hosts_that_end_without_freeing_the_fmus_exit_cleanly(fmus):
+    """libcosim (instances freed while Python finalises), fmpy (never freed) and a C host without
+    Python (never freed): each run exits 0 after its results (the 200-run figures: README)."""
+    counts = exit_loop(Path(fmus["plant"]).parent, runs=5)
+    assert counts == {"libcosim": {0: 5}, "fmpy": {0: 5}, "c": {0: 5}}, counts
+
+
+# -- the carried model code --------------------------------------------------------------------
+_RELOCATED_HOST = r'''
+import importlib.util, json, sys
+assert importlib.util.find_spec("uvms") is None, "the checkout's uvms is reachable"
+from fmpy import simulate_fmu
+result = simulate_fmu(sys.argv[1], stop_time=0.5, output_interval=0.01,
+                      start_values={"tau_thr[1]": 20.0, "tau_thr[2]": 20.0, "theta_start[3]": 0.3},
+                      output=["p[1]", "p[3]", "theta[3]", "nu[6]"])
+carried = [m.__file__ for n, m in sys.modules.items() if n.endswith(".plant.rbda") and n.startswith("uvms_")]
+print(json.dumps({"values": [float(result[n][-1]) for n in ("p[1]", "p[3]", "theta[3]", "nu[6]")],
+                  "time": float(result["time"][-1]), "carried": carried, "uvms": "uvms" in sys.modules}))
+'''
+
+
+def _host_without_uvms(args: list[str], env: dict | None = None, pythonpath: str = SITE) -> subprocess.CompletedProcess:
+    """A Python host that has this venv's packages but not uvms: no site processing (the editable
+    install of uvms is a .pth file), the packages on PYTHONPATH."""
+    environment = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HOME": os.environ.get("HOME", "/tmp"),
+                   "PYTHONPATH": pythonpath, **(env or {})}
+    return subprocess.run([sys.executable, "-S", *args], capture_output=True, text=True, timeout=600,
+                          env=environment, cwd="/")
+
+
+def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_same_trajectory(tmp_path):
+    # build from a copy of the sources, then delete the copy: the build checkout is gone
+    source = tmp_path / "checkout" / "uvms"
+    for sub in ("plant", "controller", "fmus", "orchestration"):
+        shutil.copytree(ROOT / sub, source / sub, ignore=shutil.ignore_patterns("__pycache__", "dist"))
+    program = ("import sys, uvms.fmus.build as b; assert b.__file__.startswith(sys.argv[1]), b.__file__; "
+               "print(b.build_fmus('paper', out_dir=sys.argv[2], kinds=('plant',))['plant'])")
+    done = subprocess.run([sys.executable, "-c", program, str(source), str(tmp_path / "built")], capture_output=True,
+                          text=True, timeout=900, env={**os.environ, "PYTHONPATH": str(source.parent)})
+    assert done.returncode == 0, done.stderr[-3000:]
+    shutil.rmtree(tmp_path / "checkout")
+    moved = tmp_path / "elsewhere" / "plant.fmu"
+    moved.parent.mkdir()
+    shutil.move(done.stdout.strip(), moved)
+    done = _host_without_uvms(["-c", _RELOCATED_HOST, str(moved)])
+    assert done.returncode == 0, done.stderr[-3000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert not out["uvms"] and out["carried"] and "/code/uvms_" in out["carried"][0]
+    assert str(tmp_path) not in out["carried"][0]  # imported from the code cache, not the extraction
+    plant = Plant(build_model(load_vehicle("aiauv")))
+    plant.set_state(theta=[0, 0, 0.3, 0, 0, 0, 0, 0])
+    tau = np.zeros(9)
+    tau[0:2] = 20.0
+    for _ in range(50):
+        plant.advance(0.01, tau, np.zeros(8))
+    assert abs(out["time"] - 0.5) < 1e-12
+    assert np.allclose(out["values"], [plant.xi[0], plant.xi[2], plant.xi[9], plant.zeta[5]], rtol=0, atol=1e-12)
+
+
+_INSTANTIATE = r'''
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+md = read_model_description(sys.argv[1])
+f = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="plant")
+try:
+    f.instantiate()
+except Exception:
+    print("REFUSED", flush=True)
+'''
+
+
+def test_a_missing_or_incompatible_runtime_package_is_one_error_line_with_the_install_command(fmus, tmp_path):
+    without = tmp_path / "without-numba"
+    without.mkdir()
+    for entry in Path(SITE).iterdir():  # this venv's packages, numba (and its llvmlite) left out
+        if not entry.name.startswith(("numba", "llvmlite")):
+            (without / entry.name).symlink_to(entry)
+    env = {"UVMS_COSIM_SITE_PACKAGES": str(without)}
+    done = _host_without_uvms(["-c", _INSTANTIATE, str(fmus["plant"])], env=env, pythonpath=str(without))
+    errors = [line for line in done.stdout.splitlines() if line.startswith("[ERROR]")]
+    assert done.stdout.rstrip().endswith("REFUSED") and len(errors) == 1, done.stdout + done.stderr
+    assert "UVMSPlant: the Python package numba is missing" in errors[0]
+    assert "-m pip install 'numba>=0.59'" in errors[0]
+    fake = tmp_path / "old-numba"  # an incompatible numba first on the path
+    (fake / "numba").mkdir(parents=True)
+    (fake / "numba" / "__init__.py").write_text("")
+    (fake / "numba-0.10.0.dist-info").mkdir()
+    (fake / "numba-0.10.0.dist-info" / "METADATA").write_text("Metadata-Version: 2.1\nName: numba\nVersion: 0.10.0\n")
+    done = _host_without_uvms(["-c", _INSTANTIATE, str(fmus["plant"])],
+                              env={"UVMS_COSIM_SITE_PACKAGES": f"{fake}{os.pathsep}{SITE}"},
+                              pythonpath=f"{fake}{os.pathsep}{SITE}")
+    errors = [line for line in done.stdout.splitlines() if line.startswith("[ERROR]")]
+    assert len(errors) == 1 and "numba 0.10.0 is installed, the FMU needs numba>=0.59" in errors[0], done.stdout
+
+
+def test_two_builds_of_the_same_inputs_are_identical_and_other_inputs_change_the_guid(fmus, tmp_path):
+    again = build_fmus("paper", out_dir=tmp_path / "again")
+    for kind, path in fmus.items():
+        with zipfile.ZipFile(path) as a, zipfile.ZipFile(again[kind]) as b:
+            names = a.namelist()
+            assert names == b.namelist()
+            for name in names:
+                if name == "modelDescription.xml" or name.startswith("resources/"):
+                    assert a.read(name) == b.read(name), (kind, name)
+        assert path.read_bytes() == again[kind].read_bytes(), kind  # the whole archive, in fact
+    other = build_fmus("paper", vehicle="aiauv-rigid", out_dir=tmp_path / "other", kinds=("plant",))
+    assert read_model_description(str(other["plant"])).guid != read_model_description(str(fmus["plant"])).guid
+
+
+# -- atomic builds -----------------------------------------------------------------------------
+def _cli(*args: str, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "uvms.orchestration.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=str(ROOT), **kwargs)
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir()}
+
+
+@pytest.mark.slow
+def test_an_interrupted_or_failing_build_leaves_the_previous_files_in_place(tmp_path):
+    out = tmp_path / "out"
+    first = _cli("build", "--out", str(out))
+    assert first.wait(600) == 0, first.stderr.read()
+    before = _snapshot(out)
+    assert len(before) == 5  # three FMUs, the .ssd and the .ssp
+    env = {**os.environ, "SOURCE_DATE_EPOCH": "1700000000"}  # a new build differs (its date)
+    for sig, delay in ((signal.SIGTERM, 0.0), (signal.SIGINT, 1.0), (signal.SIGTERM, 2.5), (signal.SIGINT, 4.0)):
+        build = _cli("build", "--out", str(out), env=env)
+        deadline = time.monotonic() + 120
+        while not any(out.glob(".uvms-build-*")) and build.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(delay)
+        build.send_signal(sig)
+        status = build.wait(600)
+        if status == 0:  # finished before the signal: everything new, and all of it
+            now = _snapshot(out)
+            assert now.keys() == before.keys() and all(now[n] != before[n] for n in now if not n.endswith(".ssd"))
+            break
+        assert status == 128 + sig, (sig, delay, status, build.stderr.read())
+        assert _snapshot(out) == before, (sig, delay)
+        assert not list(out.glob(".uvms-build-*"))
+
+    def small_files():  # a full disk, as far as this process is concerned
+        import resource
+        resource.setrlimit(resource.RLIMIT_FSIZE, (150_000, 150_000))
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+    build = _cli("build", "--out", str(out), env=env, preexec_fn=small_files)
+    status, err = build.wait(600), build.stderr.read()
+    assert status == 2 and err.count("\n") == 1 and "cannot be written (File too large)" in err, err
+    assert _snapshot(out) == before and not list(out.glob(".uvms-build-*"))
+
+
+def test_run_with_a_plant_fmu_lying_in_out_fmus_uses_it_and_never_overwrites_it(tmp_path):
+    out = tmp_path / "run"
+    rigid = build_fmus("paper", vehicle="aiauv-rigid", out_dir=tmp_path / "rigid", kinds=("plant",))["plant"]
+    users = out / "fmus" / "UVMSPlant_aiauv.fmu"  # the name the build gives the scenario's own plant
+    users.parent.mkdir(parents=True)
+    shutil.copy(rigid, users)
+    content = users.read_bytes()
+    run = _cli("run", "paper", "--plant", str(users), "--stop", "0.2", "--no-feasibility-check", "--out", str(out))
+    assert run.wait(600) == 0, run.stderr.read()
+    assert users.read_bytes() == content
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] and summary["plant_fmu"] == str(users)
