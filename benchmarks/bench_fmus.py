@@ -1,16 +1,21 @@
-"""Benchmark of the FMI overhead of the three FMUs (issue #4).
+"""Benchmark of the FMI overhead of the three FMUs (issues #4, #12).
 
 One communication step = for each FMU: set its inputs (one batched fmi2SetReal), fmi2DoStep, get
 its outputs (one batched fmi2GetReal), with the values exchanged by the interface wiring through
 preallocated buffers (fmpy's raw FMI functions, as a lean master calls them). The same
 step is measured in process (Plant.advance, TaskPriorityController.update, the reference sample),
-in the same run; the difference is the FMI overhead per step. Run:
-``.venv/bin/python benchmarks/bench_fmus.py`` (builds the FMUs into a temporary folder).
+in the same run; the difference is the FMI overhead per step. Also the time a host takes to load,
+instantiate and initialise the three FMUs from fresh extraction folders in a fresh process (numpy and
+numba imported by the host before), once the FMUs' code cache is warm on this machine (a second load).
+Run: ``.venv/bin/python benchmarks/bench_fmus.py`` (builds the FMUs into a temporary folder).
 """
 
 from __future__ import annotations
 
+import json
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -91,6 +96,34 @@ def in_process_loop(scen) -> float:
     return (time.perf_counter() - t0) / STEPS
 
 
+_LOAD = r'''
+import json, sys, tempfile, time, zipfile
+import numba, numpy  # the host's own imports, not counted
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+paths = json.loads(sys.argv[1])
+t0 = time.perf_counter()
+for k, p in paths.items():
+    folder = tempfile.mkdtemp(prefix="uvms-load-")
+    with zipfile.ZipFile(p) as z:
+        z.extractall(folder)
+    md = read_model_description(p)
+    f = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=k)
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+print(json.dumps(time.perf_counter() - t0))
+'''
+
+
+def load_time(paths) -> float:
+    """Seconds to extract, load, instantiate and initialise the three FMUs in a fresh process."""
+    done = subprocess.run([sys.executable, "-c", _LOAD, json.dumps({k: str(p) for k, p in paths.items()})],
+                          capture_output=True, text=True, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
+
+
 def main(rounds: int = 5) -> None:
     scen = load_scenario("paper")
     fmi, inproc = [], []
@@ -100,15 +133,18 @@ def main(rounds: int = 5) -> None:
         for _ in range(rounds):  # alternate, so that both see the same machine load
             inproc.append(in_process_loop(scen))
             fmi.append(fmi_loop(paths, scen.theta0))
+        loads = sorted(load_time(paths) for _ in range(3))
     f, m = float(np.median(fmi)), float(np.median(inproc))
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print(f"paper scenario, {STEPS} communication steps of {H} s, median of {rounds} alternating rounds, "
           f"microseconds per step:")
     print(f"  three FMUs through FMI (fmpy)   {f * 1e6:8.1f}")
     print(f"  the same models in process      {m * 1e6:8.1f}")
-    print(f"  FMI overhead                    {(f - m) * 1e6:8.1f}   (target <= 100; per round: "
+    print(f"  FMI overhead                    {(f - m) * 1e6:8.1f}   (target <= 40; per round: "
           f"{', '.join(f'{(a - b) * 1e6:.0f}' for a, b in zip(fmi, inproc))})")
     print(f"  ratio FMI / in process          {f / m:8.2f}")
+    print(f"loading, instantiating and initialising the three FMUs in a fresh process, code cache warm: "
+          f"{loads[1]:.2f} s (median of 3: {', '.join(f'{x:.2f}' for x in loads)})")
 
 
 if __name__ == "__main__":

@@ -121,9 +121,9 @@ class UvmsSlave(Fmi2Slave):
             on_set()
 
     # -- stepping ----------------------------------------------------------------------------
-    # Every FMI call is guarded: an exception becomes a message logged with status fmi2Error (the
-    # binary shim, fmus/shim/fmi2_shim.c, then returns fmi2Error) and never crosses into
-    # pythonfmu's binary, whose exception path is not safe to take more than once.
+    # Every FMI call is guarded: an exception becomes a one-line message logged with status fmi2Error,
+    # and the FMU binary (fmus/binary/fmi2_python.c) returns fmi2Error for the call. (The binary
+    # also reports an exception that gets through, the same way.)
     def _fail(self, message: str) -> None:
         self.log(" ".join(str(message).split()), Fmi2Status.error, "logStatusError")  # one line
 

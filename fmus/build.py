@@ -50,6 +50,7 @@ from uvms.plant.vehicle import _read_toml
 
 from .base import CONFIG_FILE
 from .carry import CarriedCode, collect
+from .loader import cache_root
 
 log = logging.getLogger(__name__)
 
@@ -255,19 +256,33 @@ def _runtime_record() -> str:
 
 
 def compile_binary(work: Path) -> Path:
-    """The FMI binary (fmus/binary/fmi2_python.c), compiled for this platform into ``work``."""
+    """The FMI binary (fmus/binary/fmi2_python.c), compiled for this platform (once per version of the
+    source, compiler and headers: kept in the code cache)."""
     headers = Path(fmpy.__file__).parent / "c-code"
-    out = work / "fmi2_python.so"
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         raise UvmsError("build: no C compiler (cc or gcc) found: the FMU binary cannot be compiled")
     py_dir = f"{sys.version_info.major}.{sys.version_info.minor}"
     # run in the source folder with relative names, stripped: the same source gives the same bytes
-    cmd = [compiler, "-shared", "-fPIC", "-O2", "-s", f"-I{headers}", f'-DPY_VERSION_DIR="{py_dir}"',
-           BINARY_SOURCE.name, "-o", str(out), "-ldl", "-lm"]
-    done = subprocess.run(cmd, capture_output=True, text=True, cwd=BINARY_SOURCE.parent)
+    flags = ["-shared", "-fPIC", "-O2", "-s", f"-I{headers}", f'-DPY_VERSION_DIR="{py_dir}"']
+    key = hashlib.sha256("\0".join([os.path.realpath(compiler), *flags]).encode())
+    for path in (BINARY_SOURCE, *sorted(headers.glob("fmi2*.h"))):
+        key.update(path.read_bytes())
+    kept = cache_root() / "binary" / f"fmi2_python-{key.hexdigest()[:16]}.so"
+    if kept.is_file():
+        return kept
+    out = work / "fmi2_python.so"
+    done = subprocess.run([compiler, *flags, BINARY_SOURCE.name, "-o", str(out), "-ldl", "-lm"], capture_output=True,
+                          text=True, cwd=BINARY_SOURCE.parent)
     if done.returncode != 0:
         raise UvmsError(f"build: compiling {BINARY_SOURCE.name} failed: {done.stderr.strip().splitlines()[-1:]}")
+    try:  # kept for the next build (beside, then renamed); a cache that cannot be written is no error
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        partial = kept.with_suffix(f".{os.getpid()}.partial")
+        shutil.copyfile(out, partial)
+        os.replace(partial, kept)
+    except OSError:
+        pass
     return out
 
 

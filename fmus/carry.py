@@ -18,6 +18,7 @@ with the version ranges this project declares for them.
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import importlib.metadata
 import importlib.util
@@ -69,7 +70,7 @@ class CarriedCode:
             if name in seen or name not in self.sources:
                 continue
             seen.add(name)
-            for imported in _imports(self.sources[name], name):
+            for imported in _imports(self.sources[name], name, self.sources[name].stat().st_mtime_ns):
                 if imported.split(".")[0] == "uvms":
                     if imported.startswith("uvms.orchestration"):
                         raise UvmsError(f"build: {self.sources[name]} imports {imported}: code an FMU carries "
@@ -79,10 +80,9 @@ class CarriedCode:
                 elif imported.split(".")[0] not in sys.stdlib_module_names and imported != "__future__":
                     third.add(imported.split(".")[0])
         declared = _declared_requirements()
-        distributions = importlib.metadata.packages_distributions()
         requires, modules = [], {}
         for module in sorted(third):
-            dist = (distributions.get(module) or [module])[0]
+            dist = _distribution(module)
             if dist in carried_by_builder:
                 continue
             key = _canonical(dist)
@@ -124,7 +124,22 @@ def collect() -> CarriedCode:
     return CarriedCode(package, files, sources)
 
 
-def _imports(path: Path, module: str) -> set[str]:
+def _distribution(module: str) -> str:
+    """The distribution that provides the top-level module ``module`` (mostly of the same name)."""
+    try:
+        importlib.metadata.distribution(module)
+        return module
+    except importlib.metadata.PackageNotFoundError:
+        return (_all_distributions().get(module) or [module])[0]
+
+
+@functools.lru_cache(maxsize=1)
+def _all_distributions() -> dict[str, list[str]]:
+    return importlib.metadata.packages_distributions()  # slow: it reads every installed RECORD
+
+
+@functools.lru_cache(maxsize=512)
+def _imports(path: Path, module: str, mtime_ns: int) -> frozenset[str]:
     """The absolute names of the modules a source file imports (anywhere in it)."""
     tree = ast.parse(path.read_bytes(), str(path))
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
@@ -141,7 +156,7 @@ def _imports(path: Path, module: str) -> set[str]:
                 name = node.module or ""
             found.add(name)
             found.update(f"{name}.{alias.name}" for alias in node.names)  # submodules imported by name
-    return {n for n in found if n}
+    return frozenset(n for n in found if n)
 
 
 def _canonical(name: str) -> str:

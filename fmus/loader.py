@@ -14,6 +14,11 @@ only a Python with the runtime packages listed in ``resources/uvms_fmu.json``. `
      FMUs into fresh temporary folders, and numba caches compiled kernels next to their source:
      from the code cache, a second load on the same machine finds the kernels compiled by the
      first (or by the build), whatever folder the host extracted the FMU into.
+Each tuple subclass (NamedTuple) of the carried code gets a type name of its own (``ModelArrays`` becomes
+``ModelArrays_<package>``): numba's dispatcher tells the types of arguments apart by type name, so
+that the ``ModelArrays`` of the host's own ``uvms`` (or of another FMU's code) would otherwise send
+every kernel call of the second copy down numba's slow path (Python-level typing, some 300 Python
+calls per kernel call).
 This module uses the standard library only: it runs before anything else of the FMU's is importable.
 It is copied into each FMU as ``resources/<package>_loader.py``.
 """
@@ -22,7 +27,10 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.abc
+import importlib.machinery
 import importlib.metadata
+import importlib.util
 import json
 import logging
 import os
@@ -30,13 +38,15 @@ import re
 import shutil
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 CONFIG = "uvms_fmu.json"
 RUNTIME = "uvms_python.txt"
 SITE_ENV = "UVMS_COSIM_SITE_PACKAGES"
 CACHE_ENV = "UVMS_COSIM_CACHE"
-COMPLETE = "COMPLETE"  # written last into a code-cache entry: the content hash it holds
+COMPLETE = "COMPLETE"  # written last into a code-cache entry; its date: the entry's last use
+UNUSED_DAYS = 60  # code-cache entries not used for so long are removed when a new one is made
 
 
 class FMURuntimeError(Exception):
@@ -184,6 +194,9 @@ def _install(source: Path, package: str, files: dict[str, str]) -> None:
                         raise
             finally:
                 shutil.rmtree(staging, ignore_errors=True)
+            _remove_unused(target.parent, keep=target)
+        else:
+            os.utime(target / COMPLETE)  # in use
         folder = str(target)
     except FMURuntimeError:
         raise
@@ -193,4 +206,45 @@ def _install(source: Path, package: str, files: dict[str, str]) -> None:
         folder = str(source.parent)
     if folder not in sys.path:
         sys.path.insert(0, folder)
+    if not any(isinstance(f, _CarriedFinder) and f.package == package for f in sys.meta_path):
+        sys.meta_path.insert(0, _CarriedFinder(package))
     importlib.invalidate_caches()
+
+
+def _remove_unused(root: Path, keep: Path) -> None:
+    """Code-cache entries (other versions of the code) no FMU loaded for UNUSED_DAYS days."""
+    limit = time.time() - UNUSED_DAYS * 86400
+    for entry in root.glob("uvms_*"):
+        try:
+            if entry != keep and (entry / COMPLETE).stat().st_mtime < limit:
+                shutil.rmtree(entry, ignore_errors=True)
+        except OSError:
+            continue
+
+
+class _CarriedFinder(importlib.abc.MetaPathFinder):
+    """Finds the carried package's modules as the path finder does, loaded by ``_CarriedLoader``."""
+
+    def __init__(self, package: str):
+        self.package = package
+
+    def find_spec(self, name, path=None, target=None):
+        if name != self.package and not name.startswith(self.package + "."):
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is None or not isinstance(spec.loader, importlib.machinery.SourceFileLoader):
+            return spec
+        return importlib.util.spec_from_file_location(name, spec.origin, loader=_CarriedLoader(name, spec.origin),
+                                                      submodule_search_locations=spec.submodule_search_locations)
+
+
+class _CarriedLoader(importlib.machinery.SourceFileLoader):
+    """A source module of the carried package, whose tuple subclasses then get type names of their own."""
+
+    def exec_module(self, module) -> None:
+        super().exec_module(module)
+        package = module.__name__.split(".")[0]
+        for value in list(vars(module).values()):
+            if isinstance(value, type) and issubclass(value, tuple) and value.__module__ == module.__name__ \
+                    and not value.__name__.endswith(package):
+                value.__name__ = f"{value.__name__}_{package}"  # the qualified name (pickling) is kept

@@ -426,12 +426,54 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def pythonfmu_binaries_loaded() -> list[str]:
+    """The shared libraries in this process that are pythonfmu's or pythonfmu3's own FMU binary (they
+    export ``finalizePythonInterpreter``): FMUs built elsewhere with pythonfmu, and this project's FMI 3.0
+    plant (pythonfmu3 builds it with its binary). This project's FMI 2.0 FMUs have a binary of their own."""
+    import ctypes
+
+    paths = set()
+    try:
+        with open("/proc/self/maps") as maps:
+            for line in maps:
+                fields = line.split(None, 5)  # address perms offset dev inode [path]
+                path = fields[5].strip().removesuffix(" (deleted)") if len(fields) == 6 else ""
+                if ".so" in Path(path).name:
+                    paths.add(path)
+    except OSError:  # not Linux: no such binaries are provided anyway
+        return []
+    found = []
+    for path in sorted(paths):
+        try:
+            library = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)  # already loaded: no load
+        except OSError:
+            continue
+        if hasattr(library, "finalizePythonInterpreter"):
+            found.append(path)
+    return found
+
+
+def _end(status: int) -> None:
+    """End the process with ``status``, normally: with the interpreter's teardown and the exit handlers.
+    Not so once pythonfmu's or pythonfmu3's own binary was loaded: that binary stays loaded (dlclose
+    does not unload it) and releases a global shared_ptr twice when the process exits (its C++ static
+    destructor, run by exit(), frees the control block; its library destructor, run after by
+    _dl_fini, then decrements the count in the freed block), which corrupts the heap and now and then
+    aborts the exit (details: fmus/binary/fmi2_python.c). A finished run must not end in an abort, so
+    such a process ends without exit handlers, everything flushed first."""
+    if pythonfmu_binaries_loaded():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        logging.shutdown()
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    _end(main())
 
 
 def entry_point() -> None:
-    """Console-script wrapper around ``main``. The process ends as any Python program does, with the
-    interpreter's teardown, also after FMUs ran in it: their binary (fmus/binary/fmi2_python.c)
-    leaves nothing to tear down that could abort the exit."""
-    sys.exit(main())
+    """Console-script wrapper around ``main``: the process ends as any Python program does (also after this
+    project's FMI 2.0 FMUs ran in it), unless a pythonfmu binary was loaded (see ``_end``)."""
+    _end(main())

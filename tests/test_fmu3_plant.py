@@ -3,8 +3,9 @@
 errors, the FMU state, and a closed loop with the FMI 2.0 controller and reference generator.
 
 Cases that instantiate FMUs run in a fresh process each (``python tests/test_fmu3_plant.py CASE
-JSON``, ending with os._exit(0)): the FMI 2.0 FMUs are pythonfmu ones, whose teardown is fragile (see
-tests/fmu_cases.py), and every pythonfmu FMU of a process shares one interpreter.
+JSON``, ending with os._exit(0)): this FMU's binary is pythonfmu3's, which stays loaded and corrupts
+the heap when the process exits (see fmus/binary/fmi2_python.c and the CLI's ``_end``), and every
+Python FMU of a process shares one interpreter.
 """
 
 from __future__ import annotations
@@ -339,4 +340,4 @@ def closed_loop(paths):
 if __name__ == "__main__":
     globals()[sys.argv[1]](json.loads(sys.argv[2]))
     print("CASE OK", flush=True)
-    os._exit(0)  # no interpreter teardown with pythonfmu FMUs loaded (see the module docstring)
+    os._exit(0)  # no exit handlers with pythonfmu3's binary loaded (see the module docstring)

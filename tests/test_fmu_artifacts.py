@@ -227,6 +227,16 @@ def test_an_interrupted_or_failing_build_leaves_the_previous_files_in_place(tmp_
     assert _snapshot(out) == before and not list(out.glob(".uvms-build-*"))
 
 
+def test_the_cli_ends_with_the_interpreters_teardown_after_running_the_fmus(tmp_path):
+    """No os._exit after this project's FMI 2.0 FMUs ran: Python's exit handlers run, the status is kept."""
+    program = ("import atexit, sys; atexit.register(lambda: print('exit handlers ran', flush=True)); "
+               "from uvms.orchestration.cli import entry_point; "
+               "sys.argv = ['uvms-cosim', 'run', 'paper', '--stop', '0.05', '--no-feasibility-check', "
+               f"'--out', {str(tmp_path / 'run')!r}]; entry_point()")
+    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, timeout=600, cwd=str(ROOT))
+    assert done.returncode == 0 and done.stdout.strip().endswith("exit handlers ran"), done.stderr[-2000:]
+
+
 def test_run_with_a_plant_fmu_lying_in_out_fmus_uses_it_and_never_overwrites_it(tmp_path):
     out = tmp_path / "run"
     rigid = build_fmus("paper", vehicle="aiauv-rigid", out_dir=tmp_path / "rigid", kinds=("plant",))["plant"]

@@ -12,15 +12,24 @@
  *     at all, and call into Python only for the hooks that a few variables carry (derived outputs
  *     computed when read, parameters applied when set). A shim would still have had to go
  *     through pythonfmu's instance to reach the slave.
- *   - Exit: pythonfmu's binary compiles and runs the model module a second time on every
- *     instantiation, releasing the module's namespace once more than it owns (the namespace is
- *     then freed while the module still uses it); its PyState thread and its library destructor
- *     finalise or touch the interpreter while the process exits. A host that exits without freeing
- *     (or frees while Python finalises) then ran into memory Python had already released.
- *     This binary owns no thread, registers no exit handler and no library destructor, never
- *     finalises an interpreter (it may have started it, for a host without Python, and then it
- *     stays up until the process ends), and touches no Python object once the interpreter is
- *     finalising: what an instance holds then is left to the ending process.
+ *   - Exit: a process that ends with pythonfmu 0.7.0's library still loaded (a host that never frees
+ *     its FMUs, or any host of the shim, which kept that library loaded) writes into freed memory
+ *     while it exits. The library holds its interpreter guard in a global std::shared_ptr (pyState)
+ *     and releases it twice: exit() first runs the C++ static destructor of pyState (registered
+ *     with __cxa_atexit), which frees the shared_ptr's control block but leaves the pointer in place;
+ *     then _dl_fini runs the library's destructor (onLibraryUnload -> finalizePythonInterpreter,
+ *     `pyState = nullptr`), which decrements the use count in that freed 144-byte block. In a freed
+ *     chunk that word is the free-list link `bk`: off by one, glibc aborts with "corrupted
+ *     double-linked list" at its next consolidation of the heap (in OpenBLAS's destructor, here)
+ *     whenever the block went to a bin rather than the tcache: 1 run in 11 to 40 here. (Evidence: in
+ *     the core dumps the corrupted chunk holds PyState's vtable pointer and a bk one below an aligned
+ *     address; under gdb every exit shows the destructor freeing the block, then
+ *     finalizePythonInterpreter reading the same pointer.) A shim cannot reorder another library's
+ *     exit handlers; pythonfmu's binary is therefore not used at all. This binary has no C++, no
+ *     static objects with destructors, no library destructor, no exit handler and no thread; it never
+ *     finalises an interpreter (it may have started one, for a host without Python: that stays up
+ *     until the process ends) and touches no Python object once the interpreter finalises (what an
+ *     instance then holds is left to the ending process).
  *   - Errors: every Python exception becomes fmi2Error with a one-line message; the instance stays
  *     usable (pythonfmu reports fmi2Fatal).
  * The Python side is pythonfmu's Fmi2Slave protocol (setup_experiment, enter_/exit_initialization_mode,
@@ -396,8 +405,9 @@ static void load_bridge(Instance *self) {
     py.DecRef(fn);
     char *data = NULL;
     Py_ssize_t size = 0;
-    if (!table || py.BytesAsStringAndSize(table, &data, &size) != 0 || size < 8 ||
-        *(uint64_t *)data != BRIDGE_VERSION || (size - 8) % sizeof(Slot) != 0) {
+    uint64_t version = 0;
+    if (table && py.BytesAsStringAndSize(table, &data, &size) == 0 && size >= 8) memcpy(&version, data, 8);
+    if (!table || version != BRIDGE_VERSION || (size - 8) % sizeof(Slot) != 0) {
         if (py.ErrOccurred()) py.ErrClear();
         if (table) py.DecRef(table);
         return; /* no fast path: everything goes through the slave's get_real / set_real */
@@ -699,6 +709,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
+    if (c && !python_alive()) { /* a host tearing itself down (libcosim from Python's finalisation) */
+        note((Instance *)c, fmi2OK, "logAll", "%s: terminate: nothing done, the process's Python is shutting down",
+             ((Instance *)c)->name);
+        return fmi2OK;
+    }
     ENTER(c, fmi2Error)
     fmi2Status s = call_method(self, "terminate", NULL, NULL, NULL);
     LEAVE()
@@ -742,6 +757,7 @@ static int fast_read(Instance *self, const fmi2ValueReference vr[], size_t n, ui
 
 static int fast_write(Instance *self, const fmi2ValueReference vr[], size_t n, const fmi2Real v[], uint64_t *hooks) {
     *hooks = 0;
+    if (n > self->n_slots) return 0; /* repeated references: the slave sorts them out */
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= self->n_slots || !isfinite(v[i])) return 0;
         const Slot *s = &self->slots[vr[i]];
@@ -856,7 +872,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     if (self->slots && fast_write(self, vr, n, v, &hooks)) {
         for (size_t i = 0; i < n; i++) {
             double *at = (double *)(uintptr_t)self->slots[vr[i]].address;
-            self->saved[i < self->n_slots ? i : 0] = *at;
+            self->saved[i] = *at;
             *at = v[i];
         }
         s = fmi2OK;
