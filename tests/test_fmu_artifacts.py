@@ -195,12 +195,17 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 @pytest.mark.slow
 def test_an_interrupted_or_failing_build_leaves_the_previous_files_in_place(tmp_path):
     out = tmp_path / "out"
+    t0 = time.monotonic()
     first = _cli("build", "--out", str(out))
     assert first.wait(600) == 0, first.stderr.read()
+    duration = time.monotonic() - t0
     before = _snapshot(out)
     assert len(before) == 5  # three FMUs, the .ssd and the .ssp
-    env = {**os.environ, "SOURCE_DATE_EPOCH": "1700000000"}  # a new build differs (its date)
-    for sig, delay in ((signal.SIGTERM, 0.0), (signal.SIGINT, 1.0), (signal.SIGTERM, 2.5), (signal.SIGINT, 4.0)):
+    built = sorted(n for n in before if n.endswith((".fmu", ".ssp")))  # the .ssd names them only
+    phases = ((signal.SIGTERM, 0.0), (signal.SIGINT, 0.2), (signal.SIGTERM, 0.45), (signal.SIGINT, 0.7))
+    for attempt, (sig, fraction) in enumerate(phases):  # signals at points spread over a build
+        delay = fraction * duration
+        env = {**os.environ, "SOURCE_DATE_EPOCH": str(1700000000 + attempt)}  # each build differs (its date)
         build = _cli("build", "--out", str(out), env=env)
         deadline = time.monotonic() + 120
         while not any(out.glob(".uvms-build-*")) and build.poll() is None and time.monotonic() < deadline:
@@ -208,20 +213,22 @@ def test_an_interrupted_or_failing_build_leaves_the_previous_files_in_place(tmp_
         time.sleep(delay)
         build.send_signal(sig)
         status = build.wait(600)
-        if status == 0:  # finished before the signal: everything new, and all of it
-            now = _snapshot(out)
-            assert now.keys() == before.keys() and all(now[n] != before[n] for n in now if not n.endswith(".ssd"))
-            break
-        assert status == 128 + sig, (sig, delay, status, build.stderr.read())
-        assert _snapshot(out) == before, (sig, delay)
-        assert not list(out.glob(".uvms-build-*"))
+        now = _snapshot(out)
+        replaced = [n for n in built if now[n] != before[n]]
+        assert not list(out.glob(".uvms-build-*")) and now.keys() == before.keys(), (sig, delay)
+        if replaced:  # the signal came after the files were moved into place: all of them, then
+            assert replaced == built and status in (0, 128 + sig, -sig), (sig, delay, status, replaced)
+            before = now
+        else:  # interrupted: the previous files, untouched, and the signal's exit status
+            assert now == before and status in (128 + sig, -sig), (sig, delay, status, build.stderr.read())
 
     def small_files():  # a full disk, as far as this process is concerned
         import resource
         resource.setrlimit(resource.RLIMIT_FSIZE, (150_000, 150_000))
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 
-    build = _cli("build", "--out", str(out), env=env, preexec_fn=small_files)
+    build = _cli("build", "--out", str(out), env={**os.environ, "SOURCE_DATE_EPOCH": "1600000000"},
+                 preexec_fn=small_files)
     status, err = build.wait(600), build.stderr.read()
     assert status == 2 and err.count("\n") == 1 and "cannot be written (File too large)" in err, err
     assert _snapshot(out) == before and not list(out.glob(".uvms-build-*"))

@@ -39,7 +39,7 @@
  *
  * The Python C API is resolved at run time (dlsym), from the process's Python or from the libpython
  * this binary loads for a host without one (resources/uvms_python.txt, or UVMS_COSIM_LIBPYTHON and
- * UVMS_COSIM_PYTHONHOME); only functions of the stable ABI are used.
+ * UVMS_COSIM_PYTHONHOME); only functions of the stable ABI are used (and _Py_IsFinalizing before 3.13).
  * Build: cc -shared -fPIC -O2 -I<fmi2 headers> -DPY_VERSION_DIR='"3.11"' fmi2_python.c -ldl
  */
 #define _GNU_SOURCE
@@ -104,6 +104,8 @@ static struct {
     int (*GivenExceptionMatches)(PyObject *, PyObject *);
     void (*ErrRestore)(PyObject *, PyObject *, PyObject *);
     int (*AddPendingCall)(int (*)(void *), void *);
+    void (*ErrNormalize)(PyObject **, PyObject **, PyObject **);
+    PyObject *(*Type)(PyObject *);
     PyObject **Exception;
     PyObject *None;
 } py;
@@ -129,6 +131,7 @@ static int resolve_api(void) {
     SYM(SysGetObject, "PySys_GetObject") SYM(SequenceContains, "PySequence_Contains") SYM(None, "_Py_NoneStruct")
     SYM(GivenExceptionMatches, "PyErr_GivenExceptionMatches") SYM(ErrRestore, "PyErr_Restore")
     SYM(AddPendingCall, "Py_AddPendingCall") SYM(Exception, "PyExc_Exception")
+    SYM(ErrNormalize, "PyErr_NormalizeException") SYM(Type, "PyObject_Type")
 #undef SYM
     /* public from Python 3.13, private before */
     *(void **)&py.IsFinalizing = dlsym(RTLD_DEFAULT, "Py_IsFinalizing");
@@ -215,15 +218,22 @@ static void note(Instance *self, fmi2Status status, const char *category, const 
 
 /* An interrupt (KeyboardInterrupt, SystemExit: not an Exception) raised in the model's code belongs to
  * the host: Python ran the host's signal handler while the model ran. The FMI call fails, and the same
- * exception is raised again in the host's own code as soon as it runs (a pending call). */
+ * exception is raised again in the host's own code as soon as it runs (a pending call, scheduled when
+ * the call has logged everything: raised in a host's logger callback, it would be swallowed). */
 static PyObject *interrupt[3];
+static int interrupt_scheduled = 0;
 
 static int raise_interrupt(void *unused) {
     (void)unused;
+    interrupt_scheduled = 0;
     if (!interrupt[0]) return 0;
     py.ErrRestore(interrupt[0], interrupt[1], interrupt[2]); /* the references go with it */
     interrupt[0] = interrupt[1] = interrupt[2] = NULL;
     return -1;
+}
+
+static void hand_back_interrupt(void) {
+    if (interrupt[0] && !interrupt_scheduled) interrupt_scheduled = py.AddPendingCall(raise_interrupt, NULL) == 0;
 }
 
 /* The pending Python exception as one line: the message of the project's own errors, "Type: message"
@@ -231,13 +241,30 @@ static int raise_interrupt(void *unused) {
 static void exception_line(char *out, size_t n) {
     PyObject *type = NULL, *value = NULL, *tb = NULL;
     py.ErrFetch(&type, &value, &tb);
-    if (type && !py.GivenExceptionMatches(type, *py.Exception) && !interrupt[0]) {
-        py.IncRef(type);
-        if (value) py.IncRef(value);
-        if (tb) py.IncRef(tb);
-        interrupt[0] = type, interrupt[1] = value, interrupt[2] = tb;
-        if (py.AddPendingCall(raise_interrupt, NULL) != 0) raise_interrupt(NULL), py.ErrClear();
+    py.ErrNormalize(&type, &value, &tb);
+    /* the interrupt itself, or one a library turned into another error (numba's dispatcher makes a
+     * KeyboardInterrupt raised under it a SystemError, the interrupt its __context__) */
+    PyObject *cause = value;
+    int interrupted = 0;
+    if (cause) py.IncRef(cause);
+    for (int depth = 0; cause && cause != py.None && depth < 8 && !interrupt[0]; depth++) {
+        PyObject *kind = py.Type(cause);
+        if (kind && !py.GivenExceptionMatches(kind, *py.Exception)) {
+            interrupted = 1;
+            PyObject *trace = py.GetAttrString(cause, "__traceback__");
+            if (!trace) py.ErrClear();
+            interrupt[0] = kind, interrupt[1] = cause, interrupt[2] = trace && trace != py.None ? trace : NULL;
+            if (trace && trace == py.None) py.DecRef(trace);
+            cause = NULL; /* owned by the stash now */
+            break;
+        }
+        if (kind) py.DecRef(kind);
+        PyObject *next = py.GetAttrString(cause, "__context__");
+        if (!next) py.ErrClear();
+        py.DecRef(cause);
+        cause = next;
     }
+    if (cause) py.DecRef(cause);
     const char *tname = "Exception";
     PyObject *tn = type ? py.GetAttrString(type, "__name__") : NULL;
     if (tn) tname = py.UnicodeAsUTF8AndSize(tn, NULL);
@@ -246,7 +273,8 @@ static void exception_line(char *out, size_t n) {
     const char *text = s ? py.UnicodeAsUTF8AndSize(s, NULL) : NULL;
     if (!text) { py.ErrClear(); text = ""; }
     int own = strstr(tname, "FMUError") || strstr(tname, "FMURuntimeError") || strstr(tname, "UvmsError");
-    if (own && *text) snprintf(out, n, "%s", text);
+    if (interrupted) snprintf(out, n, "interrupted (%s)", tname);
+    else if (own && *text) snprintf(out, n, "%s", text);
     else if (*text) snprintf(out, n, "%s: %s", tname, text);
     else snprintf(out, n, "%s", tname);
     for (char *c = out; *c; c++)
@@ -538,6 +566,7 @@ static char *resource_folder(const char *uri) {
     PyGILState_STATE gil_ = py.GILEnsure();
 #define LEAVE() \
     drain_log(self); \
+    hand_back_interrupt(); \
     py.GILRelease(gil_);
 
 /* fn(a, b, c) (arguments up to the first NULL): a new reference, or NULL with the exception
@@ -622,6 +651,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         drop_slave(self);
         release(&self->klass);
     }
+    hand_back_interrupt();
     py.GILRelease(gil);
     if (!ok) {
         free(self->name);
@@ -641,6 +671,7 @@ void fmi2FreeInstance(fmi2Component c) {
         drain_log(self);
         drop_slave(self);
         release(&self->klass);
+        hand_back_interrupt();
         py.GILRelease(gil);
     } /* else: Python is finalising or gone; its objects are left to the ending process */
     free(self->name);
