@@ -354,7 +354,7 @@ def _fmi1_status_checked(fmu) -> None:
             fn.restype = ctypes.c_int
 
 
-_LISTENERS: dict[str, Component] = {}
+_LISTENERS: dict[str, Component] = {}  # instance name -> the component its FMI 1.0/2.0 messages are for
 _CALLBACKS: dict[str, object] = {}
 
 
