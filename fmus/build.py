@@ -218,7 +218,9 @@ def _build_all(scen: Scenario, kinds: tuple[str, ...], staging: Staging) -> dict
 def _build_one(kind: str, spec: FmuKind, scen: Scenario, slug: str, carried: CarriedCode, inputs: list[Path],
                runtime: str, work: Path) -> Path:
     """pythonfmu's FMU (its binary still inside) for one kind, in ``work``."""
-    module_name = f"uvms_{kind}_{slug}"
+    # unique per FMU kind, vehicle/scenario and version of the code: all Python FMUs of a process share
+    # one interpreter, and an FMU of other code must not find this one's module already imported
+    module_name = f"uvms_{kind}_{slug}_{carried.package.removeprefix('uvms_')[:8]}"
     folder = work / module_name
     folder.mkdir()
     code = folder / "code"

@@ -4,7 +4,7 @@ A plant from another FMU tool than the FMI 2.0 ones of ``build.py`` (pythonfmu),
 signal names as native arrays (``uvms.fmus.plant_fmu3``). As in ``build.py``, the FMU carries the
 fully resolved vehicle file and the model code it was built from (``uvms.fmus.carry``, run by
 ``uvms.fmus.loader``) in ``resources/``, a generated module with a unique name
-(``uvms_plant3_<vehicle>``), reproducible content, and it is written beside, checked and moved into
+(``uvms_plant3_<vehicle>_<code version>``), reproducible content, and it is written beside, checked and moved into
 place. It runs in a host that has Python in the process (fmpy, the project's master): the binary is
 pythonfmu3's own.
 """
@@ -63,7 +63,7 @@ def build_plant_fmu3(vehicle: str, out_dir: Path, *, stop_time: float = 40.0, st
     veh = load_vehicle(vehicle)  # validated before anything is written
     slug = _slug(veh.name)
     carried, runtime = collect(), _runtime_record()
-    module_name = f"uvms_plant3_{slug}"
+    module_name = f"uvms_plant3_{slug}_{carried.package.removeprefix('uvms_')[:8]}"  # see build.py
     name = f"{MODEL_NAME}_{slug}.fmu"
     with Staging(Path(out_dir)) as staging, tempfile.TemporaryDirectory(prefix="uvms_fmu3_") as tmp:
         folder = Path(tmp) / module_name

@@ -29,11 +29,8 @@ from pathlib import Path
 
 from uvms.plant.errors import UvmsError
 
-FORMAT = b"uvms-carried-code 1\n"  # part of the hash: a change of layout gives a new package name
-SUBPACKAGES = ("plant", "controller", "fmus")
-DATA_SUFFIXES = (".py", ".toml", ".json")
-# modules of uvms.fmus an FMU runs (the others build FMUs or wire systems, and need the build tools)
-FMUS_RUNTIME = ("__init__", "base", "loader", "plant_fmu", "plant_fmu3", "controller_fmu", "reference_fmu")
+from .loader import SUBPACKAGES, code_files, package_name
+
 _REFERENCE = re.compile(rb"\buvms\.(" + b"|".join(s.encode() for s in (*SUBPACKAGES, "orchestration")) + rb")\b")
 
 
@@ -96,28 +93,17 @@ class CarriedCode:
 
 def collect() -> CarriedCode:
     """The carried package for the sources of this checkout (the ``uvms`` package importable here)."""
-    originals: dict[str, bytes] = {}
-    sources: dict[str, Path] = {}
+    roots = {}
     for sub in SUBPACKAGES:
         spec = importlib.util.find_spec(f"uvms.{sub}")
         if spec is None or not spec.submodule_search_locations:
             raise UvmsError(f"build: the package uvms.{sub} cannot be found")
-        root = Path(list(spec.submodule_search_locations)[0])
-        for path in sorted(root.rglob("*")):
-            rel = path.relative_to(root)
-            if not path.is_file() or path.suffix not in DATA_SUFFIXES or any(
-                    p.startswith((".", "__pycache__")) for p in rel.parts):
-                continue
-            if sub == "fmus" and (len(rel.parts) > 1 or path.suffix == ".py" and path.stem not in FMUS_RUNTIME):
-                continue
-            originals[f"{sub}/{rel.as_posix()}"] = path.read_bytes()
-            if path.suffix == ".py":
-                module = ".".join(("uvms", sub, *rel.with_suffix("").parts))
-                sources[module.removesuffix(".__init__")] = path
-    digest = hashlib.sha256(FORMAT)
-    for name, data in sorted(originals.items()):
-        digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
-    package = f"uvms_{digest.hexdigest()[:16]}"
+        roots[sub] = Path(list(spec.submodule_search_locations)[0])
+    paths = code_files(roots)
+    originals = {name: path.read_bytes() for name, path in paths.items()}
+    sources = {".".join(("uvms", *Path(name).with_suffix("").parts)).removesuffix(".__init__"): path
+               for name, path in paths.items() if name.endswith(".py")}
+    package = package_name(originals)
     files = {name: _REFERENCE.sub(package.encode() + rb".\1", data) if name.endswith(".py") else data
              for name, data in originals.items()}
     files["__init__.py"] = b'"""The uvms package of uvms-cosim, as an FMU carries it (see uvms.fmus.carry)."""\n'

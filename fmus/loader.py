@@ -41,6 +41,15 @@ import tempfile
 import time
 from pathlib import Path
 
+# What an FMU carries of the uvms package, and the name the carried copy gets (uvms.fmus.carry uses
+# these too: a host's own uvms is recognised as the same code by the same rule)
+SUBPACKAGES = ("plant", "controller", "fmus")
+DATA_SUFFIXES = (".py", ".toml", ".json")
+# modules of uvms.fmus an FMU runs (the others build FMUs or wire systems, and need the build tools)
+FMUS_RUNTIME = ("__init__", "base", "loader", "plant_fmu", "plant_fmu3", "controller_fmu", "reference_fmu")
+FORMAT = b"uvms-carried-code 1\n"  # part of the name: a change of layout gives a new package name
+
+HOST = "uvms"  # the package's own name, as a host has it
 CONFIG = "uvms_fmu.json"
 RUNTIME = "uvms_python.txt"
 SITE_ENV = "UVMS_COSIM_SITE_PACKAGES"
@@ -53,6 +62,31 @@ class FMURuntimeError(Exception):
     """The FMU cannot run in this Python: one line, reported by the FMU binary as fmi2Error."""
 
 
+def code_files(roots: dict[str, Path]) -> dict[str, Path]:
+    """The files of the uvms code an FMU carries ('plant/rbda.py' -> its path), for the folders of the
+    subpackages (``roots['plant']``: the folder of ``uvms.plant``)."""
+    found = {}
+    for sub in SUBPACKAGES:
+        root = Path(roots[sub])
+        for path in sorted(root.rglob("*")):
+            rel = path.relative_to(root)
+            if not path.is_file() or path.suffix not in DATA_SUFFIXES or any(
+                    p.startswith((".", "__pycache__")) for p in rel.parts):
+                continue
+            if sub == "fmus" and (len(rel.parts) > 1 or path.suffix == ".py" and path.stem not in FMUS_RUNTIME):
+                continue
+            found[f"{sub}/{rel.as_posix()}"] = path
+    return found
+
+
+def package_name(contents: dict[str, bytes]) -> str:
+    """The name of the carried package: a digest of the code's files (as they are in uvms)."""
+    digest = hashlib.sha256(FORMAT)
+    for name, data in sorted(contents.items()):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    return f"uvms_{digest.hexdigest()[:16]}"
+
+
 def prepare(resources: str | Path) -> str:
     """Get the FMU whose resources folder is ``resources`` ready to import its model; returns the name
     of the carried package."""
@@ -63,8 +97,29 @@ def prepare(resources: str | Path) -> str:
         return package
     _add_site_packages(folder)
     check_runtime(config, model=config.get("model", "FMU"))
-    _install(folder / "code" / package, package, config["files"])
+    if _host_runs_the_same_code(package):  # this project's own tools: the code is loaded already
+        sys.meta_path.insert(0, _AliasFinder(package))
+    else:
+        _install(folder / "code" / package, package, config["files"])
     return package
+
+
+def _host_runs_the_same_code(package: str) -> bool:
+    """Whether the host process has imported a uvms whose code is, file for file, the code this FMU
+    carries: then that code is used (it is the same), rather than a second copy whose compiled
+    kernels would all be loaded again."""
+    if f"{HOST}.plant" not in sys.modules:  # (spelt so: the carried copy renames every uvms-dot-name)
+        return False
+    try:
+        roots = {}
+        for sub in SUBPACKAGES:
+            spec = importlib.util.find_spec(f"{HOST}.{sub}")
+            if spec is None or not spec.submodule_search_locations:
+                return False
+            roots[sub] = Path(list(spec.submodule_search_locations)[0])
+        return package_name({n: p.read_bytes() for n, p in code_files(roots).items()}) == package
+    except (OSError, ImportError, ValueError):
+        return False
 
 
 def _add_site_packages(folder: Path) -> None:
@@ -220,6 +275,29 @@ def _remove_unused(root: Path, keep: Path) -> None:
                 shutil.rmtree(entry, ignore_errors=True)
         except OSError:
             continue
+
+
+class _AliasFinder(importlib.abc.MetaPathFinder):
+    """``<package>.x.y`` is the host's ``uvms.x.y`` (the same code, see ``_host_runs_the_same_code``)."""
+
+    def __init__(self, package: str):
+        self.package = package
+
+    def find_spec(self, name, path=None, target=None):
+        if name != self.package and not name.startswith(self.package + "."):
+            return None
+        return importlib.machinery.ModuleSpec(name, _AliasLoader(HOST + name[len(self.package):]))
+
+
+class _AliasLoader(importlib.abc.Loader):
+    def __init__(self, target: str):
+        self.target = target
+
+    def create_module(self, spec):
+        return importlib.import_module(self.target)
+
+    def exec_module(self, module) -> None:
+        pass  # the host's module, already executed
 
 
 class _CarriedFinder(importlib.abc.MetaPathFinder):

@@ -101,11 +101,34 @@ def _host_without_uvms(args: list[str], env: dict | None = None, pythonpath: str
                           env=environment, cwd="/")
 
 
-def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_same_trajectory(tmp_path):
-    # build from a copy of the sources, then delete the copy: the build checkout is gone
+_BESIDE_THE_CHECKOUT = r'''
+import json, sys
+import numpy as np
+from fmpy import simulate_fmu
+from uvms.plant import Plant, build_model, load_vehicle
+Plant(build_model(load_vehicle("aiauv"))).advance(0.01, np.zeros(9), np.zeros(8))  # the host's own kernels run
+out = {}
+for label, path in (("same", sys.argv[1]), ("other", sys.argv[2])):
+    result = simulate_fmu(path, stop_time=0.5, output_interval=0.01,
+                          start_values={"tau_thr[1]": 20.0, "tau_thr[2]": 20.0, "theta_start[3]": 0.3},
+                          output=["p[1]", "p[3]", "theta[3]", "nu[6]"])
+    out[label] = [float(result[n][-1]) for n in ("p[1]", "p[3]", "theta[3]", "nu[6]")]
+adapters = {n.split(".")[0]: m for n, m in sys.modules.items() if n.startswith("uvms_") and n.endswith(".fmus.plant_fmu")}
+out["shared"] = [p for p, m in adapters.items() if m is sys.modules["uvms.fmus.plant_fmu"]]
+out["own"] = [[p, sys.modules[p + ".plant.rbda"].ModelArrays.__name__] for p, m in adapters.items()
+              if m is not sys.modules.get("uvms.fmus.plant_fmu")]
+print(json.dumps(out))
+'''
+
+
+def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_same_trajectory(fmus, tmp_path):
+    # build from a copy of the sources (another version of the code: a comment added), then delete the
+    # copy: the build checkout is gone
     source = tmp_path / "checkout" / "uvms"
     for sub in ("plant", "controller", "fmus", "orchestration"):
         shutil.copytree(ROOT / sub, source / sub, ignore=shutil.ignore_patterns("__pycache__", "dist"))
+    with open(source / "plant" / "rbda.py", "a") as f:
+        f.write("# (a copy of the sources, changed, for the relocated-FMU test)\n")
     program = ("import sys, uvms.fmus.build as b; assert b.__file__.startswith(sys.argv[1]), b.__file__; "
                "print(b.build_fmus('paper', out_dir=sys.argv[2], kinds=('plant',))['plant'])")
     done = subprocess.run([sys.executable, "-c", program, str(source), str(tmp_path / "built")], capture_output=True,
@@ -127,7 +150,19 @@ def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_s
     for _ in range(50):
         plant.advance(0.01, tau, np.zeros(8))
     assert abs(out["time"] - 0.5) < 1e-12
-    assert np.allclose(out["values"], [plant.xi[0], plant.xi[2], plant.xi[9], plant.zeta[5]], rtol=0, atol=1e-12)
+    expected = [plant.xi[0], plant.xi[2], plant.xi[9], plant.zeta[5]]
+    assert np.allclose(out["values"], expected, rtol=0, atol=1e-12)
+    # in a process that runs the checkout's uvms: an FMU of the same code uses it (no second copy to
+    # load), the relocated one (other code) its own, under its own names, with the same trajectory
+    done = subprocess.run([sys.executable, "-c", _BESIDE_THE_CHECKOUT, str(fmus["plant"]), str(moved)],
+                          capture_output=True, text=True, timeout=600, cwd="/")
+    assert done.returncode == 0, done.stderr[-3000:]
+    beside = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(beside["shared"]) == 1 and len(beside["own"]) == 1, beside
+    package = beside["own"][0][0]
+    assert package != beside["shared"][0] and beside["own"][0][1] == f"ModelArrays_{package}"
+    for label in ("same", "other"):
+        assert np.allclose(beside[label], expected, rtol=0, atol=1e-12), label
 
 
 _INSTANTIATE = r'''
