@@ -98,7 +98,7 @@ def prepare(resources: str | Path) -> str:
     _add_site_packages(folder)
     check_runtime(config, model=config.get("model", "FMU"))
     if _host_runs_the_same_code(package):  # this project's own tools: the code is loaded already
-        sys.meta_path.insert(0, _AliasFinder(package))
+        _lend_host_code(package, config["files"])
     else:
         _install(folder / "code" / package, package, config["files"])
     return package
@@ -266,6 +266,20 @@ def _install(source: Path, package: str, files: dict[str, str]) -> None:
     importlib.invalidate_caches()
 
 
+def _lend_host_code(package: str, files: dict[str, str]) -> None:
+    """``<package>.x.y`` is the host's ``uvms.x.y`` (the same code, see ``_host_runs_the_same_code``): the
+    host's modules are entered in sys.modules under the carried names, left as they are."""
+    sys.modules[package] = importlib.import_module(HOST)
+    for name in sorted(files):
+        if not name.endswith(".py") or name == "__init__.py":
+            continue
+        rest = name[:-3].replace("/", ".").removesuffix(".__init__")
+        try:
+            sys.modules[f"{package}.{rest}"] = importlib.import_module(f"{HOST}.{rest}")
+        except ImportError:  # a module this FMU does not use needs a package this host lacks
+            continue
+
+
 def _remove_unused(root: Path, keep: Path) -> None:
     """Code-cache entries (other versions of the code) no FMU loaded for UNUSED_DAYS days."""
     limit = time.time() - UNUSED_DAYS * 86400
@@ -275,29 +289,6 @@ def _remove_unused(root: Path, keep: Path) -> None:
                 shutil.rmtree(entry, ignore_errors=True)
         except OSError:
             continue
-
-
-class _AliasFinder(importlib.abc.MetaPathFinder):
-    """``<package>.x.y`` is the host's ``uvms.x.y`` (the same code, see ``_host_runs_the_same_code``)."""
-
-    def __init__(self, package: str):
-        self.package = package
-
-    def find_spec(self, name, path=None, target=None):
-        if name != self.package and not name.startswith(self.package + "."):
-            return None
-        return importlib.machinery.ModuleSpec(name, _AliasLoader(HOST + name[len(self.package):]))
-
-
-class _AliasLoader(importlib.abc.Loader):
-    def __init__(self, target: str):
-        self.target = target
-
-    def create_module(self, spec):
-        return importlib.import_module(self.target)
-
-    def exec_module(self, module) -> None:
-        pass  # the host's module, already executed
 
 
 class _CarriedFinder(importlib.abc.MetaPathFinder):
