@@ -20,6 +20,7 @@ all together; an interrupted or failed build leaves the previous files as they w
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -50,7 +51,7 @@ from uvms.plant.vehicle import _read_toml
 
 from .base import CONFIG_FILE
 from .carry import CarriedCode, collect
-from .loader import cache_root
+from .loader import OWN_CODE_ENV, cache_root
 
 log = logging.getLogger(__name__)
 
@@ -352,7 +353,7 @@ def check_fmu_runs(path: Path, step: float) -> None:
     def logger(component, instance, status, category, message):
         messages.append((message or b"").decode("utf-8", "replace"))
 
-    with tempfile.TemporaryDirectory(prefix="uvms_fmu_check_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="uvms_fmu_check_") as tmp, _own_code():
         with zipfile.ZipFile(path) as z:
             z.extractall(tmp)
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=tmp, modelIdentifier=md.coSimulation.modelIdentifier,
@@ -376,6 +377,21 @@ def check_fmu_runs(path: Path, step: float) -> None:
             raise UvmsError(f"{path.name}: the built FMU does not run: {' '.join(detail.split())}") from None
         finally:
             fmu.freeInstance()  # and the library
+
+
+@contextlib.contextmanager
+def _own_code():
+    """The FMU checked as hosts run it: with its carried code (not lent by this process's own uvms),
+    whose kernels it then compiles into the code cache."""
+    before = os.environ.get(OWN_CODE_ENV)
+    os.environ[OWN_CODE_ENV] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(OWN_CODE_ENV, None)
+        else:
+            os.environ[OWN_CODE_ENV] = before
 
 
 _KEPT: list = []  # ctypes callbacks must outlive every call that may log

@@ -8,7 +8,9 @@ only a Python with the runtime packages listed in ``resources/uvms_fmu.json``. `
      host's packages win);
   2. checks each listed package (installed, version in range, importable) and raises one line
      naming the first one that is not, with the command that installs it;
-  3. puts the carried code in this machine's code cache (``$UVMS_COSIM_CACHE``, else
+  3. in a process that has imported a ``uvms`` whose code is the code the FMU carries, file for file
+     (this project's own tools), uses that (unless ``UVMS_COSIM_OWN_CODE`` is set); else puts the
+     carried code in this machine's code cache (``$UVMS_COSIM_CACHE``, else
      ``$XDG_CACHE_HOME/uvms-cosim``, else ``~/.cache/uvms-cosim``), in a folder named after its
      content, written beside and renamed into place, and imports it from there. Hosts extract
      FMUs into fresh temporary folders, and numba caches compiled kernels next to their source:
@@ -54,6 +56,7 @@ CONFIG = "uvms_fmu.json"
 RUNTIME = "uvms_python.txt"
 SITE_ENV = "UVMS_COSIM_SITE_PACKAGES"
 CACHE_ENV = "UVMS_COSIM_CACHE"
+OWN_CODE_ENV = "UVMS_COSIM_OWN_CODE"  # set: the carried code runs even where the host runs the same code
 COMPLETE = "COMPLETE"  # written last into a code-cache entry; its date: the entry's last use
 UNUSED_DAYS = 60  # code-cache entries not used for so long are removed when a new one is made
 
@@ -97,7 +100,7 @@ def prepare(resources: str | Path) -> str:
         return package
     _add_site_packages(folder)
     check_runtime(config, model=config.get("model", "FMU"))
-    if _host_runs_the_same_code(package):  # this project's own tools: the code is loaded already
+    if not os.environ.get(OWN_CODE_ENV) and _host_runs_the_same_code(package):  # this project's tools
         _lend_host_code(package, config["files"])
     else:
         _install(folder / "code" / package, package, config["files"])
