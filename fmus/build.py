@@ -190,7 +190,8 @@ def build_fmus(scenario: str | Path = "paper", vehicle: str | Path | None = None
             own.commit()
         return {kind: own.final(path.name) for kind, path in staged.items()}
     try:
-        return _build_all(scen, kinds, staging)
+        with _own_code():  # the FMUs made and checked by their carried code, as hosts will run them
+            return _build_all(scen, kinds, staging)
     except OSError as exc:  # disk full, a file size limit, a folder that cannot be written: one line
         where = exc.filename or staging.out
         raise UvmsError(f"build: {where}: cannot be written ({exc.strerror or exc})") from None
@@ -353,7 +354,7 @@ def check_fmu_runs(path: Path, step: float) -> None:
     def logger(component, instance, status, category, message):
         messages.append((message or b"").decode("utf-8", "replace"))
 
-    with tempfile.TemporaryDirectory(prefix="uvms_fmu_check_") as tmp, _own_code():
+    with tempfile.TemporaryDirectory(prefix="uvms_fmu_check_") as tmp:
         with zipfile.ZipFile(path) as z:
             z.extractall(tmp)
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=tmp, modelIdentifier=md.coSimulation.modelIdentifier,
@@ -381,8 +382,8 @@ def check_fmu_runs(path: Path, step: float) -> None:
 
 @contextlib.contextmanager
 def _own_code():
-    """The FMU checked as hosts run it: with its carried code (not lent by this process's own uvms),
-    whose kernels it then compiles into the code cache."""
+    """The carried code, not this process's own uvms lent to the FMUs (see uvms.fmus.loader): a build
+    then also compiles the carried code's kernels into the code cache."""
     before = os.environ.get(OWN_CODE_ENV)
     os.environ[OWN_CODE_ENV] = "1"
     try:

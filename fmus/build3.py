@@ -25,7 +25,7 @@ from uvms.plant import load_vehicle
 from uvms.plant.vehicle import _read_toml, vehicle_path
 
 from .base import CONFIG_FILE
-from .build import Staging, _package_version, _requires_python, _reproducible_description, _runtime_record, \
+from .build import Staging, _own_code, _package_version, _requires_python, _reproducible_description, _runtime_record, \
     _slug, _write_archive
 from .carry import collect
 
@@ -65,7 +65,7 @@ def build_plant_fmu3(vehicle: str, out_dir: Path, *, stop_time: float = 40.0, st
     carried, runtime = collect(), _runtime_record()
     module_name = f"uvms_plant3_{slug}_{carried.package.removeprefix('uvms_')[:8]}"  # see build.py
     name = f"{MODEL_NAME}_{slug}.fmu"
-    with Staging(Path(out_dir)) as staging, tempfile.TemporaryDirectory(prefix="uvms_fmu3_") as tmp:
+    with Staging(Path(out_dir)) as staging, tempfile.TemporaryDirectory(prefix="uvms_fmu3_") as tmp, _own_code():
         folder = Path(tmp) / module_name
         folder.mkdir()
         doc = _read_toml(vehicle_path(vehicle))  # ``extends`` merged: a standalone copy
