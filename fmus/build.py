@@ -13,9 +13,10 @@ of the adapter, with a unique name: all Python FMUs of a process share one inter
     from the content, no build date unless SOURCE_DATE_EPOCH gives one) and the same resources,
     entries in a fixed order with fixed dates.
 Builds are atomic: the FMUs are written beside their final place (a hidden staging folder in the
-output folder), checked (each one instantiated, initialised and stepped once through its own
-binary, which also compiles its kernels into the code cache), and only then moved into place,
-all together; an interrupted or failed build leaves the previous files as they were.
+output folder), checked (each one read back and instantiated through its own binary, then stepped
+once at its default inputs, which also compiles the carried code's kernels into the code cache), and
+only then moved into place, all together; an interrupted or failed build leaves the previous files
+as they were.
 """
 
 from __future__ import annotations
@@ -335,10 +336,11 @@ def _reproducible_description(entries: dict[str, bytes], token: str = "guid") ->
 
 
 def check_fmu_runs(path: Path, step: float) -> None:
-    """Instantiate, initialise and step the FMU once, in this process, through its own binary, from a
-    fresh extraction; a one-line error if anything fails. (Also compiles its kernels into the code
-    cache, so that the first load by a host does not.)"""
+    """Instantiate the FMU in this process, through its own binary, from a fresh extraction (a one-line
+    error if it cannot be), then initialise and step it once at its default inputs (which also
+    compiles its kernels into the code cache, so that the first load by a host does not)."""
     from fmpy import read_model_description
+    from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
 
     try:
@@ -365,19 +367,19 @@ def check_fmu_runs(path: Path, step: float) -> None:
             fmu.freeLibrary()
             detail = messages[-1] if messages else str(exc)
             raise UvmsError(f"{path.name}: the built FMU does not instantiate: {' '.join(detail.split())}") from None
-        try:
+        try:  # at its default inputs, which may mean nothing to the model: its refusal is no failure
             fmu.setupExperiment(startTime=0.0)
             fmu.enterInitializationMode()
             fmu.exitInitializationMode()
             fmu.doStep(0.0, step)
-            outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-            fmu.getReal(outputs)
+            fmu.getReal([v.valueReference for v in md.modelVariables if v.causality == "output"])
             fmu.terminate()
-        except Exception as exc:
-            detail = messages[-1] if messages else str(exc)
-            raise UvmsError(f"{path.name}: the built FMU does not run: {' '.join(detail.split())}") from None
+        except FMICallException:
+            log.debug("%s: at its default inputs: %s", path.name, messages[-1] if messages else "an error")
         finally:
             fmu.freeInstance()  # and the library
+            # the model module is imported anew by the next load (of this FMU or of a changed copy of it)
+            sys.modules.pop((Path(tmp) / "resources" / "slavemodule.txt").read_text().strip(), None)
 
 
 @contextlib.contextmanager
