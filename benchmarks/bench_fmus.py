@@ -4,7 +4,8 @@ One communication step = for each FMU: set its inputs (one batched fmi2SetReal),
 its outputs (one batched fmi2GetReal), with the values exchanged by the interface wiring through
 preallocated buffers (fmpy's raw FMI functions, as a lean master calls them). The same
 step is measured in process (Plant.advance, TaskPriorityController.update, the reference sample),
-in the same run; the difference is the FMI overhead per step. Also the time a host takes to load,
+in the same run; the difference is the FMI overhead per step (also as the median of the rounds'
+differences: each round's two loops ran back to back under about the same load of the machine). Also the time a host takes to load,
 instantiate and initialise the three FMUs from fresh extraction folders in a fresh process (numpy and
 numba imported by the host before), once the FMUs' code cache is warm on this machine (a second load).
 Run: ``.venv/bin/python benchmarks/bench_fmus.py`` (builds the FMUs into a temporary folder).
@@ -124,7 +125,7 @@ def load_time(paths) -> float:
     return float(done.stdout.strip().splitlines()[-1])
 
 
-def main(rounds: int = 5) -> None:
+def main(rounds: int = 9) -> None:
     scen = load_scenario("paper")
     fmi, inproc = [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -140,8 +141,10 @@ def main(rounds: int = 5) -> None:
           f"microseconds per step:")
     print(f"  three FMUs through FMI (fmpy)   {f * 1e6:8.1f}")
     print(f"  the same models in process      {m * 1e6:8.1f}")
+    per_round = [(a - b) * 1e6 for a, b in zip(fmi, inproc)]  # each pair ran under about the same load
     print(f"  FMI overhead                    {(f - m) * 1e6:8.1f}   (target <= 40; per round: "
-          f"{', '.join(f'{(a - b) * 1e6:.0f}' for a, b in zip(fmi, inproc))})")
+          f"{', '.join(f'{d:.0f}' for d in per_round)})")
+    print(f"  FMI overhead, median of the rounds' differences {float(np.median(per_round)):5.1f}")
     print(f"  ratio FMI / in process          {f / m:8.2f}")
     print(f"loading, instantiating and initialising the three FMUs in a fresh process, code cache warm: "
           f"{loads[1]:.2f} s (median of 3: {', '.join(f'{x:.2f}' for x in loads)})")

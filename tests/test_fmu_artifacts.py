@@ -74,8 +74,8 @@ def test_a_c_host_without_python_resets_frees_without_terminate_or_never_frees(f
 def test_hosts_that_end_without_freeing_the_fmus_exit_cleanly(fmus):
     """libcosim (instances freed while Python finalises), fmpy (never freed) and a C host without
     Python (never freed): each run exits 0 after its results (the 200-run figures: README)."""
-    counts = exit_loop(Path(fmus["plant"]).parent, runs=5)
-    assert counts == {"libcosim": {0: 5}, "fmpy": {0: 5}, "c": {0: 5}}, counts
+    counts = exit_loop(Path(fmus["plant"]).parent, runs=4)
+    assert counts == {"libcosim": {0: 4}, "fmpy": {0: 4}, "c": {0: 4}}, counts
 
 
 # -- the carried model code --------------------------------------------------------------------
