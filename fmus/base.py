@@ -60,10 +60,11 @@ class UvmsSlave(Fmi2Slave):
     # -- variables ---------------------------------------------------------------------------
     def vector(self, name: str, array: np.ndarray, causality: Fmi2Causality, unit: str | list[str], description: str = "",
                variability: Fmi2Variability | None = None, on_set: Callable[[], None] | None = None,
-               refresh: Callable[[], None] | None = None) -> list[str]:
+               refresh: Callable[[], None] | None = None, hooks_while_initialising: bool = False) -> list[str]:
         """Register ``name[1]`` ... ``name[len(array)]`` as Real scalars reading and writing ``array``;
         ``unit`` is one unit for all elements or one per element; ``on_set`` runs after a value is
-        set, ``refresh`` before one is read. The array is the variable's storage for the life of the
+        set, ``refresh`` before one is read (``hooks_while_initialising``: only until initialisation
+        ends, as the hooks matter only then). The array is the variable's storage for the life of the
         instance: the model updates it in place and never rebinds it (the FMU binary reads and
         writes its elements directly, see ``_fmi_bridge``)."""
         units = [unit] * array.shape[0] if isinstance(unit, str) else list(unit)
@@ -87,7 +88,7 @@ class UvmsSlave(Fmi2Slave):
             self.register_variable(var, nested=False)
             self._sources[var.value_reference] = (array, k, refresh)
             self._bridge[var.value_reference] = (array, k, settable and variability != Fmi2Variability.fixed,
-                                                 on_set, refresh)
+                                                 on_set, refresh, hooks_while_initialising)
             if settable:
                 self._targets[var.value_reference] = (array, k, full, on_set)
             if variability == Fmi2Variability.fixed:
@@ -237,7 +238,9 @@ class UvmsSlave(Fmi2Slave):
     # writes the elements of the registered arrays, and calls back only to run the hooks those
     # elements carry (once per call, as get_real / set_real do). Anything else (a fixed parameter,
     # a scalar with its own getter, an unknown reference, a non-finite value) goes to get_real /
-    # set_real, which check and report it.
+    # set_real, which check and report it. The binary reads the table again when initialisation
+    # begins or ends and when a state is restored: hooks that matter only while initialising are
+    # then dropped or taken up.
     BRIDGE_VERSION = 1
     _SLOT = struct.Struct("<QiiII")  # address, set hook, refresh hook, flags (1 read, 2 set), reserved
 
@@ -248,7 +251,9 @@ class UvmsSlave(Fmi2Slave):
             entry = self._bridge.get(vr)
             address, flags, on_set_bit, refresh_bit = 0, 0, -1, -1
             if entry is not None:
-                array, k, settable, on_set, refresh = entry
+                array, k, settable, on_set, refresh, while_initialising = entry
+                if while_initialising and not self.initialising:
+                    on_set = refresh = None
                 usable = array.dtype == np.float64 and array.ndim == 1 and (array.flags.writeable or not settable)
                 on_set_bit, refresh_bit = self._hook_bit(on_set), self._hook_bit(refresh)
                 if usable and on_set_bit < 64 and refresh_bit < 64:

@@ -68,30 +68,32 @@ class ControllerSlave(UvmsSlave):
         self.gain_diag = [{k: np.diag(getattr(g, k)).copy() for k in ("Lambda", "K", "D", "D_h") if getattr(g, k) is not None}
                           for g in self.controller.gains]
         self._dirty = True
+        # while initialising, the outputs follow the inputs (value propagation); afterwards they are
+        # the command of the last step, and the inputs and outputs need no hooks
+        def input_(name, array, unit, text):
+            return self.vector(name, array, C.input, unit, text, on_set=self._touch, hooks_while_initialising=True)
+
+        def output(name, array, unit, text):
+            return self.vector(name, array, C.output, unit, text, refresh=self._refresh, hooks_while_initialising=True)
+
         inputs = []
         for name, _, unit in STATE:
-            inputs += self.vector(name, self.state_in[name], C.input, unit, "measured state (plant output)",
-                                  on_set=self._touch)
+            inputs += input_(name, self.state_in[name], unit, "measured state (plant output)")
         for t, (x, xd, xdd) in zip(tasks, self.refs_in):
             ux, uv, ua = task_units(t)
-            inputs += self.vector(f"{t.name}.x_d", x, C.input, ux, f"reference of task {t.name}", on_set=self._touch)
-            inputs += self.vector(f"{t.name}.xd_d", xd, C.input, uv, f"reference velocity of task {t.name}", on_set=self._touch)
-            inputs += self.vector(f"{t.name}.xdd_d", xdd, C.input, ua, f"reference acceleration of task {t.name}",
-                                  on_set=self._touch)
+            inputs += input_(f"{t.name}.x_d", x, ux, f"reference of task {t.name}")
+            inputs += input_(f"{t.name}.xd_d", xd, uv, f"reference velocity of task {t.name}")
+            inputs += input_(f"{t.name}.xdd_d", xdd, ua, f"reference acceleration of task {t.name}")
         outputs = []
-        outputs += self.vector("tau_thr", self.tau_thr, C.output, "N", "thruster forces (eq. 37-38)", refresh=self._refresh)
-        outputs += self.vector("tau_joint", self.tau_joint, C.output, "N.m", "joint torques", refresh=self._refresh)
-        outputs += self.vector("sat_thr", self.sat_thr, C.output, "1", "1 where a thruster command exceeds its limits",
-                               refresh=self._refresh)
-        outputs += self.vector("sat_joint", self.sat_joint, C.output, "1", "1 where a joint torque exceeds its limit",
-                               refresh=self._refresh)
+        outputs += output("tau_thr", self.tau_thr, "N", "thruster forces (eq. 37-38)")
+        outputs += output("tau_joint", self.tau_joint, "N.m", "joint torques")
+        outputs += output("sat_thr", self.sat_thr, "1", "1 where a thruster command exceeds its limits")
+        outputs += output("sat_joint", self.sat_joint, "1", "1 where a joint torque exceeds its limit")
         for t, (x, e, s) in zip(tasks, self.task_out):
             ux, uv, _ = task_units(t)
-            outputs += self.vector(f"{t.name}.x", x, C.output, ux, f"value of task {t.name}", refresh=self._refresh)
-            outputs += self.vector(f"{t.name}.error", e, C.output, error_units(t), f"error of task {t.name}",
-                                   refresh=self._refresh)
-            outputs += self.vector(f"{t.name}.s", s, C.output, uv, f"sliding variable s of task {t.name} (eq. 33)",
-                                   refresh=self._refresh)
+            outputs += output(f"{t.name}.x", x, ux, f"value of task {t.name}")
+            outputs += output(f"{t.name}.error", e, error_units(t), f"error of task {t.name}")
+            outputs += output(f"{t.name}.s", s, uv, f"sliding variable s of task {t.name} (eq. 33)")
         for t, diag in zip(tasks, self.gain_diag):
             for key, arr in diag.items():
                 self.vector(f"{t.name}.{key}", arr, C.parameter, "1", f"gain {key} of task {t.name} (diagonal)",

@@ -425,8 +425,16 @@ static void drop_slave(Instance *self) {
     self->n_slots = 0;
 }
 
-/* Reads the slave's fast-path table (_fmi_bridge(): version, then one Slot per value reference). */
+/* Reads the slave's fast-path table (_fmi_bridge(): version, then one Slot per value reference): at
+ * instantiation and again whenever initialisation begins or ends or a state is restored (hooks that
+ * matter only while initialising come and go). Needs the GIL. */
 static void load_bridge(Instance *self) {
+    free(self->slots);
+    free(self->saved);
+    self->slots = NULL;
+    self->saved = NULL;
+    self->n_slots = 0;
+    if (!self->slave) return;
     PyObject *fn = method(self->slave, "_fmi_bridge");
     if (!fn) return;
     PyObject *table = py.CallObjArgs(fn, NULL);
@@ -707,6 +715,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_on, fmi2Real tol
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     ENTER(c, fmi2Error)
     fmi2Status s = call_method(self, "enter_initialization_mode", NULL, NULL, NULL);
+    load_bridge(self);
     LEAVE()
     return s;
 }
@@ -714,6 +723,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ENTER(c, fmi2Error)
     fmi2Status s = call_method(self, "exit_initialization_mode", NULL, NULL, NULL);
+    load_bridge(self);
     LEAVE()
     return s;
 }
@@ -1016,6 +1026,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     if (!st || !st->state) return fmi2Error;
     ENTER(c, fmi2Error)
     fmi2Status s = call_method(self, "_set_fmu_state", st->state, NULL, NULL);
+    load_bridge(self);
     LEAVE()
     return s;
 }
