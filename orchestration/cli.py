@@ -310,23 +310,25 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
     """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
     its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
-    from uvms.fmus.build import build_fmus
+    from uvms.fmus.build import Staging, build_fmus
     from uvms.orchestration.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
-    fmus = build_fmus(scenario, vehicle, out_dir)
+    scen = load_scenario(scenario, plant=vehicle)
+    with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
+        fmus = build_fmus(scenario, vehicle, out_dir, staging=staging)
+        system, connectors = default_system(scen, fmus)
+        ssd = staging.path(f"{system.name}.ssd")
+        write_ssd(ssd, system, connectors)
+        write_ssp(staging.path(f"{system.name}.ssp"), system, connectors)
+        staging.commit()
     for kind, path in fmus.items():
-        click.echo(f"{kind:10s} {path}")
-    system, connectors = default_system(load_scenario(scenario, plant=vehicle), fmus)
-    ssd = Path(out_dir) / f"{system.name}.ssd"
-    write_ssd(ssd, system, connectors)
-    click.echo(f"{'system':10s} {ssd}")
-    write_ssp(ssd.with_suffix(".ssp"), system, connectors)
-    click.echo(f"{'archive':10s} {ssd.with_suffix('.ssp')}")
+        click.echo(f"{kind:10s} {staging.final(path.name)}")
+    click.echo(f"{'system':10s} {staging.final(ssd.name)}")
+    click.echo(f"{'archive':10s} {staging.final(ssd.with_suffix('.ssp').name)}")
     if plant_fmi3:
         from uvms.fmus.build3 import build_plant_fmu3
 
-        scen = load_scenario(scenario, plant=vehicle)
         path = build_plant_fmu3(vehicle or scen.plant_vehicle.name, Path(out_dir), stop_time=scen.duration,
                                 step_size=scen.step)
         click.echo(f"{'plant3':10s} {path}")
@@ -435,17 +437,45 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _exit(status: int) -> None:
-    """End the process with ``status``. After FMUs ran in this process, without the interpreter's
-    teardown: pythonfmu FMUs (an embedded interpreter's objects, freed C++ instances) occasionally
-    corrupt the heap when Python tears itself down, which would turn a finished run into an abort.
-    Everything is on disk and flushed by then (results closed, temporary folders removed). After an
-    interrupt (128 + signal) also without it: a KeyboardInterrupt that crossed an import made while
-    the run was set up leaves the interpreter's "unhandled KeyboardInterrupt" mark, and its
-    teardown would then kill the process with SIGINT instead of exiting with this status."""
-    from uvms.orchestration.cosim.fmi import fmus_were_loaded
+def pythonfmu_binaries_loaded() -> list[str]:
+    """The shared libraries in this process that are pythonfmu's or pythonfmu3's own FMU binary (they
+    export ``finalizePythonInterpreter``): FMUs built elsewhere with pythonfmu, and this project's FMI 3.0
+    plant (pythonfmu3 builds it with its binary). This project's FMI 2.0 FMUs have a binary of their own."""
+    import ctypes
 
-    if fmus_were_loaded() or status > 128:
+    paths = set()
+    try:
+        with open("/proc/self/maps") as maps:
+            for line in maps:
+                fields = line.split(None, 5)  # address perms offset dev inode [path]
+                path = fields[5].strip().removesuffix(" (deleted)") if len(fields) == 6 else ""
+                if ".so" in Path(path).name:
+                    paths.add(path)
+    except OSError:  # not Linux: no such binaries are provided anyway
+        return []
+    found = []
+    for path in sorted(paths):
+        try:
+            library = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)  # already loaded: no load
+        except OSError:
+            continue
+        if hasattr(library, "finalizePythonInterpreter"):
+            found.append(path)
+    return found
+
+
+def _end(status: int) -> None:
+    """End the process with ``status``, normally: with the interpreter's teardown and the exit handlers.
+    Not so once pythonfmu's or pythonfmu3's own binary was loaded: that binary stays loaded (dlclose
+    does not unload it) and releases a global shared_ptr twice when the process exits (its C++ static
+    destructor, run by exit(), frees the control block; its library destructor, run after by
+    _dl_fini, then decrements the count in the freed block), which corrupts the heap and now and then
+    aborts the exit (details: fmus/binary/fmi2_python.c). A finished run must not end in an abort, so
+    such a process ends without exit handlers, everything flushed first. After an interrupt
+    (128 + signal) also without them: a KeyboardInterrupt that crossed an import made while the run
+    was set up leaves the interpreter's "unhandled KeyboardInterrupt" mark, and its teardown would
+    then kill the process with SIGINT instead of exiting with this status."""
+    if status > 128 or pythonfmu_binaries_loaded():
         sys.stdout.flush()
         sys.stderr.flush()
         logging.shutdown()
@@ -454,9 +484,10 @@ def _exit(status: int) -> None:
 
 
 if __name__ == "__main__":
-    _exit(main())
+    _end(main())
 
 
 def entry_point() -> None:
-    """Console-script wrapper around ``main``."""
-    _exit(main())
+    """Console-script wrapper around ``main``: the process ends as any Python program does (also after this
+    project's FMI 2.0 FMUs ran in it), unless a pythonfmu binary was loaded (see ``_end``)."""
+    _end(main())

@@ -13,19 +13,20 @@ from __future__ import annotations
 import fnmatch
 import logging
 import math
+import os
 import shutil
+import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
-from uvms.fmus.build import build_fmus
+from uvms.fmus.build import KINDS, build_fmus, fmu_file_names
 from uvms.fmus.connections import interface_connections
 from uvms.plant.errors import UvmsError
 
 from .cosim.archives import read_model_description
-from .outputs import staged
 from .contract import check_fmu
 from .cosim.fmi import variables
 from .cosim.master import Settings, run
@@ -242,14 +243,22 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
         controller, trajectories = build_controller(scen)
         check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
-    with staged(out_dir / "fmus") as building:  # an earlier run's FMUs replaced only once these are built
-        built = build_fmus(scenario, vehicle=vehicle, out_dir=building)
-    fmus = {kind: out_dir / "fmus" / path.name for kind, path in built.items()}
-    system, _ = default_system(scen, fmus)
-    system = swap_components(system, plant_fmu, options.controller_fmu, options.lenient)
+    # A given FMU is used as it is and never rebuilt over, even when it lies in OUT/fmus under the name
+    # of the FMU the build makes: that one is then built aside (its description wires the system).
+    # build_fmus is atomic: an earlier run's FMUs are replaced only once the new ones are built and checked.
+    controller_fmu = options.controller_fmu
+    given = {"plant": plant_fmu, "controller": Path(controller_fmu) if controller_fmu is not None else None}
+    names = fmu_file_names(scen)
+    clash = tuple(k for k, fmu in given.items() if fmu is not None and _same_file(fmu, out_dir / "fmus" / names[k]))
+    with tempfile.TemporaryDirectory(prefix="uvms-aside-") as aside:
+        fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus",
+                          kinds=tuple(k for k in KINDS if k not in clash))
+        if clash:
+            fmus.update(build_fmus(scenario, vehicle=vehicle, out_dir=aside, kinds=clash))
+        system, _ = default_system(scen, fmus)
+        system = swap_components(system, plant_fmu, controller_fmu, options.lenient)
     mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}
     record = outputs(system, mds, ["plant", "reference", "controller"])
-    controller_fmu = options.controller_fmu
     info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
             **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
     needed = ("controller.tau_", "controller.sat_", "plant.p_cg[", f"reference.{scen.tasks[0]['name']}.x_d[",
@@ -266,6 +275,13 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                                        tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
                                        [a.name for a in v.thrusters] + [j.name for j in v.joints])}
     return _run(system, record, out_dir, options.settings(h, t_end), info, progress, metrics, kinds(mds, record))
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
 def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict]:

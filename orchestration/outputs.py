@@ -15,8 +15,6 @@ import errno
 import fcntl
 import functools
 import os
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Iterator
 
@@ -122,26 +120,3 @@ def holds_output_folder(command: str):
                 return body(*args, **kwargs)
         return held
     return decorate
-
-
-@contextlib.contextmanager
-def staged(target: Path) -> Iterator[Path]:
-    """A temporary folder beside ``target`` whose files replace those of ``target`` (made if needed)
-    when the block ends without an error; after an error it is removed and ``target`` is as it was
-    (an earlier run's FMUs stay until the new ones are built)."""
-    target = Path(target)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
-    except OSError as exc:
-        raise UvmsError(f"{target.parent}: the output folder cannot be written ({exc.strerror})") from None
-    try:
-        yield tmp
-        try:
-            target.mkdir(exist_ok=True)
-            for item in tmp.iterdir():
-                os.replace(item, target / item.name)
-        except OSError as exc:
-            raise UvmsError(f"{target}: cannot be written ({exc.strerror})") from None
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)

@@ -268,7 +268,6 @@ class Component:
         if not getattr(self.fmu, "component", None):
             raise CosimError(f"{self.name}: the FMU refused to instantiate ({self._detail('no message')})")
         self._component = self.fmu.component
-        _LOADED.append(str(self.path))
         # the hot path's arguments, made once: ctypes objects passed as they are (no conversion per call)
         self._handle = ctypes.c_void_p(self._component)
         self._t, self._h = ctypes.c_double(), ctypes.c_double()
@@ -642,14 +641,6 @@ def _fmi1_status_checked(fmu) -> None:
 
 
 _LISTENERS: dict[str, Component] = {}  # instance name -> the component its FMI 1.0/2.0 messages are for
-_LOADED: list[str] = []  # the FMUs this process has instantiated
-
-
-def fmus_were_loaded() -> bool:
-    """Whether this process has instantiated an FMU (whose code then lives in the process)."""
-    return bool(_LOADED)
-
-
 _CALLBACKS: dict[str, object] = {}
 
 
