@@ -8,24 +8,33 @@ from __future__ import annotations
 
 import numpy as np
 
+from numba import njit
+
 from . import rbda
 from .model import Model
-from .spatial import skew
+from .spatial import _JIT, skew
 
 
 def link_poses(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World rotations R[i] (link to world) and origins o[i] of all links, base first."""
-    xi = np.asarray(xi, float)
-    Xup = rbda.joint_transforms(model.arrays, xi[7:7 + model.n])
-    return rbda.forward_kinematics(model.arrays, Xup, xi[0:3], np.ascontiguousarray(xi[3:7]))
+    return _link_poses(model.packed, np.ascontiguousarray(xi, dtype=float))
+
+
+@njit(**_JIT)
+def _link_poses(buf, xi):
+    a = rbda.unpack(buf)
+    return rbda.forward_kinematics(a, rbda.joint_rotations(a, xi[7:]), xi[0:3], xi[3:7])
 
 
 def link_jacobians(model: Model, theta: np.ndarray) -> np.ndarray:
     """Body Jacobians J[i] (6 x (6 + n)): link i's spatial velocity in its own coordinates is J[i] zeta."""
-    theta = np.asarray(theta, float)
-    Xup = rbda.joint_transforms(model.arrays, theta)
-    J, _ = rbda.link_jacobians(model.arrays, Xup, np.zeros(model.n))
-    return J
+    return _body_jacobians(model.packed, np.ascontiguousarray(theta, dtype=float))
+
+
+@njit(**_JIT)
+def _body_jacobians(buf, theta):
+    a = rbda.unpack(buf)
+    return rbda.body_jacobians(a, rbda.joint_rotations(a, theta))
 
 
 def frame_of(model: Model, name: str) -> tuple[int, np.ndarray, np.ndarray]:
@@ -63,29 +72,62 @@ def frame_jacobian(model: Model, xi: np.ndarray, name: str) -> np.ndarray:
 
 def cg_position(model: Model, xi: np.ndarray, poses: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Position of the system's centre of gravity in the world frame (``poses``: link_poses(xi) if known)."""
-    R, o = link_poses(model, xi) if poses is None else poses
+    if poses is None:
+        return _cg_position(model.packed, np.ascontiguousarray(xi, dtype=float))
+    R, o = poses
     return rbda.centre_of_gravity(model.arrays, np.ascontiguousarray(R), np.ascontiguousarray(o))
 
 
-def momentum(model: Model, xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+@njit(**_JIT)
+def _cg_position(buf, xi):
+    a = rbda.unpack(buf)
+    R, o = rbda.forward_kinematics(a, rbda.joint_rotations(a, xi[7:]), xi[0:3], xi[3:7])
+    return rbda.centre_of_gravity(a, R, o)
+
+
+def momentum(model: Model, xi: np.ndarray, zeta: np.ndarray, current=None) -> np.ndarray:
     """Total momentum h about frame c (origin at the CG, world axes), eq. (16):
-    h = Ad_cb^{-T} [M_b M_bm] zeta, ordered [linear; angular].
+    h = Ad_cb^{-T} [M_b M_bm] zeta, ordered [linear; angular], with the model's generalised inertias.
 
-    With added mass in the model, h includes the fluid impulse (Kirchhoff); for a rigid model the
-    linear part is m_tot p_cg_dot.
+    With added mass in the model, h includes the fluid's impulse (Kirchhoff), which is carried by the
+    motion relative to the water: in a ``current`` (m/s, world) the added-mass part is taken on the
+    relative velocities. ``rigid_body_momentum`` is the bodies' own momentum.
     """
-    xi, zeta = np.asarray(xi, float), np.asarray(zeta, float)
-    a, n = model.arrays, model.n
-    Xup = rbda.joint_transforms(a, np.ascontiguousarray(xi[7:]))
-    v, _ = rbda.link_velocities(a, Xup, np.ascontiguousarray(zeta[0:6]), np.ascontiguousarray(zeta[6:6 + n]))
-    hb = rbda.base_momentum(a, Xup, v)  # [M_b M_bm] zeta: momentum at the base origin, base coordinates
-    R0, p = _base_rotation(xi), xi[0:3]
-    r = R0.T @ (cg_position(model, xi) - p)  # CG in base coordinates
+    V_c = np.zeros(3) if current is None else np.asarray(current, float).reshape(3)
+    return _momentum_about_cg(model.packed, np.ascontiguousarray(xi, dtype=float),
+                              np.ascontiguousarray(zeta, dtype=float), V_c, True)
+
+
+def rigid_body_momentum(model: Model, xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """The rigid bodies' momentum about the CG, world axes, [m_tot p_cg_dot; rotational] (eq. 16 with
+    the rigid-body inertias only, no fluid impulse): what the first task (cg-momentum) drives."""
+    return _momentum_about_cg(model.packed, np.ascontiguousarray(xi, dtype=float),
+                              np.ascontiguousarray(zeta, dtype=float), np.zeros(3), False)
+
+
+@njit(**_JIT)
+def _momentum_about_cg(buf, xi, zeta, V_c, with_fluid: bool) -> np.ndarray:
+    a = rbda.unpack(buf)
+    n = a.parent.shape[0] - 1
+    E = rbda.joint_rotations(a, xi[7:7 + n])
+    R, o = rbda.forward_kinematics(a, E, xi[0:3], xi[3:7])
+    v, _ = rbda.link_velocities(a, E, zeta[0:6], zeta[6:])
+    hb = rbda.base_momentum_of(a, E, v, a.I_rb)  # momentum at the base origin, base coordinates
+    if with_fluid:  # + the fluid's impulse, on the velocities relative to the water
+        zeta_r = zeta.copy()
+        for k in range(3):
+            zeta_r[k] -= R[0, 0, k] * V_c[0] + R[0, 1, k] * V_c[1] + R[0, 2, k] * V_c[2]
+        v_r, _ = rbda.link_velocities(a, E, zeta_r[0:6], zeta_r[6:])
+        hb += rbda.base_momentum_of(a, E, v_r, a.I - a.I_rb)
+    cg = rbda.centre_of_gravity(a, R, o)
+    d = cg - xi[0:3]
+    r = np.empty(3)  # the CG in base coordinates; the shift to the CG is h_c = Ad_cb^{-T} h_b
+    for k in range(3):
+        r[k] = R[0, 0, k] * d[0] + R[0, 1, k] * d[1] + R[0, 2, k] * d[2]
     lin = hb[0:3]
-    r_x_lin = np.array([r[1] * lin[2] - r[2] * lin[1], r[2] * lin[0] - r[0] * lin[2], r[0] * lin[1] - r[1] * lin[0]])
-    return np.concatenate([R0 @ lin, R0 @ (hb[3:6] - r_x_lin)])  # the shift to the CG: h_c = Ad_cb^{-T} h_b
-
-
-def _base_rotation(xi: np.ndarray) -> np.ndarray:
-    from .spatial import quat_to_rot
-    return quat_to_rot(np.ascontiguousarray(xi[3:7]))
+    ang = hb[3:6] - np.array([r[1] * lin[2] - r[2] * lin[1], r[2] * lin[0] - r[0] * lin[2], r[0] * lin[1] - r[1] * lin[0]])
+    h = np.empty(6)
+    for k in range(3):
+        h[k] = R[0, k, 0] * lin[0] + R[0, k, 1] * lin[1] + R[0, k, 2] * lin[2]
+        h[3 + k] = R[0, k, 0] * ang[0] + R[0, k, 1] * ang[1] + R[0, k, 2] * ang[2]
+    return h

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .hydrodynamics import rigid_inertia
-from .rbda import ModelArrays
+from .rbda import ModelArrays, pack
 from .vehicle import Vehicle
 
 
@@ -24,6 +25,11 @@ class Model:
     added_mass: bool
     damping: bool
     restoring: bool
+
+    @cached_property
+    def packed(self) -> np.ndarray:
+        """``arrays`` as one float64 buffer (``rbda.pack``): what the compiled entry points take."""
+        return pack(self.arrays)
 
     @property
     def n(self) -> int:
@@ -57,8 +63,8 @@ def build_model(vehicle: Vehicle, added_mass: bool = True, damping: bool = True,
         E_tree[j.child] = j.rotation.T  # parent axes -> joint axes
         r_tree[j.child] = j.origin
         axis[j.child] = j.axis
-    I = np.array([rigid_inertia(lk.mass, lk.cg, lk.inertia_cg) + (lk.added_mass if added_mass else 0.0)
-                  for lk in links])
+    I_rb = np.array([rigid_inertia(lk.mass, lk.cg, lk.inertia_cg) for lk in links])
+    I = I_rb + np.array([lk.added_mass if added_mass else np.zeros((6, 6)) for lk in links])
     d_scale = 1.0 if damping else 0.0
     arrays = ModelArrays(
         parent=parent, E_tree=np.ascontiguousarray(E_tree), r_tree=r_tree, axis=axis,
@@ -72,5 +78,6 @@ def build_model(vehicle: Vehicle, added_mass: bool = True, damping: bool = True,
         thr_pos=np.array([t.position for t in thr]).reshape(-1, 3),
         thr_dir=np.array([t.direction for t in thr]).reshape(-1, 3),
         env=np.array([vehicle.gravity if restoring else 0.0, vehicle.fluid_density]),
+        I_rb=np.ascontiguousarray(I_rb),
     )
     return Model(vehicle, arrays, added_mass, damping, restoring)

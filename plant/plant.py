@@ -2,7 +2,11 @@
 
 This is the object the plant FMU (#4) and the in-process simulation (#3) step. Integration is
 classical RK4 with substeps no longer than ``max_step``, so the accuracy does not depend on the
-interval the caller asks for; the quaternion is renormalised after every substep.
+interval the caller asks for; the quaternion is renormalised after every substep. The state is
+integrated relative to the water (``uvms.plant.dynamics.rk4_water``), in a current that is constant
+or a ``CurrentProfile`` of time (substeps then also end where its acceleration changes). Assigning
+``plant.current`` between intervals changes the current as a step: the vehicle keeps its velocity
+over the ground (no impulse), which is how an importer's piecewise-constant input is taken.
 """
 
 from __future__ import annotations
@@ -12,9 +16,13 @@ import math
 
 import numpy as np
 
-from .dynamics import rk4_interval
+from numba import njit
+
+from .currents import CurrentProfile, constant_current
+from .dynamics import advance_kernel, water
 from .errors import StateError
 from .model import Model
+from .spatial import _JIT
 
 log = logging.getLogger(__name__)
 
@@ -29,11 +37,24 @@ class Plant:
             raise StateError(f"max_step: must be a positive finite number of seconds (got {max_step!r})")
         self.model = model
         self.max_step = float(max_step)
-        self.current = self._vector("current", current, 3)
+        self.current = current
         self.time = 0.0
         n = model.n
         self._x = np.zeros(13 + 2 * n)
         self._x[3] = 1.0
+
+    @property
+    def current(self) -> np.ndarray | CurrentProfile:
+        """The water current: a constant 3-vector (m/s, world frame) or a ``CurrentProfile``."""
+        return self._current
+
+    @current.setter
+    def current(self, value) -> None:
+        if isinstance(value, CurrentProfile):
+            self._current, self._water = value, None
+        else:
+            self._current = constant_current(value)
+            self._water = water(self._current)
 
     # -- state -----------------------------------------------------------------------------
     @property
@@ -95,12 +116,17 @@ class Plant:
         if not checked:
             tau_thr = self._vector("tau_thr", tau_thr, self.model.m)
             tau_joint = self._vector("tau_joint", tau_joint, self.model.n)
-        substeps = max(1, math.ceil(dt / self.max_step - 1e-9))
+        u = np.concatenate([tau_thr, tau_joint])
+        pieces = [(self.time, float(dt), self._water)] if self._water is not None else \
+            self._current.pieces(self.time, self.time + float(dt))
+        x_new = self._x
         try:
-            x_new = rk4_interval(self.model.arrays, self._x, tau_thr, tau_joint, self.current, float(dt), substeps)
+            for _, length, w in pieces:
+                substeps = max(1, math.ceil(length / self.max_step - 1e-9))
+                x_new = advance_kernel(self.model.packed, x_new, u, w, length, substeps)
         except (np.linalg.LinAlgError, ZeroDivisionError):
             x_new = np.full_like(self._x, np.nan)
-        if not np.isfinite(x_new).all():
+        if not _all_finite(x_new):
             raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); state left unchanged")
         self._x = x_new
         self.time += float(dt)
@@ -118,3 +144,11 @@ class Plant:
         if bad.size:
             raise StateError(f"{name}[{bad[0]}]: must be finite (got {v[bad[0]]})")
         return np.ascontiguousarray(v)
+
+
+@njit(**_JIT)
+def _all_finite(x: np.ndarray) -> bool:
+    for v in x:
+        if not np.isfinite(v):
+            return False
+    return True

@@ -12,6 +12,19 @@ Conventions: see ``uvms.plant.spatial`` ([v; w] order). Body 0 is the floating b
 body-fixed velocity nu; body i >= 1 is attached to ``parent[i] < i`` by revolute joint i, whose
 coordinate is ``theta[i-1]`` and generalised-velocity index ``5 + i``. External forces ``f_ext`` are
 per-link spatial forces in link coordinates at the link origin (thrust, damping, restoring).
+
+The water's frame. Added mass and damping act on the motion relative to the water. In a uniform
+current (world velocity V_c(t), acceleration a_c) the recursions therefore run on the velocities
+relative to the water, zeta_r = zeta - [R_0^T V_c; 0] (the current is the same translation in every
+link's frame, so link_velocities(zeta_r) gives every link's relative velocity). That frame is
+inertial when the current is constant (Galilean invariance: eq. (1b) holds there unchanged, which is
+Fossen's M_A nu_r_dot + C_A(nu_r) nu_r form for every link in spatial form); when the current
+accelerates, the frame's inertial force -m a_c and the Froude-Krylov force rho V a_c of the pressure
+gradient that accelerates the water act like gravity: weight and buoyancy under the apparent gravity
+g e_z - a_c (``apparent_gravity``).
+
+Transforms are the arrays ``Xup[i] = i_X_parent(i)`` of ``joint_transforms``; the recursions apply them
+by their blocks (E, r) with the value-style helpers of ``uvms.plant.spatial``.
 """
 
 from __future__ import annotations
@@ -21,8 +34,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import (_JIT, congruence_add, crf_apply_to, crm_apply_to, fbar, joint_xform_to, mtv, mtv_add, mv_add,
-                      mv_to, quat_to_rot, spd_solve6)
+from .spatial import (_JIT, add6, add_row6, crf6, crm6, fbar, inertia6, matvec6, mv_to, quat_to_rot, row6, scale6, set_row6,
+                      spd_solve6, sub6, xforce_t, xinertia_t_add, xmotion)
 
 
 class ModelArrays(NamedTuple):
@@ -44,17 +57,106 @@ class ModelArrays(NamedTuple):
     thr_pos: np.ndarray  # (m, 3) thruster position, link coordinates
     thr_dir: np.ndarray  # (m, 3) unit thrust direction, link coordinates
     env: np.ndarray  # (2,) [gravity acceleration (NED, +z down), fluid density]
+    I_rb: np.ndarray  # (nb, 6, 6) the rigid-body part of I (I - I_rb is the added mass)
+
+
+# ----------------------------------------------------------------------------------------------
+# The model across the Python/compiled boundary: one float64 buffer. Passing the 17 arrays of
+# ModelArrays costs numba's dispatcher about 2.5 us per call (it types a named tuple in Python);
+# one array costs 0.1 us, and ``unpack`` gives the named arrays back as views inside compiled code.
+
+
+def pack(a: ModelArrays) -> np.ndarray:
+    """ModelArrays as one float64 buffer: [nb, m, then every field flattened, in field order]."""
+    parts = [np.array([a.parent.shape[0], a.thr_link.shape[0]], float)]
+    parts += [np.asarray(x, float).reshape(-1) for x in a]
+    return np.ascontiguousarray(np.concatenate(parts))
+
+
+@njit(**_JIT)
+def unpack(buf: np.ndarray) -> ModelArrays:
+    """The ModelArrays of a ``pack`` buffer (views of it; the integer arrays copied)."""
+    nb, m = int(buf[0]), int(buf[1])
+    o = 2
+
+    def take(o, k):
+        return buf[o:o + k], o + k
+
+    parent_f, o = take(o, nb)
+    E_tree, o = take(o, 9 * nb)
+    r_tree, o = take(o, 3 * nb)
+    axis, o = take(o, 3 * nb)
+    I, o = take(o, 36 * nb)
+    mass, o = take(o, nb)
+    cg, o = take(o, 3 * nb)
+    volume, o = take(o, nb)
+    cb, o = take(o, 3 * nb)
+    D_lin, o = take(o, 36 * nb)
+    D_quad, o = take(o, 6 * nb)
+    r_d, o = take(o, 3 * nb)
+    thr_link_f, o = take(o, m)
+    thr_pos, o = take(o, 3 * m)
+    thr_dir, o = take(o, 3 * m)
+    env, o = take(o, 2)
+    I_rb, o = take(o, 36 * nb)
+    parent = np.empty(nb, np.int64)
+    for i in range(nb):
+        parent[i] = int(parent_f[i])
+    thr_link = np.empty(m, np.int64)
+    for k in range(m):
+        thr_link[k] = int(thr_link_f[k])
+    return ModelArrays(parent, E_tree.reshape(nb, 3, 3), r_tree.reshape(nb, 3), axis.reshape(nb, 3),
+                       I.reshape(nb, 6, 6), mass, cg.reshape(nb, 3), volume, cb.reshape(nb, 3),
+                       D_lin.reshape(nb, 6, 6), D_quad.reshape(nb, 6), r_d.reshape(nb, 3), thr_link,
+                       thr_pos.reshape(m, 3), thr_dir.reshape(m, 3), env, I_rb.reshape(nb, 6, 6))
+
+
+# ----------------------------------------------------------------------------------------------
+# Kinematics
+
+
+@njit(**_JIT)
+def joint_rotations(model: ModelArrays, theta: np.ndarray, E=None) -> np.ndarray:
+    """E[i]: the rotation block of i_X_parent(i), E = Rot(axis, theta)^T E_tree (Rodrigues); E[0] = 1.
+
+    The recursions below read a transform by its blocks (E[i], r_tree[i]), so they take this array or
+    the full (nb, 6, 6) ``joint_transforms`` alike (``Xup`` in their signatures)."""
+    nb = model.parent.shape[0]
+    if E is None:
+        E = np.empty((nb, 3, 3))
+    for a in range(3):
+        for b in range(3):
+            E[0, a, b] = 1.0 if a == b else 0.0
+    for i in range(1, nb):
+        x, y, z = model.axis[i, 0], model.axis[i, 1], model.axis[i, 2]
+        c, s = np.cos(theta[i - 1]), np.sin(theta[i - 1])
+        t = 1.0 - c
+        R = ((c + t * x * x, t * x * y - s * z, t * x * z + s * y),  # Rot(axis, theta), rows
+             (t * x * y + s * z, c + t * y * y, t * y * z - s * x),
+             (t * x * z - s * y, t * y * z + s * x, c + t * z * z))
+        for a in range(3):  # E[a, b] = sum_k R[k][a] E_tree[k, b]
+            for b in range(3):
+                E[i, a, b] = R[0][a] * model.E_tree[i, 0, b] + R[1][a] * model.E_tree[i, 1, b] \
+                    + R[2][a] * model.E_tree[i, 2, b]
+    return E
 
 
 @njit(**_JIT)
 def joint_transforms(model: ModelArrays, theta: np.ndarray) -> np.ndarray:
-    """Xup[i] = i_X_parent(i) for every joint (Xup[0] is the identity)."""
+    """Xup[i] = i_X_parent(i) = [[E, -E r^], [0, E]] for every joint (Xup[0] is the identity), with
+    E of ``joint_rotations`` and r = r_tree[i]."""
     nb = model.parent.shape[0]
+    E = joint_rotations(model, theta)
     Xup = np.zeros((nb, 6, 6))
-    for k in range(6):
-        Xup[0, k, k] = 1.0
-    for i in range(1, nb):
-        joint_xform_to(Xup[i], model.axis[i], theta[i - 1], model.E_tree[i], model.r_tree[i])
+    for i in range(nb):
+        rx, ry, rz = model.r_tree[i, 0], model.r_tree[i, 1], model.r_tree[i, 2]
+        for a in range(3):
+            e0, e1, e2 = E[i, a, 0], E[i, a, 1], E[i, a, 2]
+            Xup[i, a, 0], Xup[i, a, 1], Xup[i, a, 2] = e0, e1, e2
+            Xup[i, 3 + a, 3], Xup[i, 3 + a, 4], Xup[i, 3 + a, 5] = e0, e1, e2
+            Xup[i, a, 3] = e2 * ry - e1 * rz  # -E r^: row a is r x E[a]
+            Xup[i, a, 4] = e0 * rz - e2 * rx
+            Xup[i, a, 5] = e1 * rx - e0 * ry
     return Xup
 
 
@@ -77,16 +179,42 @@ def forward_kinematics(model: ModelArrays, Xup: np.ndarray, p: np.ndarray, quat:
 
 
 @njit(**_JIT)
-def link_velocities(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndarray):
-    """Spatial velocity v[i] of every link (link coordinates) and the joint velocities vJ[i]."""
+def apparent_gravity(model: ModelArrays, Xup: np.ndarray, quat: np.ndarray, a_c: np.ndarray, gl=None) -> np.ndarray:
+    """g_i: the apparent gravity g e_z - a_c (NED, m/s^2) in every link's coordinates, a_c the water's
+    acceleration (zero in still water or a constant current). g_0 = R_0^T (g e_z - a_c), g_i = E_i g_p."""
     nb = model.parent.shape[0]
-    v = np.zeros((nb, 6))
-    vJ = np.zeros((nb, 6))
-    v[0] = nu
+    if gl is None:
+        gl = np.empty((nb, 3))
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    gw0, gw1, gw2 = -a_c[0], -a_c[1], model.env[0] - a_c[2]
+    # g_0 = R_0^T g_w (R_0 = quat_to_rot(q), written out to allocate nothing)
+    gl[0, 0] = (1 - 2 * (y * y + z * z)) * gw0 + 2 * (x * y + w * z) * gw1 + 2 * (x * z - w * y) * gw2
+    gl[0, 1] = 2 * (x * y - w * z) * gw0 + (1 - 2 * (x * x + z * z)) * gw1 + 2 * (y * z + w * x) * gw2
+    gl[0, 2] = 2 * (x * z + w * y) * gw0 + 2 * (y * z - w * x) * gw1 + (1 - 2 * (x * x + y * y)) * gw2
     for i in range(1, nb):
-        vJ[i, 3:6] = model.axis[i] * theta_dot[i - 1]
-        mv_to(v[i], Xup[i], v[model.parent[i]])
-        v[i, 3:6] += vJ[i, 3:6]
+        p = model.parent[i]
+        for a in range(3):
+            gl[i, a] = Xup[i, a, 0] * gl[p, 0] + Xup[i, a, 1] * gl[p, 1] + Xup[i, a, 2] * gl[p, 2]
+    return gl
+
+
+@njit(**_JIT)
+def link_velocities(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndarray, v=None, vJ=None):
+    """Spatial velocity v[i] of every link (link coordinates) and the joint velocities vJ[i]:
+    v_i = i_X_p v_p + S_i theta_dot_i, vJ_i = S_i theta_dot_i = [0; axis_i theta_dot_i]."""
+    nb = model.parent.shape[0]
+    if v is None:
+        v = np.empty((nb, 6))
+    if vJ is None:
+        vJ = np.empty((nb, 6))
+    for k in range(6):
+        v[0, k] = nu[k]
+        vJ[0, k] = 0.0
+    for i in range(1, nb):
+        for k in range(3):
+            vJ[i, k] = 0.0
+            vJ[i, 3 + k] = model.axis[i, k] * theta_dot[i - 1]
+        set_row6(v, i, add6(xmotion(Xup, model.r_tree, i, row6(v, model.parent[i])), row6(vJ, i)))
     return v, vJ
 
 
@@ -104,16 +232,27 @@ def centre_of_gravity(model: ModelArrays, R: np.ndarray, o: np.ndarray) -> np.nd
 
 
 @njit(**_JIT)
-def base_momentum(model: ModelArrays, Xup: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """h_b = sum_i 0_X*_i (I_i v_i): the spatial momentum of all links at the base origin, base
-    coordinates, i.e. the first six rows of M zeta (eq. 16 before the shift to the CG), in O(n)."""
+def base_momentum_of(model: ModelArrays, Xup: np.ndarray, v: np.ndarray, I: np.ndarray) -> np.ndarray:
+    """h_b = sum_i 0_X*_i (I[i] v_i): the spatial momentum of the links with inertias I, at the base
+    origin, base coordinates, in O(n)."""
     nb = model.parent.shape[0]
-    h = np.zeros((nb, 6))
+    h = np.empty((nb, 6))
     for i in range(nb):
-        mv_to(h[i], model.I[i], v[i])
+        set_row6(h, i, inertia6(I, i, row6(v, i)))
     for i in range(nb - 1, 0, -1):  # children before parents: accumulate towards the base
-        mtv_add(h[model.parent[i]], Xup[i], h[i])
+        add_row6(h, model.parent[i], xforce_t(Xup, model.r_tree, i, row6(h, i)))
     return h[0].copy()
+
+
+@njit(**_JIT)
+def base_momentum(model: ModelArrays, Xup: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """h_b of all links with their generalised inertias: the first six rows of M zeta (eq. 16 before
+    the shift to the CG)."""
+    return base_momentum_of(model, Xup, v, model.I)
+
+
+# ----------------------------------------------------------------------------------------------
+# Dynamics
 
 
 @njit(**_JIT)
@@ -126,25 +265,25 @@ def rnea(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndar
     """
     nb = model.parent.shape[0]
     v, vJ = link_velocities(model, Xup, nu, theta_dot)
-    a = np.zeros((nb, 6))
-    f = np.zeros((nb, 6))
-    h = np.empty(6)
-    a[0] = zeta_dot[0:6]
-    for i in range(nb):  # Pass 1: accelerations and link forces f_i = I a_i + v_i x* I v_i - f_ext
+    a = np.empty((nb, 6))
+    f = np.empty((nb, 6))
+    for k in range(6):
+        a[0, k] = zeta_dot[k]
+    for i in range(nb):  # Pass 1: a_i = X_i a_p + S_i qdd_i + v_i x vJ_i;  f_i = I a_i + v_i x* I v_i - f_ext
         if i > 0:
-            mv_to(a[i], Xup[i], a[model.parent[i]])
-            a[i, 3:6] += model.axis[i] * zeta_dot[5 + i]
-            crm_apply_to(h, v[i], vJ[i])
-            a[i] += h
-        mv_to(h, model.I[i], v[i])
-        crf_apply_to(f[i], v[i], h)
-        mv_add(f[i], model.I[i], a[i])
-        f[i] -= f_ext[i]
+            ai = add6(xmotion(Xup, model.r_tree, i, row6(a, model.parent[i])), crm6(row6(v, i), row6(vJ, i)))
+            qdd = zeta_dot[5 + i]
+            set_row6(a, i, (ai[0], ai[1], ai[2], ai[3] + model.axis[i, 0] * qdd, ai[4] + model.axis[i, 1] * qdd,
+                            ai[5] + model.axis[i, 2] * qdd))
+        vi = row6(v, i)
+        fi = add6(inertia6(model.I, i, row6(a, i)), crf6(vi, inertia6(model.I, i, vi)))
+        set_row6(f, i, sub6(fi, row6(f_ext, i)))
     tau = np.zeros(5 + nb)
-    for i in range(nb - 1, 0, -1):  # Pass 2: joint forces, tips to base
-        tau[5 + i] = model.axis[i] @ f[i, 3:6]
-        mtv_add(f[model.parent[i]], Xup[i], f[i])
-    tau[0:6] = f[0]
+    for i in range(nb - 1, 0, -1):  # Pass 2: tau_i = S_i^T f_i, f_p += X_i^T f_i, tips to base
+        tau[5 + i] = model.axis[i, 0] * f[i, 3] + model.axis[i, 1] * f[i, 4] + model.axis[i, 2] * f[i, 5]
+        add_row6(f, model.parent[i], xforce_t(Xup, model.r_tree, i, row6(f, i)))
+    for k in range(6):
+        tau[k] = f[0, k]
     return tau
 
 
@@ -154,81 +293,101 @@ def crba(model: ModelArrays, Xup: np.ndarray) -> np.ndarray:
     nb = model.parent.shape[0]
     N = 5 + nb
     IC = model.I.copy()
-    work = np.empty((6, 6))
-    for i in range(nb - 1, 0, -1):
-        congruence_add(IC[model.parent[i]], Xup[i], IC[i], work)
+    work = np.empty((6, 3, 3))
+    for i in range(nb - 1, 0, -1):  # I^c_p += X_i^T I^c_i X_i
+        xinertia_t_add(IC, model.parent[i], Xup, model.r_tree, i, IC[i], work)
     M = np.zeros((N, N))
-    M[0:6, 0:6] = IC[0]  # M_b
-    F = np.empty(6)
+    for r in range(6):
+        for c in range(6):
+            M[r, c] = IC[0, r, c]  # M_b
     for i in range(1, nb):
-        S = np.zeros(6)
-        S[3:6] = model.axis[i]
-        mv_to(F, IC[i], S)
-        M[5 + i, 5 + i] = S @ F
+        s0, s1, s2 = model.axis[i, 0], model.axis[i, 1], model.axis[i, 2]
+        F = (IC[i, 0, 3] * s0 + IC[i, 0, 4] * s1 + IC[i, 0, 5] * s2,  # F = I^c_i S_i
+             IC[i, 1, 3] * s0 + IC[i, 1, 4] * s1 + IC[i, 1, 5] * s2,
+             IC[i, 2, 3] * s0 + IC[i, 2, 4] * s1 + IC[i, 2, 5] * s2,
+             IC[i, 3, 3] * s0 + IC[i, 3, 4] * s1 + IC[i, 3, 5] * s2,
+             IC[i, 4, 3] * s0 + IC[i, 4, 4] * s1 + IC[i, 4, 5] * s2,
+             IC[i, 5, 3] * s0 + IC[i, 5, 4] * s1 + IC[i, 5, 5] * s2)
+        M[5 + i, 5 + i] = s0 * F[3] + s1 * F[4] + s2 * F[5]
         j = i
-        while j > 0:
-            F = mtv(Xup[j], F)
+        while j > 0:  # F = X_j^T F up the path; M_ij = S_j^T F
+            F = xforce_t(Xup, model.r_tree, j, F)
             j = model.parent[j]
             if j > 0:
-                M[5 + i, 5 + j] = model.axis[j] @ F[3:6]
+                M[5 + i, 5 + j] = model.axis[j, 0] * F[3] + model.axis[j, 1] * F[4] + model.axis[j, 2] * F[5]
                 M[5 + j, 5 + i] = M[5 + i, 5 + j]
-        M[0:6, 5 + i] = F  # column of M_bm, in base coordinates
-        M[5 + i, 0:6] = F
+        for k in range(6):  # column of M_bm, in base coordinates
+            M[k, 5 + i] = F[k]
+            M[5 + i, k] = F[k]
     return M
+
+
+class ABAData(NamedTuple):
+    """The articulated-body algorithm's per-link quantities (Pinocchio's Model/Data split): allocated once
+    by ``aba_data`` and reused, so that an integrator's evaluations allocate nothing."""
+
+    c: np.ndarray  # (nb, 6) velocity-product accelerations v_i x vJ_i
+    IA: np.ndarray  # (nb, 6, 6) articulated-body inertias
+    pA: np.ndarray  # (nb, 6) articulated bias forces
+    U: np.ndarray  # (nb, 6) IA_i S_i
+    d: np.ndarray  # (nb,) S_i^T U_i
+    u: np.ndarray  # (nb,) tau_i - S_i^T pA_i
+    a: np.ndarray  # (nb, 6) link accelerations
+    Ia: np.ndarray  # (6, 6) IA_i - U_i U_i^T / d_i, passed to the parent
+    work: np.ndarray  # (6, 3, 3) scratch of the inertia transform
+    zeta_dot: np.ndarray  # (5 + nb,) the result
+
+
+@njit(**_JIT)
+def aba_data(nb: int) -> ABAData:
+    return ABAData(np.empty((nb, 6)), np.empty((nb, 6, 6)), np.empty((nb, 6)), np.empty((nb, 6)), np.empty(nb),
+                   np.empty(nb), np.empty((nb, 6)), np.empty((6, 6)), np.empty((6, 3, 3)), np.empty(5 + nb))
 
 
 @njit(**_JIT)
 def aba(model: ModelArrays, Xup: np.ndarray, v: np.ndarray, vJ: np.ndarray, tau_joint: np.ndarray,
-        f_ext: np.ndarray) -> np.ndarray:
+        f_ext: np.ndarray, data=None) -> np.ndarray:
     """Articulated body algorithm for the floating base: zeta_dot = [nu_dot; theta_ddot] in O(n).
 
-    Takes the link velocities v and joint velocities vJ of ``link_velocities``.
+    Takes the link velocities v and joint velocities vJ of ``link_velocities``; ``data`` (``aba_data``)
+    holds the per-link quantities, and the result is ``data.zeta_dot`` when it is given.
     """
     nb = model.parent.shape[0]
-    c = np.zeros((nb, 6))
-    IA = model.I.copy()
-    pA = np.zeros((nb, 6))
-    h = np.empty(6)
-    for i in range(nb):  # Pass 1: velocity-product accelerations c_i and bias forces pA_i
-        crm_apply_to(c[i], v[i], vJ[i])
-        mv_to(h, model.I[i], v[i])
-        crf_apply_to(pA[i], v[i], h)
-        for k in range(6):
-            pA[i, k] -= f_ext[i, k]
-    U = np.zeros((nb, 6))
-    d = np.zeros(nb)
-    u = np.zeros(nb)
-    Ia = np.empty((6, 6))
-    pa = np.empty(6)
-    work = np.empty((6, 6))
-    for i in range(nb - 1, 0, -1):  # Pass 2: articulated-body inertias, tips to base
-        s = model.axis[i]
-        for k in range(6):  # U_i = IA_i S_i with S_i = [0; axis]
-            U[i, k] = IA[i, k, 3] * s[0] + IA[i, k, 4] * s[1] + IA[i, k, 5] * s[2]
-        d[i] = s[0] * U[i, 3] + s[1] * U[i, 4] + s[2] * U[i, 5]
-        u[i] = tau_joint[i - 1] - (s[0] * pA[i, 3] + s[1] * pA[i, 4] + s[2] * pA[i, 5])
+    if data is None:
+        data = aba_data(nb)
+    c, IA, pA, U, d, u, a, Ia, work, zeta_dot = data
+    for i in range(nb):  # Pass 1: c_i = v_i x vJ_i, pA_i = v_i x* I_i v_i - f_ext_i, IA_i = I_i
+        vi = row6(v, i)
+        set_row6(c, i, crm6(vi, row6(vJ, i)))
+        set_row6(pA, i, sub6(crf6(vi, inertia6(model.I, i, vi)), row6(f_ext, i)))
         for r in range(6):
             for k in range(6):
-                Ia[r, k] = IA[i, r, k] - U[i, r] * U[i, k] / d[i]
-        mv_to(pa, Ia, c[i])
-        for k in range(6):
-            pa[k] += pA[i, k] + U[i, k] * (u[i] / d[i])
+                IA[i, r, k] = model.I[i, r, k]
+    for i in range(nb - 1, 0, -1):  # Pass 2: articulated-body inertias, tips to base
+        s0, s1, s2 = model.axis[i, 0], model.axis[i, 1], model.axis[i, 2]
+        for k in range(6):  # U_i = IA_i S_i with S_i = [0; axis]
+            U[i, k] = IA[i, k, 3] * s0 + IA[i, k, 4] * s1 + IA[i, k, 5] * s2
+        d[i] = s0 * U[i, 3] + s1 * U[i, 4] + s2 * U[i, 5]
+        u[i] = tau_joint[i - 1] - (s0 * pA[i, 3] + s1 * pA[i, 4] + s2 * pA[i, 5])
+        inv_d = 1.0 / d[i]
+        for r in range(6):  # Ia = IA_i - U_i U_i^T / d_i
+            Ur = U[i, r] * inv_d
+            for k in range(6):
+                Ia[r, k] = IA[i, r, k] - Ur * U[i, k]
+        pa = add6(add6(row6(pA, i), matvec6(Ia, row6(c, i))), scale6(row6(U, i), u[i] * inv_d))  # pA_i + Ia c_i + U_i u_i / d_i
         p = model.parent[i]
-        congruence_add(IA[p], Xup[i], Ia, work)
-        mtv_add(pA[p], Xup[i], pa)
-    zeta_dot = np.zeros(5 + nb)
-    a = np.zeros((nb, 6))
-    a[0] = -spd_solve6(IA[0], pA[0])  # Pass 3: accelerations, base to tips
-    zeta_dot[0:6] = a[0]
-    for i in range(1, nb):
-        mv_to(a[i], Xup[i], a[model.parent[i]])
-        qdd = u[i]
-        for k in range(6):
-            a[i, k] += c[i, k]
-            qdd -= U[i, k] * a[i, k]
-        qdd /= d[i]
-        for k in range(3):
-            a[i, 3 + k] += model.axis[i, k] * qdd
+        xinertia_t_add(IA, p, Xup, model.r_tree, i, Ia, work)  # IA_p += X_i^T Ia X_i
+        add_row6(pA, p, xforce_t(Xup, model.r_tree, i, pa))  # pA_p += X_i^T pa
+    a0 = spd_solve6(IA[0], -pA[0])  # Pass 3: accelerations, base to tips: IA_0 a_0 = -pA_0
+    for k in range(6):
+        a[0, k] = a0[k]
+        zeta_dot[k] = a0[k]
+    for i in range(1, nb):  # qdd_i = (u_i - U_i^T a'_i) / d_i, a'_i = X_i a_p + c_i, a_i = a'_i + S_i qdd_i
+        ai = add6(xmotion(Xup, model.r_tree, i, row6(a, model.parent[i])), row6(c, i))
+        qdd = (u[i] - (U[i, 0] * ai[0] + U[i, 1] * ai[1] + U[i, 2] * ai[2] + U[i, 3] * ai[3] + U[i, 4] * ai[4]
+                       + U[i, 5] * ai[5])) / d[i]
+        set_row6(a, i, (ai[0], ai[1], ai[2], ai[3] + model.axis[i, 0] * qdd, ai[4] + model.axis[i, 1] * qdd,
+                        ai[5] + model.axis[i, 2] * qdd))
         zeta_dot[5 + i] = qdd
     return zeta_dot
 
@@ -246,20 +405,16 @@ def link_jacobians(model: ModelArrays, Xup: np.ndarray, theta_dot: np.ndarray):
     Jd = np.zeros((nb, 6, N))
     for i in range(1, nb):
         p = model.parent[i]
-        w = model.axis[i] * theta_dot[i - 1]  # joint angular velocity; crm([0; w]) = [[w^, 0], [0, w^]]
-        for c in range(5 + i):
-            XJ = np.empty(6)  # (i_X_p J_p)[:, c] = J_i[:, c] for c < 5 + i
-            for r in range(6):
-                XJ[r] = J[i, r, c]
-            for r in range(6):
-                acc = 0.0
-                for k in range(6):
-                    acc += Xup[i, r, k] * Jd[p, k, c]
-                Jd[i, r, c] = acc
-            for b in (0, 3):  # - crm(vJ) XJ, blockwise w x (.)
-                Jd[i, b + 0, c] -= w[1] * XJ[b + 2] - w[2] * XJ[b + 1]
-                Jd[i, b + 1, c] -= w[2] * XJ[b + 0] - w[0] * XJ[b + 2]
-                Jd[i, b + 2, c] -= w[0] * XJ[b + 1] - w[1] * XJ[b + 0]
+        w0, w1, w2 = model.axis[i, 0] * theta_dot[i - 1], model.axis[i, 1] * theta_dot[i - 1], \
+            model.axis[i, 2] * theta_dot[i - 1]  # joint angular velocity; crm([0; w]) = [[w^, 0], [0, w^]]
+        for c in range(5 + i):  # (i_X_p J_p)[:, c] = J_i[:, c] for c < 5 + i
+            col = xmotion(Xup, model.r_tree, i, (Jd[p, 0, c], Jd[p, 1, c], Jd[p, 2, c], Jd[p, 3, c], Jd[p, 4, c],
+                                                 Jd[p, 5, c]))
+            for b in (0, 3):  # - crm(vJ) J_i[:, c], blockwise w x (.)
+                x0, x1, x2 = J[i, b, c], J[i, b + 1, c], J[i, b + 2, c]
+                Jd[i, b + 0, c] = col[b + 0] - (w1 * x2 - w2 * x1)
+                Jd[i, b + 1, c] = col[b + 1] - (w2 * x0 - w0 * x2)
+                Jd[i, b + 2, c] = col[b + 2] - (w0 * x1 - w1 * x0)
     return J, Jd
 
 
@@ -273,12 +428,10 @@ def body_jacobians(model: ModelArrays, Xup: np.ndarray) -> np.ndarray:
         J[0, k, k] = 1.0
     for i in range(1, nb):
         p = model.parent[i]
-        for r in range(6):
-            for c in range(5 + i):  # J_p has no entries past column 5 + p < 5 + i (tree order)
-                acc = 0.0
-                for k in range(6):
-                    acc += Xup[i, r, k] * J[p, k, c]
-                J[i, r, c] = acc
+        for c in range(5 + i):  # J_p has no entries past column 5 + p < 5 + i (tree order)
+            col = xmotion(Xup, model.r_tree, i, (J[p, 0, c], J[p, 1, c], J[p, 2, c], J[p, 3, c], J[p, 4, c], J[p, 5, c]))
+            for r in range(6):
+                J[i, r, c] = col[r]
         for k in range(3):
             J[i, 3 + k, 5 + i] += model.axis[i, k]
     return J
@@ -317,45 +470,43 @@ def coriolis_matrix(model: ModelArrays, J: np.ndarray, Jd: np.ndarray, zeta: np.
     return C
 
 
+# ----------------------------------------------------------------------------------------------
+# External forces: thrust, damping, restoring
+
+
 @njit(**_JIT)
-def external_forces(model: ModelArrays, R: np.ndarray, v: np.ndarray, tau_thr: np.ndarray,
-                    current: np.ndarray) -> np.ndarray:
+def link_forces(model: ModelArrays, gl: np.ndarray, v: np.ndarray, tau_thr: np.ndarray, f=None) -> np.ndarray:
     """Per-link spatial forces (link coordinates, at the link origin): thrust, damping, restoring.
 
-    Damping acts on the velocity relative to a constant current (world frame); restoring forces
-    are gravity at the CG and buoyancy rho g V at the centre of buoyancy (NED, z down).
+    ``v`` are the link velocities relative to the water, ``gl`` the apparent gravity in link
+    coordinates (``apparent_gravity``): weight m g_i at the CG and buoyancy -rho V g_i at the centre of
+    buoyancy; damping -(D_lin + D_quad |v_d|) v_d at the damping point r_d.
     """
     nb = model.parent.shape[0]
-    f = np.zeros((nb, 6))
-    g, rho = model.env[0], model.env[1]
-    fd = np.empty(6)
-    vd = np.empty(6)
+    if f is None:
+        f = np.empty((nb, 6))
+    rho = model.env[1]
     for i in range(nb):
-        # restoring: weight m g at the CG, buoyancy -rho g V at the CB, along world z (down)
-        w, b = model.mass[i] * g, -rho * g * model.volume[i]
-        down = R[i, 2]  # world z axis in link coordinates
+        # restoring: weight m g at the CG, buoyancy -rho V g at the CB (g the apparent gravity)
+        mw, mb = model.mass[i], -rho * model.volume[i]
+        g0, g1, g2 = gl[i, 0], gl[i, 1], gl[i, 2]
         cg, cb = model.cg[i], model.cb[i]
-        for k in range(3):
-            f[i, k] += (w + b) * down[k]
-        f[i, 3] += w * (cg[1] * down[2] - cg[2] * down[1]) + b * (cb[1] * down[2] - cb[2] * down[1])
-        f[i, 4] += w * (cg[2] * down[0] - cg[0] * down[2]) + b * (cb[2] * down[0] - cb[0] * down[2])
-        f[i, 5] += w * (cg[0] * down[1] - cg[1] * down[0]) + b * (cb[0] * down[1] - cb[1] * down[0])
-        # damping: -(D_lin + D_quad |v_r|) v_r at the damping point, v_r relative to the current
-        r = model.r_d[i]
-        for k in range(3):
-            vd[k] = v[i, k] - (R[i, 0, k] * current[0] + R[i, 1, k] * current[1] + R[i, 2, k] * current[2])
-            vd[3 + k] = v[i, 3 + k]
-        wx, wy, wz = vd[3], vd[4], vd[5]
-        vd[0] += wy * r[2] - wz * r[1]
-        vd[1] += wz * r[0] - wx * r[2]
-        vd[2] += wx * r[1] - wy * r[0]
-        mv_to(fd, model.D_lin[i], vd)
-        for k in range(6):
-            fd[k] = -fd[k] - model.D_quad[i, k] * abs(vd[k]) * vd[k]
-            f[i, k] += fd[k]
-        f[i, 3] += r[1] * fd[2] - r[2] * fd[1]
-        f[i, 4] += r[2] * fd[0] - r[0] * fd[2]
-        f[i, 5] += r[0] * fd[1] - r[1] * fd[0]
+        f[i, 0] = (mw + mb) * g0
+        f[i, 1] = (mw + mb) * g1
+        f[i, 2] = (mw + mb) * g2
+        f[i, 3] = mw * (cg[1] * g2 - cg[2] * g1) + mb * (cb[1] * g2 - cb[2] * g1)
+        f[i, 4] = mw * (cg[2] * g0 - cg[0] * g2) + mb * (cb[2] * g0 - cb[0] * g2)
+        f[i, 5] = mw * (cg[0] * g1 - cg[1] * g0) + mb * (cb[0] * g1 - cb[1] * g0)
+        # damping: -(D_lin + D_quad |v_d|) v_d at the damping point, v_d = v + w x r_d
+        rx, ry, rz = model.r_d[i, 0], model.r_d[i, 1], model.r_d[i, 2]
+        wx, wy, wz = v[i, 3], v[i, 4], v[i, 5]
+        vd = (v[i, 0] + wy * rz - wz * ry, v[i, 1] + wz * rx - wx * rz, v[i, 2] + wx * ry - wy * rx, wx, wy, wz)
+        fd = sub6(scale6(inertia6(model.D_lin, i, vd), -1.0),
+                  (model.D_quad[i, 0] * abs(vd[0]) * vd[0], model.D_quad[i, 1] * abs(vd[1]) * vd[1],
+                   model.D_quad[i, 2] * abs(vd[2]) * vd[2], model.D_quad[i, 3] * abs(vd[3]) * vd[3],
+                   model.D_quad[i, 4] * abs(vd[4]) * vd[4], model.D_quad[i, 5] * abs(vd[5]) * vd[5]))
+        add_row6(f, i, (fd[0], fd[1], fd[2], fd[3] + ry * fd[2] - rz * fd[1], fd[4] + rz * fd[0] - rx * fd[2],
+                        fd[5] + rx * fd[1] - ry * fd[0]))  # the force at r_d, at the link origin
     for k in range(tau_thr.shape[0]):  # thrust tau_k along its direction at its position
         i = model.thr_link[k]
         d, pos, t = model.thr_dir[k], model.thr_pos[k], tau_thr[k]
@@ -366,6 +517,20 @@ def external_forces(model: ModelArrays, R: np.ndarray, v: np.ndarray, tau_thr: n
         f[i, 4] += t * (pos[2] * d[0] - pos[0] * d[2])
         f[i, 5] += t * (pos[0] * d[1] - pos[1] * d[0])
     return f
+
+
+@njit(**_JIT)
+def external_forces(model: ModelArrays, R: np.ndarray, v: np.ndarray, tau_thr: np.ndarray,
+                    a_c: np.ndarray) -> np.ndarray:
+    """``link_forces`` from the link rotations R: v relative to the water, a_c the water's acceleration
+    (world, m/s^2; zero in still water or a constant current)."""
+    nb = model.parent.shape[0]
+    gl = np.empty((nb, 3))
+    gw0, gw1, gw2 = -a_c[0], -a_c[1], model.env[0] - a_c[2]
+    for i in range(nb):
+        for k in range(3):
+            gl[i, k] = R[i, 0, k] * gw0 + R[i, 1, k] * gw1 + R[i, 2, k] * gw2
+    return link_forces(model, gl, v, tau_thr)
 
 
 @njit(**_JIT)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-_JIT = dict(cache=True, nogil=True, fastmath=False)
+_JIT = dict(cache=True, nogil=True, fastmath={"contract"})  # fused multiply-add; no other fast-math licence
 
 
 @njit(**_JIT)
@@ -185,8 +185,7 @@ def mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
-# In-place variants for the O(n) recursions: they write into preallocated outputs, so that the
-# per-link loops of ABA and RNEA allocate nothing.
+# In-place variants: they write into preallocated outputs.
 
 @njit(**_JIT)
 def mv_to(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
@@ -199,83 +198,12 @@ def mv_to(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
 
 
 @njit(**_JIT)
-def mv_add(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
-    """out += A @ x."""
-    for i in range(A.shape[0]):
-        s = 0.0
-        for j in range(A.shape[1]):
-            s += A[i, j] * x[j]
-        out[i] += s
-
-
-@njit(**_JIT)
 def mtv_add(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
     """out += A.T @ x."""
     for j in range(A.shape[0]):
         xj = x[j]
         for i in range(A.shape[1]):
             out[i] += A[j, i] * xj
-
-
-@njit(**_JIT)
-def congruence_add(out: np.ndarray, X: np.ndarray, I: np.ndarray, work: np.ndarray) -> None:
-    """out += X.T @ I @ X, with a 6x6 work array."""
-    for i in range(6):
-        for j in range(6):
-            s = 0.0
-            for k in range(6):
-                s += I[i, k] * X[k, j]
-            work[i, j] = s
-    for i in range(6):
-        for j in range(6):
-            s = 0.0
-            for k in range(6):
-                s += X[k, i] * work[k, j]
-            out[i, j] += s
-
-
-@njit(**_JIT)
-def crf_apply_to(out: np.ndarray, m: np.ndarray, f: np.ndarray) -> None:
-    """out = m x* f = [w x f; v x f + w x n]."""
-    vx, vy, vz, wx, wy, wz = m[0], m[1], m[2], m[3], m[4], m[5]
-    fx, fy, fz, nx, ny, nz = f[0], f[1], f[2], f[3], f[4], f[5]
-    out[0] = wy * fz - wz * fy
-    out[1] = wz * fx - wx * fz
-    out[2] = wx * fy - wy * fx
-    out[3] = vy * fz - vz * fy + wy * nz - wz * ny
-    out[4] = vz * fx - vx * fz + wz * nx - wx * nz
-    out[5] = vx * fy - vy * fx + wx * ny - wy * nx
-
-
-@njit(**_JIT)
-def joint_xform_to(X: np.ndarray, axis: np.ndarray, angle: float, E_tree: np.ndarray, r: np.ndarray) -> None:
-    """X = i_X_parent for a revolute joint: E = Rot(axis, angle)^T E_tree, translation r."""
-    Rj = rot_axis(axis, angle)
-    E = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            E[i, j] = Rj[0, i] * E_tree[0, j] + Rj[1, i] * E_tree[1, j] + Rj[2, i] * E_tree[2, j]
-    X[:, :] = 0.0
-    for i in range(3):
-        for j in range(3):
-            X[i, j] = E[i, j]
-            X[3 + i, 3 + j] = E[i, j]
-        X[i, 3] = E[i, 2] * r[1] - E[i, 1] * r[2]
-        X[i, 4] = E[i, 0] * r[2] - E[i, 2] * r[0]
-        X[i, 5] = E[i, 1] * r[0] - E[i, 0] * r[1]
-
-
-@njit(**_JIT)
-def crm_apply_to(out: np.ndarray, m: np.ndarray, u: np.ndarray) -> None:
-    """out = m x u = [w x u_v + v x u_w; w x u_w] for motion vectors m = [v; w], u."""
-    vx, vy, vz, wx, wy, wz = m[0], m[1], m[2], m[3], m[4], m[5]
-    ax, ay, az, bx, by, bz = u[0], u[1], u[2], u[3], u[4], u[5]
-    out[0] = wy * az - wz * ay + vy * bz - vz * by
-    out[1] = wz * ax - wx * az + vz * bx - vx * bz
-    out[2] = wx * ay - wy * ax + vx * by - vy * bx
-    out[3] = wy * bz - wz * by
-    out[4] = wz * bx - wx * bz
-    out[5] = wx * by - wy * bx
 
 
 @njit(**_JIT)
@@ -307,3 +235,170 @@ def spd_solve6(A: np.ndarray, b: np.ndarray) -> np.ndarray:
             s -= L[k, i] * x[k]
         x[i] = s / L[i, i]
     return x
+
+
+# Spatial vectors as values. In the O(n) recursions a 6-vector is a tuple of six floats: it lives in
+# registers (no allocation, no reference count), and a transform is applied by its blocks (E, r)
+# rather than as a dense 6x6 (Featherstone, RBDA, Table 2.5), so the loops of rbda.py read like the
+# algorithms in the book and run several times faster than with array views. ``row6``/``set_row6``
+# move vectors in and out of the (nb, 6) arrays that hold one per link. A transform i_X_p is the
+# array ``X`` whose [i, 0:3, 0:3] block is E (the (nb, 3, 3) rotations or the (nb, 6, 6) transforms)
+# and the joint offset ``r[i]``.
+
+@njit(**_JIT)
+def row6(a: np.ndarray, i: int):
+    """a[i] as a 6-tuple."""
+    return (a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5])
+
+
+@njit(**_JIT)
+def set_row6(a: np.ndarray, i: int, m) -> None:
+    """a[i] = m."""
+    a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5] = m
+
+
+@njit(**_JIT)
+def add_row6(a: np.ndarray, i: int, m) -> None:
+    """a[i] += m."""
+    a[i, 0] += m[0]
+    a[i, 1] += m[1]
+    a[i, 2] += m[2]
+    a[i, 3] += m[3]
+    a[i, 4] += m[4]
+    a[i, 5] += m[5]
+
+
+@njit(**_JIT)
+def add6(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5])
+
+
+@njit(**_JIT)
+def sub6(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3], a[4] - b[4], a[5] - b[5])
+
+
+@njit(**_JIT)
+def scale6(a, s: float):
+    return (a[0] * s, a[1] * s, a[2] * s, a[3] * s, a[4] * s, a[5] * s)
+
+
+@njit(**_JIT)
+def crm6(m, u):
+    """m x u = [w x u_v + v x u_w; w x u_w] (motion cross product)."""
+    vx, vy, vz, wx, wy, wz = m
+    ax, ay, az, bx, by, bz = u
+    return (wy * az - wz * ay + vy * bz - vz * by, wz * ax - wx * az + vz * bx - vx * bz,
+            wx * ay - wy * ax + vx * by - vy * bx, wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx)
+
+
+@njit(**_JIT)
+def crf6(m, f):
+    """m x* f = [w x f; v x f + w x n] (force cross product)."""
+    vx, vy, vz, wx, wy, wz = m
+    fx, fy, fz, nx, ny, nz = f
+    return (wy * fz - wz * fy, wz * fx - wx * fz, wx * fy - wy * fx,
+            vy * fz - vz * fy + wy * nz - wz * ny, vz * fx - vx * fz + wz * nx - wx * nz,
+            vx * fy - vy * fx + wx * ny - wy * nx)
+
+
+@njit(**_JIT)
+def inertia6(I: np.ndarray, i: int, m):
+    """I[i] m for a (nb, 6, 6) array of inertias."""
+    m0, m1, m2, m3, m4, m5 = m
+    return (I[i, 0, 0] * m0 + I[i, 0, 1] * m1 + I[i, 0, 2] * m2 + I[i, 0, 3] * m3 + I[i, 0, 4] * m4 + I[i, 0, 5] * m5,
+            I[i, 1, 0] * m0 + I[i, 1, 1] * m1 + I[i, 1, 2] * m2 + I[i, 1, 3] * m3 + I[i, 1, 4] * m4 + I[i, 1, 5] * m5,
+            I[i, 2, 0] * m0 + I[i, 2, 1] * m1 + I[i, 2, 2] * m2 + I[i, 2, 3] * m3 + I[i, 2, 4] * m4 + I[i, 2, 5] * m5,
+            I[i, 3, 0] * m0 + I[i, 3, 1] * m1 + I[i, 3, 2] * m2 + I[i, 3, 3] * m3 + I[i, 3, 4] * m4 + I[i, 3, 5] * m5,
+            I[i, 4, 0] * m0 + I[i, 4, 1] * m1 + I[i, 4, 2] * m2 + I[i, 4, 3] * m3 + I[i, 4, 4] * m4 + I[i, 4, 5] * m5,
+            I[i, 5, 0] * m0 + I[i, 5, 1] * m1 + I[i, 5, 2] * m2 + I[i, 5, 3] * m3 + I[i, 5, 4] * m4 + I[i, 5, 5] * m5)
+
+
+@njit(**_JIT)
+def matvec6(A: np.ndarray, m):
+    """A m for a 6x6 array A."""
+    m0, m1, m2, m3, m4, m5 = m
+    return (A[0, 0] * m0 + A[0, 1] * m1 + A[0, 2] * m2 + A[0, 3] * m3 + A[0, 4] * m4 + A[0, 5] * m5,
+            A[1, 0] * m0 + A[1, 1] * m1 + A[1, 2] * m2 + A[1, 3] * m3 + A[1, 4] * m4 + A[1, 5] * m5,
+            A[2, 0] * m0 + A[2, 1] * m1 + A[2, 2] * m2 + A[2, 3] * m3 + A[2, 4] * m4 + A[2, 5] * m5,
+            A[3, 0] * m0 + A[3, 1] * m1 + A[3, 2] * m2 + A[3, 3] * m3 + A[3, 4] * m4 + A[3, 5] * m5,
+            A[4, 0] * m0 + A[4, 1] * m1 + A[4, 2] * m2 + A[4, 3] * m3 + A[4, 4] * m4 + A[4, 5] * m5,
+            A[5, 0] * m0 + A[5, 1] * m1 + A[5, 2] * m2 + A[5, 3] * m3 + A[5, 4] * m4 + A[5, 5] * m5)
+
+
+@njit(**_JIT)
+def xmotion(X: np.ndarray, r: np.ndarray, i: int, m):
+    """X_i m = [E (v - r x w); E w] for X_i = [[E, -E r^], [0, E]] (E = X[i, 0:3, 0:3], r = r[i])."""
+    v0, v1, v2, w0, w1, w2 = m
+    rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+    u0 = v0 - (ry * w2 - rz * w1)
+    u1 = v1 - (rz * w0 - rx * w2)
+    u2 = v2 - (rx * w1 - ry * w0)
+    return (X[i, 0, 0] * u0 + X[i, 0, 1] * u1 + X[i, 0, 2] * u2,
+            X[i, 1, 0] * u0 + X[i, 1, 1] * u1 + X[i, 1, 2] * u2,
+            X[i, 2, 0] * u0 + X[i, 2, 1] * u1 + X[i, 2, 2] * u2,
+            X[i, 0, 0] * w0 + X[i, 0, 1] * w1 + X[i, 0, 2] * w2,
+            X[i, 1, 0] * w0 + X[i, 1, 1] * w1 + X[i, 1, 2] * w2,
+            X[i, 2, 0] * w0 + X[i, 2, 1] * w1 + X[i, 2, 2] * w2)
+
+
+@njit(**_JIT)
+def xforce_t(X: np.ndarray, r: np.ndarray, i: int, f):
+    """X_i^T f = [E^T f; r x (E^T f) + E^T n]: a force in child coordinates, in parent coordinates."""
+    f0, f1, f2, n0, n1, n2 = f
+    a0 = X[i, 0, 0] * f0 + X[i, 1, 0] * f1 + X[i, 2, 0] * f2
+    a1 = X[i, 0, 1] * f0 + X[i, 1, 1] * f1 + X[i, 2, 1] * f2
+    a2 = X[i, 0, 2] * f0 + X[i, 1, 2] * f1 + X[i, 2, 2] * f2
+    rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+    return (a0, a1, a2,
+            ry * a2 - rz * a1 + X[i, 0, 0] * n0 + X[i, 1, 0] * n1 + X[i, 2, 0] * n2,
+            rz * a0 - rx * a2 + X[i, 0, 1] * n0 + X[i, 1, 1] * n1 + X[i, 2, 1] * n2,
+            rx * a1 - ry * a0 + X[i, 0, 2] * n0 + X[i, 1, 2] * n1 + X[i, 2, 2] * n2)
+
+
+@njit(**_JIT)
+def xinertia_t_add(out: np.ndarray, p: int, X: np.ndarray, r: np.ndarray, i: int, I: np.ndarray,
+                   work: np.ndarray) -> None:
+    """out[p] += X_i^T I X_i for a symmetric 6x6 I = [[A, B], [B^T, C]], by blocks: with
+    A' = E^T A E, B' = E^T B E, C' = E^T C E and W = B' - A' r^,
+    X_i^T I X_i = [[A', W], [W^T, C' + r^ W - B'^T r^]]. ``work``: a (6, 3, 3) scratch array."""
+    for a in range(3):  # work[0..2] = A E, B E, C E
+        for b in range(3):
+            sa = sb = sc = 0.0
+            for k in range(3):
+                e = X[i, k, b]
+                sa += I[a, k] * e
+                sb += I[a, 3 + k] * e
+                sc += I[3 + a, 3 + k] * e
+            work[0, a, b], work[1, a, b], work[2, a, b] = sa, sb, sc
+    for a in range(3):  # work[3..5] = A', B', C'
+        for b in range(3):
+            sa = sb = sc = 0.0
+            for k in range(3):
+                e = X[i, k, a]
+                sa += e * work[0, k, b]
+                sb += e * work[1, k, b]
+                sc += e * work[2, k, b]
+            work[3, a, b], work[4, a, b], work[5, a, b] = sa, sb, sc
+    rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+    for a in range(3):  # work[0] = W = B' - A' r^ (row a of A' r^ is A'[a] x r)
+        work[0, a, 0] = work[4, a, 0] - (work[3, a, 1] * rz - work[3, a, 2] * ry)
+        work[0, a, 1] = work[4, a, 1] - (work[3, a, 2] * rx - work[3, a, 0] * rz)
+        work[0, a, 2] = work[4, a, 2] - (work[3, a, 0] * ry - work[3, a, 1] * rx)
+    for a in range(3):
+        for b in range(3):
+            out[p, a, b] += work[3, a, b]
+            out[p, a, 3 + b] += work[0, a, b]
+            out[p, 3 + b, a] += work[0, a, b]
+    for b in range(3):  # C' + r^ W - B'^T r^: column b of r^ W is r x W[:, b]; row a of B'^T r^ is B'[:, a] x r
+        w0, w1, w2 = work[0, 0, b], work[0, 1, b], work[0, 2, b]
+        rw = (ry * w2 - rz * w1, rz * w0 - rx * w2, rx * w1 - ry * w0)
+        for a in range(3):
+            b0, b1, b2 = work[4, 0, a], work[4, 1, a], work[4, 2, a]
+            if b == 0:
+                bxr = b1 * rz - b2 * ry
+            elif b == 1:
+                bxr = b2 * rx - b0 * rz
+            else:
+                bxr = b0 * ry - b1 * rx
+            out[p, 3 + a, 3 + b] += work[5, a, b] + rw[a] - bxr
