@@ -28,7 +28,7 @@ def apply_start(slave) -> None:
 
 
 class PlantSlave(UvmsSlave):
-    """Inputs tau_thr, tau_joint; outputs the state, p_cg, the momentum h and the link poses."""
+    """Inputs tau_thr, tau_joint; outputs the state, p_cg, the momenta h_rigid, h_with_fluid and the link poses."""
 
     description = "UVMS plant: rigid bodies, added mass, damping, restoring forces, thrusters (eq. 1a-1b)"
 
@@ -43,15 +43,19 @@ class PlantSlave(UvmsSlave):
         self.theta_start, self.nu_start, self.theta_dot_start = np.zeros(n), np.zeros(6), np.zeros(n)
         self.current = np.zeros(3)
         self.max_step = np.array([self.plant.max_step])
-        self.signals = PlantSignals(self.model)  # the published arrays; derived ones computed when read
+        self.signals = PlantSignals(self.model, self.plant)  # the published arrays; derived ones computed when read
         self.out, self.links = self.signals.out, self.signals.links
         self.vector("tau_thr", self.tau_thr, C.input, "N", "thruster forces")
         self.vector("tau_joint", self.tau_joint, C.input, "N.m", "joint torques")
         for name, unit, text in (("p", "m", "base position, world NED"), ("q", "1", "base attitude quaternion, scalar first"),
                                  ("theta", "rad", "joint angles"), ("nu", NU_UNITS, "base velocity, body-fixed [linear; angular]"),
                                  ("theta_dot", "rad/s", "joint rates"), ("p_cg", "m", "centre of gravity, world"),
-                                 ("h", ["kg.m/s"] * 3 + ["kg.m2/s"] * 3, "total momentum about the CG, world axes [linear; angular] (eq. 16)")):
-            lazy = {"p_cg": self.signals.refresh_poses, "h": self.signals.refresh_momentum}.get(name)
+                                 ("h_rigid", ["kg.m/s"] * 3 + ["kg.m2/s"] * 3, "momentum of the rigid bodies about the CG, world axes "
+                                  "[linear; angular] (eq. 16): what the cg-momentum task drives"),
+                                 ("h_with_fluid", ["kg.m/s"] * 3 + ["kg.m2/s"] * 3, "h_rigid plus the fluid's "
+                                  "impulse (added mass, on the velocity relative to the water)")):
+            lazy = {"p_cg": self.signals.refresh_poses, "h_rigid": self.signals.refresh_momentum,
+                    "h_with_fluid": self.signals.refresh_momentum}.get(name)
             self.vector(name, self.out[name], C.output, unit, text, refresh=lazy)
         for name, (p, q) in self.links.items():
             self.vector(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world",

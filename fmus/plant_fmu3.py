@@ -48,7 +48,7 @@ class _Signal:
 
 
 class PlantSlave3(Fmi3Slave):
-    """Inputs tau_thr, tau_joint; outputs the state, p_cg, the momentum h and the link poses."""
+    """Inputs tau_thr, tau_joint; outputs the state, p_cg, the momenta h_rigid, h_with_fluid and the link poses."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -71,7 +71,7 @@ class PlantSlave3(Fmi3Slave):
         self.theta_start, self.nu_start, self.theta_dot_start = np.zeros(n), np.zeros(6), np.zeros(n)
         self.current = np.zeros(3)
         self.max_step = np.array([self.plant.max_step])
-        self.signals = PlantSignals(self.model)  # the published arrays; derived ones computed when read
+        self.signals = PlantSignals(self.model, self.plant)  # the published arrays; derived ones computed when read
         self.out, self.links = self.signals.out, self.signals.links
 
         self.register_variable(Float64("time", causality=C.independent, variability=V.continuous,
@@ -85,8 +85,12 @@ class PlantSlave3(Fmi3Slave):
                                  ("nu", None, "base velocity, body-fixed" + NU_TEXT),
                                  ("theta_dot", "rad/s", "joint rates"),
                                  ("p_cg", "m", "centre of gravity of the whole vehicle, world"),
-                                 ("h", None, "total momentum about the CG, world axes (eq. 16)" + H_TEXT)):
-            lazy = {"p_cg": self.signals.refresh_poses, "h": self.signals.refresh_momentum}.get(name)
+                                 ("h_rigid", None, "momentum of the rigid bodies about the CG, world axes (eq. 16): what the "
+                                  "cg-momentum task drives" + H_TEXT),
+                                 ("h_with_fluid", None, "h_rigid plus the fluid's impulse (added mass, on the velocity "
+                                  "relative to the water)" + H_TEXT)):
+            lazy = {"p_cg": self.signals.refresh_poses, "h_rigid": self.signals.refresh_momentum,
+                    "h_with_fluid": self.signals.refresh_momentum}.get(name)
             self._add(name, self.out[name], C.output, unit, text, refresh=lazy)
         for name, (p, q) in self.links.items():
             self._add(f"links.{name}.p", p, C.output, "m", f"origin of link {name}, world", refresh=self.signals.refresh_poses)

@@ -14,7 +14,7 @@ c = R_0^T V_c the current seen in the base frame, zeta_r = zeta - [c; 0] and
 where zeta_dot_r solves eq. (1b) with the velocities relative to the water (added mass, its Coriolis
 terms and damping all on zeta_r) and weight and buoyancy under the apparent gravity g e_z - a_c.
 
-Compiled entry points take the model as one buffer (``Model.packed``, see ``rbda.pack``): that is
+Compiled entry points take the model as six arrays (``Model.packed``, see ``rbda.pack``): that is
 what keeps a call from Python near 1 us of overhead.
 """
 
@@ -225,7 +225,7 @@ def rk4_water(model: ModelArrays, x: np.ndarray, u: np.ndarray, water: np.ndarra
 
 
 @njit(**_JIT)
-def advance_kernel(buf: np.ndarray, x: np.ndarray, u: np.ndarray, water: np.ndarray, dt: float,
+def advance_kernel(buf: tuple, x: np.ndarray, u: np.ndarray, water: np.ndarray, dt: float,
                    substeps: int) -> np.ndarray:
     """``rk4_water`` for a packed model and u = [tau_thr; tau_joint]: one compiled call per interval."""
     return rk4_water(rbda.unpack(buf), x, u, water, dt, substeps)

@@ -27,8 +27,8 @@ class Model:
     restoring: bool
 
     @cached_property
-    def packed(self) -> np.ndarray:
-        """``arrays`` as one float64 buffer (``rbda.pack``): what the compiled entry points take."""
+    def packed(self) -> tuple:
+        """``arrays`` as six arrays (``rbda.pack``): what the compiled entry points take."""
         return pack(self.arrays)
 
     @property

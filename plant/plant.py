@@ -56,6 +56,12 @@ class Plant:
             self._current = constant_current(value)
             self._water = water(self._current)
 
+    def current_velocity(self, t: float | None = None) -> np.ndarray:
+        """V_c at time t (the plant's time by default), m/s, world frame."""
+        if isinstance(self._current, CurrentProfile):
+            return self._current.velocity(self.time if t is None else t)
+        return self._current.copy()
+
     # -- state -----------------------------------------------------------------------------
     @property
     def x(self) -> np.ndarray:

@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import (_JIT, add6, add_row6, crf6, crm6, fbar, inertia6, matvec6, mv_to, quat_to_rot, row6, scale6, set_row6,
+from .spatial import (_JIT, add6, add_row6, crf6, crm6, cross3, fbar, inertia6, matvec6, mv_to, quat_to_rot, row6, scale6, set_row6,
                       spd_solve6, sub6, xforce_t, xinertia_t_add, xmotion)
 
 
@@ -61,54 +61,31 @@ class ModelArrays(NamedTuple):
 
 
 # ----------------------------------------------------------------------------------------------
-# The model across the Python/compiled boundary: one float64 buffer. Passing the 17 arrays of
-# ModelArrays costs numba's dispatcher about 2.5 us per call (it types a named tuple in Python);
-# one array costs 0.1 us, and ``unpack`` gives the named arrays back as views inside compiled code.
+# The model across the Python/compiled boundary. numba's dispatcher types a named tuple of 17 arrays
+# in Python (about 2.5 us a call); a plain tuple of six arrays grouped by shape is typed in C, and
+# ``unpack`` gives the named arrays back as slices of them (no copy, no reshape) in compiled code.
 
 
-def pack(a: ModelArrays) -> np.ndarray:
-    """ModelArrays as one float64 buffer: [nb, m, then every field flattened, in field order]."""
-    parts = [np.array([a.parent.shape[0], a.thr_link.shape[0]], float)]
-    parts += [np.asarray(x, float).reshape(-1) for x in a]
-    return np.ascontiguousarray(np.concatenate(parts))
+def pack(a: ModelArrays) -> tuple:
+    """ModelArrays as six arrays: the (k, 6, 6) blocks [I; D_lin; I_rb], E_tree, D_quad, the (k, 3)
+    rows [r_tree; axis; cg; cb; r_d; thr_pos; thr_dir], the scalars [mass; volume; env] and the
+    integers [parent; thr_link]."""
+    f = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
+    return (f(np.concatenate([a.I, a.D_lin, a.I_rb])), f(a.E_tree), f(a.D_quad),
+            f(np.concatenate([a.r_tree, a.axis, a.cg, a.cb, a.r_d, a.thr_pos.reshape(-1, 3), a.thr_dir.reshape(-1, 3)])),
+            f(np.concatenate([a.mass, a.volume, a.env])),
+            np.ascontiguousarray(np.concatenate([a.parent, a.thr_link]), dtype=np.int64))
 
 
 @njit(**_JIT)
-def unpack(buf: np.ndarray) -> ModelArrays:
-    """The ModelArrays of a ``pack`` buffer (views of it; the integer arrays copied)."""
-    nb, m = int(buf[0]), int(buf[1])
-    o = 2
-
-    def take(o, k):
-        return buf[o:o + k], o + k
-
-    parent_f, o = take(o, nb)
-    E_tree, o = take(o, 9 * nb)
-    r_tree, o = take(o, 3 * nb)
-    axis, o = take(o, 3 * nb)
-    I, o = take(o, 36 * nb)
-    mass, o = take(o, nb)
-    cg, o = take(o, 3 * nb)
-    volume, o = take(o, nb)
-    cb, o = take(o, 3 * nb)
-    D_lin, o = take(o, 36 * nb)
-    D_quad, o = take(o, 6 * nb)
-    r_d, o = take(o, 3 * nb)
-    thr_link_f, o = take(o, m)
-    thr_pos, o = take(o, 3 * m)
-    thr_dir, o = take(o, 3 * m)
-    env, o = take(o, 2)
-    I_rb, o = take(o, 36 * nb)
-    parent = np.empty(nb, np.int64)
-    for i in range(nb):
-        parent[i] = int(parent_f[i])
-    thr_link = np.empty(m, np.int64)
-    for k in range(m):
-        thr_link[k] = int(thr_link_f[k])
-    return ModelArrays(parent, E_tree.reshape(nb, 3, 3), r_tree.reshape(nb, 3), axis.reshape(nb, 3),
-                       I.reshape(nb, 6, 6), mass, cg.reshape(nb, 3), volume, cb.reshape(nb, 3),
-                       D_lin.reshape(nb, 6, 6), D_quad.reshape(nb, 6), r_d.reshape(nb, 3), thr_link,
-                       thr_pos.reshape(m, 3), thr_dir.reshape(m, 3), env, I_rb.reshape(nb, 6, 6))
+def unpack(packed) -> ModelArrays:
+    """The ModelArrays of a ``pack`` tuple (slices of its arrays)."""
+    b66, E_tree, D_quad, b3, b1, ints = packed
+    nb = E_tree.shape[0]
+    m = ints.shape[0] - nb
+    return ModelArrays(ints[0:nb], E_tree, b3[0:nb], b3[nb:2 * nb], b66[0:nb], b1[0:nb], b3[2 * nb:3 * nb],
+                       b1[nb:2 * nb], b3[3 * nb:4 * nb], b66[nb:2 * nb], D_quad, b3[4 * nb:5 * nb], ints[nb:nb + m],
+                       b3[5 * nb:5 * nb + m], b3[5 * nb + m:5 * nb + 2 * m], b1[2 * nb:2 * nb + 2], b66[2 * nb:3 * nb])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -378,10 +355,11 @@ def aba(model: ModelArrays, Xup: np.ndarray, v: np.ndarray, vJ: np.ndarray, tau_
         p = model.parent[i]
         xinertia_t_add(IA, p, Xup, model.r_tree, i, Ia, work)  # IA_p += X_i^T Ia X_i
         add_row6(pA, p, xforce_t(Xup, model.r_tree, i, pa))  # pA_p += X_i^T pa
-    a0 = spd_solve6(IA[0], -pA[0])  # Pass 3: accelerations, base to tips: IA_0 a_0 = -pA_0
+    for k in range(6):  # Pass 3: accelerations, base to tips: IA_0 a_0 = -pA_0
+        pA[0, k] = -pA[0, k]
+    spd_solve6(IA[0], pA[0], Ia, a[0])
     for k in range(6):
-        a[0, k] = a0[k]
-        zeta_dot[k] = a0[k]
+        zeta_dot[k] = a[0, k]
     for i in range(1, nb):  # qdd_i = (u_i - U_i^T a'_i) / d_i, a'_i = X_i a_p + c_i, a_i = a'_i + S_i qdd_i
         ai = add6(xmotion(Xup, model.r_tree, i, row6(a, model.parent[i])), row6(c, i))
         qdd = (u[i] - (U[i, 0] * ai[0] + U[i, 1] * ai[1] + U[i, 2] * ai[2] + U[i, 3] * ai[3] + U[i, 4] * ai[4]
@@ -488,34 +466,28 @@ def link_forces(model: ModelArrays, gl: np.ndarray, v: np.ndarray, tau_thr: np.n
     rho = model.env[1]
     for i in range(nb):
         # restoring: weight m g at the CG, buoyancy -rho V g at the CB (g the apparent gravity)
+        g = (gl[i, 0], gl[i, 1], gl[i, 2])
         mw, mb = model.mass[i], -rho * model.volume[i]
-        g0, g1, g2 = gl[i, 0], gl[i, 1], gl[i, 2]
-        cg, cb = model.cg[i], model.cb[i]
-        f[i, 0] = (mw + mb) * g0
-        f[i, 1] = (mw + mb) * g1
-        f[i, 2] = (mw + mb) * g2
-        f[i, 3] = mw * (cg[1] * g2 - cg[2] * g1) + mb * (cb[1] * g2 - cb[2] * g1)
-        f[i, 4] = mw * (cg[2] * g0 - cg[0] * g2) + mb * (cb[2] * g0 - cb[0] * g2)
-        f[i, 5] = mw * (cg[0] * g1 - cg[1] * g0) + mb * (cb[0] * g1 - cb[1] * g0)
+        cw = cross3((model.cg[i, 0], model.cg[i, 1], model.cg[i, 2]), g)
+        cb = cross3((model.cb[i, 0], model.cb[i, 1], model.cb[i, 2]), g)
+        f_r = ((mw + mb) * g[0], (mw + mb) * g[1], (mw + mb) * g[2],
+               mw * cw[0] + mb * cb[0], mw * cw[1] + mb * cb[1], mw * cw[2] + mb * cb[2])
         # damping: -(D_lin + D_quad |v_d|) v_d at the damping point, v_d = v + w x r_d
-        rx, ry, rz = model.r_d[i, 0], model.r_d[i, 1], model.r_d[i, 2]
-        wx, wy, wz = v[i, 3], v[i, 4], v[i, 5]
-        vd = (v[i, 0] + wy * rz - wz * ry, v[i, 1] + wz * rx - wx * rz, v[i, 2] + wx * ry - wy * rx, wx, wy, wz)
+        r = (model.r_d[i, 0], model.r_d[i, 1], model.r_d[i, 2])
+        w = (v[i, 3], v[i, 4], v[i, 5])
+        wr = cross3(w, r)
+        vd = (v[i, 0] + wr[0], v[i, 1] + wr[1], v[i, 2] + wr[2], w[0], w[1], w[2])
         fd = sub6(scale6(inertia6(model.D_lin, i, vd), -1.0),
                   (model.D_quad[i, 0] * abs(vd[0]) * vd[0], model.D_quad[i, 1] * abs(vd[1]) * vd[1],
                    model.D_quad[i, 2] * abs(vd[2]) * vd[2], model.D_quad[i, 3] * abs(vd[3]) * vd[3],
                    model.D_quad[i, 4] * abs(vd[4]) * vd[4], model.D_quad[i, 5] * abs(vd[5]) * vd[5]))
-        add_row6(f, i, (fd[0], fd[1], fd[2], fd[3] + ry * fd[2] - rz * fd[1], fd[4] + rz * fd[0] - rx * fd[2],
-                        fd[5] + rx * fd[1] - ry * fd[0]))  # the force at r_d, at the link origin
-    for k in range(tau_thr.shape[0]):  # thrust tau_k along its direction at its position
-        i = model.thr_link[k]
-        d, pos, t = model.thr_dir[k], model.thr_pos[k], tau_thr[k]
-        f[i, 0] += t * d[0]
-        f[i, 1] += t * d[1]
-        f[i, 2] += t * d[2]
-        f[i, 3] += t * (pos[1] * d[2] - pos[2] * d[1])
-        f[i, 4] += t * (pos[2] * d[0] - pos[0] * d[2])
-        f[i, 5] += t * (pos[0] * d[1] - pos[1] * d[0])
+        rf = cross3(r, (fd[0], fd[1], fd[2]))  # the force at r_d, at the link origin
+        set_row6(f, i, add6(f_r, (fd[0], fd[1], fd[2], fd[3] + rf[0], fd[4] + rf[1], fd[5] + rf[2])))
+    for k in range(tau_thr.shape[0]):  # thrust tau_k along its direction d at its position r
+        t = tau_thr[k]
+        d = (model.thr_dir[k, 0], model.thr_dir[k, 1], model.thr_dir[k, 2])
+        rd = cross3((model.thr_pos[k, 0], model.thr_pos[k, 1], model.thr_pos[k, 2]), d)
+        add_row6(f, model.thr_link[k], (t * d[0], t * d[1], t * d[2], t * rd[0], t * rd[1], t * rd[2]))
     return f
 
 

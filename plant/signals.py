@@ -1,12 +1,16 @@
 """The signals a plant publishes (docs/interface.md), as arrays an FMU adapter registers once: the
-state outputs, set after every step, and the derived ones — the CG, the momentum about the CG
-(eq. 16) and the link poses — computed only when read after a step (most importers read few of them)."""
+state outputs, set after every step, and the derived ones — the CG, the two momenta about the CG
+(eq. 16) and the link poses — computed only when read after a step (most importers read few of them).
+
+The momenta: ``h_rigid`` is the rigid bodies' own momentum, what the controller's first task
+(cg-momentum) drives; ``h_with_fluid`` adds the fluid's impulse (added mass, carried by the motion
+relative to the water), the quantity Kirchhoff's equations conserve."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import cg_position, link_poses, momentum
+from .kinematics import cg_position, link_poses, momentum, rigid_body_momentum
 from .model import Model
 from .spatial import rots_to_quats
 
@@ -14,13 +18,16 @@ STATE = ("p", "q", "theta", "nu", "theta_dot")
 
 
 class PlantSignals:
-    """``out[name]`` for the state, ``p_cg`` and ``h``; ``links[link] = (p, q)`` for each link."""
+    """``out[name]`` for the state, ``p_cg``, ``h_rigid`` and ``h_with_fluid``; ``links[link] = (p, q)``
+    for each link. ``plant``: the plant whose current the fluid's impulse is relative to (still water
+    without one)."""
 
-    def __init__(self, model: Model):
+    def __init__(self, model: Model, plant=None):
         n = model.n
         self.model = model
+        self.plant = plant
         self.out = {k: np.zeros(s) for k, s in (("p", 3), ("q", 4), ("theta", n), ("nu", 6), ("theta_dot", n),
-                                                   ("p_cg", 3), ("h", 6))}
+                                                   ("p_cg", 3), ("h_rigid", 6), ("h_with_fluid", 6))}
         self.links = {lk.name: (np.zeros(3), np.zeros(4)) for lk in model.vehicle.links}
         self._xi = np.zeros(7 + n)
         self._zeta = np.zeros(6 + n)
@@ -45,7 +52,9 @@ class PlantSignals:
             self._poses_stale = False
 
     def refresh_momentum(self) -> None:
-        """h, the total momentum about the CG (eq. 16), if stale."""
+        """h_rigid and h_with_fluid, the momenta about the CG (eq. 16), if stale."""
         if self._momentum_stale:
-            self.out["h"][:] = momentum(self.model, self._xi, self._zeta)
+            current = None if self.plant is None else self.plant.current_velocity()
+            self.out["h_rigid"][:] = rigid_body_momentum(self.model, self._xi, self._zeta)
+            self.out["h_with_fluid"][:] = momentum(self.model, self._xi, self._zeta, current)
             self._momentum_stale = False

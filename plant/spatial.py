@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 _JIT = dict(cache=True, nogil=True, fastmath={"contract"})  # fused multiply-add; no other fast-math licence
+_INLINE = dict(_JIT, inline="always")  # the small helpers of the recursions: inlined into them (numba IR)
 
 
 @njit(**_JIT)
@@ -207,9 +208,13 @@ def mtv_add(out: np.ndarray, A: np.ndarray, x: np.ndarray) -> None:
 
 
 @njit(**_JIT)
-def spd_solve6(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky (no LAPACK call)."""
-    L = np.zeros((6, 6))
+def spd_solve6(A: np.ndarray, b: np.ndarray, L=None, x=None) -> np.ndarray:
+    """Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky (no LAPACK call); ``L`` (6x6)
+    and ``x`` (6) may be given to allocate nothing (x may be b)."""
+    if L is None:
+        L = np.empty((6, 6))
+    if x is None:
+        x = np.empty(6)
     for j in range(6):
         s = A[j, j]
         for k in range(j):
@@ -222,15 +227,13 @@ def spd_solve6(A: np.ndarray, b: np.ndarray) -> np.ndarray:
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / L[j, j]
-    y = np.empty(6)
-    for i in range(6):
+    for i in range(6):  # L y = b, y kept in x
         s = b[i]
         for k in range(i):
-            s -= L[i, k] * y[k]
-        y[i] = s / L[i, i]
-    x = np.empty(6)
-    for i in range(5, -1, -1):
-        s = y[i]
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(5, -1, -1):  # L^T x = y
+        s = x[i]
         for k in range(i + 1, 6):
             s -= L[k, i] * x[k]
         x[i] = s / L[i, i]
@@ -245,19 +248,19 @@ def spd_solve6(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 # array ``X`` whose [i, 0:3, 0:3] block is E (the (nb, 3, 3) rotations or the (nb, 6, 6) transforms)
 # and the joint offset ``r[i]``.
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def row6(a: np.ndarray, i: int):
     """a[i] as a 6-tuple."""
     return (a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def set_row6(a: np.ndarray, i: int, m) -> None:
     """a[i] = m."""
     a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5] = m
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def add_row6(a: np.ndarray, i: int, m) -> None:
     """a[i] += m."""
     a[i, 0] += m[0]
@@ -268,22 +271,28 @@ def add_row6(a: np.ndarray, i: int, m) -> None:
     a[i, 5] += m[5]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def add6(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def sub6(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3], a[4] - b[4], a[5] - b[5])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def scale6(a, s: float):
     return (a[0] * s, a[1] * s, a[2] * s, a[3] * s, a[4] * s, a[5] * s)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
+def cross3(a, b):
+    """a x b for 3-tuples."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(**_INLINE)
 def crm6(m, u):
     """m x u = [w x u_v + v x u_w; w x u_w] (motion cross product)."""
     vx, vy, vz, wx, wy, wz = m
@@ -292,7 +301,7 @@ def crm6(m, u):
             wx * ay - wy * ax + vx * by - vy * bx, wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def crf6(m, f):
     """m x* f = [w x f; v x f + w x n] (force cross product)."""
     vx, vy, vz, wx, wy, wz = m
@@ -302,7 +311,7 @@ def crf6(m, f):
             vx * fy - vy * fx + wx * ny - wy * nx)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def inertia6(I: np.ndarray, i: int, m):
     """I[i] m for a (nb, 6, 6) array of inertias."""
     m0, m1, m2, m3, m4, m5 = m
@@ -314,7 +323,7 @@ def inertia6(I: np.ndarray, i: int, m):
             I[i, 5, 0] * m0 + I[i, 5, 1] * m1 + I[i, 5, 2] * m2 + I[i, 5, 3] * m3 + I[i, 5, 4] * m4 + I[i, 5, 5] * m5)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def matvec6(A: np.ndarray, m):
     """A m for a 6x6 array A."""
     m0, m1, m2, m3, m4, m5 = m
@@ -326,7 +335,7 @@ def matvec6(A: np.ndarray, m):
             A[5, 0] * m0 + A[5, 1] * m1 + A[5, 2] * m2 + A[5, 3] * m3 + A[5, 4] * m4 + A[5, 5] * m5)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def xmotion(X: np.ndarray, r: np.ndarray, i: int, m):
     """X_i m = [E (v - r x w); E w] for X_i = [[E, -E r^], [0, E]] (E = X[i, 0:3, 0:3], r = r[i])."""
     v0, v1, v2, w0, w1, w2 = m
@@ -342,7 +351,7 @@ def xmotion(X: np.ndarray, r: np.ndarray, i: int, m):
             X[i, 2, 0] * w0 + X[i, 2, 1] * w1 + X[i, 2, 2] * w2)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def xforce_t(X: np.ndarray, r: np.ndarray, i: int, f):
     """X_i^T f = [E^T f; r x (E^T f) + E^T n]: a force in child coordinates, in parent coordinates."""
     f0, f1, f2, n0, n1, n2 = f
@@ -356,44 +365,48 @@ def xforce_t(X: np.ndarray, r: np.ndarray, i: int, f):
             rx * a1 - ry * a0 + X[i, 0, 2] * n0 + X[i, 1, 2] * n1 + X[i, 2, 2] * n2)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def xinertia_t_add(out: np.ndarray, p: int, X: np.ndarray, r: np.ndarray, i: int, I: np.ndarray,
                    work: np.ndarray) -> None:
     """out[p] += X_i^T I X_i for a symmetric 6x6 I = [[A, B], [B^T, C]], by blocks: with
     A' = E^T A E, B' = E^T B E, C' = E^T C E and W = B' - A' r^,
-    X_i^T I X_i = [[A', W], [W^T, C' + r^ W - B'^T r^]]. ``work``: a (6, 3, 3) scratch array."""
-    for a in range(3):  # work[0..2] = A E, B E, C E
+    X_i^T I X_i = [[A', W], [W^T, C' + r^ W - B'^T r^]] (A', C' and the last block symmetric).
+    ``work``: a (6, 3, 3) scratch array."""
+    for k in range(3):  # work[0..2] = A E, B E, C E
         for b in range(3):
-            sa = sb = sc = 0.0
-            for k in range(3):
-                e = X[i, k, b]
-                sa += I[a, k] * e
-                sb += I[a, 3 + k] * e
-                sc += I[3 + a, 3 + k] * e
-            work[0, a, b], work[1, a, b], work[2, a, b] = sa, sb, sc
-    for a in range(3):  # work[3..5] = A', B', C'
+            e0, e1, e2 = X[i, 0, b], X[i, 1, b], X[i, 2, b]
+            work[0, k, b] = I[k, 0] * e0 + I[k, 1] * e1 + I[k, 2] * e2
+            work[1, k, b] = I[k, 3] * e0 + I[k, 4] * e1 + I[k, 5] * e2
+            work[2, k, b] = I[3 + k, 3] * e0 + I[3 + k, 4] * e1 + I[3 + k, 5] * e2
+    for a in range(3):  # work[3..5] = A', B', C' (A', C' upper triangles only)
+        e0, e1, e2 = X[i, 0, a], X[i, 1, a], X[i, 2, a]
         for b in range(3):
-            sa = sb = sc = 0.0
-            for k in range(3):
-                e = X[i, k, a]
-                sa += e * work[0, k, b]
-                sb += e * work[1, k, b]
-                sc += e * work[2, k, b]
-            work[3, a, b], work[4, a, b], work[5, a, b] = sa, sb, sc
+            work[4, a, b] = e0 * work[1, 0, b] + e1 * work[1, 1, b] + e2 * work[1, 2, b]
+            if b >= a:
+                work[3, a, b] = e0 * work[0, 0, b] + e1 * work[0, 1, b] + e2 * work[0, 2, b]
+                work[5, a, b] = e0 * work[2, 0, b] + e1 * work[2, 1, b] + e2 * work[2, 2, b]
+    for a in range(3):
+        for b in range(a):
+            work[3, a, b] = work[3, b, a]
     rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
     for a in range(3):  # work[0] = W = B' - A' r^ (row a of A' r^ is A'[a] x r)
-        work[0, a, 0] = work[4, a, 0] - (work[3, a, 1] * rz - work[3, a, 2] * ry)
-        work[0, a, 1] = work[4, a, 1] - (work[3, a, 2] * rx - work[3, a, 0] * rz)
-        work[0, a, 2] = work[4, a, 2] - (work[3, a, 0] * ry - work[3, a, 1] * rx)
-    for a in range(3):
+        a0, a1, a2 = work[3, a, 0], work[3, a, 1], work[3, a, 2]
+        W0 = work[4, a, 0] - (a1 * rz - a2 * ry)
+        W1 = work[4, a, 1] - (a2 * rx - a0 * rz)
+        W2 = work[4, a, 2] - (a0 * ry - a1 * rx)
+        work[0, a, 0], work[0, a, 1], work[0, a, 2] = W0, W1, W2
+        out[p, a, 3] += W0
+        out[p, a, 4] += W1
+        out[p, a, 5] += W2
+        out[p, 3, a] += W0
+        out[p, 4, a] += W1
+        out[p, 5, a] += W2
         for b in range(3):
             out[p, a, b] += work[3, a, b]
-            out[p, a, 3 + b] += work[0, a, b]
-            out[p, 3 + b, a] += work[0, a, b]
     for b in range(3):  # C' + r^ W - B'^T r^: column b of r^ W is r x W[:, b]; row a of B'^T r^ is B'[:, a] x r
         w0, w1, w2 = work[0, 0, b], work[0, 1, b], work[0, 2, b]
         rw = (ry * w2 - rz * w1, rz * w0 - rx * w2, rx * w1 - ry * w0)
-        for a in range(3):
+        for a in range(b + 1):
             b0, b1, b2 = work[4, 0, a], work[4, 1, a], work[4, 2, a]
             if b == 0:
                 bxr = b1 * rz - b2 * ry
@@ -401,4 +414,8 @@ def xinertia_t_add(out: np.ndarray, p: int, X: np.ndarray, r: np.ndarray, i: int
                 bxr = b2 * rx - b0 * rz
             else:
                 bxr = b0 * ry - b1 * rx
-            out[p, 3 + a, 3 + b] += work[5, a, b] + rw[a] - bxr
+            # (r^ W)[a, b] - (B'^T r^)[a, b]; the block is symmetric, so its (b, a) entry is the same
+            v = work[5, a, b] + rw[a] - bxr
+            out[p, 3 + a, 3 + b] += v
+            if a != b:
+                out[p, 3 + b, 3 + a] += v

@@ -24,12 +24,12 @@ from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
 
 HERE = Path(__file__).resolve()
-SIZES = {"tau_thr": 9, "tau_joint": 8, "p": 3, "q": 4, "theta": 8, "nu": 6, "theta_dot": 8, "p_cg": 3, "h": 6,
+SIZES = {"tau_thr": 9, "tau_joint": 8, "p": 3, "q": 4, "theta": 8, "nu": 6, "theta_dot": 8, "p_cg": 3, "h_rigid": 6, "h_with_fluid": 6,
          "p_start": 3, "q_start": 4, "theta_start": 8, "nu_start": 6, "theta_dot_start": 8, "current": 3}
 UNITS = {"tau_thr": "N", "tau_joint": "N.m", "p": "m", "q": "1", "theta": "rad", "theta_dot": "rad/s", "p_cg": "m",
          "p_start": "m", "q_start": "1", "theta_start": "rad", "theta_dot_start": "rad/s", "current": "m/s",
          "integrator_max_step": "s"}
-MIXED = {"nu", "nu_start", "h"}  # 6-vectors of two units: an FMI 3.0 array has one, so they declare none
+MIXED = {"nu", "nu_start", "h_rigid", "h_with_fluid"}  # 6-vectors of two units: an FMI 3.0 array has one, so they declare none
 STATE = ("p", "q", "theta", "nu", "theta_dot")
 THETA0 = [0.3, -0.2, 0.25, -0.15, 0.2, -0.1, 0.15, -0.05]
 TAU_THR = [30.0, 25.0, -10.0, 12.0, -8.0, 5.0, 6.0, -7.0, 9.0]
@@ -159,10 +159,11 @@ def _library_plant():
 
 
 def _library_outputs(model, plant) -> dict[str, np.ndarray]:
-    from uvms.plant import cg_position, momentum
+    from uvms.plant import cg_position, momentum, rigid_body_momentum
     x, n = plant.x, model.n
     return {"p": x[0:3], "q": x[3:7], "theta": x[7:7 + n], "nu": x[7 + n:13 + n], "theta_dot": x[13 + n:],
-            "p_cg": cg_position(model, plant.xi), "h": momentum(model, plant.xi, plant.zeta)}
+            "p_cg": cg_position(model, plant.xi), "h_rigid": rigid_body_momentum(model, plant.xi, plant.zeta),
+            "h_with_fluid": momentum(model, plant.xi, plant.zeta, plant.current_velocity())}
 
 
 def against_plant(paths):
@@ -252,7 +253,7 @@ def state(paths):
             restore()
         for k in range(10, 20):
             f.fmu.doStep(k * 0.01, 0.01)
-        runs.append(f.get(*STATE, "p_cg", "h"))
+        runs.append(f.get(*STATE, "p_cg", "h_rigid", "h_with_fluid"))
     assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
     f.fmu.freeFMUState(saved)
     f.close()
