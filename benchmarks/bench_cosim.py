@@ -23,7 +23,7 @@ def main() -> None:
         same = (Path(tmp) / "sim" / "results.csv").read_text().split("\n", 1)[0].split(",")[1:]
         co_same = cosimulate("paper", Path(tmp) / "run-same", feasibility=False, record_patterns=same)
         sim2 = simulate(scen, Path(tmp) / "sim2", feasibility=False).summary
-    s = min(sim["wall_time_s"], sim2["wall_time_s"])
+    s = min(sim["loop_time_s"], sim2["loop_time_s"])  # simulate's stepping loop (its wall_time_s counts setting up too)
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print(f"paper scenario, {scen.duration:g} s at {scen.step:g} s (100 Hz), CSV results written by both:")
     loop = co["loop_time_s"]

@@ -1,9 +1,14 @@
-"""Benchmark of the plant dynamics (issue #2): microseconds per call, side by side with Pinocchio.
+"""Benchmark of the plant dynamics (issues #2, #13): microseconds per call, side by side with Pinocchio.
 
-Prints, measured in one run: M (CRBA), bias forces (RNEA with damping/restoring), forward
-dynamics (ABA with added mass) of aiauv through the public API; Pinocchio's aba on the rigid
-URDF; the ratio; and forward-dynamics time for synthetic chains of 4 to 64 links (it should grow
-about linearly). Run: ``.venv/bin/python benchmarks/bench_dynamics.py``.
+Prints, measured in one run with the calls interleaved: forward dynamics with added mass (ABA, the
+public ``forward_dynamics``) of aiauv against Pinocchio's ``aba`` on the rigid URDF, M (CRBA) against
+``crba``, the bias forces (RNEA) against ``rnea``, and a 10 ms plant interval (``Plant.advance``: three
+RK4 substeps, twelve evaluations of eq. (1b)); then both for synthetic chains of 4 to 64 links, with
+the slope of a linear fit (microseconds per link) and the log-log slope (1 is linear).
+
+Each figure is the minimum over many short repeats, interleaved across the calls: on a loaded machine
+the minimum is what a quiet one measures, and the ratios are taken between figures of the same moment.
+Run: ``.venv/bin/python benchmarks/bench_dynamics.py``.
 """
 
 from __future__ import annotations
@@ -15,13 +20,24 @@ from pathlib import Path
 
 import numpy as np
 
-from uvms.plant import bias_forces, build_model, forward_dynamics, load_vehicle, mass_matrix, to_urdf
-from uvms.plant.dynamics import rk4_interval
+from uvms.plant import Plant, bias_forces, build_model, forward_dynamics, load_vehicle, mass_matrix, to_urdf
+
+TARGET_RATIO, TARGET_INTERVAL_US = 2.0, 50.0
 
 
-def per_call_us(fn, number: int = 2000, repeat: int = 7) -> float:
-    fn()  # compile / warm up
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+def minimum_us(calls: dict, repeats: int = 200, budget_s: float = 0.002) -> dict:
+    """Microseconds per call of each zero-argument function: the minimum over ``repeats`` short timed
+    batches (about ``budget_s`` each), the functions taking turns."""
+    numbers = {}
+    for name, fn in calls.items():
+        fn()  # load the compiled kernels, warm up
+        once = timeit.timeit(fn, number=5) / 5
+        numbers[name] = max(1, int(budget_s / max(once, 1e-7)))
+    best = dict.fromkeys(calls, np.inf)
+    for _ in range(repeats):
+        for name, fn in calls.items():
+            best[name] = min(best[name], timeit.timeit(fn, number=numbers[name]) / numbers[name] * 1e6)
+    return best
 
 
 def chain_toml(n_links: int) -> str:
@@ -49,31 +65,34 @@ damping = {{ method = "strip-theory" }}
     return "\n".join(parts)
 
 
+def _state(model, rng):
+    q = rng.normal(size=4)
+    xi = np.concatenate([rng.normal(size=3), q / np.linalg.norm(q), rng.uniform(-0.5, 0.5, model.n)])
+    return xi, 0.3 * rng.normal(size=6 + model.n), rng.normal(size=model.m + model.n)
+
+
+def _interval(model, xi, zeta, u):
+    plant = Plant(model)
+    x = np.concatenate([xi, zeta])
+    tau_thr, tau_joint = u[:model.m].copy(), u[model.m:].copy()
+
+    def interval():
+        plant.restore(x, 0.0)
+        plant.advance(0.01, tau_thr, tau_joint, checked=True)
+    return interval
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
-    vehicle = load_vehicle("aiauv")
-    model = build_model(vehicle)
+    model = build_model(load_vehicle("aiauv"))
     n, m = model.n, model.m
-    q = rng.normal(size=4)
-    xi = np.concatenate([rng.normal(size=3), q / np.linalg.norm(q), rng.uniform(-1, 1, n)])
-    zeta, u = 0.3 * rng.normal(size=6 + n), rng.normal(size=m + n)
+    xi, zeta, u = _state(model, rng)
     theta = xi[7:]
-    print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
-    print("aiauv (n = 8, m = 9, with added mass), microseconds per call:")
-    t_M = per_call_us(lambda: mass_matrix(model, theta))
-    t_b = per_call_us(lambda: bias_forces(model, xi, zeta))
-    t_fd = per_call_us(lambda: forward_dynamics(model, xi, zeta, u))
-    x = np.concatenate([xi, zeta])
-    cur = np.zeros(3)
-    t_rk = per_call_us(lambda: rk4_interval(model.arrays, x, u[:m], u[m:], cur, 0.01, 3), number=500)
-    print(f"  M (CRBA)                      {t_M:8.1f}")
-    print(f"  bias forces (RNEA)            {t_b:8.1f}")
-    print(f"  forward dynamics (ABA)        {t_fd:8.1f}")
-    print(f"  plant interval 10 ms (3 RK4)  {t_rk:8.1f}   ({t_rk / 12:.1f} per derivative)")
+    calls = {"fd": lambda: forward_dynamics(model, xi, zeta, u), "M": lambda: mass_matrix(model, theta),
+             "bias": lambda: bias_forces(model, xi, zeta), "interval": _interval(model, xi, zeta, u)}
     try:
         import pinocchio as pin
     except ImportError:
-        print("  Pinocchio not installed (pip install pin): no side-by-side figure")
         pin = None
     if pin is not None:
         with tempfile.TemporaryDirectory() as tmp:
@@ -83,23 +102,41 @@ def main() -> None:
         pd = pm.createData()
         pq = np.concatenate([xi[0:3], xi[4:7], xi[3:4], theta])
         tau = np.concatenate([np.zeros(6), u[m:]])
-        t_pin = per_call_us(lambda: pin.aba(pm, pd, pq, zeta, tau))
-        print(f"  Pinocchio aba (rigid URDF)    {t_pin:8.1f}")
-        print(f"  ratio ours / Pinocchio        {t_fd / t_pin:8.1f}   (target <= 10)")
-    print("forward dynamics of synthetic chains (with added mass), microseconds per call:")
-    base = None
+        zero = np.zeros(6 + n)
+        calls |= {"pin_aba": lambda: pin.aba(pm, pd, pq, zeta, tau), "pin_crba": lambda: pin.crba(pm, pd, pq),
+                  "pin_rnea": lambda: pin.rnea(pm, pd, pq, zeta, zero)}
+    t = minimum_us(calls)
+    print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
+    print("aiauv (n = 8, m = 9, with added mass, damping, restoring), microseconds per call from Python:")
+    rows = [("forward dynamics (ABA)", "fd", "pin_aba", f"target <= {TARGET_RATIO:g}"),
+            ("M (CRBA)", "M", "pin_crba", ""), ("bias forces (RNEA)", "bias", "pin_rnea", "")]
+    for label, ours, theirs, target in rows:
+        line = f"  {label:34s} {t[ours]:7.2f}"
+        if theirs in t:
+            line += f"   Pinocchio (rigid URDF) {t[theirs]:6.2f}   ratio {t[ours] / t[theirs]:5.2f}  {target}"
+        print(line)
+    print(f"  plant interval 10 ms (3 RK4 substeps) {t['interval']:7.1f}   ({t['interval'] / 12:.2f} per evaluation of "
+          f"eq. (1b)); target <= {TARGET_INTERVAL_US:g}" + (f"; {t['interval'] / t['pin_aba']:.1f} Pinocchio aba calls"
+                                                           if "pin_aba" in t else ""))
+    print("synthetic chains (with added mass), microseconds per call:")
+    links, fd, iv = [4, 8, 16, 32, 64], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        for links in (4, 8, 16, 32, 64):
-            path = Path(tmp) / f"chain{links}.toml"
-            path.write_text(chain_toml(links))
+        for nl in links:
+            path = Path(tmp) / f"chain{nl}.toml"
+            path.write_text(chain_toml(nl))
             cm = build_model(load_vehicle(path))
-            k = links - 1
-            qq = rng.normal(size=4)
-            cxi = np.concatenate([np.zeros(3), qq / np.linalg.norm(qq), rng.uniform(-0.5, 0.5, k)])
-            czeta, cu = 0.3 * rng.normal(size=6 + k), rng.normal(size=6 + k)
-            t = per_call_us(lambda: forward_dynamics(cm, cxi, czeta, cu), number=500)
-            base = base or t / links
-            print(f"  {links:3d} links  {t:8.1f}   ({t / links:.2f} per link, x{t / links / base:.2f} of the 4-link figure)")
+            cxi, czeta, cu = _state(cm, rng)
+            r = minimum_us({"fd": lambda: forward_dynamics(cm, cxi, czeta, cu),
+                            "interval": _interval(cm, cxi, czeta, cu)}, repeats=60)
+            fd.append(r["fd"])
+            iv.append(r["interval"])
+            print(f"  {nl:3d} links  forward dynamics {r['fd']:8.2f}   plant interval {r['interval']:8.1f}")
+    for label, y in (("forward dynamics", np.array(fd)), ("plant interval", np.array(iv))):
+        slope, intercept = np.polyfit(links, y, 1)
+        worst = np.abs(intercept + slope * np.array(links) - y).max() / y.max()
+        loglog = np.polyfit(np.log(links[2:]), np.log(y[2:]), 1)[0]
+        print(f"  {label}: {slope:.3f} us per link + {intercept:.2f} us (linear fit, worst residual "
+              f"{100 * worst:.1f}% of the largest); log-log slope over 16-64 links {loglog:.2f}")
 
 
 if __name__ == "__main__":

@@ -24,6 +24,12 @@ def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
+    notice = logging.StreamHandler()  # "compiling the dynamics kernels, once, ...": always shown, one line
+    notice.setFormatter(logging.Formatter("%(message)s"))
+    compiled = logging.getLogger("uvms.plant.compiled")
+    compiled.setLevel(logging.INFO)
+    compiled.addHandler(notice)
+    compiled.propagate = False
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
@@ -193,7 +199,14 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
         click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
     click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} N^2 m^2 s, "
                f"saturation_count {s['saturation_count']}")
-    click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+    click.echo(_timing_line(s))
+
+
+def _timing_line(s: dict) -> str:
+    """Wall time and the loop's real-time factor, with setting up (and compiling, if any) beside them."""
+    compiled = f", of which compiling {s['compile_time_s']:.1f} s" if s.get("compile_time_s", 0) >= 0.05 else ""
+    return (f"  wall time {s['wall_time_s']:.2f} s (setup {s['setup_time_s']:.2f} s{compiled}), "
+            f"real-time factor {s['real_time_factor']:.1f} (stepping loop)")
 
 
 @cli.command("run")
@@ -244,7 +257,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
                    f"N^2 m^2 s, saturation_count {s['saturation_count']}")
     if s.get("terminated_by"):
         click.echo(f"  ended early: {s['terminated_by']} asked to terminate at t = {s['stop_s']:g} s")
-    click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+    click.echo(_timing_line(s))
 
 
 @cli.command("plot")

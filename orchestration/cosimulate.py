@@ -20,6 +20,7 @@ from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.fmus.build import build_fmus
 from uvms.fmus.connections import interface_connections
+from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
 from .cosim.archives import read_model_description
@@ -135,7 +136,7 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         if progress is not None:
             progress(t, settings.stop)
 
-    wall0 = time.perf_counter()
+    wall0, compiled0 = time.perf_counter(), compile_seconds()
     try:
         outcome = run(system, settings, record, on_row=on_row)
     except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
@@ -150,8 +151,9 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     wall = time.perf_counter() - wall0
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
                "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
-               "real_time_factor": outcome.end_time / wall if wall > 0 else None,
-               "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s}
+               "real_time_factor": outcome.end_time / outcome.loop_s if outcome.loop_s > 0 else None,  # the loop
+               "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s,
+               "compile_time_s": compile_seconds() - compiled0}
     if system.step_sizes:
         summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:

@@ -25,6 +25,7 @@ from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import Scenario, build_controller
 from uvms.controller.tasks import CGMomentumTask, FramePoseTask
 from uvms.plant import Plant, build_model, cg_position
+from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
 MAX_STEPS = 10**8  # 1e8 steps: 11.6 days at 1 kHz; a typo in --step should not fill the disk
@@ -59,9 +60,50 @@ def result_columns(scen: Scenario, tasks) -> list[str]:
     return cols
 
 
+class _Record:
+    """What the summary metrics need, kept per step in preallocated arrays and reduced once at the end
+    (the same formulas as ``metrics_from_results`` applies to a co-simulation's results.csv)."""
+
+    def __init__(self, K: int, tasks, m: int, n: int):
+        self.error_size = [3 if isinstance(t, CGMomentumTask) else t.dim for t in tasks]
+        self.cg = np.zeros((K + 1, 2, 3))  # [p_cg; p_cg_d] at each t_k
+        self.errors = np.zeros((K + 1, sum(self.error_size)))  # the task errors at each t_k
+        self.u = np.zeros((K, m + n))  # the command held over [t_k, t_k+1)
+        self.saturated = np.zeros((K, m + n), dtype=bool)
+
+    def state(self, k: int, p_cg, refs, x_tilde, cg_first: bool) -> None:
+        if cg_first:
+            self.cg[k, 0], self.cg[k, 1] = p_cg, refs[0].x
+        self.errors[k] = np.concatenate(x_tilde)
+
+    def command(self, k: int, out) -> None:
+        self.u[k] = np.concatenate([out.tau_thr, out.tau_joint])
+        self.saturated[k] = np.concatenate([out.saturation.thr, out.saturation.joint])
+
+    def metrics(self, tasks, after: np.ndarray, cg_first: bool, h: float, m: int, names: list[str]) -> dict:
+        bounds = np.cumsum([0] + self.error_size)
+        err = {t.name: self.errors[:, bounds[i]:bounds[i + 1]] for i, t in enumerate(tasks)}
+        worst = lambda e: float(np.linalg.norm(e, axis=1)[after].max()) if after.any() else None  # noqa: E731
+        parts = {f"{t.name}.{part}": worst(err[t.name][:, cols]) for t in tasks if isinstance(t, FramePoseTask)
+                 for part, cols in (("position", slice(0, 3)), ("orientation", slice(3, 6)))}
+        counts = self.saturated.sum(axis=0)
+        return {"cg_error_after": worst(self.cg[:, 0] - self.cg[:, 1]) if cg_first else None,
+                "task_error_max": {name: worst(e) for name, e in err.items()},
+                "thruster_energy": float((self.u[:, :m] ** 2).sum() * h),  # inputs held: exact integrals
+                "joint_energy": float((self.u[:, m:] ** 2).sum() * h),
+                "saturation_count": int(counts.sum()),
+                "saturation_per_actuator": dict(zip(names, counts.tolist())),
+                "task_error_max_parts": parts}
+
+
 def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | None = None,
              stop: float | None = None, progress=None, feasibility: bool = True) -> SimulationResult:
-    """Run a scenario closed loop; write DIR/results.csv and DIR/summary.json when out_dir is given."""
+    """Run a scenario closed loop; write DIR/results.csv and DIR/summary.json when out_dir is given.
+
+    summary.json's real-time factor counts the stepping loop; setting up (loading, the feasibility
+    check, compiling the kernels the first time) is reported beside it, and the loop's time is split
+    between the controller, the plant, the references, the results and the rest (``step_time_us``)."""
+    started, compiled0 = time.perf_counter(), compile_seconds()
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     if not (np.isfinite(h) and h > 0):
@@ -78,20 +120,17 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
     plant_model = build_model(scen.plant_vehicle)
-    plant = Plant(plant_model, current=scen.current)
+    plant = Plant(plant_model, current=scen.current)  # loads (or compiles) its kernels now
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
     writer = ResultsWriter(out_dir, result_columns(scen, tasks)) if out_dir is not None else None
     K = int(round(t_end / h))
-    t_conv = scen.convergence_time
-    stats = {"cg_error_after": 0.0, "task_error_max": {t.name: 0.0 for t in tasks}, "thruster_energy": 0.0,
-             "joint_energy": 0.0, "saturation_count": 0}
-    parts = {f"{t.name}.{p}": 0.0 for t in tasks if isinstance(t, FramePoseTask) for p in ("position", "orientation")}
-    timings = {"hierarchy": 0.0, "law": 0.0, "allocation": 0.0}
-    wall0 = time.perf_counter()
-    k = 0
     v = scen.plant_vehicle
-    sat_counts = np.zeros(v.m + v.n, dtype=int)
+    record = _Record(K, tasks, v.m, v.n)
+    timings = {"hierarchy": 0.0, "law": 0.0, "allocation": 0.0}
+    spent = dict.fromkeys(("references", "controller", "plant", "results"), 0.0)
+    clock = time.perf_counter
     cg_first = tasks[0].kind == "cg-momentum"
+    k = 0
 
     def update(t, xi, zeta, refs):
         try:
@@ -104,63 +143,88 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
 
     with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside numba code
         try:
-            refs = [tr.at(0.0) for tr in trajectories]
-            held = update(0.0, plant.xi, plant.zeta, refs)  # initialisation: values propagated
+            held = update(0.0, plant.xi, plant.zeta, [tr.at(0.0) for tr in trajectories])  # initialisation
+            setup = clock() - started
+            loop0 = clock()
             for k in range(K + 1):
                 t = k * h  # the time grid by multiplication, never accumulated
                 if pending:
                     raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
-                xi, zeta = plant.xi, plant.zeta
+                x = plant.x
+                xi, zeta = x[0:7 + v.n], x[7 + v.n:]
+                c0 = clock()
                 refs = [tr.at(t) for tr in trajectories]
-                p_cg = cg_position(plant_model, xi)
+                c1 = clock()
                 out = held  # the controller's outputs at t_k, computed from its inputs at t_k-1
                 now = update(t, xi, zeta, refs)  # its step from t_k: errors at t_k, command for t_k+1
+                c2 = clock()
                 for key in timings:
                     timings[key] += now.timings[key]
-                if t >= t_conv - 1e-12:
-                    if cg_first:
-                        stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
-                    for task, e in zip(tasks, now.law.x_tilde):
-                        stats["task_error_max"][task.name] = max(stats["task_error_max"][task.name], float(np.linalg.norm(e)))
-                        if isinstance(task, FramePoseTask):
-                            parts[f"{task.name}.position"] = max(parts[f"{task.name}.position"], float(np.linalg.norm(e[0:3])))
-                            parts[f"{task.name}.orientation"] = max(parts[f"{task.name}.orientation"], float(np.linalg.norm(e[3:6])))
+                p_cg = cg_position(plant_model, xi)
+                record.state(k, p_cg, refs, now.law.x_tilde, cg_first)
                 if writer is not None:
-                    row = [xi[0:3], xi[3:7], xi[7:], zeta[0:6], zeta[6:], p_cg]
-                    row += [a for r in refs for a in (r.x, r.xd, r.xdd)]
-                    row += [a for x, e, s in zip(out.law.x, out.law.x_tilde, out.law.s) for a in (x, e, s)]
-                    row += [out.tau_thr, out.tau_joint, out.saturation.thr.astype(float), out.saturation.joint.astype(float)]
-                    writer.write(t, np.concatenate(row))
+                    writer.write(t, np.concatenate([x, p_cg, *(a for r in refs for a in (r.x, r.xd, r.xdd)),
+                                                    *(a for parts in zip(out.law.x, out.law.x_tilde, out.law.s)
+                                                      for a in parts),
+                                                    out.tau_thr, out.tau_joint, out.saturation.thr.astype(float),
+                                                    out.saturation.joint.astype(float)]))
+                c3 = clock()
+                spent["references"] += c1 - c0
+                spent["controller"] += c2 - c1
+                spent["results"] += c3 - c2
                 if k == K:
                     break
-                sat_counts += np.concatenate([out.saturation.thr, out.saturation.joint])
-                stats["thruster_energy"] += float(out.tau_thr @ out.tau_thr) * h  # inputs held: exact integral
-                stats["joint_energy"] += float(out.tau_joint @ out.tau_joint) * h
+                record.command(k, out)
+                c4 = clock()
                 plant.advance(h, out.tau_thr, out.tau_joint)
+                spent["plant"] += clock() - c4
                 held = now
                 if progress is not None:
                     progress(t + h, t_end)
-            stats["saturation_count"] = int(sat_counts.sum())
-            stats["saturation_per_actuator"] = dict(zip([a.name for a in v.thrusters] + [j.name for j in v.joints],
-                                                        sat_counts.tolist()))
-            if not cg_first:
-                stats["cg_error_after"] = None
+            loop = clock() - loop0
         except (UvmsError, KeyboardInterrupt) as exc:
             if writer is not None:
                 reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
                 writer.finish({"complete": False, "reason": reason, "last_time_s": k * h, "scenario": scen.name})
             raise
-    wall = time.perf_counter() - wall0
-    if K * h < t_conv - 1e-12:  # no sample after the convergence time: those metrics are undefined
-        log.warning("%s: stop %.3g s is before the convergence time %.3g s: no error metrics", scen.source, K * h, t_conv)
-        stats["cg_error_after"] = None
-        stats["task_error_max"] = {name: None for name in stats["task_error_max"]}
-        parts = {name: None for name in parts}
+    after = np.arange(K + 1) * h >= scen.convergence_time - 1e-12
+    if not after.any():  # no sample after the convergence time: those metrics are undefined
+        log.warning("%s: stop %.3g s is before the convergence time %.3g s: no error metrics", scen.source, K * h,
+                    scen.convergence_time)
+    names = [a.name for a in v.thrusters] + [j.name for j in v.joints]
+    stats = record.metrics(tasks, after, cg_first, h, v.m, names)
+    steps = max(K, 1)
+    per_step = {key: s / steps * 1e6 for key, s in spent.items()}
+    per_step["other"] = loop / steps * 1e6 - sum(per_step.values())
     summary = {"complete": True, "scenario": scen.name, "plant": scen.plant_vehicle.name,
                "controller_model": scen.controller_vehicle.name, "step_s": h, "stop_s": K * h,
-               "convergence_time_s": t_conv, **stats, "task_error_max_parts": parts,
-               "wall_time_s": wall, "real_time_factor": K * h / wall if wall > 0 else float("inf"),
-               "controller_update_us": {key: v / max(K, 1) * 1e6 for key, v in timings.items()}}
+               "convergence_time_s": scen.convergence_time, **stats,
+               "wall_time_s": clock() - started, "real_time_factor": K * h / loop if loop > 0 else float("inf"),
+               "setup_time_s": setup, "loop_time_s": loop, "compile_time_s": compile_seconds() - compiled0,
+               "step_time_us": per_step,
+               "controller_update_us": {key: v / steps * 1e6 for key, v in timings.items()}}
     if writer is not None:
         writer.finish(summary)
     return SimulationResult(summary, Path(out_dir) if out_dir is not None else None)
+
+
+def warm_up() -> float:
+    """Load or compile every kernel a run uses (``make setup`` calls this once after installing), by a
+    short in-process run of the shipped paper scenario; returns the seconds spent compiling."""
+    from uvms.controller.scenario import load_scenario
+    from uvms.plant import load_vehicle, momentum, rigid_body_momentum
+    from uvms.plant.kinematics import link_poses
+    from uvms.plant.spatial import rots_to_quats
+
+    before = compile_seconds()
+    level = log.level
+    log.setLevel(logging.ERROR)  # a 0.05 s run has no error metrics: no need to say so here
+    try:
+        simulate(load_scenario("paper"), stop=0.05, feasibility=True)
+    finally:
+        log.setLevel(level)
+    model = build_model(load_vehicle("aiauv"))  # what the plant FMU computes beside the state
+    xi, zeta = np.r_[np.zeros(3), 1.0, np.zeros(3 + model.n)], np.zeros(6 + model.n)
+    momentum(model, xi, zeta, np.zeros(3)), rigid_body_momentum(model, xi, zeta)
+    rots_to_quats(np.ascontiguousarray(link_poses(model, xi)[0]))
+    return compile_seconds() - before

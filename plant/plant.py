@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from .currents import CurrentProfile, constant_current
-from .dynamics import advance_kernel, water
+from .dynamics import STILL_WATER, advance_kernel, water
 from .errors import StateError
 from .model import Model
 from .spatial import _JIT
@@ -42,6 +42,8 @@ class Plant:
         n = model.n
         self._x = np.zeros(13 + 2 * n)
         self._x[3] = 1.0
+        # load (or compile, the first time) the integrator now rather than in the first interval
+        _all_finite(advance_kernel(model.packed, self._x, np.zeros(model.m + n), STILL_WATER, 1e-3, 1))
 
     @property
     def current(self) -> np.ndarray | CurrentProfile:

@@ -32,6 +32,10 @@ class PlantSignals:
         self._xi = np.zeros(7 + n)
         self._zeta = np.zeros(6 + n)
         self._poses_stale = self._momentum_stale = True
+        self._xi[3] = 1.0  # a unit quaternion until the first publish
+        self.refresh_poses()  # load (or compile) the kernels of the derived signals now, not at the first read
+        self.refresh_momentum()
+        self._poses_stale = self._momentum_stale = True
 
     def publish(self, x: np.ndarray) -> None:
         """The state x = [p; q; theta; nu; theta_dot] after a step; the derived signals go stale."""
