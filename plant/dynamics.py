@@ -28,7 +28,7 @@ from numba import njit
 from . import rbda
 from .model import Model
 from .rbda import ModelArrays
-from .spatial import _JIT, mtv_add, quat_rate_matrix, quat_to_rot
+from .spatial import _INLINE, _JIT, mtv_add, quat_rate_matrix, quat_to_rot
 
 STILL_WATER = np.zeros((2, 3))  # never written
 
@@ -49,7 +49,7 @@ def water(current=None, acceleration=None) -> np.ndarray:
 # Compiled kernels
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _to_water_frame(xi, zeta, V_c):
     """zeta_r = zeta - [R_0^T V_c; 0] and c = R_0^T V_c (the current in base coordinates)."""
     R0 = quat_to_rot(xi[3:7])
@@ -61,7 +61,7 @@ def _to_water_frame(xi, zeta, V_c):
     return zeta_r, c, R0
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _current_rate(R0, omega, c, a_c):
     """d/dt (R_0^T V_c) = R_0^T a_c - omega x c: the current's rate in base coordinates."""
     out = np.empty(3)
@@ -90,7 +90,7 @@ def derivative_data(nb: int) -> DerivativeData:
                           np.empty((nb, 6)), rbda.aba_data(nb))
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _link_terms(model: ModelArrays, xi, zeta_r, tau_thr, a_c, data: DerivativeData):
     """The joint rotations, the link velocities relative to the water and the per-link external forces."""
     n = model.parent.shape[0] - 1
@@ -100,7 +100,7 @@ def _link_terms(model: ModelArrays, xi, zeta_r, tau_thr, a_c, data: DerivativeDa
     return E, v, vJ, rbda.link_forces(model, gl, v, tau_thr, data.f)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def water_frame_acceleration(model: ModelArrays, xi, zeta_r, tau_thr, tau_joint, a_c, data=None) -> np.ndarray:
     """zeta_dot_r: eq. (1b) in the water's frame by the articulated-body algorithm (O(n))."""
     if data is None:
@@ -148,7 +148,7 @@ def _generalised_link_forces(buf, xi, zeta, water, damping: bool, restoring: boo
     return rbda.rnea(model, E, z[0:6], z[6:], z, f)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _T_times_to(out, xi, zeta, n):
     """out = T(xi) zeta of eq. (1a) without forming T: [R(q) v; T_q(q) omega; theta_dot]."""
     w, x, y, z = xi[3], xi[4], xi[5], xi[6]
@@ -164,7 +164,7 @@ def _T_times_to(out, xi, zeta, n):
         out[7 + j] = zeta[6 + j]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def water_frame_derivative(model: ModelArrays, x_r: np.ndarray, u: np.ndarray, water: np.ndarray, s: float,
                            xdot: np.ndarray, data: DerivativeData) -> None:
     """xdot = d/dt [p; q; theta; nu_r; theta_dot] at s seconds into a piece of current (water = [V_0; a_c],
@@ -201,16 +201,11 @@ def rk4_water(model: ModelArrays, x: np.ndarray, u: np.ndarray, water: np.ndarra
     h = dt / substeps
     for step in range(substeps):
         s = step * h
-        water_frame_derivative(model, xr, u, water, s, k[0], data)
-        for j in range(N):
-            xs[j] = xr[j] + 0.5 * h * k[0, j]
-        water_frame_derivative(model, xs, u, water, s + 0.5 * h, k[1], data)
-        for j in range(N):
-            xs[j] = xr[j] + 0.5 * h * k[1, j]
-        water_frame_derivative(model, xs, u, water, s + 0.5 * h, k[2], data)
-        for j in range(N):
-            xs[j] = xr[j] + h * k[2, j]
-        water_frame_derivative(model, xs, u, water, s + h, k[3], data)
+        for stage in range(4):  # classical RK4: stages at s, s + h/2, s + h/2, s + h from xr + c h k_prev
+            c = 0.0 if stage == 0 else (0.5 if stage < 3 else 1.0)
+            for j in range(N):
+                xs[j] = xr[j] if stage == 0 else xr[j] + c * h * k[stage - 1, j]
+            water_frame_derivative(model, xs, u, water, s + c * h, k[stage], data)
         for j in range(N):
             xr[j] += (h / 6.0) * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
         norm = np.sqrt(xr[3] ** 2 + xr[4] ** 2 + xr[5] ** 2 + xr[6] ** 2)

@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import (_JIT, add6, add_row6, crf6, crm6, cross3, fbar, inertia6, matvec6, mv_to, quat_to_rot, row6, scale6, set_row6,
+from .spatial import (_INLINE, _JIT, add6, add_row6, crf6, crm6, cross3, fbar, inertia6, matvec6, mv_to, quat_to_rot, row6, scale6, set_row6,
                       spd_solve6, sub6, xforce_t, xinertia_t_add, xmotion)
 
 
@@ -92,7 +92,7 @@ def unpack(packed) -> ModelArrays:
 # Kinematics
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def joint_rotations(model: ModelArrays, theta: np.ndarray, E=None) -> np.ndarray:
     """E[i]: the rotation block of i_X_parent(i), E = Rot(axis, theta)^T E_tree (Rodrigues); E[0] = 1.
 
@@ -155,7 +155,7 @@ def forward_kinematics(model: ModelArrays, Xup: np.ndarray, p: np.ndarray, quat:
     return R, o
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def apparent_gravity(model: ModelArrays, Xup: np.ndarray, quat: np.ndarray, a_c: np.ndarray, gl=None) -> np.ndarray:
     """g_i: the apparent gravity g e_z - a_c (NED, m/s^2) in every link's coordinates, a_c the water's
     acceleration (zero in still water or a constant current). g_0 = R_0^T (g e_z - a_c), g_i = E_i g_p."""
@@ -175,7 +175,7 @@ def apparent_gravity(model: ModelArrays, Xup: np.ndarray, quat: np.ndarray, a_c:
     return gl
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def link_velocities(model: ModelArrays, Xup: np.ndarray, nu: np.ndarray, theta_dot: np.ndarray, v=None, vJ=None):
     """Spatial velocity v[i] of every link (link coordinates) and the joint velocities vJ[i]:
     v_i = i_X_p v_p + S_i theta_dot_i, vJ_i = S_i theta_dot_i = [0; axis_i theta_dot_i]."""
@@ -321,7 +321,7 @@ def aba_data(nb: int) -> ABAData:
                    np.empty(nb), np.empty((nb, 6)), np.empty((6, 6)), np.empty((6, 3, 3)), np.empty(5 + nb))
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def aba(model: ModelArrays, Xup: np.ndarray, v: np.ndarray, vJ: np.ndarray, tau_joint: np.ndarray,
         f_ext: np.ndarray, data=None) -> np.ndarray:
     """Articulated body algorithm for the floating base: zeta_dot = [nu_dot; theta_ddot] in O(n).
@@ -452,7 +452,7 @@ def coriolis_matrix(model: ModelArrays, J: np.ndarray, Jd: np.ndarray, zeta: np.
 # External forces: thrust, damping, restoring
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def link_forces(model: ModelArrays, gl: np.ndarray, v: np.ndarray, tau_thr: np.ndarray, f=None) -> np.ndarray:
     """Per-link spatial forces (link coordinates, at the link origin): thrust, damping, restoring.
 
