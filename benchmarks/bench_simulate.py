@@ -1,8 +1,12 @@
 """Benchmark of the in-process closed loop (issue #13): ``simulate paper`` (40 s at 100 Hz, every signal
 written to results.csv and results.parquet), its real-time factor over the stepping loop and where a
 10 ms step goes: the controller update, the plant interval, the references, writing the results, and
-the rest of the loop (simulate's own glue). Best of ``--repeats`` runs (the machine may be shared), with
-the split of that run. Run: ``.venv/bin/python benchmarks/bench_simulate.py [--repeats 2]``.
+the rest of the loop (simulate's own glue). Best of ``--repeats`` runs, with the split of that run.
+
+On a shared machine those are means over a loaded run; so the same components are also timed one by one
+at a state in the middle of the run (minimum over short repeats, what a quiet machine measures), and
+their sum gives the real-time factor the loop would reach on a quiet machine.
+Run: ``.venv/bin/python benchmarks/bench_simulate.py [--repeats 2]``.
 """
 
 from __future__ import annotations
@@ -12,8 +16,11 @@ import platform
 import tempfile
 from pathlib import Path
 
-from uvms.controller.scenario import load_scenario
-from uvms.orchestration.simulate import simulate
+from bench_dynamics import minimum_us
+from uvms.controller.scenario import build_controller, load_scenario
+from uvms.orchestration.cosim.results import ResultsWriter
+from uvms.orchestration.simulate import result_columns, result_row, simulate, warm_up
+from uvms.plant import Plant, build_model, cg_position
 
 TARGET_RTF = 50.0
 
@@ -23,9 +30,11 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
     scen = load_scenario("paper")
+    warm_up()  # the kernels loaded (compiled, after an edit)
     with tempfile.TemporaryDirectory() as tmp:
-        simulate(scen, Path(tmp) / "warm", stop=0.5, feasibility=False)  # kernels loaded, files warm
         runs = [simulate(scen, Path(tmp) / f"run{k}", feasibility=False).summary for k in range(args.repeats)]
+    bare = max((simulate(scen, None, feasibility=False).summary for _ in range(args.repeats)),
+               key=lambda s: s["real_time_factor"])
     best = max(runs, key=lambda s: s["real_time_factor"])
     step = best["step_time_us"]
     total = best["loop_time_s"] / (best["stop_s"] / best["step_s"]) * 1e6
@@ -39,11 +48,52 @@ def main() -> None:
              "results": "results row built and written (results.csv, .parquet)", "other": "the rest of the loop"}
     for key, label in owner.items():
         print(f"    {label:55s} {step[key]:7.1f}   {100 * step[key] / total:4.0f}%")
+    print(f"  without writing results (out_dir=None): real-time factor {bare['real_time_factor']:.1f}, "
+          + ", ".join(f"{k} {v:.1f}" for k, v in bare["step_time_us"].items()) + " us per step")
     ctrl = best["controller_update_us"]
     print("  controller update: " + ", ".join(f"{k} {v:.1f}" for k, v in ctrl.items()))
     budget = 1e6 * best["step_s"] / TARGET_RTF
     print(f"  the target leaves {budget:.0f} us per step; the plant takes {step['plant'] / budget:.2f} of it, "
           f"simulate's own glue (the rest of the loop) {step['other'] / budget:.2f}")
+    quiet(scen)
+
+
+def components(scen, tmp: Path) -> dict:
+    """Each part of a step on its own, at the state of the closed loop at 12 s, microseconds."""
+    controller, trajectories = build_controller(scen)
+    model = build_model(scen.plant_vehicle)
+    plant = Plant(model, current=scen.current)
+    plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
+    h = scen.step
+    for k in range(int(round(12.0 / h))):
+        out = controller.update(plant.xi, plant.zeta, [tr.at(k * h) for tr in trajectories])
+        plant.advance(h, out.tau_thr, out.tau_joint)
+    t, x = 12.0, plant.x
+    xi, zeta = x[0:7 + model.n], x[7 + model.n:]
+    refs = [tr.at(t) for tr in trajectories]
+    writer = ResultsWriter(tmp, result_columns(scen, controller.tasks))
+    now = controller.update(xi, zeta, refs)
+    p_cg = cg_position(model, xi)
+
+    def interval():
+        plant.restore(x, t)
+        plant.advance(h, out.tau_thr, out.tau_joint)
+    parts = minimum_us({"controller": lambda: controller.update(xi, zeta, refs), "plant": interval,
+                        "references": lambda: [tr.at(t) for tr in trajectories],
+                        "results": lambda: writer.write(t, result_row(x, p_cg, refs, now)),
+                        "cg": lambda: cg_position(model, xi)}, repeats=100)
+    writer.finish({"complete": False, "reason": "benchmark"})
+    return parts
+
+
+def quiet(scen) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        parts = components(scen, Path(tmp))
+    total = sum(parts.values())
+    print("  one by one at the state at 12 s (minimum of short repeats), microseconds: "
+          + ", ".join(f"{k} {v:.1f}" for k, v in parts.items()))
+    print(f"  sum {total:.1f} us per step: a quiet machine's loop would run at a real-time factor of about "
+          f"{1e6 * scen.step / total:.0f}")
 
 
 if __name__ == "__main__":

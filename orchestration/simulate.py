@@ -60,6 +60,15 @@ def result_columns(scen: Scenario, tasks) -> list[str]:
     return cols
 
 
+def result_row(x: np.ndarray, p_cg: np.ndarray, refs, out) -> np.ndarray:
+    """The values of one row of ``result_columns``: the plant's state x = [xi; zeta] and p_cg, the
+    references, and the controller's outputs ``out`` (a ControlOutput)."""
+    return np.concatenate([x, p_cg, *(a for r in refs for a in (r.x, r.xd, r.xdd)),
+                           *(a for parts in zip(out.law.x, out.law.x_tilde, out.law.s) for a in parts),
+                           out.tau_thr, out.tau_joint, out.saturation.thr.astype(float),
+                           out.saturation.joint.astype(float)])
+
+
 class _Record:
     """What the summary metrics need, kept per step in preallocated arrays and reduced once at the end
     (the same formulas as ``metrics_from_results`` applies to a co-simulation's results.csv)."""
@@ -163,11 +172,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 p_cg = cg_position(plant_model, xi)
                 record.state(k, p_cg, refs, now.law.x_tilde, cg_first)
                 if writer is not None:
-                    writer.write(t, np.concatenate([x, p_cg, *(a for r in refs for a in (r.x, r.xd, r.xdd)),
-                                                    *(a for parts in zip(out.law.x, out.law.x_tilde, out.law.s)
-                                                      for a in parts),
-                                                    out.tau_thr, out.tau_joint, out.saturation.thr.astype(float),
-                                                    out.saturation.joint.astype(float)]))
+                    writer.write(t, result_row(x, p_cg, refs, out))
                 c3 = clock()
                 spent["references"] += c1 - c0
                 spent["controller"] += c2 - c1

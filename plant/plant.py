@@ -25,6 +25,7 @@ from .model import Model
 from .spatial import _JIT
 
 log = logging.getLogger(__name__)
+_F64 = np.dtype(np.float64)
 
 
 class Plant:
@@ -142,6 +143,9 @@ class Plant:
 
     @staticmethod
     def _vector(name: str, value, size: int) -> np.ndarray:
+        if value.__class__ is np.ndarray and value.dtype is _F64 and value.shape == (size,) and \
+                value.flags.c_contiguous and _all_finite(value):
+            return value  # the common case, checked in compiled code
         try:
             v = np.asarray(value, dtype=float).reshape(-1)
         except (TypeError, ValueError):
