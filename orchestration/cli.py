@@ -24,12 +24,10 @@ def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
-    notice = logging.StreamHandler()  # "compiling the dynamics kernels, once, ...": always shown, one line
-    notice.setFormatter(logging.Formatter("%(message)s"))
-    compiled = logging.getLogger("uvms.plant.compiled")
+    compiled = logging.getLogger("uvms.plant.compiled")  # "compiling the dynamics kernels, once, ..."
     compiled.setLevel(logging.INFO)
-    compiled.addHandler(notice)
     compiled.propagate = False
+    compiled.handlers = [_Notice(verbose > 0)]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
@@ -343,6 +341,19 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
         path = build_plant_fmu3(vehicle or scen.plant_vehicle.name, Path(out_dir), stop_time=scen.duration,
                                 step_size=scen.step)
         click.echo(f"{'plant3':10s} {path}")
+
+
+class _Notice(logging.Handler):
+    """The compile notice as a plain line on stderr, like the progress bar on a terminal only (or with -v),
+    so that a script reading stderr still gets one line per error."""
+
+    def __init__(self, always: bool):
+        super().__init__()
+        self.always = always
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if self.always or sys.stderr.isatty():
+            click.echo(record.getMessage(), err=True)
 
 
 class _progress:

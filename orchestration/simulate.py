@@ -217,7 +217,8 @@ def warm_up() -> float:
     """Load or compile every kernel a run uses (``make setup`` calls this once after installing), by a
     short in-process run of the shipped paper scenario; returns the seconds spent compiling."""
     from uvms.controller.scenario import load_scenario
-    from uvms.plant import load_vehicle, momentum, rigid_body_momentum
+    from uvms.plant import (bias_forces, coriolis_matrix, damping_forces, forward_dynamics, inverse_dynamics,
+                            link_jacobians, load_vehicle, mass_matrix, momentum, restoring_forces, rigid_body_momentum)
     from uvms.plant.kinematics import link_poses
     from uvms.plant.spatial import rots_to_quats
 
@@ -232,4 +233,8 @@ def warm_up() -> float:
     xi, zeta = np.r_[np.zeros(3), 1.0, np.zeros(3 + model.n)], np.zeros(6 + model.n)
     momentum(model, xi, zeta, np.zeros(3)), rigid_body_momentum(model, xi, zeta)
     rots_to_quats(np.ascontiguousarray(link_poses(model, xi)[0]))
+    u = np.zeros(model.m + model.n)  # and the rest of the plant's public API
+    forward_dynamics(model, xi, zeta, u), inverse_dynamics(model, xi, zeta, zeta), bias_forces(model, xi, zeta)
+    mass_matrix(model, xi[7:]), coriolis_matrix(model, xi[7:], zeta), link_jacobians(model, xi[7:])
+    damping_forces(model, xi, zeta), restoring_forces(model, xi)
     return compile_seconds() - before

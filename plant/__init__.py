@@ -25,5 +25,6 @@ __all__ = [
     "T_matrix", "bias_forces", "coriolis_forces", "coriolis_matrix", "damping_forces", "damping_matrix", "forward_dynamics",
     "input_matrix", "inverse_dynamics", "mass_matrix", "restoring_forces", "StateError", "UvmsError",
     "VehicleError", "cg_position", "frame_jacobian", "frame_of", "frame_pose", "link_jacobians", "link_poses",
-    "momentum", "rigid_body_momentum", "CurrentProfile", "Model", "build_model", "Plant", "to_urdf", "Vehicle", "load_vehicle", "shipped_vehicles",
+    "momentum", "rigid_body_momentum", "CurrentProfile", "Model", "build_model", "Plant", "to_urdf", "Vehicle",
+    "load_vehicle", "shipped_vehicles",
 ]

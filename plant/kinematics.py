@@ -125,7 +125,8 @@ def _momentum_about_cg(buf, xi, zeta, V_c, with_fluid: bool) -> np.ndarray:
     for k in range(3):
         r[k] = R[0, 0, k] * d[0] + R[0, 1, k] * d[1] + R[0, 2, k] * d[2]
     lin = hb[0:3]
-    ang = hb[3:6] - np.array([r[1] * lin[2] - r[2] * lin[1], r[2] * lin[0] - r[0] * lin[2], r[0] * lin[1] - r[1] * lin[0]])
+    ang = hb[3:6] - np.array([r[1] * lin[2] - r[2] * lin[1], r[2] * lin[0] - r[0] * lin[2],
+                              r[0] * lin[1] - r[1] * lin[0]])
     h = np.empty(6)
     for k in range(3):
         h[k] = R[0, k, 0] * lin[0] + R[0, k, 1] * lin[1] + R[0, k, 2] * lin[2]

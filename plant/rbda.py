@@ -23,8 +23,11 @@ accelerates, the frame's inertial force -m a_c and the Froude-Krylov force rho V
 gradient that accelerates the water act like gravity: weight and buoyancy under the apparent gravity
 g e_z - a_c (``apparent_gravity``).
 
-Transforms are the arrays ``Xup[i] = i_X_parent(i)`` of ``joint_transforms``; the recursions apply them
-by their blocks (E, r) with the value-style helpers of ``uvms.plant.spatial``.
+Transforms: ``Xup[i] = i_X_parent(i)`` is applied by its blocks (E, r) with the value-style helpers of
+``uvms.plant.spatial``; the recursions read E from the rotations of ``joint_rotations`` (what the
+plant's kernels pass) or from the full 6x6 ``joint_transforms`` alike, and r from ``r_tree``. The
+algorithms of an evaluation of eq. (1b) are inlined into the compiled entry points that call them
+(``_INLINE``): numba would otherwise reference-count every array of the model at each call.
 """
 
 from __future__ import annotations
@@ -34,8 +37,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .spatial import (_INLINE, _JIT, add6, add_row6, crf6, crm6, cross3, fbar, inertia6, matvec6, mv_to, quat_to_rot, row6, scale6, set_row6,
-                      spd_solve6, sub6, xforce_t, xinertia_t_add, xmotion)
+from .spatial import (_INLINE, _JIT, add6, add_row6, crf6, crm6, cross3, fbar, inertia6, matvec6, mv_to, quat_to_rot,
+                      row6, scale6, set_row6, spd_solve6, sub6, xforce_t, xinertia_t_add, xmotion)
 
 
 class ModelArrays(NamedTuple):
@@ -351,7 +354,8 @@ def aba(model: ModelArrays, Xup: np.ndarray, v: np.ndarray, vJ: np.ndarray, tau_
             Ur = U[i, r] * inv_d
             for k in range(6):
                 Ia[r, k] = IA[i, r, k] - Ur * U[i, k]
-        pa = add6(add6(row6(pA, i), matvec6(Ia, row6(c, i))), scale6(row6(U, i), u[i] * inv_d))  # pA_i + Ia c_i + U_i u_i / d_i
+        # pa = pA_i + Ia c_i + U_i u_i / d_i
+        pa = add6(add6(row6(pA, i), matvec6(Ia, row6(c, i))), scale6(row6(U, i), u[i] * inv_d))
         p = model.parent[i]
         xinertia_t_add(IA, p, Xup, model.r_tree, i, Ia, work)  # IA_p += X_i^T Ia X_i
         add_row6(pA, p, xforce_t(Xup, model.r_tree, i, pa))  # pA_p += X_i^T pa
