@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import random_state
-from uvms.plant import (CurrentProfile, Plant, StateError, build_model, forward_dynamics, link_poses, load_vehicle,
-                        mass_matrix, momentum, rigid_body_momentum)
+from uvms.plant import (CurrentProfile, Plant, StateError, bias_forces, build_model, forward_dynamics, input_matrix,
+                        inverse_dynamics, link_poses, load_vehicle, mass_matrix, momentum, rigid_body_momentum)
 from uvms.plant.hydrodynamics import rigid_inertia
 from uvms.plant.spatial import quat_to_rot
 
@@ -195,3 +195,22 @@ def test_the_fluid_impulse_is_carried_by_the_motion_relative_to_the_water(models
     moved = zeta + drifting
     fluid_current = momentum(model, xi, moved, current=V_c) - rigid_body_momentum(model, xi, moved)
     assert np.allclose(fluid_current, fluid_still, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["aiauv", "uvms-heavy"])
+def test_the_terms_of_eq_1b_stay_consistent_in_an_accelerating_current(models, rng, name):
+    """M zeta_dot + bias = B u, and inverse dynamics inverts forward dynamics, in a current with an
+    acceleration (the bias then carries the water's frame terms)."""
+    model = models[name]
+    for _ in range(3):
+        xi, zeta = random_state(model, rng)
+        u = 10 * rng.normal(size=model.m + model.n)
+        V, a = rng.normal(size=3), rng.normal(size=3)
+        zeta_dot = forward_dynamics(model, xi, zeta, u, current=V, current_acceleration=a)
+        M, B = mass_matrix(model, xi[7:]), input_matrix(model, xi[7:])
+        bias = bias_forces(model, xi, zeta, current=V, current_acceleration=a)
+        assert np.allclose(M @ zeta_dot + bias, B @ u, rtol=1e-9, atol=1e-8)
+        assert np.allclose(inverse_dynamics(model, xi, zeta, zeta_dot, current=V, current_acceleration=a), B @ u,
+                           rtol=1e-9, atol=1e-8)
+        still = forward_dynamics(model, xi, zeta, u)
+        assert np.abs(zeta_dot - still).max() > 1e-3  # the current matters
