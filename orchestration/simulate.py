@@ -70,39 +70,81 @@ def result_row(x: np.ndarray, p_cg: np.ndarray, refs, out) -> np.ndarray:
 
 
 class _Record:
-    """What the summary metrics need, kept per step in preallocated arrays and reduced once at the end
-    (the same formulas as ``metrics_from_results`` applies to a co-simulation's results.csv)."""
+    """What the summary metrics need, kept per step in blocks of rows and reduced block by block (bounded
+    memory however long the run; the same formulas as ``metrics_from_results`` applies to a
+    co-simulation's results.csv)."""
 
-    def __init__(self, K: int, tasks, m: int, n: int):
-        self.error_size = [3 if isinstance(t, CGMomentumTask) else t.dim for t in tasks]
-        self.cg = np.zeros((K + 1, 2, 3))  # [p_cg; p_cg_d] at each t_k
-        self.errors = np.zeros((K + 1, sum(self.error_size)))  # the task errors at each t_k
-        self.u = np.zeros((K, m + n))  # the command held over [t_k, t_k+1)
-        self.saturated = np.zeros((K, m + n), dtype=bool)
+    BLOCK = 1000  # rows
 
-    def state(self, k: int, p_cg, refs, x_tilde, cg_first: bool) -> None:
-        if cg_first:
-            self.cg[k, 0], self.cg[k, 1] = p_cg, refs[0].x
-        self.errors[k] = np.concatenate(x_tilde)
+    def __init__(self, tasks, m: int, n: int, h: float, convergence_time: float, cg_first: bool):
+        self.tasks, self.m, self.h, self.t_conv, self.cg_first = tasks, m, h, convergence_time, cg_first
+        sizes = [3 if isinstance(t, CGMomentumTask) else t.dim for t in tasks]
+        self.bounds = np.cumsum([0] + sizes)
+        self.cg = np.zeros((self.BLOCK, 2, 3))  # [p_cg; p_cg_d] at t_k
+        self.errors = np.zeros((self.BLOCK, self.bounds[-1]))  # the task errors at t_k
+        self.u = np.zeros((self.BLOCK, m + n))  # the command held over [t_k, t_k+1)
+        self.saturated = np.zeros((self.BLOCK, m + n), dtype=bool)
+        self.k_state = np.zeros(self.BLOCK, dtype=np.int64)
+        self.rows_state = self.rows_u = 0
+        self.worst: dict[str, float] = {}  # running maxima of the error norms after the convergence time
+        self.energy = np.zeros(2)
+        self.counts = np.zeros(m + n, dtype=np.int64)
+        self.any_after = False
 
-    def command(self, k: int, out) -> None:
-        self.u[k] = np.concatenate([out.tau_thr, out.tau_joint])
-        self.saturated[k] = np.concatenate([out.saturation.thr, out.saturation.joint])
+    def state(self, k: int, p_cg, refs, x_tilde) -> None:
+        i = self.rows_state
+        if self.cg_first:
+            self.cg[i, 0], self.cg[i, 1] = p_cg, refs[0].x
+        self.errors[i] = np.concatenate(x_tilde)
+        self.k_state[i] = k
+        self.rows_state += 1
+        if self.rows_state == self.BLOCK:
+            self._reduce_states()
 
-    def metrics(self, tasks, after: np.ndarray, cg_first: bool, h: float, m: int, names: list[str]) -> dict:
-        bounds = np.cumsum([0] + self.error_size)
-        err = {t.name: self.errors[:, bounds[i]:bounds[i + 1]] for i, t in enumerate(tasks)}
-        worst = lambda e: float(np.linalg.norm(e, axis=1)[after].max()) if after.any() else None  # noqa: E731
-        parts = {f"{t.name}.{part}": worst(err[t.name][:, cols]) for t in tasks if isinstance(t, FramePoseTask)
-                 for part, cols in (("position", slice(0, 3)), ("orientation", slice(3, 6)))}
-        counts = self.saturated.sum(axis=0)
-        return {"cg_error_after": worst(self.cg[:, 0] - self.cg[:, 1]) if cg_first else None,
-                "task_error_max": {name: worst(e) for name, e in err.items()},
-                "thruster_energy": float((self.u[:, :m] ** 2).sum() * h),  # inputs held: exact integrals
-                "joint_energy": float((self.u[:, m:] ** 2).sum() * h),
-                "saturation_count": int(counts.sum()),
-                "saturation_per_actuator": dict(zip(names, counts.tolist())),
-                "task_error_max_parts": parts}
+    def command(self, out) -> None:
+        i = self.rows_u
+        self.u[i] = np.concatenate([out.tau_thr, out.tau_joint])
+        self.saturated[i] = np.concatenate([out.saturation.thr, out.saturation.joint])
+        self.rows_u += 1
+        if self.rows_u == self.BLOCK:
+            self._reduce_commands()
+
+    def _reduce_states(self) -> None:
+        rows = slice(0, self.rows_state)
+        after = self.k_state[rows] * self.h >= self.t_conv - 1e-12
+        self.rows_state = 0
+        if not after.any():
+            return
+        self.any_after = True
+        blocks = {}
+        if self.cg_first:
+            blocks["cg_error_after"] = self.cg[rows, 0] - self.cg[rows, 1]
+        for i, t in enumerate(self.tasks):
+            e = self.errors[rows, self.bounds[i]:self.bounds[i + 1]]
+            blocks[t.name] = e
+            if isinstance(t, FramePoseTask):
+                blocks[f"{t.name}.position"], blocks[f"{t.name}.orientation"] = e[:, 0:3], e[:, 3:6]
+        for key, e in blocks.items():
+            self.worst[key] = max(self.worst.get(key, 0.0), float(np.linalg.norm(e[after], axis=1).max()))
+
+    def _reduce_commands(self) -> None:
+        rows = slice(0, self.rows_u)
+        self.energy += [(self.u[rows, :self.m] ** 2).sum(), (self.u[rows, self.m:] ** 2).sum()]
+        self.counts += self.saturated[rows].sum(axis=0)
+        self.rows_u = 0
+
+    def metrics(self, names: list[str]) -> dict:
+        self._reduce_states()
+        self._reduce_commands()
+        worst = lambda key: self.worst[key] if self.any_after else None  # noqa: E731
+        return {"cg_error_after": worst("cg_error_after") if self.cg_first else None,
+                "task_error_max": {t.name: worst(t.name) for t in self.tasks},
+                "thruster_energy": float(self.energy[0] * self.h),  # inputs held: exact integrals
+                "joint_energy": float(self.energy[1] * self.h),
+                "saturation_count": int(self.counts.sum()),
+                "saturation_per_actuator": dict(zip(names, self.counts.tolist())),
+                "task_error_max_parts": {f"{t.name}.{part}": worst(f"{t.name}.{part}") for t in self.tasks
+                                         if isinstance(t, FramePoseTask) for part in ("position", "orientation")}}
 
 
 def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | None = None,
@@ -134,11 +176,11 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     writer = ResultsWriter(out_dir, result_columns(scen, tasks)) if out_dir is not None else None
     K = int(round(t_end / h))
     v = scen.plant_vehicle
-    record = _Record(K, tasks, v.m, v.n)
+    cg_first = tasks[0].kind == "cg-momentum"
+    record = _Record(tasks, v.m, v.n, h, scen.convergence_time, cg_first)
     timings = {"hierarchy": 0.0, "law": 0.0, "allocation": 0.0}
     spent = dict.fromkeys(("references", "controller", "plant", "results"), 0.0)
     clock = time.perf_counter
-    cg_first = tasks[0].kind == "cg-momentum"
     k = 0
 
     def update(t, xi, zeta, refs):
@@ -170,7 +212,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 for key in timings:
                     timings[key] += now.timings[key]
                 p_cg = cg_position(plant_model, xi)
-                record.state(k, p_cg, refs, now.law.x_tilde, cg_first)
+                record.state(k, p_cg, refs, now.law.x_tilde)
                 if writer is not None:
                     writer.write(t, result_row(x, p_cg, refs, out))
                 c3 = clock()
@@ -179,7 +221,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 spent["results"] += c3 - c2
                 if k == K:
                     break
-                record.command(k, out)
+                record.command(out)
                 c4 = clock()
                 plant.advance(h, out.tau_thr, out.tau_joint)
                 spent["plant"] += clock() - c4
@@ -192,12 +234,10 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
                 writer.finish({"complete": False, "reason": reason, "last_time_s": k * h, "scenario": scen.name})
             raise
-    after = np.arange(K + 1) * h >= scen.convergence_time - 1e-12
-    if not after.any():  # no sample after the convergence time: those metrics are undefined
+    if K * h < scen.convergence_time - 1e-12:  # no sample after the convergence time: those metrics are undefined
         log.warning("%s: stop %.3g s is before the convergence time %.3g s: no error metrics", scen.source, K * h,
                     scen.convergence_time)
-    names = [a.name for a in v.thrusters] + [j.name for j in v.joints]
-    stats = record.metrics(tasks, after, cg_first, h, v.m, names)
+    stats = record.metrics([a.name for a in v.thrusters] + [j.name for j in v.joints])
     steps = max(K, 1)
     per_step = {key: s / steps * 1e6 for key, s in spent.items()}
     per_step["other"] = loop / steps * 1e6 - sum(per_step.values())
