@@ -86,8 +86,8 @@ class DerivativeData(NamedTuple):
 
 @njit(**_JIT)
 def derivative_data(nb: int) -> DerivativeData:
-    return DerivativeData(np.empty((nb, 3, 3)), np.empty((nb, 3)), np.empty((nb, 6)), np.empty((nb, 6)),
-                          np.empty((nb, 6)), rbda.aba_data(nb))
+    vec = np.empty((3, nb, 6))
+    return DerivativeData(np.empty((nb, 3, 3)), np.empty((nb, 3)), vec[0], vec[1], vec[2], rbda.aba_data(nb))
 
 
 @njit(**_INLINE)

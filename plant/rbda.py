@@ -320,8 +320,12 @@ class ABAData(NamedTuple):
 
 @njit(**_JIT)
 def aba_data(nb: int) -> ABAData:
-    return ABAData(np.empty((nb, 6)), np.empty((nb, 6, 6)), np.empty((nb, 6)), np.empty((nb, 6)), np.empty(nb),
-                   np.empty(nb), np.empty((nb, 6)), np.empty((6, 6)), np.empty((6, 3, 3)), np.empty(5 + nb))
+    """The work arrays of ``aba`` for nb bodies, in four allocations (each costs more than the views)."""
+    vec = np.empty((4, nb, 6))
+    mat = np.empty((nb + 1, 6, 6))
+    num = np.empty(3 * nb + 5)
+    return ABAData(vec[0], mat[0:nb], vec[1], vec[2], num[0:nb], num[nb:2 * nb], vec[3], mat[nb],
+                   np.empty((6, 3, 3)), num[2 * nb:3 * nb + 5])
 
 
 @njit(**_INLINE)
