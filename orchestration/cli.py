@@ -27,6 +27,10 @@ def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
+    compiled = logging.getLogger("uvms.plant.compiled")  # "compiling the dynamics kernels, once, ..."
+    compiled.setLevel(logging.INFO)
+    compiled.propagate = False
+    compiled.handlers = [_Notice(verbose > 0)]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
@@ -198,7 +202,14 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
         click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
     click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} N^2 m^2 s, "
                f"saturation_count {s['saturation_count']}")
-    click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+    click.echo(_timing_line(s))
+
+
+def _timing_line(s: dict) -> str:
+    """Wall time and the loop's real-time factor, with setting up (and compiling, if any) beside them."""
+    compiled = f", of which compiling {s['compile_time_s']:.1f} s" if s.get("compile_time_s", 0) >= 0.05 else ""
+    return (f"  wall time {s['wall_time_s']:.2f} s (setup {s['setup_time_s']:.2f} s{compiled}), "
+            f"real-time factor {s['real_time_factor']:.1f} (stepping loop)")
 
 
 @cli.command("run")
@@ -248,7 +259,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
                    f"N^2 m^2 s, saturation_count {s['saturation_count']}")
     if s.get("terminated_by"):
         click.echo(f"  ended early: {s['ended']}")
-    click.echo(f"  wall time {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.1f}")
+    click.echo(_timing_line(s))
 
 
 @cli.command("plot", short_help="Figs. 3-5 of a run as PNG (any run: the outputs of a system run).")
@@ -332,6 +343,19 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
         path = build_plant_fmu3(vehicle or scen.plant_vehicle.name, Path(out_dir), stop_time=scen.duration,
                                 step_size=scen.step)
         click.echo(f"{'plant3':10s} {path}")
+
+
+class _Notice(logging.Handler):
+    """The compile notice as a plain line on stderr, like the progress bar on a terminal only (or with -v),
+    so that a script reading stderr still gets one line per error."""
+
+    def __init__(self, always: bool):
+        super().__init__()
+        self.always = always
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if self.always or sys.stderr.isatty():
+            click.echo(record.getMessage(), err=True)
 
 
 class _progress:

@@ -25,6 +25,7 @@ from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import MAX_STEPS, Scenario, build_controller  # MAX_STEPS: cosimulate's limit too
 from uvms.controller.tasks import CGMomentumTask, FramePoseTask
 from uvms.plant import Plant, build_model, cg_position
+from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
 from .cosim.master import Interrupted, deferred_signals
@@ -57,9 +58,101 @@ def result_columns(scen: Scenario, tasks) -> list[str]:
     return cols
 
 
+def result_row(x: np.ndarray, p_cg: np.ndarray, refs, out) -> np.ndarray:
+    """The values of one row of ``result_columns``: the plant's state x = [xi; zeta] and p_cg, the
+    references, and the controller's outputs ``out`` (a ControlOutput)."""
+    return np.concatenate([x, p_cg, *(a for r in refs for a in (r.x, r.xd, r.xdd)),
+                           *(a for parts in zip(out.law.x, out.law.x_tilde, out.law.s) for a in parts),
+                           out.tau_thr, out.tau_joint, out.saturation.thr.astype(float),
+                           out.saturation.joint.astype(float)])
+
+
+class _Record:
+    """What the summary metrics need, kept per step in blocks of rows and reduced block by block (bounded
+    memory however long the run; the same formulas as ``metrics_from_results`` applies to a
+    co-simulation's results.csv)."""
+
+    BLOCK = 1000  # rows
+
+    def __init__(self, tasks, m: int, n: int, h: float, convergence_time: float, cg_first: bool):
+        self.tasks, self.m, self.h, self.t_conv, self.cg_first = tasks, m, h, convergence_time, cg_first
+        sizes = [3 if isinstance(t, CGMomentumTask) else t.dim for t in tasks]
+        self.bounds = np.cumsum([0] + sizes)
+        self.cg = np.zeros((self.BLOCK, 2, 3))  # [p_cg; p_cg_d] at t_k
+        self.errors = np.zeros((self.BLOCK, self.bounds[-1]))  # the task errors at t_k
+        self.u = np.zeros((self.BLOCK, m + n))  # the command held over [t_k, t_k+1)
+        self.saturated = np.zeros((self.BLOCK, m + n), dtype=bool)
+        self.k_state = np.zeros(self.BLOCK, dtype=np.int64)
+        self.rows_state = self.rows_u = 0
+        self.worst: dict[str, float] = {}  # running maxima of the error norms after the convergence time
+        self.energy = np.zeros(2)
+        self.counts = np.zeros(m + n, dtype=np.int64)
+        self.any_after = False
+
+    def state(self, k: int, p_cg, refs, x_tilde) -> None:
+        i = self.rows_state
+        if self.cg_first:
+            self.cg[i, 0], self.cg[i, 1] = p_cg, refs[0].x
+        self.errors[i] = np.concatenate(x_tilde)
+        self.k_state[i] = k
+        self.rows_state += 1
+        if self.rows_state == self.BLOCK:
+            self._reduce_states()
+
+    def command(self, out) -> None:
+        i = self.rows_u
+        self.u[i] = np.concatenate([out.tau_thr, out.tau_joint])
+        self.saturated[i] = np.concatenate([out.saturation.thr, out.saturation.joint])
+        self.rows_u += 1
+        if self.rows_u == self.BLOCK:
+            self._reduce_commands()
+
+    def _reduce_states(self) -> None:
+        rows = slice(0, self.rows_state)
+        after = self.k_state[rows] * self.h >= self.t_conv - 1e-12
+        self.rows_state = 0
+        if not after.any():
+            return
+        self.any_after = True
+        blocks = {}
+        if self.cg_first:
+            blocks["cg_error_after"] = self.cg[rows, 0] - self.cg[rows, 1]
+        for i, t in enumerate(self.tasks):
+            e = self.errors[rows, self.bounds[i]:self.bounds[i + 1]]
+            blocks[t.name] = e
+            if isinstance(t, FramePoseTask):
+                blocks[f"{t.name}.position"], blocks[f"{t.name}.orientation"] = e[:, 0:3], e[:, 3:6]
+        for key, e in blocks.items():
+            self.worst[key] = max(self.worst.get(key, 0.0), float(np.linalg.norm(e[after], axis=1).max()))
+
+    def _reduce_commands(self) -> None:
+        rows = slice(0, self.rows_u)
+        self.energy += [(self.u[rows, :self.m] ** 2).sum(), (self.u[rows, self.m:] ** 2).sum()]
+        self.counts += self.saturated[rows].sum(axis=0)
+        self.rows_u = 0
+
+    def metrics(self, names: list[str]) -> dict:
+        self._reduce_states()
+        self._reduce_commands()
+        worst = lambda key: self.worst[key] if self.any_after else None  # noqa: E731
+        return {"cg_error_after": worst("cg_error_after") if self.cg_first else None,
+                "task_error_max": {t.name: worst(t.name) for t in self.tasks},
+                "thruster_energy": float(self.energy[0] * self.h),  # inputs held: exact integrals
+                "joint_energy": float(self.energy[1] * self.h),
+                "saturation_count": int(self.counts.sum()),
+                "saturation_per_actuator": dict(zip(names, self.counts.tolist())),
+                "task_error_max_parts": {f"{t.name}.{part}": worst(f"{t.name}.{part}") for t in self.tasks
+                                         if isinstance(t, FramePoseTask) for part in ("position", "orientation")}}
+
+
 def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | None = None,
              stop: float | None = None, progress=None, feasibility: bool = True) -> SimulationResult:
-    """Run a scenario closed loop; write DIR/results.csv and DIR/summary.json when out_dir is given."""
+    """Run a scenario closed loop; write DIR/results.csv and DIR/summary.json when out_dir is given.
+
+    summary.json's real-time factor counts the stepping loop; setting up (loading, the feasibility
+    check, compiling the kernels the first time) is reported beside it, and the loop's time is split
+    between the controller, the plant, the references, the results and the rest (``step_time_us``)."""
+    started, compiled0 = time.perf_counter(), compile_seconds()
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     if not (np.isfinite(h) and h > 0):
@@ -76,20 +169,17 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
     plant_model = build_model(scen.plant_vehicle)
-    plant = Plant(plant_model, current=scen.current)
+    plant = Plant(plant_model, current=scen.current)  # loads (or compiles) its kernels now
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
     writer = ResultsWriter(out_dir, result_columns(scen, tasks)) if out_dir is not None else None
     K = int(round(t_end / h))
-    t_conv = scen.convergence_time
-    stats = {"cg_error_after": 0.0, "task_error_max": {t.name: 0.0 for t in tasks}, "thruster_energy": 0.0,
-             "joint_energy": 0.0, "saturation_count": 0}
-    parts = {f"{t.name}.{p}": 0.0 for t in tasks if isinstance(t, FramePoseTask) for p in ("position", "orientation")}
-    timings = {"hierarchy": 0.0, "law": 0.0, "allocation": 0.0}
-    wall0 = time.perf_counter()
-    k = 0
     v = scen.plant_vehicle
-    sat_counts = np.zeros(v.m + v.n, dtype=int)
     cg_first = tasks[0].kind == "cg-momentum"
+    record = _Record(tasks, v.m, v.n, h, scen.convergence_time, cg_first)
+    timings = {"hierarchy": 0.0, "law": 0.0, "allocation": 0.0}
+    spent = dict.fromkeys(("references", "controller", "plant", "results"), 0.0)
+    clock = time.perf_counter
+    k = 0
 
     def update(t, xi, zeta, refs):
         try:
@@ -102,63 +192,87 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
 
     with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside numba code
         try:
-            refs = [tr.at(0.0) for tr in trajectories]
-            held = update(0.0, plant.xi, plant.zeta, refs)  # initialisation: values propagated
+            held = update(0.0, plant.xi, plant.zeta, [tr.at(0.0) for tr in trajectories])  # initialisation
+            setup = clock() - started
+            loop0 = clock()
             for k in range(K + 1):
                 t = k * h  # the time grid by multiplication, never accumulated
                 if pending:
                     raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
-                xi, zeta = plant.xi, plant.zeta
+                x = plant.x
+                xi, zeta = x[0:7 + v.n], x[7 + v.n:]
+                c0 = clock()
                 refs = [tr.at(t) for tr in trajectories]
-                p_cg = cg_position(plant_model, xi)
+                c1 = clock()
                 out = held  # the controller's outputs at t_k, computed from its inputs at t_k-1
                 now = update(t, xi, zeta, refs)  # its step from t_k: errors at t_k, command for t_k+1
+                c2 = clock()
                 for key in timings:
                     timings[key] += now.timings[key]
-                if t >= t_conv - 1e-12:
-                    if cg_first:
-                        stats["cg_error_after"] = max(stats["cg_error_after"], float(np.linalg.norm(p_cg - refs[0].x)))
-                    for task, e in zip(tasks, now.law.x_tilde):
-                        stats["task_error_max"][task.name] = max(stats["task_error_max"][task.name], float(np.linalg.norm(e)))
-                        if isinstance(task, FramePoseTask):
-                            parts[f"{task.name}.position"] = max(parts[f"{task.name}.position"], float(np.linalg.norm(e[0:3])))
-                            parts[f"{task.name}.orientation"] = max(parts[f"{task.name}.orientation"], float(np.linalg.norm(e[3:6])))
+                p_cg = cg_position(plant_model, xi)
+                record.state(k, p_cg, refs, now.law.x_tilde)
                 if writer is not None:
-                    row = [xi[0:3], xi[3:7], xi[7:], zeta[0:6], zeta[6:], p_cg]
-                    row += [a for r in refs for a in (r.x, r.xd, r.xdd)]
-                    row += [a for x, e, s in zip(out.law.x, out.law.x_tilde, out.law.s) for a in (x, e, s)]
-                    row += [out.tau_thr, out.tau_joint, out.saturation.thr.astype(float), out.saturation.joint.astype(float)]
-                    writer.write(t, np.concatenate(row))
+                    writer.write(t, result_row(x, p_cg, refs, out))
+                c3 = clock()
+                spent["references"] += c1 - c0
+                spent["controller"] += c2 - c1
+                spent["results"] += c3 - c2
                 if k == K:
                     break
-                sat_counts += np.concatenate([out.saturation.thr, out.saturation.joint])
-                stats["thruster_energy"] += float(out.tau_thr @ out.tau_thr) * h  # inputs held: exact integral
-                stats["joint_energy"] += float(out.tau_joint @ out.tau_joint) * h
+                record.command(out)
+                c4 = clock()
                 plant.advance(h, out.tau_thr, out.tau_joint)
+                spent["plant"] += clock() - c4
                 held = now
                 if progress is not None:
                     progress(t + h, t_end)
-            stats["saturation_count"] = int(sat_counts.sum())
-            stats["saturation_per_actuator"] = dict(zip([a.name for a in v.thrusters] + [j.name for j in v.joints],
-                                                        sat_counts.tolist()))
-            if not cg_first:
-                stats["cg_error_after"] = None
+            loop = clock() - loop0
         except (UvmsError, KeyboardInterrupt) as exc:
             if writer is not None:
                 reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
                 writer.finish({"complete": False, "reason": reason, "last_time_s": k * h, "scenario": scen.name})
             raise
-    wall = time.perf_counter() - wall0
-    if K * h < t_conv - 1e-12:  # no sample after the convergence time: those metrics are undefined
-        log.warning("%s: stop %.3g s is before the convergence time %.3g s: no error metrics", scen.source, K * h, t_conv)
-        stats["cg_error_after"] = None
-        stats["task_error_max"] = {name: None for name in stats["task_error_max"]}
-        parts = {name: None for name in parts}
+    if K * h < scen.convergence_time - 1e-12:  # no sample after the convergence time: those metrics are undefined
+        log.warning("%s: stop %.3g s is before the convergence time %.3g s: no error metrics", scen.source, K * h,
+                    scen.convergence_time)
+    stats = record.metrics([a.name for a in v.thrusters] + [j.name for j in v.joints])
+    steps = max(K, 1)
+    per_step = {key: s / steps * 1e6 for key, s in spent.items()}
+    per_step["other"] = loop / steps * 1e6 - sum(per_step.values())
     summary = {"complete": True, "scenario": scen.name, "plant": scen.plant_vehicle.name,
                "controller_model": scen.controller_vehicle.name, "step_s": h, "stop_s": K * h,
-               "convergence_time_s": t_conv, **stats, "task_error_max_parts": parts,
-               "wall_time_s": wall, "real_time_factor": K * h / wall if wall > 0 else float("inf"),
-               "controller_update_us": {key: v / max(K, 1) * 1e6 for key, v in timings.items()}}
+               "convergence_time_s": scen.convergence_time, **stats,
+               "wall_time_s": clock() - started, "real_time_factor": K * h / loop if loop > 0 else float("inf"),
+               "setup_time_s": setup, "loop_time_s": loop, "compile_time_s": compile_seconds() - compiled0,
+               "step_time_us": per_step,
+               "controller_update_us": {key: v / steps * 1e6 for key, v in timings.items()}}
     if writer is not None:
         writer.finish(summary)
     return SimulationResult(summary, Path(out_dir) if out_dir is not None else None)
+
+
+def warm_up() -> float:
+    """Load or compile every kernel a run uses (``make setup`` calls this once after installing), by a
+    short in-process run of the shipped paper scenario; returns the seconds spent compiling."""
+    from uvms.controller.scenario import load_scenario
+    from uvms.plant import (bias_forces, coriolis_matrix, damping_forces, forward_dynamics, inverse_dynamics,
+                            link_jacobians, load_vehicle, mass_matrix, momentum, restoring_forces, rigid_body_momentum)
+    from uvms.plant.kinematics import link_poses
+    from uvms.plant.spatial import rots_to_quats
+
+    before = compile_seconds()
+    level = log.level
+    log.setLevel(logging.ERROR)  # a 0.05 s run has no error metrics: no need to say so here
+    try:
+        simulate(load_scenario("paper"), stop=0.05, feasibility=True)
+    finally:
+        log.setLevel(level)
+    model = build_model(load_vehicle("aiauv"))  # what the plant FMU computes beside the state
+    xi, zeta = np.r_[np.zeros(3), 1.0, np.zeros(3 + model.n)], np.zeros(6 + model.n)
+    momentum(model, xi, zeta, np.zeros(3)), rigid_body_momentum(model, xi, zeta)
+    rots_to_quats(np.ascontiguousarray(link_poses(model, xi)[0]))
+    u = np.zeros(model.m + model.n)  # and the rest of the plant's public API
+    forward_dynamics(model, xi, zeta, u), inverse_dynamics(model, xi, zeta, zeta), bias_forces(model, xi, zeta)
+    mass_matrix(model, xi[7:]), coriolis_matrix(model, xi[7:], zeta), link_jacobians(model, xi[7:])
+    damping_forces(model, xi, zeta), restoring_forces(model, xi)
+    return compile_seconds() - before
