@@ -11,6 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from uvms.plant.spatial import spd_solve6
 
 
 def block_pinv(A: np.ndarray, rows1: int, cols1: int) -> np.ndarray:
@@ -25,14 +28,29 @@ def block_pinv(A: np.ndarray, rows1: int, cols1: int) -> np.ndarray:
 
 
 def allocate(B: np.ndarray, tau: np.ndarray, m: int) -> np.ndarray:
-    """u = B^{double dagger} tau for tau = J_bar^T F (eq. 37-38), exploiting A22 = I_n.
+    """u = B^{double dagger} tau for tau = J_bar^T F (eq. 37-38), exploiting A22 = I_n."""
+    return _allocate(np.ascontiguousarray(B, dtype=float), np.ascontiguousarray(tau, dtype=float), m)
 
-    B_thr has full row rank (Assumption 1), so B_thr^+ = B_thr^T (B_thr B_thr^T)^-1.
-    """
-    B_thr, B_theta = B[0:6, 0:m], B[6:, 0:m]
-    tau_thr = B_thr.T @ np.linalg.solve(B_thr @ B_thr.T, tau[0:6])
-    tau_joint = tau[6:] - B_theta @ tau_thr
-    return np.concatenate([tau_thr, tau_joint])
+
+@njit(cache=True)
+def _allocate(B, tau, m):
+    """B_thr has full row rank (Assumption 1), so B_thr^+ = B_thr^T (B_thr B_thr^T)^-1; A22 = I_n."""
+    B_thr, B_theta = np.ascontiguousarray(B[0:6, 0:m]), np.ascontiguousarray(B[6:, 0:m])
+    u = np.empty(B.shape[1])
+    u[0:m] = B_thr.T @ spd_solve6(B_thr @ B_thr.T, tau[0:6])  # tau_thr
+    u[m:] = tau[6:] - B_theta @ u[0:m]  # tau_joint
+    return u
+
+
+@njit(cache=True)
+def allocation_kernel(J_bar, g, B, F, m, lower, upper, clip):
+    """u = B^{double dagger} (g + J_bar^T F) (eqs. 37-38: J_bar^-T g need not be transformed), the
+    saturation flags of u against [lower, upper], and u clipped to them if ``clip``."""
+    u = _allocate(B, g + J_bar.T @ F, m)
+    flags = (u < lower) | (u > upper)
+    if clip:
+        u = np.minimum(np.maximum(u, lower), upper)
+    return u, flags
 
 
 @dataclass(frozen=True)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .hierarchy import HierarchyTerms
-from .tasks import Task
+from .hierarchy import HierarchyTerms, UpdateTerms, update_terms_of
+from .task_kinematics import stack_errors
+from .tasks import Task, task_arrays
 
 
 @dataclass(frozen=True)
@@ -39,8 +41,7 @@ class LawOutput:
     x: list[np.ndarray]  # task values
 
 
-@dataclass(frozen=True)
-class StackedGains:
+class StackedGains(NamedTuple):
     """Block-diagonal Lambda, K, D over the whole stack. Task 1 (CG/momentum) enters as in the
     paper's remark after (35): x_tilde_1 = [p_cg_tilde; 0], Lambda_1 = blkdiag(Lambda_p, 0),
     K_1 = blkdiag(K_p, 0), D_1 = blkdiag(D_p, D_h), so that (31) reduces to (34) for i = 1."""
@@ -64,26 +65,45 @@ class StackedGains:
         return StackedGains(L, K, D)
 
 
+class StackedReference(NamedTuple):
+    """The references of all tasks at one time, stacked: x_d (values), x_d_dot^aug, x_d_ddot^aug."""
+
+    x: np.ndarray
+    xd: np.ndarray
+    xdd: np.ndarray
+
+    @staticmethod
+    def of(refs: list[TaskReference]) -> "StackedReference":
+        return StackedReference(np.concatenate([r.x for r in refs]), np.concatenate([r.xd for r in refs]),
+                                np.concatenate([r.xdd for r in refs]))
+
+
 def control_forces(h: HierarchyTerms, tasks: list[Task], gains: StackedGains,
                    refs: list[TaskReference]) -> LawOutput:
     """F_mu* + F_delta + [F_1,ctrl; ...; F_q,ctrl] of eq. (25); J_bar^-T g is added by the caller."""
-    p = h.p
-    xs = [t.value(h.terms) for t in tasks]
-    errors = [t.error(x, r.x) for t, x, r in zip(tasks, xs, refs)]
-    x_tilde = np.concatenate([np.concatenate([e, np.zeros(3)]) if t.kind == "cg-momentum" else e
-                              for t, e in zip(tasks, errors)])
-    xd = np.concatenate([r.xd for r in refs])  # x_dot_d^aug (for task 1: [p_cg_d_dot; h_rot_d = 0])
-    xdd = np.concatenate([r.xdd for r in refs])
-    offsets = np.cumsum([0] + [t.dim for t in tasks])
-    F, s = _stacked_law(p.M_bar, h.mu, h.delta, p.G, h.G_dot, h.v, h.x_dot, x_tilde, xd, xdd,
-                        gains.Lambda, gains.K, gains.D, offsets, tasks[0].kind == "cg-momentum")
-    return LawOutput(F, errors, [s[sl] for sl in p.slices], xs)
+    arrays = task_arrays(tasks)
+    x = np.concatenate([t.value(h.terms) for t in tasks])
+    F, x_tilde, s = law_kernel(arrays, update_terms_of(h, x), StackedReference.of(refs), gains,
+                               tasks[0].kind == "cg-momentum")
+    o, sizes = arrays.offset, [t.value_size if t.kind == "cg-momentum" else t.dim for t in tasks]
+    vo = arrays.value_offset
+    return LawOutput(F, [x_tilde[o[i]:o[i] + sizes[i]] for i in range(len(tasks))],
+                     [s[o[i]:o[i + 1]] for i in range(len(tasks))], [x[vo[i]:vo[i + 1]] for i in range(len(tasks))])
+
+
+@njit(cache=True)
+def law_kernel(tasks, h, ref, gains, momentum_first):
+    """F - J_bar^-T g of eq. (25) with the errors x_tilde (31) and sliding variables s (33)."""
+    x_tilde = stack_errors(tasks, h.x, ref.x)
+    F, s = _stacked_law(h.M_bar, h.mu, h.delta, h.G, h.G_dot, h.v, h.x_dot, x_tilde, ref.xd, ref.xdd,
+                        gains.Lambda, gains.K, gains.D, tasks.offset, momentum_first)
+    return F, x_tilde, s
 
 
 @njit(cache=True)
 def _stacked_law(M_bar, mu, delta, G, G_dot, v, x_dot, x_tilde, xd, xdd, Lam, K, D, offsets, momentum_first):
     """Eqs. (26), (27), (30)-(35) over the whole stack (block matrices by task offsets)."""
-    q = offsets.shape[0] - 1
+    md_full = mu + delta
     if momentum_first:
         # Section 4.1: for a momentum-like first task with constant X, the first rows of mu v vanish
         # (momentum is conserved without external forces), so they need no cancellation and are
@@ -94,26 +114,19 @@ def _stacked_law(M_bar, mu, delta, G, G_dot, v, x_dot, x_tilde, xd, xdd, Lam, K,
         # would act as a disturbance on the first task whenever its reference moves. F_mu* is then
         # the sum over i >= 2 of eq. (27); with another first task it runs over all i, which
         # recovers Saebo et al. (2022).
-        mu = mu.copy()
-        mu[offsets[0]:offsets[1], :] = 0.0
+        md_full[offsets[0]:offsets[1]] = delta[offsets[0]:offsets[1]]
     md = np.zeros_like(mu)  # block diagonal of mu + delta: mu_ii + delta_ii
-    F_coupling = np.zeros_like(v)  # F_mu* + F_delta: the off-diagonal blocks times v (26)-(27)
-    Gamma = np.zeros_like(G)  # strictly lower blocks (30b)
-    Psi = np.zeros_like(G)
-    for i in range(q):
+    for i in range(offsets.shape[0] - 1):
         a, b = offsets[i], offsets[i + 1]
-        md[a:b, a:b] = mu[a:b, a:b] + delta[a:b, a:b]
-        for j in range(q):
-            c, d = offsets[j], offsets[j + 1]
-            if j != i:
-                F_coupling[a:b] += np.ascontiguousarray(mu[a:b, c:d] + delta[a:b, c:d]) @ np.ascontiguousarray(v[c:d])
-            if j < i:
-                M_i = np.ascontiguousarray(M_bar[a:b, a:b])
-                G_ij = np.ascontiguousarray(G[a:b, c:d])
-                Psi[a:b, c:d] = M_i @ G_ij  # Psi_ij = M_bar_i G_ij
-                Gamma[a:b, c:d] = np.ascontiguousarray(md[a:b, a:b]) @ G_ij + M_i @ np.ascontiguousarray(G_dot[a:b, c:d])
+        md[a:b, a:b] = md_full[a:b, a:b]
+    F_coupling = md_full @ v - md @ v  # F_mu* + F_delta: the off-diagonal blocks times v (26)-(27)
+    # gamma_i [x_d_dot^aug; x_d_ddot^aug] of (31) for all i: with G_ii = I and G_ij = 0 for j > i (15),
+    # G - I and G_dot are strictly lower block-triangular, and with md and M_bar block-diagonal the
+    # blocks (i, j < i) of md (G - I) + M_bar G_dot and M_bar (G - I) are Gamma_ij and Psi_ij (30b).
+    G_strict_xd = G @ xd - xd
+    gamma = md @ G_strict_xd + M_bar @ (G_dot @ xd) + M_bar @ (G @ xdd - xdd)  # Gamma xd + Psi xdd
     xr_dot = xd - Lam @ x_tilde  # eq. (32), (35)
     xr_ddot = xdd - Lam @ (x_dot - xd)
     s = x_dot - xr_dot  # eq. (33); s_1 = [p_cg_dot - p_cg_r_dot; h_rot] (Section 4.3)
-    F_ctrl = M_bar @ xr_ddot + md @ xr_dot - D @ s - K @ x_tilde + Gamma @ xd + Psi @ xdd  # (31), (34)
+    F_ctrl = M_bar @ xr_ddot + md @ xr_dot - D @ s - K @ x_tilde + gamma  # (31), (34)
     return F_coupling + F_ctrl, s

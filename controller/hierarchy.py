@@ -1,30 +1,33 @@
-"""Dynamically consistent task hierarchy (Section 3): eqs. (8)-(15).
+"""Dynamically consistent task hierarchy (Section 3): eqs. (8)-(15) and their time derivatives.
 
 ``prioritize`` builds the prioritized Jacobians J_bar_i = J_i N_i^T with the projectors of eq. (9),
 the stack J_bar (11) and its inverse (12), and the block-diagonal task inertia M_bar (13).
 ``hierarchy_terms`` adds, at a state (xi, zeta), the time derivative J_bar_dot, the task-space
 Coriolis and damping matrices mu and delta (13), and G = J_bar (J_q^aug)^-1 with G_dot (14)-(15).
 
-J_bar_dot and G_dot are central directional derivatives along xi_dot = T(xi) zeta on the
-configuration manifold (``terms.retract``), with the configuration moved by eps = 1e-5 rad (or m):
-truncation error O(eps^2) and round-off O(1e-16 / eps), i.e. about 1e-10 relative, checked in the tests
-against a Richardson-extrapolated derivative and by the momentum identity of Section 4.1.
+The recursion (8)-(12) is computed as the block LDL^T factorisation it amounts to (``_prioritize``),
+and J_bar_dot and G_dot are exact: the rates of that factorisation along the motion, from
+J_q^aug_dot (``task_kinematics``) and M_dot = C + C^T (``motion_terms``), without moving the
+configuration. The tests compare the factorisation with the literal recursion of projectors (8)-(12),
+the rates with Richardson-extrapolated central differences, and check the momentum identity of
+Section 4.1.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from uvms.plant import Model
-from uvms.plant.dynamics import configuration_kernel, kinematics_kernel, velocity_kernel
 
-from .tasks import Task, task_jacobian
-from .terms import ConfigurationTerms, _retract
-
-FD_EPS = 1e-5
+from .linalg import spd_inverse, unit_lower_inverse
+from .motion_terms import MotionTerms, motion_terms_kernel
+from .task_kinematics import TaskArrays, stack_jacobians as _stack_jacobians, stack_values
+from .tasks import Task, task_arrays
+from .terms import ConfigurationTerms
 
 
 @dataclass(frozen=True)
@@ -55,34 +58,67 @@ class Prioritized:
 
 def prioritize(M: np.ndarray, J_aug: np.ndarray, dims: tuple[int, ...]) -> Prioritized:
     """Eqs. (8)-(12) and (14): prioritized Jacobians with dynamically consistent projectors."""
-    J_bar, J_bar_inv, M_bar, N = _prioritize(M, np.ascontiguousarray(J_aug), np.asarray(dims, dtype=np.int64))
-    G = J_bar @ np.linalg.inv(J_aug)  # eq. (14)
-    return Prioritized(tuple(dims), J_aug, J_bar, J_bar_inv, M_bar, tuple(N), G)
+    J_aug = np.ascontiguousarray(J_aug, dtype=float)
+    zero = np.zeros_like(J_aug)
+    J_bar, _, J_bar_inv, M_bar, G, _ = _prioritize(np.ascontiguousarray(M, dtype=float), zero, J_aug, zero,
+                                                   np.cumsum((0,) + tuple(dims)).astype(np.int64))
+    return Prioritized(tuple(dims), J_aug, J_bar, J_bar_inv, M_bar, projectors(J_bar, J_bar_inv, dims), G)
 
 
 @njit(cache=True)
-def _prioritize(M, J_aug, dims):
-    Nn = M.shape[0]
-    M_inv = np.linalg.inv(M)
-    N_i = np.eye(Nn)
-    J_bar = np.empty_like(J_aug)
-    J_bar_inv = np.empty_like(J_aug)
-    M_bar = np.zeros_like(M)
-    projectors = np.empty((dims.shape[0], Nn, Nn))
+def _prioritize(M, M_dot, J_aug, J_aug_dot, offset):
+    """Eqs. (8)-(14) and the rates of J_bar and G along the motion.
+
+    Unrolled, eq. (9) reads N_i^T = I - sum_{j<i} J_bar_j^{M+} J_bar_j, so that eq. (8) becomes
+    J_bar_i = J_i - L_i J_bar_{<i} with L_i = J_i [J_bar_1^{M+} ... J_bar_{i-1}^{M+}] and J_bar_{<i} the
+    prioritized Jacobians of the tasks before i: J_q^aug = L J_bar with L unit lower block-triangular,
+    and G = J_bar (J_q^aug)^-1 = L^-1 (14), with G_ii = I and G_ij = 0 for j > i (15). No N x N
+    projector is formed. Since J_bar M^-1 J_bar^T = M_bar^-1 is block-diagonal (13), this is the block
+    LDL^T factorisation Phi = J_q^aug M^-1 J_q^aug^T = L M_bar^-1 L^T, and its rate gives those of G
+    and J_bar: Psi = G Phi_dot G^T = X M_bar^-1 + (M_bar^-1)_dot + M_bar^-1 X^T with X = L^-1 L_dot
+    strictly lower block-triangular, so X is the strictly lower block part of Psi times M_bar,
+    G_dot = -X G and J_bar_dot = G J_q^aug_dot - X J_bar.
+    """
+    q = offset.shape[0] - 1
+    M_inv = spd_inverse(M)
+    J_bar, P = np.empty_like(J_aug), np.empty_like(J_aug)  # P = J_bar^-T: rows of task i, (J_bar_i^{M+})^T (12)
+    L, M_bar = np.eye(M.shape[0]), np.zeros_like(M)
+    for i in range(q):
+        a, b = offset[i], offset[i + 1]
+        J_i = J_aug[a:b]
+        if i == 0:  # N_1 = I
+            Jb = J_i.copy()
+        else:  # eq. (8) with the projector (9)
+            L_i = J_i @ P[:a].T
+            Jb = J_i - L_i @ J_bar[:a]
+            L[a:b, :a] = L_i
+        A = M_inv @ Jb.T  # M^-1 J_bar_i^T
+        M_bar_i = spd_inverse(Jb @ A)  # block i of eq. (13): (J_bar_i M^-1 J_bar_i^T)^-1
+        P[a:b] = (A @ M_bar_i).T  # J_bar_i^{M+} = M^-1 J_bar_i^T M_bar_i, eq. (12)
+        J_bar[a:b] = Jb
+        M_bar[a:b, a:b] = M_bar_i
+    G = unit_lower_inverse(L)  # eq. (14)
+    Q = M_inv @ J_bar.T
+    Y = G @ J_aug_dot
+    YQ = Y @ Q
+    Psi = YQ + YQ.T - Q.T @ (M_dot @ Q)  # G Phi_dot G^T
+    for i in range(q):  # the strictly lower blocks of Psi
+        Psi[offset[i]:offset[i + 1], offset[i]:] = 0.0
+    X = Psi @ M_bar
+    G_dot = -X @ G
+    J_bar_dot = Y - X @ J_bar
+    return J_bar, J_bar_dot, np.ascontiguousarray(P.T), M_bar, G, G_dot
+
+
+def projectors(J_bar: np.ndarray, J_bar_inv: np.ndarray, dims: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """N_1 ... N_q of eq. (9): N_1 = I, N_i = N_{i-1} - J_bar_{i-1}^T J_bar_{i-1}^{M+,T}."""
+    N = [np.eye(J_bar.shape[0])]
     r = 0
-    for i in range(dims.shape[0]):
-        m_i = dims[i]
-        projectors[i] = N_i
-        Jb = J_aug[r:r + m_i] @ N_i.T  # eq. (8)
-        M_inv_JbT = M_inv @ Jb.T
-        M_bar_i = np.linalg.inv(Jb @ M_inv_JbT)  # task inertia, block i of eq. (13)
-        Jb_pinv = M_inv_JbT @ M_bar_i  # dynamically consistent pseudoinverse J_bar_i^{M+}
-        N_i = N_i - Jb.T @ Jb_pinv.T  # eq. (9)
-        J_bar[r:r + m_i] = Jb
-        J_bar_inv[:, r:r + m_i] = Jb_pinv  # eq. (12)
-        M_bar[r:r + m_i, r:r + m_i] = M_bar_i
+    for m_i in dims[:-1]:
+        sl = slice(r, r + m_i)
+        N.append(N[-1] - J_bar[sl].T @ J_bar_inv[:, sl].T)
         r += m_i
-    return J_bar, J_bar_inv, M_bar, projectors
+    return tuple(N)
 
 
 def stack_jacobians(tasks: list[Task], s: ConfigurationTerms) -> np.ndarray:
@@ -93,6 +129,83 @@ def stack_jacobians(tasks: list[Task], s: ConfigurationTerms) -> np.ndarray:
         J[r:r + t.dim] = t.jacobian(s)
         r += t.dim
     return J
+
+
+class HierarchyArrays(NamedTuple):
+    """What ``hierarchy_kernel`` computes at (xi, zeta)."""
+
+    s: MotionTerms
+    x: np.ndarray  # task values [x_1; ...; x_q] (``task_kinematics.stack_values``)
+    J_aug: np.ndarray
+    J_aug_dot: np.ndarray
+    J_bar: np.ndarray
+    J_bar_dot: np.ndarray
+    J_bar_inv: np.ndarray
+    M_bar: np.ndarray
+    G: np.ndarray
+    G_dot: np.ndarray
+    mu: np.ndarray
+    delta: np.ndarray
+    v: np.ndarray  # v = J_bar zeta (eq. 11)
+    x_dot: np.ndarray  # x_dot^aug = J_q^aug zeta (eq. 7)
+
+
+@njit(cache=True)
+def hierarchy_kernel(model, tasks, xi, zeta):
+    """All of eqs. (7)-(15) at (xi, zeta) in one compiled call."""
+    s = motion_terms_kernel(model, xi, zeta)
+    J_aug, J_aug_dot = _stack_jacobians(tasks, s, zeta)  # eq. (7) and its rate
+    J_bar, J_bar_dot, J_bar_inv, M_bar, G, G_dot = _prioritize(s.M, s.M_dot, J_aug, J_aug_dot, tasks.offset)
+    mu, delta = task_space_coriolis_damping(s.M, s.C, s.D, J_bar_inv, J_bar_dot)  # eq. (13)
+    return HierarchyArrays(s, stack_values(tasks, s, xi), J_aug, J_aug_dot, J_bar, J_bar_dot, J_bar_inv, M_bar,
+                           G, G_dot, mu, delta, J_bar @ zeta, J_aug @ zeta)
+
+
+class UpdateTerms(NamedTuple):
+    """What the control law (25)-(35) and the allocation (37)-(38) read of the hierarchy at a state.
+    The controller allocates one set (``UpdateTerms.empty``) and every update overwrites it in place
+    (``hierarchy_update``), so that only the state crosses from Python into compiled code."""
+
+    x: np.ndarray  # task values
+    M_bar: np.ndarray
+    mu: np.ndarray
+    delta: np.ndarray
+    G: np.ndarray
+    G_dot: np.ndarray
+    v: np.ndarray
+    x_dot: np.ndarray
+    J_bar: np.ndarray
+    g: np.ndarray
+    B: np.ndarray
+
+    @staticmethod
+    def empty(model: Model, tasks: list[Task]) -> "UpdateTerms":
+        N, m = model.dof, model.m
+        return UpdateTerms(np.empty(sum(t.value_size for t in tasks)), *(np.empty((N, N)) for _ in range(5)),
+                           np.empty(N), np.empty(N), np.empty((N, N)), np.empty(N), np.empty((N, m + model.n)))
+
+
+@njit(cache=True)
+def hierarchy_update(model, tasks, xi, zeta, out):
+    """``hierarchy_kernel`` at (xi, zeta), the terms the law and the allocation read written into ``out``."""
+    h = hierarchy_kernel(model, tasks, xi, zeta)
+    out.x[:], out.M_bar[:], out.mu[:], out.delta[:] = h.x, h.M_bar, h.mu, h.delta
+    out.G[:], out.G_dot[:], out.v[:], out.x_dot[:] = h.G, h.G_dot, h.v, h.x_dot
+    out.J_bar[:], out.g[:], out.B[:] = h.J_bar, h.s.g, h.s.B
+
+
+def update_terms_of(h: "HierarchyTerms", x: np.ndarray) -> UpdateTerms:
+    """The ``UpdateTerms`` of hierarchy terms (with the task values x)."""
+    return UpdateTerms(x, h.p.M_bar, h.mu, h.delta, h.p.G, h.G_dot, h.v, h.x_dot, h.p.J_bar, h.terms.g, h.terms.B)
+
+
+@njit(cache=True)
+def task_space_coriolis_damping(M, C, D, J_bar_inv, J_bar_dot):
+    """mu = J_bar^-T (C - M J_bar^-1 J_bar_dot) J_bar^-1 and delta = J_bar^-T D J_bar^-1 (eq. 13)."""
+    JiT = np.ascontiguousarray(J_bar_inv.T)
+    mu = JiT @ (C - M @ J_bar_inv @ J_bar_dot) @ J_bar_inv
+    delta = JiT @ D @ J_bar_inv
+    return mu, delta
 
 
 @dataclass(frozen=True)
@@ -109,70 +222,24 @@ class HierarchyTerms:
     delta: np.ndarray  # eq. (13)
     v: np.ndarray  # dynamically consistent task velocities v = J_bar zeta (eq. 11)
     x_dot: np.ndarray  # task velocities J_q^aug zeta (eq. 7)
+    M_dot: np.ndarray | None = None  # dM/dt along the motion (= C + C^T)
+    J_aug_dot: np.ndarray | None = None  # dJ_q^aug/dt along the motion
 
 
-def hierarchy_terms(model: Model, tasks: list[Task], xi: np.ndarray, zeta: np.ndarray) -> HierarchyTerms:
-    """Eqs. (8)-(15) at a state; the model is the controller's own (Assumption 4: rigid)."""
-    dims = tuple(t.dim for t in tasks)
-    specs = [t.spec() for t in tasks]
-    codes = np.array([c for c, _, _, _ in specs], dtype=np.int64)
-    links = np.array([lk for _, lk, _, _ in specs], dtype=np.int64)
-    points = np.array([r for _, _, r, _ in specs], dtype=float)
-    joints = np.zeros((len(tasks), max(dims)), dtype=np.int64)
-    for i, (_, _, _, jt) in enumerate(specs):
-        joints[i, :jt.size] = jt
+def hierarchy_terms(model: Model, tasks: list[Task], xi: np.ndarray, zeta: np.ndarray,
+                    arrays: TaskArrays | None = None) -> HierarchyTerms:
+    """Eqs. (8)-(15) at a state; the model is the controller's own (Assumption 4: rigid).
+    ``arrays``: ``task_arrays(tasks)`` if already built."""
     xi = np.ascontiguousarray(xi, dtype=float)
     zeta = np.ascontiguousarray(zeta, dtype=float)
-    (R, o, J, M, p_cg, g, B, J_aug, J_bar, J_bar_inv, M_bar, N, G, J_bar_dot, G_dot, C, D, mu, delta) = \
-        _hierarchy_kernel(model.arrays, xi, zeta, codes, links, points, joints, np.asarray(dims, dtype=np.int64),
-                          model.total_mass, FD_EPS)
-    s = ConfigurationTerms(model, xi, R, o, J, M, p_cg, g, B)
-    p = Prioritized(dims, J_aug, J_bar, J_bar_inv, M_bar, tuple(N), G)
-    return HierarchyTerms(s, p, J_bar_dot, G_dot, C, D, mu, delta, J_bar @ zeta, J_aug @ zeta)
+    h = hierarchy_kernel(model.arrays, task_arrays(tasks) if arrays is None else arrays, xi, zeta)
+    return as_terms(model, tasks, xi, h)
 
 
-@njit(cache=True)
-def _stack(codes, links, points, joints, dims, R, o, J, M, p_cg, m_tot):
-    """J_q^aug (eq. 7) from the compiled task descriptions."""
-    N = M.shape[0]
-    J_aug = np.empty((N, N))
-    r = 0
-    for i in range(codes.shape[0]):
-        J_aug[r:r + dims[i]] = task_jacobian(codes[i], links[i], points[i], joints[i], dims[i], R, o, J, M, p_cg, m_tot)
-        r += dims[i]
-    return J_aug
-
-
-@njit(cache=True)
-def _hierarchy_kernel(model, xi, zeta, codes, links, points, joints, dims, m_tot, eps):
-    """All of eqs. (8)-(15) at (xi, zeta) in one compiled call (see ``hierarchy_terms``)."""
-    R, o, J, M, p_cg, g, B = configuration_kernel(model, xi)
-    J_aug = _stack(codes, links, points, joints, dims, R, o, J, M, p_cg, m_tot)
-    J_bar, J_bar_inv, M_bar, N = _prioritize(M, J_aug, dims)
-    J_aug_inv = np.linalg.inv(J_aug)
-    G = J_bar @ J_aug_inv  # eq. (14)
-    scale = np.abs(zeta).max()
-    J_bar_dot = np.zeros_like(J_bar)
-    G_dot = np.zeros_like(G)
-    if scale > 0:  # central directional derivatives along xi_dot = T(xi) zeta
-        h = eps / scale
-        xp, xm = _retract(xi, zeta, h), _retract(xi, zeta, -h)
-        Rp, op, Jp, Mp, pp = kinematics_kernel(model, xp)
-        Rm, om, Jm, Mm, pm = kinematics_kernel(model, xm)
-        J_aug_p = _stack(codes, links, points, joints, dims, Rp, op, Jp, Mp, pp, m_tot)
-        J_aug_m = _stack(codes, links, points, joints, dims, Rm, om, Jm, Mm, pm, m_tot)
-        J_bar_dot = (_prioritize(Mp, J_aug_p, dims)[0] - _prioritize(Mm, J_aug_m, dims)[0]) / (2 * h)
-        J_aug_dot = (J_aug_p - J_aug_m) / (2 * h)
-        G_dot = (J_bar_dot - G @ J_aug_dot) @ J_aug_inv  # from G = J_bar (J^aug)^-1, eq. (14)
-    C, D = velocity_kernel(model, np.ascontiguousarray(xi[7:]), zeta)
-    mu, delta = _task_space_coriolis_damping(M, C, D, J_bar_inv, J_bar_dot)  # eq. (13)
-    return R, o, J, M, p_cg, g, B, J_aug, J_bar, J_bar_inv, M_bar, N, G, J_bar_dot, G_dot, C, D, mu, delta
-
-
-@njit(cache=True)
-def _task_space_coriolis_damping(M, C, D, J_bar_inv, J_bar_dot):
-    """mu = J_bar^-T (C - M J_bar^-1 J_bar_dot) J_bar^-1 and delta = J_bar^-T D J_bar^-1 (eq. 13)."""
-    JiT = np.ascontiguousarray(J_bar_inv.T)
-    mu = JiT @ (C - M @ J_bar_inv @ J_bar_dot) @ J_bar_inv
-    delta = JiT @ D @ J_bar_inv
-    return mu, delta
+def as_terms(model: Model, tasks: list[Task], xi: np.ndarray, h: HierarchyArrays) -> HierarchyTerms:
+    """The dataclasses of ``hierarchy_terms`` around the arrays of ``hierarchy_kernel``."""
+    s = h.s
+    dims = tuple(t.dim for t in tasks)
+    terms = ConfigurationTerms(model, xi, s.R, s.o, s.J, s.M, s.p_cg, s.g, s.B)
+    p = Prioritized(dims, h.J_aug, h.J_bar, h.J_bar_inv, h.M_bar, projectors(h.J_bar, h.J_bar_inv, dims), h.G)
+    return HierarchyTerms(terms, p, h.J_bar_dot, h.G_dot, s.C, s.D, h.mu, h.delta, h.v, h.x_dot, s.M_dot, h.J_aug_dot)
