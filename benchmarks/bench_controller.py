@@ -1,52 +1,122 @@
-"""Benchmark of one controller update (issue #3): paper scenario, 3 tasks on aiauv-rigid.
+"""Benchmark of one controller update (issues #3, #13): paper scenario, 3 tasks on aiauv-rigid.
 
-Prints microseconds per update split into hierarchy (eqs. 8-15 with the directional derivatives),
-control law (25-35) and allocation (36-38), the best of several repeats at states taken along a
-closed-loop run of the paper scenario. Run: ``.venv/bin/python benchmarks/bench_controller.py``.
+Prints microseconds per update split into hierarchy (eqs. 8-15 with J_bar_dot and G_dot), control law
+(25-35) and allocation (36-38): the median over ``--repeats`` calls at each of 20 states along a
+closed-loop run of the paper scenario, then the median, min and max over the states; wall-clock and
+CPU (process) time, the latter less sensitive to other load on a shared machine.
+
+``--against REV`` also times the controller of another git revision (its ``controller/`` folder,
+extracted under ``results/bench/``, with the current plant), alternating the two state by state in the
+same run, and prints the ratio. Run: ``.venv/bin/python benchmarks/bench_controller.py [--against REV]``.
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib
+import io
 import platform
+import subprocess
+import sys
+import tarfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.plant import Plant, build_model
 
+ROOT = Path(__file__).resolve().parents[1]
+KEYS = ("hierarchy", "law", "allocation")
 
-def main(samples: int = 20, repeats: int = 200) -> None:
-    scen = load_scenario("paper")
-    ctrl, trajs = build_controller(scen)
+
+def controller_at(rev: str):
+    """The ``scenario`` module of the controller at a git revision, importable beside this one."""
+    sha = subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, check=True, capture_output=True,
+                         text=True).stdout.strip()
+    folder = ROOT / "results" / "bench" / f"controller-{sha}"
+    package = f"controller_{sha}"
+    if not (folder / package).is_dir():
+        archive = subprocess.run(["git", "archive", sha, "controller"], cwd=ROOT, check=True, capture_output=True).stdout
+        folder.mkdir(parents=True, exist_ok=True)
+        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+            tar.extractall(folder, filter="data")
+        (folder / "controller").rename(folder / package)
+    sys.path.insert(0, str(folder))
+    return sha, importlib.import_module(f"{package}.scenario")
+
+
+def states_along_the_run(scen, ctrl, trajs, samples: int):
+    """(xi, zeta, t) once a second along the first ``samples`` seconds of the closed loop."""
     plant = Plant(build_model(scen.plant_vehicle))
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
     states = []
-    for k in range(int(20.0 / scen.step)):  # 20 s of the closed loop, sampled every second
+    per_second = int(round(1.0 / scen.step))
+    for k in range(samples * per_second):
         t = k * scen.step
         out = ctrl.update(plant.xi, plant.zeta, [tr.at(t) for tr in trajs])
-        if k % int(1.0 / scen.step) == 0:
-            states.append((plant.xi, plant.zeta, [tr.at(t) for tr in trajs]))
+        if k % per_second == 0:
+            states.append((plant.xi, plant.zeta, t))
         plant.advance(scen.step, out.tau_thr, out.tau_joint)
-    best = {"hierarchy": np.inf, "law": np.inf, "allocation": np.inf, "total": np.inf}
-    per_state = []
-    for xi, zeta, refs in states[:samples]:
-        acc = {key: [] for key in best}
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            out = ctrl.update(xi, zeta, refs)
-            acc["total"].append(time.perf_counter() - t0)
-            for key in ("hierarchy", "law", "allocation"):
-                acc[key].append(out.timings[key])
-        med = {key: float(np.median(v)) * 1e6 for key, v in acc.items()}
-        per_state.append(med)
-    print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
-    print(f"controller update, paper scenario (3 tasks, aiauv-rigid model), median over {repeats} calls, "
-          f"{len(per_state)} states along the run; microseconds:")
-    for key in ("hierarchy", "law", "allocation", "total"):
+    return states
+
+
+def time_updates(ctrl, trajs, xi, zeta, t, repeats: int) -> dict[str, float]:
+    """Median microseconds of ``repeats`` updates at one state: total (wall), CPU, and the split."""
+    refs = [tr.at(t) for tr in trajs]
+    ctrl.update(xi, zeta, refs)
+    wall, cpu, split = [], [], {key: [] for key in KEYS}
+    for _ in range(repeats):
+        c0, t0 = time.thread_time(), time.perf_counter()
+        out = ctrl.update(xi, zeta, refs)
+        t1, c1 = time.perf_counter(), time.thread_time()
+        wall.append(t1 - t0)
+        cpu.append(c1 - c0)
+        for key in KEYS:
+            split[key].append(out.timings[key])
+    med = {key: float(np.median(v)) * 1e6 for key, v in split.items()}
+    med["total"] = float(np.median(wall)) * 1e6
+    med["cpu"] = float(np.mean(cpu)) * 1e6  # thread CPU time: the mean over the repeats
+    return med
+
+
+def report(name: str, per_state: list[dict[str, float]]) -> dict[str, float]:
+    print(f"{name}:")
+    out = {}
+    for key in KEYS + ("total", "cpu"):
         vals = np.array([s[key] for s in per_state])
-        print(f"  {key:10s} median {np.median(vals):7.1f}   min {vals.min():7.1f}   max {vals.max():7.1f}")
-    print("  target: total <= 300")
+        out[key] = float(np.median(vals))
+        label = {"total": "total (wall)", "cpu": "total (CPU)"}.get(key, key)
+        print(f"  {label:13s} median {np.median(vals):7.1f}   min {vals.min():7.1f}   max {vals.max():7.1f}")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--against", metavar="REV", help="also time the controller of this git revision")
+    ap.add_argument("--samples", type=int, default=20, help="states along the run (one a second)")
+    ap.add_argument("--repeats", type=int, default=200, help="updates timed at each state")
+    args = ap.parse_args()
+    scen = load_scenario("paper")
+    runs = [("this tree", build_controller(scen))]
+    if args.against:
+        sha, other = controller_at(args.against)
+        runs.append((f"controller at {sha}", other.build_controller(other.load_scenario("paper"))))
+    states = states_along_the_run(scen, *runs[0][1], args.samples)
+    results = {name: [] for name, _ in runs}
+    for xi, zeta, t in states:  # alternate the controllers state by state: the same load for both
+        for name, (ctrl, trajs) in runs:
+            results[name].append(time_updates(ctrl, trajs, xi, zeta, t, args.repeats))
+    print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
+    print(f"controller update, paper scenario (3 tasks, aiauv-rigid model), median over {args.repeats} calls at "
+          f"each of {len(states)} states along the run; microseconds:")
+    medians = {name: report(name, per_state) for name, per_state in results.items()}
+    if args.against:
+        a, b = (medians[name] for name, _ in runs)
+        print("ratio this tree / " + runs[1][0] + ": " +
+              ", ".join(f"{key} {a[key] / b[key]:.3f}" for key in KEYS + ("total", "cpu")))
+    print("  target: total <= 75")
 
 
 if __name__ == "__main__":

@@ -43,12 +43,13 @@ def _allocate(B, tau, m):
 
 
 @njit(cache=True)
-def allocation_kernel(J_bar, g, B, F, m, lower, upper, clip):
+def allocation_kernel(J_bar, g, B, F, settings):
     """u = B^{double dagger} (g + J_bar^T F) (eqs. 37-38: J_bar^-T g need not be transformed), the
-    saturation flags of u against [lower, upper], and u clipped to them if ``clip``."""
-    u = _allocate(B, g + J_bar.T @ F, m)
+    saturation flags of u against [lower, upper], and u clipped to them if ``clip`` (``LawSettings``)."""
+    lower, upper = settings.lower, settings.upper
+    u = _allocate(B, g + J_bar.T @ F, B.shape[1] - (B.shape[0] - 6))
     flags = (u < lower) | (u > upper)
-    if clip:
+    if settings.clip:
         u = np.minimum(np.maximum(u, lower), upper)
     return u, flags
 

@@ -8,9 +8,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .hierarchy import HierarchyTerms, UpdateTerms, update_terms_of
 from .task_kinematics import stack_errors
-from .tasks import Task, task_arrays
 
 
 @dataclass(frozen=True)
@@ -72,31 +70,38 @@ class StackedReference(NamedTuple):
     xd: np.ndarray
     xdd: np.ndarray
 
-    @staticmethod
-    def of(refs: list[TaskReference]) -> "StackedReference":
-        return StackedReference(np.concatenate([r.x for r in refs]), np.concatenate([r.xd for r in refs]),
-                                np.concatenate([r.xdd for r in refs]))
 
-
-def control_forces(h: HierarchyTerms, tasks: list[Task], gains: StackedGains,
-                   refs: list[TaskReference]) -> LawOutput:
-    """F_mu* + F_delta + [F_1,ctrl; ...; F_q,ctrl] of eq. (25); J_bar^-T g is added by the caller."""
-    arrays = task_arrays(tasks)
-    x = np.concatenate([t.value(h.terms) for t in tasks])
-    F, x_tilde, s = law_kernel(arrays, update_terms_of(h, x), StackedReference.of(refs), gains,
-                               tasks[0].kind == "cg-momentum")
-    o, sizes = arrays.offset, [t.value_size if t.kind == "cg-momentum" else t.dim for t in tasks]
-    vo = arrays.value_offset
-    return LawOutput(F, [x_tilde[o[i]:o[i] + sizes[i]] for i in range(len(tasks))],
-                     [s[o[i]:o[i + 1]] for i in range(len(tasks))], [x[vo[i]:vo[i + 1]] for i in range(len(tasks))])
+def stack_references(refs: list[TaskReference]) -> np.ndarray:
+    """[x_d; x_d_dot^aug; x_d_ddot^aug] in one array (``split_references`` takes it apart)."""
+    return np.concatenate([r.x for r in refs] + [r.xd for r in refs] + [r.xdd for r in refs])
 
 
 @njit(cache=True)
-def law_kernel(tasks, h, ref, gains, momentum_first):
-    """F - J_bar^-T g of eq. (25) with the errors x_tilde (31) and sliding variables s (33)."""
+def split_references(stacked, value_size):
+    """The ``StackedReference`` of ``stack_references``; x_d has ``value_size`` entries."""
+    N = (stacked.shape[0] - value_size) // 2
+    return StackedReference(stacked[:value_size], stacked[value_size:value_size + N], stacked[value_size + N:])
+
+
+class LawSettings(NamedTuple):
+    """What the compiled law and allocation take besides the state: gains, the primary task's kind,
+    the actuator limits and whether to clip to them."""
+
+    gains: StackedGains
+    momentum_first: bool
+    lower: np.ndarray
+    upper: np.ndarray
+    clip: bool
+
+
+@njit(cache=True)
+def law_kernel(tasks, h, ref, settings):
+    """F - J_bar^-T g of eq. (25) with the errors x_tilde (31) and sliding variables s (33), from the
+    hierarchy terms h (``hierarchy.HierarchyArrays``)."""
     x_tilde = stack_errors(tasks, h.x, ref.x)
+    g = settings.gains
     F, s = _stacked_law(h.M_bar, h.mu, h.delta, h.G, h.G_dot, h.v, h.x_dot, x_tilde, ref.xd, ref.xdd,
-                        gains.Lambda, gains.K, gains.D, tasks.offset, momentum_first)
+                        g.Lambda, g.K, g.D, tasks.offset, settings.momentum_first)
     return F, x_tilde, s
 
 

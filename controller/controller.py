@@ -1,9 +1,9 @@
 """The prioritized task-space controller with structure-preserving allocation (Sections 3-4).
 
-One update: hierarchy terms at the measured state (eqs. 8-15), the control law (25)-(35), and the
-allocation u = B^{double dagger} (g + J_bar^T F) of eqs. (37)-(38), each one compiled call. The
-controller's model is its own vehicle description (Assumption 4: by default without added mass),
-not the plant's.
+One update: hierarchy terms at the measured state (eqs. 7-15), the control law (25)-(35), and the
+allocation u = B^{double dagger} (g + J_bar^T F) of eqs. (37)-(38), in one compiled call
+(``update_kernel``). The controller's model is its own vehicle description (Assumption 4: by default
+without added mass), not the plant's.
 """
 
 from __future__ import annotations
@@ -14,13 +14,16 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from uvms.plant import Model
 
 from .allocation import Saturation, allocation_kernel
-from .control_law import LawOutput, StackedGains, StackedReference, TaskGains, TaskReference, law_kernel
+from .clock import monotonic_ns
+from .control_law import (LawOutput, LawSettings, StackedGains, TaskGains, TaskReference, law_kernel, split_references,
+                          stack_references)
 from .errors import ControllerError, SaturationError
-from .hierarchy import HierarchyTerms, UpdateTerms, hierarchy_terms, hierarchy_update
+from .hierarchy import HierarchyTerms, hierarchy_kernel, hierarchy_terms
 from .tasks import CGMomentumTask, Task, task_arrays
 
 log = logging.getLogger(__name__)
@@ -28,11 +31,18 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class ControlOutput:
+    """One update's commands and what the law computed on the way.
+
+    ``timings`` (seconds): the compiled stages ``hierarchy``, ``law``, ``allocation`` (read from the
+    monotonic clock inside the call, see ``clock``), and ``overhead``, the rest of ``update``: passing
+    the state and references into compiled code and the results back. They sum to the update's time.
+    """
+
     tau_thr: np.ndarray
     tau_joint: np.ndarray
     saturation: Saturation
     law: LawOutput
-    timings: dict[str, float]  # seconds spent in hierarchy, law, allocation
+    timings: dict[str, float]
     state: tuple = field(repr=False, compare=False)  # (controller, xi, zeta) of the update
 
     @cached_property
@@ -41,6 +51,22 @@ class ControlOutput:
         the update itself keeps only what it returns."""
         controller, xi, zeta = self.state
         return hierarchy_terms(controller.model, controller.tasks, xi, zeta, controller.task_arrays)
+
+
+@njit(cache=True)
+def update_kernel(model, tasks, xi, zeta, references, settings):
+    """Eqs. (7)-(15), (25)-(35) and (37)-(38) at (xi, zeta) for the references (``stack_references``):
+    the task values x, F, x_tilde, s, u, the saturation flags, and the clock at the stage boundaries (ns)."""
+    clock = np.empty(4, np.int64)
+    clock[0] = monotonic_ns()
+    h = hierarchy_kernel(model, tasks, xi, zeta)  # eqs. (7)-(15)
+    clock[1] = monotonic_ns()
+    ref = split_references(references, tasks.value_offset[-1])
+    F, x_tilde, s = law_kernel(tasks, h, ref, settings)  # eqs. (25)-(35)
+    clock[2] = monotonic_ns()
+    u, flags = allocation_kernel(h.J_bar, h.s.g, h.s.B, F, settings)  # eqs. (37)-(38)
+    clock[3] = monotonic_ns()
+    return h.x.copy(), F, x_tilde, s, u, flags, clock
 
 
 def check_stack(tasks: list[Task], model: Model) -> None:
@@ -68,40 +94,69 @@ class TaskPriorityController:
         check_stack(tasks, model)
         if len(gains) != len(tasks):
             raise ControllerError(f"gains: {len(gains)} given for {len(tasks)} tasks")
-        self.model, self.tasks, self.gains, self.clip = model, tasks, gains, clip
+        self.model, self.tasks, self.gains = model, tasks, gains
         self.stop_on_saturation = stop_on_saturation
-        self.momentum_first = isinstance(tasks[0], CGMomentumTask)
-        self.stacked_gains = StackedGains.of(gains, tuple(t.dim for t in tasks), self.momentum_first)
         v = model.vehicle
         self.lower = np.array([t.thrust_min for t in v.thrusters] + [-j.torque_limit for j in v.joints])
         self.upper = np.array([t.thrust_max for t in v.thrusters] + [j.torque_limit for j in v.joints])
+        self._momentum_first = isinstance(tasks[0], CGMomentumTask)
+        self._clip = clip
+        self.stacked_gains = StackedGains.of(gains, tuple(t.dim for t in tasks), self._momentum_first)
         self.task_arrays = task_arrays(tasks)
-        self._terms = UpdateTerms.empty(model, tasks)
         o, vo = self.task_arrays.offset, self.task_arrays.value_offset
-        self._slices = [(slice(o[i], o[i] + (t.value_size if i == 0 and self.momentum_first else t.dim)),
+        self._value_size = int(vo[-1])
+        self._slices = [(slice(o[i], o[i] + (t.value_size if i == 0 and self._momentum_first else t.dim)),
                          slice(o[i], o[i + 1]), slice(vo[i], vo[i + 1])) for i, t in enumerate(tasks)]
 
+    @property
+    def stacked_gains(self) -> StackedGains:
+        return self._settings.gains
+
+    @stacked_gains.setter
+    def stacked_gains(self, gains: StackedGains) -> None:
+        self._settings = LawSettings(gains, self._momentum_first, self.lower, self.upper, self._clip)
+
+    @property
+    def clip(self) -> bool:
+        return self._clip
+
+    @clip.setter
+    def clip(self, value: bool) -> None:
+        self._clip = bool(value)
+        self._settings = self._settings._replace(clip=self._clip)
+
     def update(self, xi: np.ndarray, zeta: np.ndarray, refs: list[TaskReference]) -> ControlOutput:
+        t0 = time.perf_counter()
         xi = np.array(xi, dtype=float)  # copies: the output's ``terms`` are computed from them on demand
         zeta = np.array(zeta, dtype=float)
-        t0 = time.perf_counter()
-        hierarchy_update(self.model.arrays, self.task_arrays, xi, zeta, self._terms)  # eqs. (7)-(15)
-        t1 = time.perf_counter()
-        F, x_tilde, s = law_kernel(self.task_arrays, self._terms, StackedReference.of(refs), self.stacked_gains,
-                                   self.momentum_first)  # eqs. (25)-(35)
-        x = self._terms.x.copy()
+        if xi.shape != (7 + self.model.n,) or zeta.shape != (self.model.dof,):
+            raise ControllerError(f"state: xi and zeta must have {7 + self.model.n} and {self.model.dof} values, "
+                                  f"got shapes {xi.shape} and {zeta.shape}")
+        x, F, x_tilde, s, u, flags, clock = update_kernel(self.model.arrays, self.task_arrays, xi, zeta,
+                                                          self._stacked(refs), self._settings)
         law = LawOutput(F, [x_tilde[e] for e, _, _ in self._slices], [s[r] for _, r, _ in self._slices],
                         [x[v] for _, _, v in self._slices])
-        t2 = time.perf_counter()
         m = self.model.m
-        h = self._terms
-        u, flags = allocation_kernel(h.J_bar, h.g, h.B, F, m, self.lower, self.upper, self.clip)  # eqs. (37)-(38)
         sat = Saturation(flags[:m], flags[m:])
         if self.stop_on_saturation and sat.count:
             self._refuse(u, sat)
-        t3 = time.perf_counter()
-        return ControlOutput(u[:m], u[m:], sat, law, {"hierarchy": t1 - t0, "law": t2 - t1, "allocation": t3 - t2},
-                             (self, xi, zeta))
+        c = clock.tolist()
+        timings = {"hierarchy": (c[1] - c[0]) * 1e-9, "law": (c[2] - c[1]) * 1e-9, "allocation": (c[3] - c[2]) * 1e-9,
+                   "overhead": time.perf_counter() - t0 - (c[3] - c[0]) * 1e-9}
+        return ControlOutput(u[:m], u[m:], sat, law, timings, (self, xi, zeta))
+
+    def _stacked(self, refs: list[TaskReference]) -> np.ndarray:
+        """``stack_references``, refused with the task named if the references have the wrong size."""
+        if len(refs) != len(self.tasks):
+            raise ControllerError(f"references: {len(refs)} given for {len(self.tasks)} tasks")
+        stacked = stack_references(refs)
+        if stacked.size != self._value_size + 2 * self.model.dof:
+            for t, r in zip(self.tasks, refs):
+                if np.size(r.x) != t.value_size or np.size(r.xd) != t.dim or np.size(r.xdd) != t.dim:
+                    raise ControllerError(f"references: task {t.name!r} takes x_d of {t.value_size} values and "
+                                          f"x_d_dot, x_d_ddot of {t.dim}, got {np.size(r.x)}, {np.size(r.xd)}, "
+                                          f"{np.size(r.xdd)}")
+        return stacked
 
     def _refuse(self, u: np.ndarray, sat: Saturation) -> None:
         """stop_on_saturation: the first saturating actuator, its command and its limits."""

@@ -82,6 +82,7 @@ def _prioritize(M, M_dot, J_aug, J_aug_dot, offset):
     q = offset.shape[0] - 1
     M_inv = spd_inverse(M)
     J_bar, P = np.empty_like(J_aug), np.empty_like(J_aug)  # P = J_bar^-T: rows of task i, (J_bar_i^{M+})^T (12)
+    Q = np.empty_like(J_aug)  # M^-1 J_bar^T
     L, M_bar = np.eye(M.shape[0]), np.zeros_like(M)
     for i in range(q):
         a, b = offset[i], offset[i + 1]
@@ -95,10 +96,9 @@ def _prioritize(M, M_dot, J_aug, J_aug_dot, offset):
         A = M_inv @ Jb.T  # M^-1 J_bar_i^T
         M_bar_i = spd_inverse(Jb @ A)  # block i of eq. (13): (J_bar_i M^-1 J_bar_i^T)^-1
         P[a:b] = (A @ M_bar_i).T  # J_bar_i^{M+} = M^-1 J_bar_i^T M_bar_i, eq. (12)
-        J_bar[a:b] = Jb
+        J_bar[a:b], Q[:, a:b] = Jb, A
         M_bar[a:b, a:b] = M_bar_i
     G = unit_lower_inverse(L)  # eq. (14)
-    Q = M_inv @ J_bar.T
     Y = G @ J_aug_dot
     YQ = Y @ Q
     Psi = YQ + YQ.T - Q.T @ (M_dot @ Q)  # G Phi_dot G^T
@@ -159,44 +159,6 @@ def hierarchy_kernel(model, tasks, xi, zeta):
     mu, delta = task_space_coriolis_damping(s.M, s.C, s.D, J_bar_inv, J_bar_dot)  # eq. (13)
     return HierarchyArrays(s, stack_values(tasks, s, xi), J_aug, J_aug_dot, J_bar, J_bar_dot, J_bar_inv, M_bar,
                            G, G_dot, mu, delta, J_bar @ zeta, J_aug @ zeta)
-
-
-class UpdateTerms(NamedTuple):
-    """What the control law (25)-(35) and the allocation (37)-(38) read of the hierarchy at a state.
-    The controller allocates one set (``UpdateTerms.empty``) and every update overwrites it in place
-    (``hierarchy_update``), so that only the state crosses from Python into compiled code."""
-
-    x: np.ndarray  # task values
-    M_bar: np.ndarray
-    mu: np.ndarray
-    delta: np.ndarray
-    G: np.ndarray
-    G_dot: np.ndarray
-    v: np.ndarray
-    x_dot: np.ndarray
-    J_bar: np.ndarray
-    g: np.ndarray
-    B: np.ndarray
-
-    @staticmethod
-    def empty(model: Model, tasks: list[Task]) -> "UpdateTerms":
-        N, m = model.dof, model.m
-        return UpdateTerms(np.empty(sum(t.value_size for t in tasks)), *(np.empty((N, N)) for _ in range(5)),
-                           np.empty(N), np.empty(N), np.empty((N, N)), np.empty(N), np.empty((N, m + model.n)))
-
-
-@njit(cache=True)
-def hierarchy_update(model, tasks, xi, zeta, out):
-    """``hierarchy_kernel`` at (xi, zeta), the terms the law and the allocation read written into ``out``."""
-    h = hierarchy_kernel(model, tasks, xi, zeta)
-    out.x[:], out.M_bar[:], out.mu[:], out.delta[:] = h.x, h.M_bar, h.mu, h.delta
-    out.G[:], out.G_dot[:], out.v[:], out.x_dot[:] = h.G, h.G_dot, h.v, h.x_dot
-    out.J_bar[:], out.g[:], out.B[:] = h.J_bar, h.s.g, h.s.B
-
-
-def update_terms_of(h: "HierarchyTerms", x: np.ndarray) -> UpdateTerms:
-    """The ``UpdateTerms`` of hierarchy terms (with the task values x)."""
-    return UpdateTerms(x, h.p.M_bar, h.mu, h.delta, h.p.G, h.G_dot, h.v, h.x_dot, h.p.J_bar, h.terms.g, h.terms.B)
 
 
 @njit(cache=True)

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from uvms.plant import Model, rbda
-from uvms.plant.spatial import fbar, mtv_add, mv_to
+from uvms.plant.spatial import mtv_add, mv_to
 
 
 class MotionTerms(NamedTuple):
@@ -104,11 +104,11 @@ def joint_space_terms(model, J, Jd, V, zeta):
     nb, N = J.shape[0], J.shape[2]
     W, W_D = np.zeros((6 * nb, 2 * N)), np.zeros((6 * nb, N))
     T = np.zeros((nb, 6, N))
-    h, v_d, D_i = np.empty(6), np.empty(6), np.empty((6, 6))
+    h, v_d, F_i, D_i = np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6))
     for i in range(nb):
         J_i, Jd_i, I_i, T_i = J[i], Jd[i], model.I[i], T[i]
         mv_to(h, I_i, V[i])
-        F_i = fbar(h)
+        fbar_to(F_i, h)
         damping_point_jacobian(T_i, J_i, model.r_d[i], 6 + i)
         mv_to(v_d, T_i, zeta)
         D_i[:] = model.D_lin[i]  # D_lin + diag(D_quad |v_d|): the damping point's force is -D_i v_d
@@ -125,6 +125,16 @@ def joint_space_terms(model, J, Jd, V, zeta):
     MC = J.reshape(6 * nb, N).T @ W
     return (np.ascontiguousarray(MC[:, 0:N]), np.ascontiguousarray(MC[:, N:]),
             T.reshape(6 * nb, N).T @ W_D)
+
+
+@njit(cache=True)
+def fbar_to(out, h):
+    """out = fbar(h) = [[0, -f^], [-f^, -n^]] for h = [f; n] (``uvms.plant.spatial.fbar``, in place)."""
+    f0, f1, f2, n0, n1, n2 = h[0], h[1], h[2], h[3], h[4], h[5]
+    out[:] = 0.0
+    out[0, 4], out[0, 5], out[1, 3], out[1, 5], out[2, 3], out[2, 4] = f2, -f1, -f2, f0, f1, -f0
+    out[3, 1], out[3, 2], out[4, 0], out[4, 2], out[5, 0], out[5, 1] = f2, -f1, -f2, f0, f1, -f0
+    out[3, 4], out[3, 5], out[4, 3], out[4, 5], out[5, 3], out[5, 4] = n2, -n1, -n2, n0, n1, -n0
 
 
 @njit(cache=True)

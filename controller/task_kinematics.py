@@ -56,9 +56,13 @@ def cross_columns(w, A):
 def cg_momentum_transform(R0, r, m_tot):
     """X Ad_cb^{-T} = [[R0 / m_tot, 0], [-R0 r^, R0]] (eqs. 16, 23), r the CG in base coordinates."""
     T = np.zeros((6, 6))
-    T[0:3, 0:3] = R0 / m_tot
-    T[3:6, 0:3] = -R0 @ skew(r)
-    T[3:6, 3:6] = R0
+    for a in range(3):
+        for b in range(3):
+            T[a, b] = R0[a, b] / m_tot
+            T[3 + a, 3 + b] = R0[a, b]
+        T[3 + a, 0] = R0[a, 2] * r[1] - R0[a, 1] * r[2]  # -R0 r^ = rows of (r x R0^T)^T
+        T[3 + a, 1] = R0[a, 0] * r[2] - R0[a, 2] * r[0]
+        T[3 + a, 2] = R0[a, 1] * r[0] - R0[a, 0] * r[1]
     return T
 
 
@@ -69,18 +73,18 @@ def cg_momentum_jacobian(R0, o0, p_cg, M, m_tot):
 
 
 @njit(cache=True)
-def cg_momentum_jacobian_rate(R0, o0, nu, p_cg, p_cg_dot, M, M_dot, m_tot):
-    """J_1_dot = (X Ad_cb^{-T})_dot [M_b M_bm] + X Ad_cb^{-T} [M_b M_bm]_dot: with nu = [v; w], R0_dot = R0 w^
-    and r_dot = R0^T p_cg_dot - v - w x r, (X Ad_cb^{-T})_dot = [[R0 w^ / m_tot, 0], [-R0 (w^ r^ + r_dot^), R0 w^]]."""
+def cg_momentum_jacobians(R0, o0, nu, p_cg, p_cg_dot, M, M_dot, m_tot):
+    """J_1 of eq. (18) and J_1_dot = (X Ad_cb^{-T})_dot [M_b M_bm] + X Ad_cb^{-T} [M_b M_bm]_dot. With
+    nu = [v; w], R0_dot = R0 w^ and r_dot = R0^T p_cg_dot - v - w x r, the transform's rate is
+    [[R0 w^ / m_tot, 0], [-(R0 w^) r^ - R0 r_dot^, R0 w^]], i.e. that of the transform of R0 w^ and r,
+    plus the transform of R0 and r_dot with its diagonal blocks removed."""
     v, w = nu[0:3], nu[3:6]
     r = R0.T @ (p_cg - o0)
     r_dot = R0.T @ p_cg_dot - v - np.cross(w, r)
-    R0_dot = R0 @ skew(w)
-    T_dot = np.zeros((6, 6))
-    T_dot[0:3, 0:3] = R0_dot / m_tot
-    T_dot[3:6, 0:3] = -R0_dot @ skew(r) - R0 @ skew(r_dot)
-    T_dot[3:6, 3:6] = R0_dot
-    return T_dot @ M[0:6] + cg_momentum_transform(R0, r, m_tot) @ M_dot[0:6]
+    T = cg_momentum_transform(R0, r, m_tot)
+    T_dot = cg_momentum_transform(R0 @ skew(w), r, m_tot)
+    T_dot[3:6, 0:3] += cg_momentum_transform(R0, r_dot, m_tot)[3:6, 0:3]
+    return T @ M[0:6], T_dot @ M[0:6] + T @ M_dot[0:6]
 
 
 # ------------------------------------------------------------------------------------------------
@@ -137,16 +141,22 @@ def _pointing_rows(d, d_dot):
     (rho = |(d_x, d_y)|): grad pitch = [d_z d_x / rho, d_z d_y / rho, -rho], grad yaw = [-d_y, d_x, 0] / rho^2."""
     rho = np.sqrt(d[0] ** 2 + d[1] ** 2)
     rho_dot = (d[0] * d_dot[0] + d[1] * d_dot[1]) / rho
-    g_p = np.array([d[2] * d[0] / rho, d[2] * d[1] / rho, -rho])
-    g_y = np.array([-d[1] / rho**2, d[0] / rho**2, 0.0])
-    g_p_dot = np.array([(d_dot[2] * d[0] + d[2] * d_dot[0]) / rho - g_p[0] * rho_dot / rho,
-                        (d_dot[2] * d[1] + d[2] * d_dot[1]) / rho - g_p[1] * rho_dot / rho, -rho_dot])
-    g_y_dot = np.array([-d_dot[1] / rho**2 - 2 * g_y[0] * rho_dot / rho, d_dot[0] / rho**2 - 2 * g_y[1] * rho_dot / rho,
-                        0.0])
+    g = np.empty((2, 3))  # the gradients and their rates
+    g_dot = np.empty((2, 3))
+    g[0, 0], g[0, 1], g[0, 2] = d[2] * d[0] / rho, d[2] * d[1] / rho, -rho
+    g[1, 0], g[1, 1], g[1, 2] = -d[1] / rho**2, d[0] / rho**2, 0.0
+    g_dot[0, 0] = (d_dot[2] * d[0] + d[2] * d_dot[0]) / rho - g[0, 0] * rho_dot / rho
+    g_dot[0, 1] = (d_dot[2] * d[1] + d[2] * d_dot[1]) / rho - g[0, 1] * rho_dot / rho
+    g_dot[0, 2] = -rho_dot
+    g_dot[1, 0] = -d_dot[1] / rho**2 - 2 * g[1, 0] * rho_dot / rho
+    g_dot[1, 1] = d_dot[0] / rho**2 - 2 * g[1, 1] * rho_dot / rho
+    g_dot[1, 2] = 0.0
     A, A_dot = np.empty((2, 3)), np.empty((2, 3))
-    A[0], A[1] = np.cross(d, g_p), np.cross(d, g_y)  # g (-d^) = (d x g)^T for a row g
-    A_dot[0] = np.cross(d_dot, g_p) + np.cross(d, g_p_dot)
-    A_dot[1] = np.cross(d_dot, g_y) + np.cross(d, g_y_dot)
+    for k in range(2):  # g (-d^) = (d x g)^T for a row g; its rate d_dot x g + d x g_dot
+        for a in range(3):
+            b, c = (a + 1) % 3, (a + 2) % 3
+            A[k, a] = d[b] * g[k, c] - d[c] * g[k, b]
+            A_dot[k, a] = d_dot[b] * g[k, c] - d_dot[c] * g[k, b] + d[b] * g_dot[k, c] - d[c] * g_dot[k, b]
     return A, A_dot
 
 
@@ -237,8 +247,7 @@ def task_jacobians(tasks, i, s, zeta):
     N = s.M.shape[0]
     k, code = tasks.link[i], tasks.code[i]
     if code == CG_MOMENTUM:
-        return (cg_momentum_jacobian(s.R[0], s.o[0], s.p_cg, s.M, s.m_tot),
-                cg_momentum_jacobian_rate(s.R[0], s.o[0], zeta[0:6], s.p_cg, s.p_cg_dot, s.M, s.M_dot, s.m_tot))
+        return cg_momentum_jacobians(s.R[0], s.o[0], zeta[0:6], s.p_cg, s.p_cg_dot, s.M, s.M_dot, s.m_tot)
     if code == FRAME_POSE:
         return frame_jacobians(s.R[k], s.J[k], s.Jd[k], tasks.point[i], zeta)
     if code == FRAME_POSITION:
