@@ -42,7 +42,7 @@ def _allocate(B, tau, m):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def allocation_kernel(J_bar, g, B, F, settings):
     """u = B^{double dagger} (g + J_bar^T F) (eqs. 37-38: J_bar^-T g need not be transformed), the
     saturation flags of u against [lower, upper], and u clipped to them if ``clip`` (``LawSettings``)."""

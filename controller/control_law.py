@@ -76,7 +76,7 @@ def stack_references(refs: list[TaskReference]) -> np.ndarray:
     return np.concatenate([r.x for r in refs] + [r.xd for r in refs] + [r.xdd for r in refs])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def split_references(stacked, value_size):
     """The ``StackedReference`` of ``stack_references``; x_d has ``value_size`` entries."""
     N = (stacked.shape[0] - value_size) // 2
@@ -94,7 +94,7 @@ class LawSettings(NamedTuple):
     clip: bool
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def law_kernel(tasks, h, ref, settings):
     """F - J_bar^-T g of eq. (25) with the errors x_tilde (31) and sliding variables s (33), from the
     hierarchy terms h (``hierarchy.HierarchyArrays``)."""
@@ -105,7 +105,7 @@ def law_kernel(tasks, h, ref, settings):
     return F, x_tilde, s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stacked_law(M_bar, mu, delta, G, G_dot, v, x_dot, x_tilde, xd, xdd, Lam, K, D, offsets, momentum_first):
     """Eqs. (26), (27), (30)-(35) over the whole stack (block matrices by task offsets)."""
     md_full = mu + delta

@@ -4,6 +4,10 @@ One update: hierarchy terms at the measured state (eqs. 7-15), the control law (
 allocation u = B^{double dagger} (g + J_bar^T F) of eqs. (37)-(38), in one compiled call
 (``update_kernel``). The controller's model is its own vehicle description (Assumption 4: by default
 without added mass), not the plant's.
+
+The functions of the stages are inlined into ``update_kernel`` when it is compiled (numba's
+``inline="always"``): compiling one function, rather than a chain of separately compiled and linked
+ones, takes about a third less time and gives slightly faster code. They stay callable on their own.
 """
 
 from __future__ import annotations

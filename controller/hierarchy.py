@@ -65,7 +65,7 @@ def prioritize(M: np.ndarray, J_aug: np.ndarray, dims: tuple[int, ...]) -> Prior
     return Prioritized(tuple(dims), J_aug, J_bar, J_bar_inv, M_bar, projectors(J_bar, J_bar_inv, dims), G)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _prioritize(M, M_dot, J_aug, J_aug_dot, offset):
     """Eqs. (8)-(14) and the rates of J_bar and G along the motion.
 
@@ -150,7 +150,7 @@ class HierarchyArrays(NamedTuple):
     x_dot: np.ndarray  # x_dot^aug = J_q^aug zeta (eq. 7)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hierarchy_kernel(model, tasks, xi, zeta):
     """All of eqs. (7)-(15) at (xi, zeta) in one compiled call."""
     s = motion_terms_kernel(model, xi, zeta)
@@ -161,7 +161,7 @@ def hierarchy_kernel(model, tasks, xi, zeta):
                            G, G_dot, mu, delta, J_bar @ zeta, J_aug @ zeta)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def task_space_coriolis_damping(M, C, D, J_bar_inv, J_bar_dot):
     """mu = J_bar^-T (C - M J_bar^-1 J_bar_dot) J_bar^-1 and delta = J_bar^-T D J_bar^-1 (eq. 13)."""
     JiT = np.ascontiguousarray(J_bar_inv.T)

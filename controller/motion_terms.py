@@ -42,7 +42,7 @@ def motion_terms(model: Model, xi: np.ndarray, zeta: np.ndarray) -> MotionTerms:
                                np.ascontiguousarray(zeta, dtype=float))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def motion_terms_kernel(model, xi, zeta):
     """M_dot = C + C^T: M_dot - 2C is skew-symmetric (Section 2) and M_dot is symmetric."""
     n = model.parent.shape[0] - 1
@@ -59,7 +59,7 @@ def motion_terms_kernel(model, xi, zeta):
                        cg_velocity(model, R, V, m_tot), g, B, m_tot)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def link_jacobians(model, Xup, theta_dot):
     """Body Jacobians and their rates: J_i = i_X_p J_p + S_i e_i and, since d/dt i_X_p = -crm(S_i theta_dot_i) i_X_p
     and crm(S_i theta_dot_i) S_i = 0, Jd_i = i_X_p Jd_p - crm(S_i theta_dot_i) J_i."""
@@ -92,7 +92,7 @@ def link_jacobians(model, Xup, theta_dot):
     return J, Jd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def joint_space_terms(model, J, Jd, V, zeta):
     """M, C and D of eq. (1b) as sums over the links, with v_i = J_i zeta = V[i]:
     M = sum_i J_i^T I_i J_i, C = sum_i J_i^T (I_i Jd_i + fbar(I_i v_i) J_i), D = sum_i T_i^T D_i(v_i) T_i
@@ -148,7 +148,7 @@ def damping_point_jacobian(out, J_i, r, s):
         out[3, c], out[4, c], out[5, c] = w0, w1, w2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def restoring_and_input(model, R, J):
     """g(eta) = -sum_i J_i^T f_i (weight and buoyancy of each link) and B(theta) of eq. (3), whose
     thruster columns are J_link^T [d; r x d]."""
@@ -172,7 +172,7 @@ def restoring_and_input(model, R, J):
     return g, B
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cg_velocity(model, R, V, m_tot):
     """p_cg_dot = sum_i m_i R_i (v_i + omega_i x c_i) / m_tot for the link velocities V[i] = [v_i; omega_i]."""
     p_cg_dot = np.zeros(3)

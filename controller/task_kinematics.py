@@ -72,7 +72,7 @@ def cg_momentum_jacobian(R0, o0, p_cg, M, m_tot):
     return cg_momentum_transform(R0, R0.T @ (p_cg - o0), m_tot) @ M[0:6]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cg_momentum_jacobians(R0, o0, nu, p_cg, p_cg_dot, M, M_dot, m_tot):
     """J_1 of eq. (18) and J_1_dot = (X Ad_cb^{-T})_dot [M_b M_bm] + X Ad_cb^{-T} [M_b M_bm]_dot. With
     nu = [v; w], R0_dot = R0 w^ and r_dot = R0^T p_cg_dot - v - w x r, the transform's rate is
@@ -108,7 +108,7 @@ def frame_jacobian(R, J_link, r):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frame_jacobians(R, J_link, Jd_link, r, zeta):
     """J = W J_link and its rate blkdiag(omega^, omega^) J + W Jd_link, since W_dot = blkdiag(omega^, omega^) W."""
     J = frame_jacobian(R, J_link, r)
@@ -119,7 +119,7 @@ def frame_jacobians(R, J_link, Jd_link, r, zeta):
     return J, J_dot
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frame_pose_value(R, o, r, R_f):
     """[p; q] of the frame: p = o + R r, q the quaternion of R R_f."""
     x = np.empty(7)
@@ -128,7 +128,7 @@ def frame_pose_value(R, o, r, R_f):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pointing_value(R):
     """Pitch (nose up positive, NED) and yaw of the link's x axis d = R e_x."""
     d = R[:, 0]
@@ -167,7 +167,7 @@ def pointing_jacobian(R, J_link):
     return A @ (R @ J_link[3:6])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pointing_jacobians(R, J_link, Jd_link, zeta):
     """J = A J_omega and its rate A_dot J_omega + A J_omega_dot, J_omega = R J_link[3:6] the world angular
     Jacobian and J_omega_dot = omega^ J_omega + R Jd_link[3:6]."""
@@ -179,7 +179,7 @@ def pointing_jacobians(R, J_link, Jd_link, zeta):
     return A @ J_omega, A_dot @ J_omega + A @ J_omega_dot
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pointing_error(x, x_d):
     """x - x_d with the yaw difference wrapped to [-pi, pi)."""
     e = x - x_d
@@ -187,7 +187,7 @@ def pointing_error(x, x_d):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pose_error(x, x_d):
     """[p - p_d; orientation error of q against q_d] (``rotations.orientation_error``)."""
     e = np.empty(6)
@@ -200,7 +200,7 @@ def pose_error(x, x_d):
 # The stack
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stack_values(tasks, s, xi):
     """x = [x_1; ...; x_q] (values, each in its task's representation) at the terms s."""
     q = tasks.code.shape[0]
@@ -222,7 +222,7 @@ def stack_values(tasks, s, xi):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stack_errors(tasks, x, x_d):
     """x_tilde = [x_tilde_1; ...; x_tilde_q] (eq. 31), task-velocity sized: for the CG task
     [p_cg_tilde; 0], as in the remark after (35)."""
@@ -241,7 +241,7 @@ def stack_errors(tasks, x, x_d):
     return x_tilde
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def task_jacobians(tasks, i, s, zeta):
     """J_i and J_i_dot (m_i x N) of task i at the terms s (``motion_terms.MotionTerms``)."""
     N = s.M.shape[0]
@@ -262,7 +262,7 @@ def task_jacobians(tasks, i, s, zeta):
     return J, np.zeros((m_i, N))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stack_jacobians(tasks, s, zeta):
     """J_q^aug = [J_1; ...; J_q] (eq. 7) and its rate J_q^aug_dot."""
     N = s.M.shape[0]
