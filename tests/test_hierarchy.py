@@ -106,7 +106,7 @@ def test_first_six_rows_of_mu_v_vanish_for_constant_X(rigid, space, rng):
 
 
 def test_J_bar_dot_directional_derivative_error_is_below_1e_8_relative(rigid, rng):
-    """The central difference of hierarchy_terms against a Richardson-extrapolated one."""
+    """hierarchy_terms' J_bar_dot (exact, issue #13) against a Richardson-extrapolated central difference."""
     tasks = paper_tasks(rigid)
     dims = tuple(t.dim for t in tasks)
     xi, zeta = _state(rigid, rng)
