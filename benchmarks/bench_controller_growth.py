@@ -139,6 +139,7 @@ def plot(rows: dict, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, label, title in ((axes[0], "n", "joints n (q = 3 tasks)"), (axes[1], "q", "tasks q (n = 32 joints)")):
@@ -146,8 +147,10 @@ def plot(rows: dict, path: Path) -> None:
         for key, style in (("total", "o-"), ("compiled", "s--")):
             ys = [r[key] for r in res]
             ax.loglog(xs, ys, style, label=f"{key} (slope {slopes(xs, ys)[0]:.2f})")
-        ax.set_xticks(xs, [str(x) for x in xs])
-        ax.minorticks_off()
+        ax.set_xticks(xs, [str(x) for x in xs], minor=False)
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_major_formatter(ScalarFormatter())
+        ax.yaxis.set_minor_formatter(ScalarFormatter())
         ax.set_xlabel(title)
         ax.set_ylabel("µs per update")
         ax.grid(True, which="both", alpha=0.3)

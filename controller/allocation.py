@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from uvms.plant.spatial import spd_solve6
+from .linalg import spd_inverse
 
 
 def block_pinv(A: np.ndarray, rows1: int, cols1: int) -> np.ndarray:
@@ -37,7 +37,7 @@ def _allocate(B, tau, m):
     """B_thr has full row rank (Assumption 1), so B_thr^+ = B_thr^T (B_thr B_thr^T)^-1; A22 = I_n."""
     B_thr, B_theta = np.ascontiguousarray(B[0:6, 0:m]), np.ascontiguousarray(B[6:, 0:m])
     u = np.empty(B.shape[1])
-    u[0:m] = B_thr.T @ spd_solve6(B_thr @ B_thr.T, tau[0:6])  # tau_thr
+    u[0:m] = B_thr.T @ (spd_inverse(B_thr @ B_thr.T) @ tau[0:6])  # tau_thr
     u[m:] = tau[6:] - B_theta @ u[0:m]  # tau_joint
     return u
 
@@ -45,7 +45,8 @@ def _allocate(B, tau, m):
 @njit(cache=True, inline="always")
 def allocation_kernel(J_bar, g, B, F, settings):
     """u = B^{double dagger} (g + J_bar^T F) (eqs. 37-38: J_bar^-T g need not be transformed), the
-    saturation flags of u against [lower, upper], and u clipped to them if ``clip`` (``LawSettings``)."""
+    saturation flags of u against [lower, upper], and u clipped to them if ``clip`` (``settings``:
+    ``controller.UpdateSettings``)."""
     lower, upper = settings.lower, settings.upper
     u = _allocate(B, g + J_bar.T @ F, B.shape[1] - (B.shape[0] - 6))
     flags = (u < lower) | (u > upper)
@@ -64,8 +65,3 @@ class Saturation:
     @property
     def count(self) -> int:
         return int(self.thr.sum() + self.joint.sum())
-
-
-def saturation(u: np.ndarray, lower: np.ndarray, upper: np.ndarray, m: int) -> Saturation:
-    flags = (u < lower) | (u > upper)
-    return Saturation(flags[:m], flags[m:])

@@ -83,21 +83,11 @@ def split_references(stacked, value_size):
     return StackedReference(stacked[:value_size], stacked[value_size:value_size + N], stacked[value_size + N:])
 
 
-class LawSettings(NamedTuple):
-    """What the compiled law and allocation take besides the state: gains, the primary task's kind,
-    the actuator limits and whether to clip to them."""
-
-    gains: StackedGains
-    momentum_first: bool
-    lower: np.ndarray
-    upper: np.ndarray
-    clip: bool
-
-
 @njit(cache=True, inline="always")
 def law_kernel(tasks, h, ref, settings):
     """F - J_bar^-T g of eq. (25) with the errors x_tilde (31) and sliding variables s (33), from the
-    hierarchy terms h (``hierarchy.HierarchyArrays``)."""
+    hierarchy terms h (``hierarchy.HierarchyArrays``); ``settings.gains`` and ``settings.momentum_first``
+    (``controller.UpdateSettings``)."""
     x_tilde = stack_errors(tasks, h.x, ref.x)
     g = settings.gains
     F, s = _stacked_law(h.M_bar, h.mu, h.delta, h.G, h.G_dot, h.v, h.x_dot, x_tilde, ref.xd, ref.xdd,

@@ -16,6 +16,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -24,7 +25,7 @@ from uvms.plant import Model
 
 from .allocation import Saturation, allocation_kernel
 from .clock import monotonic_ns
-from .control_law import (LawOutput, LawSettings, StackedGains, TaskGains, TaskReference, law_kernel, split_references,
+from .control_law import (LawOutput, StackedGains, TaskGains, TaskReference, law_kernel, split_references,
                           stack_references)
 from .errors import ControllerError, SaturationError
 from .hierarchy import HierarchyTerms, hierarchy_kernel, hierarchy_terms
@@ -55,6 +56,16 @@ class ControlOutput:
         the update itself keeps only what it returns."""
         controller, xi, zeta = self.state
         return hierarchy_terms(controller.model, controller.tasks, xi, zeta, controller.task_arrays)
+
+
+class UpdateSettings(NamedTuple):
+    """What the compiled update takes besides the model, the tasks, the state and the references."""
+
+    gains: StackedGains
+    momentum_first: bool  # the first task is the CG/momentum task (Section 4.1)
+    lower: np.ndarray  # actuator limits, [thrusters; joints]
+    upper: np.ndarray
+    clip: bool
 
 
 @njit(cache=True)
@@ -118,7 +129,7 @@ class TaskPriorityController:
 
     @stacked_gains.setter
     def stacked_gains(self, gains: StackedGains) -> None:
-        self._settings = LawSettings(gains, self._momentum_first, self.lower, self.upper, self._clip)
+        self._settings = UpdateSettings(gains, self._momentum_first, self.lower, self.upper, self._clip)
 
     @property
     def clip(self) -> bool:
