@@ -23,6 +23,17 @@ def random_state(model, rng: np.random.Generator, speed: float = 0.5):
     return xi, zeta
 
 
+def richardson(f, model, xi, zeta):
+    """d/ds f(retract(xi, zeta, s)) at s = 0 along xi_dot = T(xi) zeta: central differences extrapolated
+    to O(h^4), the reference for the controller's exact rates."""
+    from uvms.controller.terms import retract
+
+    def central(h):
+        return (f(retract(model, xi, zeta, h)) - f(retract(model, xi, zeta, -h))) / (2 * h)
+    h = 1e-3 / np.abs(zeta).max()
+    return (4 * central(h / 2) - central(h)) / 3
+
+
 @pytest.fixture(scope="session")
 def models():
     return {name: build_model(load_vehicle(name)) for name in VEHICLES}

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import random_state
+from conftest import random_state, richardson
 from uvms.controller.allocation import allocate, block_pinv
 from uvms.controller.control_law import TaskGains, TaskReference
 from uvms.controller.controller import TaskPriorityController
 from uvms.controller.hierarchy import hierarchy_terms, prioritize, stack_jacobians
 from uvms.controller.tasks import (CGMomentumTask, FramePoseTask, FramePositionTask, JointAnglesTask,
-                                   LinkPointingTask, jacobian_dot_zeta)
+                                   LinkPointingTask, jacobian_dot_zeta, jacobian_rate)
 from uvms.controller.terms import configuration_terms, retract
 from uvms.plant import build_model, frame_jacobian, load_vehicle, mass_matrix
 
@@ -141,7 +141,7 @@ def test_cg_task_jacobian_dot_obeys_momentum_conservation(rigid, space, rng):
     lambda m: LinkPointingTask("tail", frame="link0", model=m),
     lambda m: JointAnglesTask("j", joints=(1, 4), model=m),
 ], ids=["cg", "pose", "position", "pointing", "joints"])
-def test_task_jacobians_are_the_derivative_of_the_task_values(rigid, rng, task_factory):
+def test_task_jacobians_and_their_rates_are_the_derivatives_of_the_values_and_jacobians(rigid, rng, task_factory):
     task = task_factory(rigid)
     xi, zeta = _state(rigid, rng)
     h = 1e-6
@@ -154,6 +154,11 @@ def test_task_jacobians_are_the_derivative_of_the_task_values(rigid, rng, task_f
         expected = expected[0:3]  # only p_cg has a value; the momentum rows are checked below
     assert np.allclose(rate, expected, atol=1e-6)
     assert jacobian_dot_zeta(task, rigid, xi, zeta).shape == (task.dim,)
+    # J_i_dot (exact, issue #13) against a Richardson-extrapolated central difference of J_i
+    reference = richardson(lambda x: task.jacobian(configuration_terms(rigid, x)), rigid, xi, zeta)
+    J_dot = jacobian_rate(task, rigid, xi, zeta)
+    assert J_dot.shape == (task.dim, rigid.dof)
+    assert np.abs(J_dot - reference).max() <= 1e-8 * max(np.abs(reference).max(), 1.0)
 
 
 def test_cg_task_rows_are_cg_velocity_and_rotational_momentum(rigid, rng):

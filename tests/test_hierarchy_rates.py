@@ -3,7 +3,8 @@
 The compiled hierarchy computes eqs. (8)-(14) as a block LDL^T factorisation and J_bar_dot, G_dot,
 J_q^aug_dot and M_dot analytically. Checked here against the literal recursion of projectors (8)-(12),
 Richardson-extrapolated central differences along the motion, and Pinocchio (M_dot = C + C^T from
-computeCoriolisMatrix, the frame Jacobian rate of computeJointJacobiansTimeVariation). Fixed seeds.
+computeCoriolisMatrix, the frame Jacobian rate of computeJointJacobiansTimeVariation). Each task's
+J_i_dot is checked in test_hierarchy.py beside its J_i. Fixed seeds.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import random_state
+from conftest import random_state, richardson
 from uvms.controller.control_law import TaskGains, TaskReference
 from uvms.controller.controller import TaskPriorityController
 from uvms.controller.errors import ControllerError
@@ -19,7 +20,7 @@ from uvms.controller.hierarchy import hierarchy_terms, prioritize, stack_jacobia
 from uvms.controller.motion_terms import motion_terms
 from uvms.controller.tasks import (CGMomentumTask, FramePoseTask, FramePositionTask, JointAnglesTask,
                                    LinkPointingTask, jacobian_rate)
-from uvms.controller.terms import configuration_terms, retract
+from uvms.controller.terms import configuration_terms
 from uvms.plant import build_model, coriolis_matrix, damping_matrix, load_vehicle, mass_matrix, to_urdf
 
 
@@ -82,14 +83,6 @@ def test_factorisation_equals_the_projector_recursion_of_eqs_8_to_14(stack, rng)
         assert np.allclose(h.p.G, G, rtol=1e-9, atol=1e-9 * np.abs(G).max())
 
 
-def _richardson(f, model, xi, zeta):
-    """d/ds f(retract(xi, zeta, s)) at s = 0, central differences extrapolated to O(h^4)."""
-    def central(h):
-        return (f(retract(model, xi, zeta, h)) - f(retract(model, xi, zeta, -h))) / (2 * h)
-    h = 1e-3 / np.abs(zeta).max()
-    return (4 * central(h / 2) - central(h)) / 3
-
-
 @pytest.mark.parametrize("stack", sorted(STACKS))
 def test_J_bar_dot_G_dot_J_aug_dot_and_M_dot_are_the_derivatives_along_the_motion(stack, rng):
     model, tasks = STACKS[stack]
@@ -106,25 +99,8 @@ def test_J_bar_dot_G_dot_J_aug_dot_and_M_dot_are_the_derivatives_along_the_motio
         return f
 
     for k, got in enumerate((h.J_bar_dot, h.G_dot, h.J_aug_dot, h.M_dot)):
-        reference = _richardson(at(k), model, xi, zeta)
+        reference = richardson(at(k), model, xi, zeta)
         assert np.abs(got - reference).max() < 1e-8 * np.abs(reference).max(), k
-
-
-@pytest.mark.parametrize("task_factory", [
-    lambda m: CGMomentumTask("cg"),
-    lambda m: FramePoseTask("ee", frame="end_effector", model=m),
-    lambda m: FramePositionTask("p", frame="end_effector", model=m),
-    lambda m: LinkPointingTask("tail", frame="link0", model=m),
-    lambda m: JointAnglesTask("j", joints=(1, 4), model=m),
-], ids=["cg", "pose", "position", "pointing", "joints"])
-def test_each_task_jacobian_rate_is_the_derivative_of_its_jacobian(task_factory, rng):
-    model = STACKS["every-kind"][0]
-    task = task_factory(model)
-    xi, zeta = random_state(model, rng, speed=0.3)
-    reference = _richardson(lambda x: task.jacobian(configuration_terms(model, x)), model, xi, zeta)
-    got = jacobian_rate(task, model, xi, zeta)
-    assert got.shape == (task.dim, model.dof)
-    assert np.abs(got - reference).max() <= 1e-8 * max(np.abs(reference).max(), 1.0)
 
 
 def test_joint_space_terms_equal_the_plants_with_added_mass_and_damping(rng):
