@@ -3,7 +3,7 @@
 Prints microseconds per update split into hierarchy (eqs. 8-15 with J_bar_dot and G_dot), control law
 (25-35) and allocation (36-38): the median over ``--repeats`` calls at each of 20 states along a
 closed-loop run of the paper scenario, then the median, min and max over the states; wall-clock and
-CPU (process) time, the latter less sensitive to other load on a shared machine.
+CPU time of the thread, the latter less sensitive to other load on a shared machine.
 
 ``--against REV`` also times the controller of another git revision (its ``controller/`` folder,
 extracted under ``results/bench/``, with the current plant), alternating the two state by state in the
@@ -77,7 +77,7 @@ def time_updates(ctrl, trajs, xi, zeta, t, repeats: int) -> dict[str, float]:
             split[key].append(out.timings[key])
     med = {key: float(np.median(v)) * 1e6 for key, v in split.items()}
     med["total"] = float(np.median(wall)) * 1e6
-    med["cpu"] = float(np.mean(cpu)) * 1e6  # thread CPU time: the mean over the repeats
+    med["cpu"] = float(np.median(cpu)) * 1e6  # CPU time of this thread
     return med
 
 

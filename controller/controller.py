@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from uvms.plant import Model
+from uvms.plant.rbda import ModelArrays
 
 from .allocation import Saturation, allocation_kernel
 from .clock import monotonic_ns
@@ -29,6 +30,7 @@ from .control_law import (LawOutput, StackedGains, TaskGains, TaskReference, law
                           stack_references)
 from .errors import ControllerError, SaturationError
 from .hierarchy import HierarchyTerms, hierarchy_kernel, hierarchy_terms
+from .task_kinematics import TaskArrays
 from .tasks import CGMomentumTask, Task, task_arrays
 
 log = logging.getLogger(__name__)
@@ -69,11 +71,19 @@ class UpdateSettings(NamedTuple):
 
 
 @njit(cache=True)
-def update_kernel(model, tasks, xi, zeta, references, settings):
+def update_kernel(model_fields, task_fields, xi, zeta, references, settings_fields):
     """Eqs. (7)-(15), (25)-(35) and (37)-(38) at (xi, zeta) for the references (``stack_references``):
-    the task values x, F, x_tilde, s, u, the saturation flags, and the clock at the stage boundaries (ns)."""
+    [x; F; x_tilde; s; u] (task values, eq. 25's F, errors, sliding variables, commands) in one array,
+    the saturation flags, and the clock at the stage boundaries (ns).
+
+    The model (``ModelArrays``), the tasks (``TaskArrays``) and the settings (``UpdateSettings``, gains
+    included) come as plain tuples of their fields: numba takes a plain tuple from Python in about
+    half the time of a NamedTuple, and this call is made at every update."""
     clock = np.empty(4, np.int64)
     clock[0] = monotonic_ns()
+    model, tasks = ModelArrays(*model_fields), TaskArrays(*task_fields)
+    gains, momentum_first, lower, upper, clip = settings_fields
+    settings = UpdateSettings(StackedGains(*gains), momentum_first, lower, upper, clip)
     h = hierarchy_kernel(model, tasks, xi, zeta)  # eqs. (7)-(15)
     clock[1] = monotonic_ns()
     ref = split_references(references, tasks.value_offset[-1])
@@ -81,7 +91,35 @@ def update_kernel(model, tasks, xi, zeta, references, settings):
     clock[2] = monotonic_ns()
     u, flags = allocation_kernel(h.J_bar, h.s.g, h.s.B, F, settings)  # eqs. (37)-(38)
     clock[3] = monotonic_ns()
-    return h.x.copy(), F, x_tilde, s, u, flags, clock
+    return np.concatenate((h.x, F, x_tilde, s, u)), flags, clock
+
+
+@dataclass(frozen=True)
+class _OutputLayout:
+    """Where each output lies in the array ``update_kernel`` returns: [x; F; x_tilde; s; u]."""
+
+    x: list[slice]  # per task
+    F: slice
+    x_tilde: list[slice]  # per task; the CG task's is p_cg_tilde (3)
+    s: list[slice]
+    u: slice
+    tau_thr: slice
+    tau_joint: slice
+
+    @staticmethod
+    def of(arrays: TaskArrays, tasks: list[Task], model: Model) -> "_OutputLayout":
+        o, vo, N, m = arrays.offset, arrays.value_offset, model.dof, model.m
+        F, e, s, u = (int(vo[-1]) + k * N for k in range(4))
+        return _OutputLayout([slice(vo[i], vo[i + 1]) for i in range(len(tasks))], slice(F, F + N),
+                             [slice(e + o[i], e + o[i] + (t.value_size if t.kind == "cg-momentum" else t.dim))
+                              for i, t in enumerate(tasks)],
+                             [slice(s + o[i], s + o[i + 1]) for i in range(len(tasks))],
+                             slice(u, u + m + model.n), slice(u, u + m), slice(u + m, u + m + model.n))
+
+
+def _fields(settings: UpdateSettings) -> tuple:
+    """``settings`` as the plain tuples ``update_kernel`` takes."""
+    return (tuple(settings.gains), settings.momentum_first, settings.lower, settings.upper, settings.clip)
 
 
 def check_stack(tasks: list[Task], model: Model) -> None:
@@ -112,16 +150,19 @@ class TaskPriorityController:
         self.model, self.tasks, self.gains = model, tasks, gains
         self.stop_on_saturation = stop_on_saturation
         v = model.vehicle
-        self.lower = np.array([t.thrust_min for t in v.thrusters] + [-j.torque_limit for j in v.joints])
-        self.upper = np.array([t.thrust_max for t in v.thrusters] + [j.torque_limit for j in v.joints])
-        self._momentum_first = isinstance(tasks[0], CGMomentumTask)
-        self._clip = clip
-        self.stacked_gains = StackedGains.of(gains, tuple(t.dim for t in tasks), self._momentum_first)
+        self._settings = UpdateSettings(
+            StackedGains.of(gains, tuple(t.dim for t in tasks), isinstance(tasks[0], CGMomentumTask)),
+            isinstance(tasks[0], CGMomentumTask),
+            np.array([t.thrust_min for t in v.thrusters] + [-j.torque_limit for j in v.joints], dtype=float),
+            np.array([t.thrust_max for t in v.thrusters] + [j.torque_limit for j in v.joints], dtype=float), bool(clip))
+        self._settings_fields = _fields(self._settings)
         self.task_arrays = task_arrays(tasks)
-        o, vo = self.task_arrays.offset, self.task_arrays.value_offset
-        self._value_size = int(vo[-1])
-        self._slices = [(slice(o[i], o[i] + (t.value_size if i == 0 and self._momentum_first else t.dim)),
-                         slice(o[i], o[i + 1]), slice(vo[i], vo[i + 1])) for i, t in enumerate(tasks)]
+        self._model_fields, self._task_fields = tuple(model.arrays), tuple(self.task_arrays)
+        self._value_size = int(self.task_arrays.value_offset[-1])
+        self._out = _OutputLayout.of(self.task_arrays, tasks, model)
+
+    # Gains (the controller FMU sets them), limits and clipping are read by the compiled update from
+    # one settings tuple, rebuilt whenever one of them is set.
 
     @property
     def stacked_gains(self) -> StackedGains:
@@ -129,16 +170,35 @@ class TaskPriorityController:
 
     @stacked_gains.setter
     def stacked_gains(self, gains: StackedGains) -> None:
-        self._settings = UpdateSettings(gains, self._momentum_first, self.lower, self.upper, self._clip)
+        self._set(gains=StackedGains(*(np.ascontiguousarray(a, dtype=float) for a in gains)))
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self._settings.lower
+
+    @lower.setter
+    def lower(self, value: np.ndarray) -> None:
+        self._set(lower=np.array(value, dtype=float))
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self._settings.upper
+
+    @upper.setter
+    def upper(self, value: np.ndarray) -> None:
+        self._set(upper=np.array(value, dtype=float))
 
     @property
     def clip(self) -> bool:
-        return self._clip
+        return self._settings.clip
 
     @clip.setter
     def clip(self, value: bool) -> None:
-        self._clip = bool(value)
-        self._settings = self._settings._replace(clip=self._clip)
+        self._set(clip=bool(value))
+
+    def _set(self, **changes) -> None:
+        self._settings = self._settings._replace(**changes)
+        self._settings_fields = _fields(self._settings)
 
     def update(self, xi: np.ndarray, zeta: np.ndarray, refs: list[TaskReference]) -> ControlOutput:
         t0 = time.perf_counter()
@@ -147,18 +207,18 @@ class TaskPriorityController:
         if xi.shape != (7 + self.model.n,) or zeta.shape != (self.model.dof,):
             raise ControllerError(f"state: xi and zeta must have {7 + self.model.n} and {self.model.dof} values, "
                                   f"got shapes {xi.shape} and {zeta.shape}")
-        x, F, x_tilde, s, u, flags, clock = update_kernel(self.model.arrays, self.task_arrays, xi, zeta,
-                                                          self._stacked(refs), self._settings)
-        law = LawOutput(F, [x_tilde[e] for e, _, _ in self._slices], [s[r] for _, r, _ in self._slices],
-                        [x[v] for _, _, v in self._slices])
-        m = self.model.m
+        values, flags, clock = update_kernel(self._model_fields, self._task_fields, xi, zeta, self._stacked(refs),
+                                             self._settings_fields)
+        o, m = self._out, self.model.m
+        law = LawOutput(values[o.F], [values[sl] for sl in o.x_tilde], [values[sl] for sl in o.s],
+                        [values[sl] for sl in o.x])
         sat = Saturation(flags[:m], flags[m:])
         if self.stop_on_saturation and sat.count:
-            self._refuse(u, sat)
+            self._refuse(values[o.u], sat)
         c = clock.tolist()
         timings = {"hierarchy": (c[1] - c[0]) * 1e-9, "law": (c[2] - c[1]) * 1e-9, "allocation": (c[3] - c[2]) * 1e-9,
                    "overhead": time.perf_counter() - t0 - (c[3] - c[0]) * 1e-9}
-        return ControlOutput(u[:m], u[m:], sat, law, timings, (self, xi, zeta))
+        return ControlOutput(values[o.tau_thr], values[o.tau_joint], sat, law, timings, (self, xi, zeta))
 
     def _stacked(self, refs: list[TaskReference]) -> np.ndarray:
         """``stack_references``, refused with the task named if the references have the wrong size."""
