@@ -7,7 +7,10 @@ CPU time of the thread, the latter less sensitive to other load on a shared mach
 
 ``--against REV`` also times the controller of another git revision (its ``controller/`` folder,
 extracted under ``results/bench/``, with the current plant), alternating the two state by state in the
-same run, and prints the ratio. Run: ``.venv/bin/python benchmarks/bench_controller.py [--against REV]``.
+same run, and prints the ratio. ``--callgrind`` counts instructions per update instead, which other
+load on the machine does not change: 1000 updates at one state under ``valgrind --tool=callgrind``, less
+a run without them (code compiled for a generic x86-64, which valgrind runs; some ten minutes).
+Run: ``.venv/bin/python benchmarks/bench_controller.py [--against REV] [--callgrind]``.
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import io
+import os
 import platform
+import re
 import subprocess
 import sys
 import tarfile
@@ -24,11 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from uvms.controller import scenario as this_tree
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.plant import Plant, build_model
 
 ROOT = Path(__file__).resolve().parents[1]
-KEYS = ("hierarchy", "law", "allocation")
+KEYS = ("hierarchy", "law", "allocation")  # the stages; this tree also reports "overhead" (marshalling)
 
 
 def controller_at(rev: str):
@@ -66,14 +72,14 @@ def time_updates(ctrl, trajs, xi, zeta, t, repeats: int) -> dict[str, float]:
     """Median microseconds of ``repeats`` updates at one state: total (wall), CPU, and the split."""
     refs = [tr.at(t) for tr in trajs]
     ctrl.update(xi, zeta, refs)
-    wall, cpu, split = [], [], {key: [] for key in KEYS}
+    wall, cpu, split = [], [], {key: [] for key in ctrl.update(xi, zeta, refs).timings}
     for _ in range(repeats):
         c0, t0 = time.thread_time(), time.perf_counter()
         out = ctrl.update(xi, zeta, refs)
         t1, c1 = time.perf_counter(), time.thread_time()
         wall.append(t1 - t0)
         cpu.append(c1 - c0)
-        for key in KEYS:
+        for key in split:
             split[key].append(out.timings[key])
     med = {key: float(np.median(v)) * 1e6 for key, v in split.items()}
     med["total"] = float(np.median(wall)) * 1e6
@@ -84,7 +90,7 @@ def time_updates(ctrl, trajs, xi, zeta, t, repeats: int) -> dict[str, float]:
 def report(name: str, per_state: list[dict[str, float]]) -> dict[str, float]:
     print(f"{name}:")
     out = {}
-    for key in KEYS + ("total", "cpu"):
+    for key in [k for k in per_state[0] if k not in ("total", "cpu")] + ["total", "cpu"]:
         vals = np.array([s[key] for s in per_state])
         out[key] = float(np.median(vals))
         label = {"total": "total (wall)", "cpu": "total (CPU)"}.get(key, key)
@@ -92,12 +98,49 @@ def report(name: str, per_state: list[dict[str, float]]) -> dict[str, float]:
     return out
 
 
+def run_updates(rev: str | None, count: int) -> None:
+    """``count`` updates of the paper scenario's controller at one state (the callgrind worker)."""
+    scenario = controller_at(rev)[1] if rev else this_tree
+    scen = scenario.load_scenario("paper")
+    ctrl, trajs = scenario.build_controller(scen)
+    rng = np.random.default_rng(0)
+    xi = np.concatenate([scen.p0, scen.q0, scen.theta0 + 0.1 * rng.normal(size=scen.theta0.size)])
+    zeta, refs = 0.2 * rng.normal(size=xi.size - 1), [tr.at(5.0) for tr in trajs]
+    for _ in range(20 + count):
+        ctrl.update(xi, zeta, refs)
+
+
+def instructions_per_update(rev: str | None, count: int = 1000) -> float:
+    """Instructions per update under callgrind: a run with ``count`` updates less one without them."""
+    env = dict(os.environ, NUMBA_CPU_NAME="generic")  # valgrind runs no AVX-512; also the cache key
+    worker = [sys.executable, __file__] + (["--against", rev] if rev else []) + ["--updates"]
+    subprocess.run(worker + ["10"], env=env, check=True)  # compile (or load) the generic kernels first
+    counts = []
+    for k in (0, count):
+        out = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"] + worker + [str(k)],
+                             env=env, check=True, capture_output=True, text=True).stderr
+        counts.append(int(re.search(r"Collected : (\d+)", out).group(1)))
+    return (counts[1] - counts[0]) / count
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--against", metavar="REV", help="also time the controller of this git revision")
     ap.add_argument("--samples", type=int, default=20, help="states along the run (one a second)")
     ap.add_argument("--repeats", type=int, default=200, help="updates timed at each state")
+    ap.add_argument("--callgrind", action="store_true", help="count instructions per update instead")
+    ap.add_argument("--updates", type=int, help=argparse.SUPPRESS)  # the callgrind worker
     args = ap.parse_args()
+    if args.updates is not None:
+        return run_updates(args.against, args.updates)
+    if args.callgrind:
+        ours = instructions_per_update(None)
+        print(f"instructions per update (callgrind, generic x86-64 code): this tree {ours / 1e6:.3f} M", end="")
+        if args.against:
+            theirs = instructions_per_update(args.against)
+            print(f", controller at {args.against} {theirs / 1e6:.3f} M, ratio {ours / theirs:.3f}", end="")
+        print()
+        return
     scen = load_scenario("paper")
     runs = [("this tree", build_controller(scen))]
     if args.against:
@@ -115,7 +158,8 @@ def main() -> None:
     if args.against:
         a, b = (medians[name] for name, _ in runs)
         print("ratio this tree / " + runs[1][0] + ": " +
-              ", ".join(f"{key} {a[key] / b[key]:.3f}" for key in KEYS + ("total", "cpu")))
+              ", ".join(f"{key} {a[key] / b[key]:.3f}" for key in KEYS + ("total", "cpu")) +
+              " (the stages of this tree exclude the marshalling, reported apart as overhead)")
     print("  target: total <= 75")
 
 
