@@ -48,7 +48,8 @@ def name_problem(path: str | Path) -> str | None:
 @contextlib.contextmanager
 def exclusive_folder(out_dir: str | Path, command: str, option: str = "--out") -> Iterator[Path]:
     """Hold ``out_dir`` for ``command`` (``run``, ``simulate``, ``build``, ``sweep``): made if needed,
-    refused in one line if another command holds it; a folder made here and left empty is removed."""
+    refused in one line if another command holds it; a folder made here and left empty is removed,
+    and the lock file ``.lock`` with it in any case."""
     out = Path(out_dir)
     problem = name_problem(out)
     if problem is not None:
@@ -64,9 +65,9 @@ def exclusive_folder(out_dir: str | Path, command: str, option: str = "--out") -
     try:
         yield out
     finally:
-        try:
-            if created and {p.name for p in out.iterdir()} == {LOCK}:
-                (out / LOCK).unlink()  # while still holding the lock (see _lock)
+        try:  # the lock file goes while still held (see _lock), so that no .lock is left behind
+            (out / LOCK).unlink(missing_ok=True)
+            if created and not any(out.iterdir()):
                 for folder in created:
                     folder.rmdir()
         except OSError:  # not empty: something else was put there meanwhile

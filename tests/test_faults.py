@@ -149,3 +149,17 @@ def test_a_folder_whose_holder_was_killed_is_free_again(tmp_path):
         holder.wait(timeout=30)
     with exclusive_folder(out, "simulate"):
         assert (out / ".lock").read_text() == f"simulate {os.getpid()}\n"
+    assert not (out / ".lock").exists()  # removed by its holder: nothing of the lock is left behind
+
+
+def test_a_held_folder_keeps_only_what_the_command_wrote(tmp_path):
+    """The lock file of an existing folder goes too when the command ends (its holder deletes it while
+    holding it), and a second holder after the first takes a fresh lock."""
+    from uvms.orchestration.outputs import exclusive_folder
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "results.csv").write_text("time\n0\n")
+    for command in ("run", "build"):
+        with exclusive_folder(out, command):
+            assert (out / ".lock").read_text() == f"{command} {os.getpid()}\n"
+        assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
