@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from uvms.orchestration import entry as _entry  # first: run as the program (-m), it takes signals from here on
+
 import errno
 import json
 import logging
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -218,16 +221,19 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 @click.option("--lenient", is_flag=True, help="Load FMUs whose model descriptions have defects (duplicate names, "
                                               "schema violations): warnings, variables by value reference.")
 @click.option("--keep", is_flag=True, help="Keep the folder an .ssp archive is extracted into (OUT/system).")
+@click.option("--step-timeout", type=float, metavar="S",
+              help="End the run when one FMI call has not returned after S seconds (default: no limit).")
 @holds_output_folder("run")  # one at a time per folder; earlier results kept until a run starts
 def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorithm: str, step: float | None,
             stop: float | None, out_dir: str, real_time: bool, no_feasibility_check: bool,
-            record: tuple[str, ...], lenient: bool, keep: bool) -> None:
+            record: tuple[str, ...], lenient: bool, keep: bool, step_timeout: float | None) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
     from uvms.orchestration.cosimulate import RunOptions, cosimulate, is_system_file, run_system
 
     options = RunOptions(algorithm, step, stop, real_time, list(record), plant,
-                         Path(controller_fmu) if controller_fmu else None, lenient, keep, not no_feasibility_check)
+                         Path(controller_fmu) if controller_fmu else None, lenient, keep, not no_feasibility_check,
+                         step_timeout, _process_ends)
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
@@ -332,6 +338,14 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
         click.echo(f"{'plant3':10s} {path}")
 
 
+def _process_ends(exc: Exception) -> None:
+    """The one line of a run that ends where it is (orchestration.cosim.guard: a call that does not
+    return, an FMU that ends the process); the guard then ends the process with the run's status."""
+    click.echo(f"error: {exc}", err=True)
+    sys.stdout.flush()
+    sys.stderr.flush()
+
+
 class _progress:
     """A progress bar (simulated time, real-time factor) for runs longer than a couple of seconds,
     on a terminal only."""
@@ -380,59 +394,59 @@ for _command in (figure1, workspace, animate):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
-    import signal
+    """Entry point: user errors become one line on stderr and exit status 2, never a traceback; a
+    signal (SIGINT, SIGTERM, SIGHUP) at any moment, one line and 128 + the signal (orchestration.entry)."""
+    previous = _entry.install()  # (already, from the console entry point: here for callers in a process of theirs)
+    _entry.HANDLER.received.clear()
+    _entry.HANDLER.mode = "raising"
+    try:
+        status, line = _command(list(sys.argv[1:] if argv is None else argv))
+    finally:
+        _entry.HANDLER.mode = "noting"
+        _entry.restore(previous)
+    signalled = _entry.HANDLER.line("while the run was being set up")
+    if signalled is not None and status != signalled[0]:  # a signal came, whatever else happened meanwhile
+        status, line = signalled
+    if line:
+        click.echo(line, err=True)
+    return status
 
-    def sigterm(signum, frame):  # SIGTERM acts as Ctrl-C for the whole command (runs defer both to a step's end)
-        raise KeyboardInterrupt("SIGTERM")
-    previous = signal.signal(signal.SIGTERM, sigterm)
-    args = list(sys.argv[1:] if argv is None else argv)
+
+def _command(args: list[str]) -> tuple[int, str | None]:
+    """Run the command: (exit status, the one line to print on stderr or None)."""
     if not args:  # the overview, as --help gives it
         with cli.make_context("uvms-cosim", ["--help"], resilient_parsing=True) as ctx:
             click.echo(cli.get_help(ctx))
-        signal.signal(signal.SIGTERM, previous)
-        return 0
+        return 0, None
     try:
         with cli.make_context("uvms-cosim", args) as ctx:
             cli.invoke(ctx)
     except click.exceptions.Exit as exc:  # --help and the like
-        return exc.exit_code
-    except KeyboardInterrupt as exc:  # before a run's loop (building, checking, loading)
-        sig = signal.SIGTERM if str(exc) == "SIGTERM" else signal.SIGINT
-        click.echo(f"error: interrupted (signal {sig.name} while the run was being set up)", err=True)
-        return 128 + sig
+        return exc.exit_code, None
+    except KeyboardInterrupt:  # before a run's loop (building, checking, loading): the signal's line (main)
+        return 128 + signal.SIGINT, "error: interrupted (signal SIGINT while the run was being set up)"
     except Interrupted as exc:  # a run stopped by a signal: its results are marked incomplete
-        click.echo(f"error: {exc}", err=True)
-        return 128 + exc.signal
+        return 128 + exc.signal, f"error: {exc}"
     except click.exceptions.Abort:
-        click.echo("aborted", err=True)
-        return 130
+        return 130, "aborted"
     except click.UsageError as exc:  # one line, as every user error (the usage is in --help)
         where = f" ({exc.ctx.command_path} --help)" if exc.ctx is not None else ""
-        click.echo(f"error: {' '.join(exc.format_message().split())}{where}", err=True)
-        return exc.exit_code
+        return exc.exit_code, f"error: {' '.join(exc.format_message().split())}{where}"
     except click.ClickException as exc:
-        click.echo(f"error: {' '.join(exc.format_message().split())}", err=True)
-        return exc.exit_code
+        return exc.exit_code, f"error: {' '.join(exc.format_message().split())}"
     except UvmsError as exc:
-        click.echo(f"error: {exc}", err=True)
-        return 2
+        return 2, f"error: {exc}"
     except BrokenPipeError:  # the reader went away (| head): nothing more to say
         sys.stdout = open(os.devnull, "w")
-        return 0
+        return 0, None
     except Exception as exc:  # a bug, or an input no check foresaw: still one line, the details with -v
         if isinstance(exc, OSError) and exc.errno == errno.ENAMETOOLONG:  # a name no check foresaw
-            click.echo(f"error: {shown_name(exc.filename)}: not a possible file name (too long for the file system)",
-                       err=True)
-            return 2
+            return 2, f"error: {shown_name(exc.filename)}: not a possible file name (too long for the file system)"
         logging.getLogger(__name__).debug("internal error", exc_info=True)
         from uvms.orchestration.cosim.archives import whole_sentences
-        click.echo(f"error: internal error, {type(exc).__name__}: {whole_sentences(exc, 300)} "
-                   f"(run with -vv for the traceback, and please report it)", err=True)
-        return 3
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    return 0
+        return 3, (f"error: internal error, {type(exc).__name__}: {whole_sentences(exc, 300)} "
+                   f"(run with -vv for the traceback, and please report it)")
+    return 0, None
 
 
 def _exit(status: int) -> None:
@@ -445,6 +459,7 @@ def _exit(status: int) -> None:
     teardown would then kill the process with SIGINT instead of exiting with this status."""
     from uvms.orchestration.cosim.fmi import fmus_were_loaded
 
+    status = _entry.exit_status(status)  # issue #14: a signal after the command still makes the status
     if fmus_were_loaded() or status > 128:
         sys.stdout.flush()
         sys.stderr.flush()

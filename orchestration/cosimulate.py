@@ -14,9 +14,11 @@ import fnmatch
 import logging
 import math
 import shutil
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Callable
 
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
@@ -28,6 +30,7 @@ from .cosim.archives import read_model_description
 from .outputs import staged
 from .contract import check_fmu
 from .cosim.fmi import variables
+from .cosim.guard import ProcessEnds
 from .cosim.master import Settings, run
 from .cosim.osp import read_osp
 from .cosim.results import ResultsWriter, metrics_from_results
@@ -44,7 +47,10 @@ class RunOptions:
     """How ``uvms-cosim run`` runs: the algorithm, base step and stop time (None: the system's or the
     FMUs'), pacing, what to record (``COMPONENT.VARIABLE`` globs), replacement plant (vehicle or
     FMU) and controller FMU, ``lenient`` loading of defective model descriptions, whether an
-    extracted .ssp archive is kept (``keep``), and the Assumption 3 check of scenarios."""
+    extracted .ssp archive is kept (``keep``), the Assumption 3 check of scenarios, the step
+    timeout (``step_timeout``: an FMI call that has not returned after that many seconds ends the
+    process), and ``on_process_end(exc)``: called (after the results are marked incomplete) when the
+    process ends where it is (orchestration.cosim.guard: the CLI prints its one line there)."""
 
     algorithm: str = "jacobi"
     step: float | None = None
@@ -56,9 +62,14 @@ class RunOptions:
     lenient: bool = False
     keep: bool = False
     feasibility: bool = True
+    step_timeout: float | None = None
+    on_process_end: Callable[[ProcessEnds], None] | None = None
 
     def settings(self, step: float, stop: float) -> Settings:
-        return Settings(float(step), float(stop), self.algorithm, real_time=self.real_time, lenient=self.lenient)
+        if self.step_timeout is not None and not (math.isfinite(self.step_timeout) and self.step_timeout > 0):
+            raise UvmsError(f"--step-timeout: must be a positive number of seconds (got {self.step_timeout:g})")
+        return Settings(float(step), float(stop), self.algorithm, real_time=self.real_time, lenient=self.lenient,
+                        step_timeout=self.step_timeout)
 
 
 def _options(options: RunOptions | None, kwargs: dict) -> RunOptions:
@@ -170,10 +181,22 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
                             f"{'them' if len(missing) > 1 else 'it'})")
         record = selected(outputs(system, mds), options.record_patterns)
         return _run(system, record, out_dir, options.settings(step, stop),
-                    {"system": system.name, "system_file": str(path)}, progress, kinds=kinds(mds, record))
+                    {"system": system.name, "system_file": str(path)}, progress, kinds=kinds(mds, record),
+                    on_end=_removing(system, options))
     finally:
         if system.extracted is not None and not options.keep:
             shutil.rmtree(system.extracted, ignore_errors=True)
+
+
+def _removing(system: SystemDescription, options: RunOptions) -> Callable[[ProcessEnds], None]:
+    """``options.on_process_end``, after the extracted .ssp (unless --keep) is removed: the process
+    ends without the ``finally`` that would remove it."""
+    def end(exc: ProcessEnds) -> None:
+        if system.extracted is not None and not options.keep:
+            shutil.rmtree(system.extracted, ignore_errors=True)
+        if options.on_process_end is not None:
+            options.on_process_end(exc)
+    return end
 
 
 def _check_times(h: float, t_end: float) -> None:
@@ -185,30 +208,50 @@ def _check_times(h: float, t_end: float) -> None:
 
 
 def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, info: dict, progress=None,
-         metrics=None, kinds=None) -> dict:
+         metrics=None, kinds=None, on_end: Callable[[ProcessEnds], None] | None = None) -> dict:
     """Co-simulate into ``out_dir``; ``metrics(csv_path)``: more summary keys, computed from the closed
-    results before summary.json is written (once, last); ``kinds``: the recorded values' types."""
+    results before summary.json is written (once, last); ``kinds``: the recorded values' types;
+    ``on_end``: what else to do when the process must end where it is (after the results are marked)."""
     _check_times(settings.step, settings.stop)
     writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record], kinds=kinds)
+    writing = threading.Lock()  # the rows and the marking of a process that ends (another thread) exclude each other
 
     def on_row(t, row):
-        writer.write(t, row)
+        with writing:
+            writer.write(t, row)
         if progress is not None:
             progress(t, settings.stop)
 
-    wall0 = time.perf_counter()
-    try:
-        outcome = run(system, settings, record, on_row=on_row)
-    except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
-        reason = str(exc) if isinstance(exc, UvmsError) else \
-            "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+    def incomplete(reason: str) -> None:
         try:
             writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
                            "last_time_s": writer.last_time})
         except UvmsError:  # the disk is what failed: summary.json still says "running" (incomplete)
             log.info("the incomplete run's summary could not be written (it still says running)")
+
+    def ending(exc: ProcessEnds) -> None:  # the process ends where it is: the rows so far, marked
+        writing.acquire(timeout=5)  # (not forever: the thread that holds it may be the stuck one)
+        incomplete(str(exc))
+        if on_end is not None:
+            on_end(exc)
+
+    wall0 = time.perf_counter()
+    try:
+        outcome = run(system, settings, record, on_row=on_row, on_end=ending)
+        summary = _summary(system, settings, info, outcome, time.perf_counter() - wall0)
+        if metrics is not None:
+            writer.close()
+            summary.update(metrics(out_dir / "results.csv"))
+        writer.finish(summary)
+    except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
+        incomplete(str(exc) if isinstance(exc, UvmsError) else
+                   "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}")
         raise
-    wall = time.perf_counter() - wall0
+    return summary
+
+
+def _summary(system: SystemDescription, settings: Settings, info: dict, outcome, wall: float) -> dict:
+    """summary.json of a finished run (the metrics of a scenario run aside)."""
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
                "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
                "real_time_factor": outcome.end_time / wall if wall > 0 else None,
@@ -218,10 +261,6 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     if outcome.terminated_by is not None:
         summary["terminated_by"] = outcome.terminated_by
         summary["ended"] = f"{outcome.terminated_by} asked to end the simulation at t = {outcome.end_time:g} s"
-    if metrics is not None:
-        writer.close()
-        summary.update(metrics(out_dir / "results.csv"))
-    writer.finish(summary)
     return summary
 
 
@@ -265,7 +304,8 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                                        scen.tasks[0]["type"] == "cg-momentum", scen.convergence_time, h,
                                        tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
                                        [a.name for a in v.thrusters] + [j.name for j in v.joints])}
-    return _run(system, record, out_dir, options.settings(h, t_end), info, progress, metrics, kinds(mds, record))
+    return _run(system, record, out_dir, options.settings(h, t_end), info, progress, metrics, kinds(mds, record),
+                on_end=options.on_process_end)
 
 
 def default_system(scen, fmus: dict[str, Path]) -> tuple[SystemDescription, dict]:

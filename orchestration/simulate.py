@@ -138,6 +138,9 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 held = now
                 if progress is not None:
                     progress(t + h, t_end)
+            if pending:  # a signal after the loop's last look: the run is done, but was asked to stop
+                raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {K * h:g} s, "
+                                  f"after the last step)", pending[0])
             stats["saturation_count"] = int(sat_counts.sum())
             stats["saturation_per_actuator"] = dict(zip([a.name for a in v.thrusters] + [j.name for j in v.joints],
                                                         sat_counts.tolist()))

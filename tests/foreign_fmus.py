@@ -446,6 +446,21 @@ def build_failing_gain(fmu: Path, call: str, at: float) -> Path:
     return Path(fmu)
 
 
+MISBEHAVIOURS = {"exit": 1, "segfault": 2, "abort": 3, "hang": 4, "status-1": 5, "status7": 6}
+MISBEHAVING_CALLS = {"fmi2DoStep": 1, "fmi2GetReal": 2, "fmi2SetReal": 3, "fmi2ExitInitializationMode": 4}
+
+
+def build_misbehaving_gain(fmu: Path, how: str, call: str = "fmi2DoStep", at: float = 0.5) -> Path:
+    """gain2.fmu whose ``call`` (a key of MISBEHAVING_CALLS) does ``how`` from t = ``at`` on: "exit"
+    (C's exit(0)), "segfault", "abort", "hang" (never returns), "status-1" / "status7" (returns a
+    status outside the fmi2Status enumeration)."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as work:
+        _build_gain2(Path(work), Path(fmu), (f"MISBEHAVE_HOW={MISBEHAVIOURS[how]}", f"MISBEHAVE_IN={MISBEHAVING_CALLS[call]}",
+                                             f"MISBEHAVE_AT={at!r}"))
+    return Path(fmu)
+
+
 def build_foreign_fmus(out_dir: Path) -> dict[str, Path]:
     """Build the three foreign FMUs into ``out_dir`` and write the system files next to them.
     Returns {"fmi1_integrator": ..., "fmi2_gain": ..., "fmi3_template": ..., "ssd": ...,

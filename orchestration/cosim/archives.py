@@ -1,12 +1,15 @@
-"""Safe reading of the zip archives the tool is handed (FMUs, .ssp): entries with absolute paths,
-'..' components or symbolic links are refused, as are archives that unpack to more than a size
-limit, before anything is written to disk; and XML is parsed with entity expansion and DTDs
-refused (defusedxml)."""
+"""Safe reading of the zip archives the tool is handed (FMUs, .ssp, the same caps for both):
+entries with absolute paths, '..' components or symbolic links are refused, as are archives with
+too many entries, that unpack to more than a size limit, or with an entry compressed more than a
+ratio no real file reaches (a zip bomb), before anything is written to disk; XML is parsed with
+entity expansion and DTDs refused (defusedxml); and names read from these files are checked for
+control characters (``control_character``) or shown escaped (``printable``)."""
 
 from __future__ import annotations
 
 import logging
 import stat
+import unicodedata
 import zipfile
 from pathlib import Path, PurePosixPath
 
@@ -18,6 +21,25 @@ log = logging.getLogger(__name__)
 MAX_UNPACKED_BYTES = 4 * 2**30  # 4 GiB: far beyond any FMU of this project, short of filling a disk
 MAX_ENTRIES = 100_000
 MAX_XML_BYTES = 64 * 2**20  # a modelDescription.xml or system file: parsed in memory
+MAX_RATIO = 200  # unpacked / packed size of one entry: text deflates 5 to 20 times, zeros about 1000 times
+RATIO_FLOOR = 2**20  # entries unpacking to less than this are not ratio-checked (harmless whatever their ratio)
+
+
+def control_character(name: str | None) -> str | None:
+    """The first control character (or line or paragraph separator) in ``name``, escaped (``\\n``);
+    None if there is none. Such a name would split a one-line message or the CSV's header line."""
+    for ch in name or "":
+        if unicodedata.category(ch) in ("Cc", "Zl", "Zp"):
+            return repr(ch)[1:-1]
+    return None
+
+
+def printable(name: str | None) -> str:
+    """``name`` with its control characters escaped as Python writes them (``a\\nb``), else as it is."""
+    text = name or ""
+    if control_character(text) is None:
+        return text
+    return "".join(repr(ch)[1:-1] if unicodedata.category(ch) in ("Cc", "Zl", "Zp") else ch for ch in text)
 
 
 def check_archive(path: Path) -> list[zipfile.ZipInfo]:
@@ -40,6 +62,10 @@ def check_archive(path: Path) -> list[zipfile.ZipInfo]:
             raise UvmsError(f"{path}: entry {e.filename!r} points outside the archive (absolute path or '..'); refused")
         if stat.S_ISLNK(e.external_attr >> 16):
             raise UvmsError(f"{path}: entry {e.filename!r} is a symbolic link; refused")
+        if e.file_size > RATIO_FLOOR and e.file_size > MAX_RATIO * max(e.compress_size, 1):
+            raise UvmsError(f"{path}: entry {e.filename!r} unpacks {e.file_size / max(e.compress_size, 1):.0f} times "
+                            f"its packed size ({e.file_size / 2**20:.0f} MiB), more than the {MAX_RATIO} an archive "
+                            f"entry may (a zip bomb?); refused")
         total += e.file_size
     if total > MAX_UNPACKED_BYTES:
         raise UvmsError(f"{path}: unpacks to {total / 2**30:.1f} GiB, more than the {MAX_UNPACKED_BYTES / 2**30:g} GiB limit")
@@ -78,6 +104,32 @@ def parse_xml_safely(path: Path, text: bytes | None = None):
         raise UvmsError(f"{path}: not well-formed XML ({exc})") from None
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
     return etree.fromstring(data, parser)
+
+
+def names_checked(root, attributes: tuple[str, ...], where: str) -> None:
+    """Refuse, in one line, a system file whose names (the ``attributes`` of any element: component,
+    connector, variable names, FMU sources) hold a control character (XML keeps one written as a
+    character reference, ``&#10;``): a name is passed to the FMUs as an instance name, heads every
+    message and becomes a column of the results' header."""
+    for el in root.iter():
+        if not isinstance(el.tag, str):
+            continue
+        for attribute in attributes:
+            value = el.get(attribute)
+            ch = control_character(value)
+            if ch is not None:
+                tag = el.tag.split("}")[-1]
+                raise UvmsError(f"{where}: {tag} {attribute}='{printable(value)}': a name with a control character "
+                                f"({ch}) is refused (it would reach the FMUs and split messages and the results' "
+                                f"header line)")
+
+
+def exists(path: Path, shown: str) -> bool:
+    """Whether ``path`` exists; a path no file system allows (a name too long) is a one-line error."""
+    try:
+        return Path(path).exists()
+    except OSError as exc:
+        raise UvmsError(f"{shown}: not a possible file name ({exc.strerror})") from None
 
 
 def one_line(exc_or_text) -> str:
@@ -125,7 +177,16 @@ def model_description_problems(md, root) -> list[str]:
         problems += validate_model_description(md)
     except Exception as exc:  # a check fmpy could not complete on a defective description
         problems.append(one_line(exc))
-    return problems
+    return problems + name_problems(md)
+
+
+def name_problems(md) -> list[str]:
+    """Names with a control character: FMI forbids CR, LF and TAB in variable names (FMI 2.0,
+    section 2.2.9; 3.0, 2.4.7.5), and any would split messages and the results' header."""
+    named = [("modelName", md.modelName)] + [(f"variable {printable(v.name)!r} (vr {v.valueReference})", v.name)
+                                             for v in md.modelVariables]
+    return [f"{what}: its name has a control character ({ch}), which FMI does not allow in names"
+            for what, name in named if (ch := control_character(name))]
 
 
 def read_model_description(path: Path, lenient: bool = False, shown_as: str | None = None, quiet: bool = False):
@@ -166,6 +227,12 @@ def read_model_description(path: Path, lenient: bool = False, shown_as: str | No
                         f"warnings).") from None
     except Exception as exc:
         raise UvmsError(f"{shown}: not a valid FMU model description ({one_line(exc)})") from None
+    names = name_problems(md) if not lenient else []
+    if names:
+        n = len(names)
+        raise UvmsError(f"{shown}: its model description has {n} problem{'s' if n > 1 else ''}, the first: "
+                        f"{names[0]}. Run with --lenient to load it anyway (the names escaped, the problems as "
+                        f"warnings).")
     if lenient and not quiet:
         for problem in model_description_problems(md, root):
             warn_once(shown, one_line(problem))

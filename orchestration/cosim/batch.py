@@ -7,6 +7,11 @@ outputs and every message stay in Python (orchestration.cosim.wiring, fmi).
 
 Used when every component is FMI 1.0 or 2.0, steps every base step, and moves only doubles (one get
 and one set of Reals each, no sums); ``Batch.of`` says None otherwise and the master steps in Python.
+
+The compiled call releases the GIL (the FMUs' own code takes it back if it needs it, as under
+ctypes), so that the watchdog thread (orchestration.cosim.guard) runs while an FMU computes; before
+each FMI call it writes which call it is making into ``where`` (read by the watchdog and the exit
+hook), and a status outside the FMI enumeration (negative, say) fails like an error.
 """
 
 from __future__ import annotations
@@ -20,10 +25,12 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from .fmi import Component
+from .guard import HERE
 from .wiring import Wiring
 
 # the columns of a batch table, one row per component (0: no such call)
 SET, HANDLE, SET_VR, SET_N, SET_BUF, STEP, GET, GET_VR, GET_N, GET_BUF = range(10)
+CALL, STATUS = range(2)  # ``where``: the call being made (4 row + which: 0 set, 1 step, 2 get), a failed status
 
 
 @intrinsic
@@ -53,28 +60,34 @@ def _call_step(typingctx, function, handle, t, h):
     return types.int32(types.int64, types.int64, types.float64, types.float64), codegen
 
 
-@njit(cache=True)
-def jacobi_calls(table, t, h):  # pragma: no cover (compiled)
+@njit(cache=True, nogil=True)
+def jacobi_calls(table, t, h, where):  # pragma: no cover (compiled)
     """Set and step every component, then get every component's outputs; -1 if every status was
-    OK or Warning, else 16 (4 row + which) + status of the first that was not (which: 0 set, 1
-    step, 2 get), the calls after it not made."""
+    OK or Warning (0 or 1), else the call that returned another (4 row + which: 0 set, 1 step,
+    2 get; its status in ``where[STATUS]``), the calls after it not made."""
     for i in range(table.shape[0]):
         if table[i, SET] != 0:
+            where[CALL] = 4 * i + 0
             status = _call_values(table[i, SET], table[i, HANDLE], table[i, SET_VR], table[i, SET_N], table[i, SET_BUF])
-            if status > 1:
-                return 16 * (4 * i + 0) + status
+            if status != 0 and status != 1:
+                where[STATUS] = status
+                return 4 * i + 0
+        where[CALL] = 4 * i + 1
         status = _call_step(table[i, STEP], table[i, HANDLE], t, h)
-        if status > 1:
-            return 16 * (4 * i + 1) + status
+        if status != 0 and status != 1:
+            where[STATUS] = status
+            return 4 * i + 1
     for i in range(table.shape[0]):
         if table[i, GET] != 0:
+            where[CALL] = 4 * i + 2
             status = _call_values(table[i, GET], table[i, HANDLE], table[i, GET_VR], table[i, GET_N], table[i, GET_BUF])
-            if status > 1:
-                return 16 * (4 * i + 2) + status
+            if status != 0 and status != 1:
+                where[STATUS] = status
+                return 4 * i + 2
     return -1
 
 
-@dataclass
+@dataclass(eq=False)
 class Batch:
     """A Jacobi step of a system whose components qualify: the moves of every component's inputs,
     one compiled call for the FMI calls, the checks of every component's outputs."""
@@ -84,6 +97,9 @@ class Batch:
     moves: list[Callable[[float], None]]
     checks: list[Callable[[float], None]]
     blocks: list[tuple]  # (input block, output block) per component, for the messages of a failure
+    where: np.ndarray = None  # the call being made and a failed status (written by the compiled call)
+    k: int = 0  # the base step in progress, and the base step
+    h: float = 0.0
 
     @classmethod
     def of(cls, components: dict[str, Component], wiring: Wiring) -> "Batch | None":
@@ -102,9 +118,10 @@ class Batch:
                 row[GET], _, row[GET_VR], row[GET_N], row[GET_BUF] = outs[0].c_call
             rows.append(row)
             blocks.append((ins[0] if ins else None, outs[0] if outs else None))
-        jacobi_calls(np.zeros((0, 10), dtype=np.int64), 0.0, 0.0)  # compiled (or loaded from the cache) now
+        jacobi_calls(np.zeros((0, 10), dtype=np.int64), 0.0, 0.0, np.zeros(2, dtype=np.int64))  # compiled now
         return cls(list(components.values()), np.array(rows, dtype=np.int64).reshape(len(rows), 10),
-                   [m for n in components for m in wiring.moves[n]], [wiring.checks[n] for n in components], blocks)
+                   [m for n in components for m in wiring.moves[n]], [wiring.checks[n] for n in components], blocks,
+                   np.zeros(2, dtype=np.int64))
 
     def step(self, k: int, h: float) -> None:
         """Base step k: the components' inputs from the outputs of t_k, every set and doStep, every get,
@@ -112,18 +129,36 @@ class Batch:
         t = k * h
         for move in self.moves:
             move(t)
-        code = jacobi_calls(self.table, t, h)
-        if code >= 0:
-            self._failed(code, k, h)
+        self.k, self.h = k, h
+        HERE.site = self
+        call = jacobi_calls(self.table, t, h, self.where)
+        if call >= 0:
+            self._failed(call, k, h)
         t = (k + 1) * h
         for check in self.checks:
             check(t)
 
-    def _failed(self, code: int, k: int, h: float) -> None:
+    def _failed(self, call: int, k: int, h: float) -> None:
         """The message the Python path would have given: the component, the call, the time, its message."""
-        status, which, i = code % 16, (code // 16) % 4, code // 64
+        status, which, i = int(self.where[STATUS]) & 0xFFFFFFFF, call % 4, call // 4
         comp, (block_in, block_out) = self.components[i], self.blocks[i]
         if which == 1:
             comp._step_failed(k * h, h, status)
         comp.time = k * h if which == 0 else (k + 1) * h
         (block_in if which == 0 else block_out).failed(comp, 1 if which == 0 else 0, status)
+
+    # -- the call in progress, as a guard.CallSite
+    @property
+    def function(self) -> str:
+        return self.locate()[1]
+
+    def position(self) -> int:
+        return int(self.where[CALL])
+
+    def locate(self) -> tuple[str, str, float]:
+        """(component, FMI function, communication point) of the call the compiled step is making."""
+        call = int(self.where[CALL])
+        which, comp = call % 4, self.components[call // 4]
+        block_in, block_out = self.blocks[call // 4]
+        function = comp._do_step_name if which == 1 else (block_in.functions[1] if which == 0 else block_out.functions[0])
+        return comp.name, function, self.k * self.h if which < 2 else (self.k + 1) * self.h

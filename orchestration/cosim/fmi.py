@@ -6,10 +6,13 @@ initialisation mode, FMI 3.0 takes the start time in ``enterInitializationMode``
 of every variable type through preallocated buffers (a ``Port`` of one ``Block`` per FMI type, each
 one fmiGet<Type>/fmiSet<Type> call), FMI 3.0 arrays seen element by element as ``name[k]`` (the
 names of FMI 2.0 array elements, so connections read the same across versions), and statuses: an
-error names the component, the FMI function, the time and the FMU's own last message; a discarded
+error names the component, the FMI function, the time and the FMU's own last message; a status
+outside the FMI enumeration (a negative value, say) is an error too, as if fatal: the functions'
+results are read as unsigned, so every value but OK and Warning fails the check; a discarded
 step asks the FMU whether it wants the simulation to end (``Terminated``); FMI 3.0's
 ``terminateSimulation`` is noted (``terminate_at``) so that the master records the values the FMU
-ended with.
+ended with. Before each call the component says which call it is in (``guard.HERE``), for the
+watchdog of ``--step-timeout`` and for an FMU that ends the process.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import logging
 import math
+import re
 import shutil
 import tempfile
 import zipfile
@@ -30,12 +34,26 @@ from fmpy.fmi1 import FMICallException
 
 from uvms.plant.errors import UvmsError
 
-from .archives import one_line, read_model_description, safe_extract
+from .archives import one_line, printable, read_model_description, safe_extract
+from .guard import HERE, CallSite
 from .values import Kind, coerce, kind_of, start_values
 
 log = logging.getLogger(__name__)
 
 DISCARD = 2
+FATAL = 4
+STATUSES = {"1.0": ("fmiOK", "fmiWarning", "fmiDiscard", "fmiError", "fmiFatal", "fmiPending"),
+            "2.0": ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending"),
+            "3.0": ("fmi3OK", "fmi3Warning", "fmi3Discard", "fmi3Error", "fmi3Fatal")}
+
+
+def invalid_status(status: int, version: str) -> str | None:
+    """What a status outside the FMI enumeration of ``version`` is, for a message (None: a valid one)."""
+    names = STATUSES.get(version, STATUSES["2.0"])
+    if 0 <= status < len(names):
+        return None
+    signed = ctypes.c_int32(status & 0xFFFFFFFF).value
+    return f"it returned {signed}, which is not an {names[0][:-2]}Status (0 to {len(names) - 1})"
 
 
 class CosimError(UvmsError):
@@ -73,11 +91,12 @@ MAX_ELEMENTS = 1_000_000  # variables and array elements of one FMU the master w
 def variables(md) -> dict[str, Variable]:
     """The variables of a model description by element name (FMI 3.0 arrays expanded, 1-based).
     A name declared twice (a defect only ``--lenient`` loads) means its first declaration; later
-    ones are named ``<name> (vr <value reference>)``."""
+    ones are named ``<name> (vr <value reference>)``. A name with a control character (FMI forbids
+    CR, LF and TAB; only ``--lenient`` loads it) is known with the character escaped (``a\\nb``)."""
     out = {}
     total = sum(math.prod(getattr(v, "shape", ()) or (1,)) for v in md.modelVariables)
     if total > MAX_ELEMENTS:
-        raise CosimError(f"{md.modelName}: {total} variables and array elements, more than the {MAX_ELEMENTS} "
+        raise CosimError(f"{printable(md.modelName)}: {total} variables and array elements, more than the {MAX_ELEMENTS} "
                          f"this master handles")
     for v in md.modelVariables:
         declared = getattr(v, "declaredType", None)
@@ -87,11 +106,11 @@ def variables(md) -> dict[str, Variable]:
         size = int(np.prod(shape)) if shape else 1
         starts = start_values(v.start, kind, size) if kind is not None else [None] * size
         items = _items(declared) if v.type == "Enumeration" else None
-        name = v.name
+        name = printable(v.name)
         if name in out or f"{name}[1]" in out:
             if out.get(name, out.get(f"{name}[1]")).vr == v.valueReference:
                 continue  # the same variable declared twice
-            name = f"{v.name} (vr {v.valueReference})"
+            name = f"{printable(v.name)} (vr {v.valueReference})"
         if shape:
             for k in range(size):
                 element = f"{name}[{k + 1}]"
@@ -161,6 +180,7 @@ class Block:
     set_call: Callable[[], int] | None = None  # checks it); None where the block does more than one call
     functions: tuple[str, str] = ("", "")  # the FMI functions' names, for messages
     c_call: tuple | None = None  # FMI 1.0/2.0 Reals: (get, set, value references, count, buffer) as addresses
+    sites: tuple = (None, None)  # the get and the set as guard.CallSites (entered before the inline calls)
 
     def failed(self, component: "Component", which: int, status: int) -> None:
         component._failed(self.functions[which], status)
@@ -240,7 +260,8 @@ class Component:
         if reason is not None:
             raise CosimError(f"{shown}: {reason}")
         self.vars = variables(self.md)
-        self._unzipped = Path(tempfile.mkdtemp(prefix=f"uvms-{self.name}-"))  # removed by close(), whatever happens
+        # removed by close(), whatever happens; named after the component as far as that is a safe file name
+        self._unzipped = Path(tempfile.mkdtemp(prefix=f"uvms-{_file_name_part(self.name)}-"))
         safe_extract(self.path, self._unzipped)
         unzipped = str(self._unzipped)
         kwargs = dict(guid=self.md.guid, unzipDirectory=unzipped, instanceName=self.name,
@@ -249,13 +270,14 @@ class Component:
         if self.version == "1.0":
             from fmpy.fmi1 import FMU1Slave
             self.fmu = self.call("load", 0.0, lambda: FMU1Slave(**kwargs))
-            _fmi1_status_checked(self.fmu)
+            _statuses_checked(self.fmu)
             _LISTENERS[self.name] = self
             self.call("fmiInstantiateSlave", 0.0,
                       lambda: self.fmu.instantiate(functions=_callbacks("1.0"), loggingOn=logging_on))
         elif self.version == "2.0":
             from fmpy.fmi2 import FMU2Slave
             self.fmu = self.call("load", 0.0, lambda: FMU2Slave(**kwargs))
+            _statuses_checked(self.fmu)
             _LISTENERS[self.name] = self
             self.call("fmi2Instantiate", 0.0,
                       lambda: self.fmu.instantiate(callbacks=_callbacks("2.0"), loggingOn=logging_on))
@@ -263,6 +285,7 @@ class Component:
             from fmpy.fmi3 import FMU3Slave
             kwargs["guid"] = self.md.guid or getattr(self.md, "instantiationToken", None)
             self.fmu = self.call("load", 0.0, lambda: FMU3Slave(**kwargs))
+            _statuses_checked(self.fmu)
             self.call("fmi3InstantiateCoSimulation", 0.0,
                       lambda: self.fmu.instantiate(loggingOn=logging_on, logMessage=self._log_fmi3))
         if not getattr(self.fmu, "component", None):
@@ -272,6 +295,7 @@ class Component:
         # the hot path's arguments, made once: ctypes objects passed as they are (no conversion per call)
         self._handle = ctypes.c_void_p(self._component)
         self._t, self._h = ctypes.c_double(), ctypes.c_double()
+        self._do_step_name = {"1.0": "fmiDoStep", "2.0": "fmi2DoStep", "3.0": "fmi3DoStep"}[self.version]
         self._do_step = self._raw({"1.0": "fmi1DoStep", "2.0": "fmi2DoStep", "3.0": "fmi3DoStep"}[self.version])
         self.step = self._prepared_step()
         self.handle_address, self.step_address = self._component or 0, _address(self._do_step) or None
@@ -306,11 +330,14 @@ class Component:
         return self.last_message or fallback
 
     def call(self, what: str, t: float, fn: Callable):
+        """A call through fmpy (life cycle), fmpy's status check turned into a one-line error."""
+        HERE.site = CallSite(self.name, what, lambda: t)
         try:
             return fn()
         except FMICallException as exc:
-            self._error = max(self._error, exc.status)
-            detail = self._detail(one_line(exc))
+            invalid = invalid_status(exc.status, self.version)
+            self._error = max(self._error, FATAL if invalid else exc.status)
+            detail = invalid or self._detail(one_line(exc))
             raise CosimError(f"{self.name}: {what} failed at t = {t:g} s ({detail})") from None
         except Exception as exc:  # fmpy raises plain Exceptions too (no binary for this platform, ...)
             detail = self._detail(one_line(exc))
@@ -344,12 +371,14 @@ class Component:
         terminateSimulation after a whole step sets ``terminate_at`` (the master records that point
         and ends); within the step, it ends the run at t."""
         tc, hc, failed = self._t, self._h, self._step_failed
+        here, site = HERE, CallSite(self.name, self._do_step_name, lambda: tc.value)
         if self.version != "3.0":
             flag = ctypes.c_char(b"\x01") if self.version == "1.0" else ctypes.c_int(1)  # newStep / noSetFMUStatePrior
             do_step = partial(self._do_step, self._handle, tc, hc, flag)
 
             def step(t: float, h: float) -> None:
                 tc.value, hc.value = t, h
+                here.site = site
                 status = do_step()
                 if status > 1:
                     failed(t, h, status)
@@ -360,6 +389,7 @@ class Component:
 
         def step(t: float, h: float) -> None:
             tc.value, hc.value = t, h
+            here.site = site
             status = do_step()
             if status > 1:
                 failed(t, h, status)
@@ -370,6 +400,10 @@ class Component:
         return step
 
     def _step_failed(self, t: float, h: float, status: int) -> None:
+        invalid = invalid_status(status, self.version)
+        if invalid:
+            self._error = FATAL
+            raise CosimError(f"{self.name}: doStep failed at t = {t:g} s ({invalid})")
         self._error = max(self._error, status)
         if status == DISCARD and self._terminated():
             self._release()
@@ -387,7 +421,7 @@ class Component:
         c_name = f"{self.md.coSimulation.modelIdentifier}_fmi{name[4:]}" if self.version == "1.0" else name
         try:
             fn = self.fmu.dll[c_name]  # a new function object: fmpy's declared argument types are not on it
-            fn.restype = ctypes.c_int
+            fn.restype = ctypes.c_uint  # unsigned: a status outside the enumeration (-1) fails ``status > 1``
             return fn
         except (AttributeError, TypeError):
             pass
@@ -398,13 +432,18 @@ class Component:
                 wrapper(*args)
                 return 0
             except FMICallException as exc:
-                return exc.status
+                return exc.status & 0xFFFFFFFF
         return checked
 
     def _failed(self, what: str, status: int) -> None:
-        self._error = max(self._error, status)
-        detail = self._detail(f"status {status}")
+        invalid = invalid_status(status, self.version)
+        self._error = max(self._error, FATAL if invalid else status)
+        detail = invalid or self._detail(f"status {status}")
         raise CosimError(f"{self.name}: {what} failed at t = {self.time:g} s ({detail})")
+
+    def _now(self) -> float:
+        """The communication point of the get or set in progress (for guard.CallSite)."""
+        return self.time
 
     def _terminated(self) -> bool:
         """FMI 2.0's fmi2GetBooleanStatus(fmi2Terminated) (FMI 1.0 has no such status)."""
@@ -423,6 +462,7 @@ class Component:
             calls = ([self.fmu.terminate] if self._initialized and self._error < 3 else []) + \
                     ([self.fmu.freeInstance] if self._error < 4 else [])
             for fn in calls:
+                HERE.site = CallSite(self.name, _LIFE_CYCLE_NAMES[self.version][fn.__name__], lambda: self.time)
                 try:
                     fn()
                 except Exception:  # already failed: free what can be freed
@@ -478,11 +518,14 @@ class Component:
         buffer = (ctype * n)()
         get, put = self._raw(f"{prefix}Get{suffix}"), self._raw(f"{prefix}Set{suffix}")
         component, what = self._handle, (f"{prefix}Get{suffix}", f"{prefix}Set{suffix}")
+        here, sites = HERE, (CallSite(self.name, what[0], self._now), CallSite(self.name, what[1], self._now))
+        get_site, set_site = sites
         count = ctypes.c_size_t(n)
         if ctype is ctypes.c_char_p:  # strings: decoded on reading, encoded on writing (the FMU copies them)
             values = [None] * n
 
             def read():
+                here.site = get_site
                 status = get(component, vr, count, buffer)
                 if status > 1:
                     self._failed(what[0], status)
@@ -490,26 +533,29 @@ class Component:
 
             def write():
                 buffer[:] = [(s or "").encode("utf-8") for s in values]
+                here.site = set_site
                 status = put(component, vr, count, buffer)
                 if status > 1:
                     self._failed(what[1], status)
-            return Block(names, kind, values, read, write)
+            return Block(names, kind, values, read, write, sites=sites)
         values = _view(buffer, ctype)
         get_call, put_call = partial(get, component, vr, count, buffer), partial(put, component, vr, count, buffer)
         c_call = (_address(get), _address(put), ctypes.addressof(vr), n, ctypes.addressof(buffer)) \
             if ctype is ctypes.c_double and _address(get) and _address(put) else None
 
         def read():
+            here.site = get_site
             status = get_call()
             if status > 1:
                 self._failed(what[0], status)
 
         def write():
+            here.site = set_site
             status = put_call()
             if status > 1:
                 self._failed(what[1], status)
         return Block(names, kind, values, read, write, buffer if ctype is ctypes.c_double else None,
-                     get_call, put_call, what, c_call)
+                     get_call, put_call, what, c_call, sites)
 
     def _block3(self, fmi_type: str, kind: Kind, names: list[str]) -> Block:
         """FMI 3.0: whole arrays are got and set; the elements not named keep their start values."""
@@ -532,6 +578,9 @@ class Component:
                 if value is not None:
                     starts[first[v.vr] + v.offset] = value
 
+        here, sites = HERE, (CallSite(self.name, get_name, self._now), CallSite(self.name, set_name, self._now))
+        get_site, set_site = sites
+
         def check(status, what):
             if status > 1:
                 self._failed(what, status)
@@ -543,6 +592,7 @@ class Component:
                 buffer = (ctypes.c_char_p * total)()
 
                 def read():
+                    here.site = get_site
                     check(get(component, vr, nvr, buffer, total_), get_name)
                     values[:] = [_decode(buffer[i]) for i in index]
 
@@ -550,6 +600,7 @@ class Component:
                     for k, i in enumerate(index):
                         whole[i] = values[k] if values[k] is not None else ""
                     buffer[:] = [s.encode("utf-8") for s in whole]
+                    here.site = set_site
                     check(put(component, vr, nvr, buffer, total_), set_name)
             else:
                 pointer = ctypes.POINTER(ctypes.c_uint8)
@@ -557,6 +608,7 @@ class Component:
                 kept: list = []  # the buffers set, alive until the call returned
 
                 def read():
+                    here.site = get_site
                     check(get(component, vr, nvr, lengths, data, total_), get_name)
                     values[:] = [ctypes.string_at(data[i], lengths[i]) if data[i] else b"" for i in index]
 
@@ -567,8 +619,9 @@ class Component:
                     for i, b in enumerate(kept):
                         data[i] = ctypes.cast(b, pointer)
                         lengths[i] = len(whole[i])
+                    here.site = set_site
                     check(put(component, vr, nvr, lengths, data, total_), set_name)
-            return Block(names, kind, values, read, write)
+            return Block(names, kind, values, read, write, sites=sites)
 
         ctype = _C3[fmi_type]
         buffer = (ctype * total)()
@@ -578,24 +631,28 @@ class Component:
                 whole[i] = s
         if identity:
             def read():
+                here.site = get_site
                 check(get(component, vr, nvr, buffer, total_), get_name)
 
             def write():
+                here.site = set_site
                 check(put(component, vr, nvr, buffer, total_), set_name)
             return Block(names, kind, whole, read, write, buffer if ctype is ctypes.c_double else None,
                          partial(get, component, vr, nvr, buffer, total_), partial(put, component, vr, nvr, buffer, total_),
-                         (get_name, set_name))
+                         (get_name, set_name), sites=sites)
         where = np.array(index, dtype=int)
         values = np.zeros(len(names), dtype=whole.dtype)
 
         def read():
+            here.site = get_site
             check(get(component, vr, nvr, buffer, total_), get_name)
             values[:] = whole[where]
 
         def write():
             whole[where] = values
+            here.site = set_site
             check(put(component, vr, nvr, buffer, total_), set_name)
-        return Block(names, kind, values, read, write)
+        return Block(names, kind, values, read, write, sites=sites)
 
     def set_start_values(self, values: dict[str, object]) -> None:
         """Start values (parameter bindings, initial values) of any type, each converted to its
@@ -632,13 +689,43 @@ def _address(function) -> int:
         return 0
 
 
-def _fmi1_status_checked(fmu) -> None:
-    """fmpy 0.3 declares some FMI 1.0 functions (fmiInitializeSlave, fmiDoStep, ...) as returning a
-    string, so a non-OK status is read as a pointer and crashes the process. Every FMI 1.0 function
-    but the version queries returns fmiStatus: declared so, fmpy checks it (FMICallException)."""
-    for name, fn in getattr(fmu, "_functions", {}).items():
-        if fn.restype is ctypes.c_char_p and name not in ("fmi1GetVersion", "fmi1GetTypesPlatform"):
+class _StatusChecked:
+    """An FMI function as fmpy calls it (``_call`` checks ``status > Warning`` when ``restype`` is
+    c_int), whose negative statuses, outside the enumeration, are passed on as large unsigned
+    values: fmpy then raises FMICallException for them too."""
+
+    def __init__(self, fn):
+        self.fn, self.argnames, self.argtypes, self.restype = fn, getattr(fn, "argnames", []), fn.argtypes, fn.restype
+
+    def __call__(self, *args):
+        status = self.fn(*args)
+        return status if status >= 0 else status & 0xFFFFFFFF
+
+
+def _statuses_checked(fmu) -> None:
+    """Every status fmpy checks (the life cycle: instantiate aside, each FMI function returns one)
+    is checked against the whole enumeration. And fmpy 0.3 declares some FMI 1.0 functions
+    (fmiInitializeSlave, fmiDoStep, ...) as returning a string, so a non-OK status is read as a
+    pointer and crashes the process; every FMI 1.0 function but the version queries returns
+    fmiStatus: declared so, fmpy checks it (FMICallException)."""
+    functions = getattr(fmu, "_functions", {})
+    for name, fn in list(functions.items()):
+        if fn.restype is ctypes.c_char_p and name.startswith("fmi1") and \
+                name not in ("fmi1GetVersion", "fmi1GetTypesPlatform"):
             fn.restype = ctypes.c_int
+        if fn.restype is ctypes.c_int:
+            functions[name] = _StatusChecked(fn)
+
+
+_LIFE_CYCLE_NAMES = {"1.0": {"terminate": "fmiTerminateSlave", "freeInstance": "fmiFreeSlaveInstance"},
+                     "2.0": {"terminate": "fmi2Terminate", "freeInstance": "fmi2FreeInstance"},
+                     "3.0": {"terminate": "fmi3Terminate", "freeInstance": "fmi3FreeInstance"}}
+
+
+def _file_name_part(name: str, limit: int = 40) -> str:
+    """``name`` as a safe part of a file name: letters, digits, ``_.-`` only, at most ``limit``
+    characters (a component's name may hold a ``/``, control characters or 10 000 characters)."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name)[:limit].lstrip(".") or "component"
 
 
 _LISTENERS: dict[str, Component] = {}  # instance name -> the component its FMI 1.0/2.0 messages are for

@@ -13,12 +13,17 @@ values to a fixed point, and the stepping policy is a small swappable function:
 Both are multi-rate: a component of rate r steps over r base steps every r base steps, and under
 Jacobi its outputs are published when its step ends. What to do with an algebraic loop that does
 not converge at initialisation is a policy too (``LOOP_POLICIES``). Every instance is terminated
-and freed on every exit path.
+and freed on every exit path. What no exception can report -- a call that does not return
+(``Settings.step_timeout``), a signal while one does not, an FMU that ends the process -- is
+guarded by orchestration.cosim.guard for the time of ``run``.
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import select
+import shutil
 import signal
 import threading
 import time
@@ -28,16 +33,19 @@ from typing import Callable
 
 from .batch import Batch
 from .fmi import Component, CosimError, Terminated
+from .guard import HERE, ExitHook, ProcessEnds, Watchdog
 from .system import SystemDescription
 from .wiring import Wiring, expand_arrays, loop_through, order
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CosimError", "Interrupted", "Settings", "Outcome", "run", "POLICIES"]
+__all__ = ["CosimError", "Interrupted", "ProcessEnds", "Settings", "Outcome", "run", "POLICIES"]
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # each stops a run between steps (SIGHUP: as SIGTERM)
 
 
 class Interrupted(CosimError):
-    """A run stopped by SIGINT or SIGTERM (taken between steps); ``signal`` is its number."""
+    """A run stopped by SIGINT, SIGTERM or SIGHUP (taken between steps); ``signal`` is its number."""
 
     def __init__(self, message: str, signum: int):
         super().__init__(message)
@@ -52,6 +60,7 @@ class Settings:
     max_init_iterations: int = 100  # sweeps of initial value propagation before a loop counts as not converging
     real_time: bool = False  # pace the loop to the wall clock
     lenient: bool = False  # load FMUs whose model descriptions have defects (by value reference, warnings)
+    step_timeout: float | None = None  # s: an FMI call that has not returned by then ends the process (guard)
 
 
 @dataclass(frozen=True)
@@ -94,7 +103,8 @@ def initialize(components: dict[str, Component], wiring: Wiring, links, settings
     for name in components:
         wiring.get_outputs(components, name, 0.0)
     changed = []
-    for _ in range(settings.max_init_iterations):
+    for sweep in range(settings.max_init_iterations):
+        HERE.step = -1 - sweep  # each sweep enters each call once (guard: the same key is the same call)
         before = wiring.snapshot()
         for name in components:
             wiring.set_inputs(components, name, 0.0)
@@ -176,21 +186,54 @@ def gauss_seidel(plan: Plan, k: int, h: float) -> None:
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
 
 
+class Pending(list):
+    """The signals noted while deferred, first first; ``sleep`` waits until a time or a signal,
+    whichever comes first (a byte written to a pipe by the handler: no lock a handler could
+    deadlock on)."""
+
+    def __init__(self):
+        super().__init__()
+        self._read, self._write = os.pipe()
+        os.set_blocking(self._write, False)
+
+    def note(self, signum: int, frame=None) -> None:
+        self.append(signum)
+        try:
+            os.write(self._write, b"!")
+        except OSError:  # the pipe is full: a signal is noted already
+            pass
+
+    def sleep(self, seconds: float) -> None:
+        if not self and seconds > 0:
+            select.select([self._read], [], [], seconds)
+
+    def close(self) -> None:
+        os.close(self._read)
+        os.close(self._write)
+
+
 @contextmanager
 def deferred_signals():
-    """SIGINT and SIGTERM noted, not raised where they land: a KeyboardInterrupt raised inside an FMU's
-    own Python code (pythonfmu) would crash the process. The loop checks ``pending`` between steps."""
-    pending: list[int] = []
+    """SIGINT, SIGTERM and SIGHUP noted, not raised where they land: a KeyboardInterrupt raised inside
+    an FMU's own Python code (pythonfmu) would crash the process. The loop checks ``pending``
+    between steps. Signals the handler replaced here had noted but nobody acted on (its
+    ``received``: a KeyboardInterrupt some code swallowed) are pending from the start."""
+    pending = Pending()
     if threading.current_thread() is not threading.main_thread():
-        yield pending
+        try:
+            yield pending
+        finally:
+            pending.close()
         return
-    previous = {sig: signal.signal(sig, lambda signum, frame: pending.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {sig: signal.signal(sig, pending.note) for sig in SIGNALS}
+    for signum in getattr(previous[signal.SIGTERM], "received", ())[:1]:
+        pending.note(signum)
     try:
         yield pending
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        pending.close()
 
 
 def step_multiples(system: SystemDescription, settings: Settings) -> dict[str, int]:
@@ -209,21 +252,43 @@ def step_multiples(system: SystemDescription, settings: Settings) -> dict[str, i
     return rates
 
 
-def run(system: SystemDescription, settings: Settings, record: list[tuple[str, str]], on_row=None) -> Outcome:
+def run(system: SystemDescription, settings: Settings, record: list[tuple[str, str]], on_row=None,
+        on_end: Callable[[ProcessEnds], None] | None = None) -> Outcome:
     """Co-simulate ``system``; ``record`` lists (component, variable) to record at every base
-    communication point, ``on_row(t, values)`` receives each row as it is made (to stream it to disk)."""
+    communication point, ``on_row(t, values)`` receives each row as it is made (to stream it to disk).
+    ``on_end(exc)`` is called, from whichever thread, when the process must end where it is (a call
+    hung past ``settings.step_timeout``, a signal while a call does not return, an FMU that ends
+    the process: ``ProcessEnds``): it marks the results; the process then ends with ``exc.status``."""
     if settings.algorithm not in POLICIES:
         raise CosimError(f"--algorithm: {settings.algorithm!r} is not one of {', '.join(POLICIES)}")
+    if not system.components:
+        raise CosimError(f"{system.source or system.name}: the system has no components: nothing to co-simulate")
     policy = POLICIES[settings.algorithm]
     rates = step_multiples(system, settings)
     components = {name: Component(name, path, rates.get(name, 1), settings.lenient, system.shown.get(name))
                   for name, path in system.components.items()}
-    with deferred_signals() as pending:  # the instances are closed with the signals still deferred
-        try:
-            return _loop(components, system, settings, record, on_row, policy, pending)
+
+    def end(exc: ProcessEnds) -> None:  # no instance can be closed: remove at least the extracted FMUs
+        for comp in components.values():
+            if getattr(comp, "_unzipped", None) is not None:
+                shutil.rmtree(comp._unzipped, ignore_errors=True)
+        if on_end is not None:
+            on_end(exc)
+        else:
+            log.error("%s", exc)
+
+    HERE.site, HERE.step, HERE.t = None, 0, 0.0
+    with deferred_signals() as pending, Watchdog(settings.step_timeout, end), ExitHook(end):
+        try:  # the instances are closed with the signals still deferred and the guards on
+            outcome = _loop(components, system, settings, record, on_row, policy, pending)
         finally:
             for comp in components.values():
                 comp.close()
+            HERE.site = None
+        if pending:  # a signal after the loop's last look: the run did end, but was asked not to finish
+            raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {outcome.end_time:g} s, "
+                              f"after the last step)", pending[0])
+        return outcome
 
 
 def _loop(components, system, settings, record, on_row, policy, pending) -> Outcome:
@@ -247,9 +312,10 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
         may_end = [c for c in components.values() if c.version == "3.0"]  # terminateSimulation after a step
         wall0 = time.perf_counter()
         setup = wall0 - start
-        row, h = wiring.row, settings.step
+        row, h, here = wiring.row, settings.step, HERE
         for k in range(K + 1):
             t = k * h  # the time grid by multiplication
+            here.site, here.step, here.t = None, k, t  # between calls (guard)
             if on_row is not None:
                 on_row(t, row())
             rows += 1
@@ -260,8 +326,9 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             policy(plan, k, h)
             if may_end:
                 ended = next((c.name for c in may_end if c.terminate_at is not None), None)
-            if settings.real_time:
-                time.sleep(max(0.0, (k + 1) * h - (time.perf_counter() - wall0)))
+            if settings.real_time:  # a signal ends the wait at once
+                here.site = None
+                pending.sleep((k + 1) * h - (time.perf_counter() - wall0))
     except Terminated as done:
         log.info("%s", done)
         ended = done.component

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from uvms.plant.errors import UvmsError
 
-from .archives import model_name, parse_xml_safely
+from .archives import control_character, exists, model_name, names_checked, parse_xml_safely
 from .system import Connection, SystemDescription
 from .values import system_value
 
@@ -91,6 +91,7 @@ def read_osp(path: Path) -> SystemDescription:
     root = parse_xml_safely(path)
     if root.tag != f"{{{OSP}}}OspSystemStructure":
         raise UvmsError(f"{path}: not an OspSystemStructure (root element {root.tag})")
+    names_checked(root, ("name", "simulator", "source", "variable", "function"), str(path))
 
     def number(tag: str, text: str | None, positive: bool = False) -> float:
         try:
@@ -119,7 +120,7 @@ def read_osp(path: Path) -> SystemDescription:
         if name in components:
             raise UvmsError(f"{path}: two simulators are named {name!r}")
         fmu = (path.parent / source).resolve()
-        if not fmu.exists():
+        if not exists(fmu, f"{path}: simulator {name!r}: its FMU {source}"):
             raise UvmsError(f"{path}: simulator {name!r}: its FMU {source} does not exist")
         components[name] = fmu
         if sim.get("stepSize") is not None:
@@ -138,6 +139,8 @@ def read_osp(path: Path) -> SystemDescription:
                                 f"{exc}") from None
         if values:
             starts[name] = values
+    if not components:
+        raise UvmsError(f"{path}: the system has no simulators (no Simulator in Simulators): nothing to co-simulate")
     functions = _functions(root, path, number)
     groups = _model_groups(components, path)
     links = []
@@ -235,7 +238,10 @@ def _model_groups(components: dict[str, Path], path: Path) -> dict[str, dict[str
     FMU or, as libcosim looks, next to the system structure (the expected file when there is none)."""
     groups = {}
     for name, fmu in components.items():
-        file = f"{model_name(fmu) or fmu.stem}_OspModelDescription.xml"
+        model = model_name(fmu)
+        if not model or "/" in model or "\\" in model or control_character(model) or len(model.encode()) > 200:
+            model = fmu.stem  # a modelName that is no file name (a path, 10 000 characters) is not looked up
+        file = f"{model}_OspModelDescription.xml"
         for folder in (fmu.parent, path.parent):
             if (folder / file).is_file():
                 groups[name] = read_groups(folder / file)

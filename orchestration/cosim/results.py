@@ -5,11 +5,17 @@ The CSV has a ``time`` column, then ``<component>.<variable>`` columns (``plant.
 shortest digits that read back exactly: ``0.1``, ``1``, ``1e-05`` or ``0.00001``; Float32 as the
 shortest that reads back to the same Float32), Booleans as 0/1, strings quoted (CSV quoting, ``""``
 for a quote), binaries as quoted hexadecimal; results.parquet has the column types of the variables (float64, float32, int8 ...
-uint64, bool, string, binary). It is flushed as rows arrive, so a run that
-fails or is interrupted leaves everything up to that time readable; summary.json then says
-``"complete": false`` with the reason. summary.json says ``"complete": false, "reason": "running"``
-from the start and is rewritten last, so only a finished run's folder says complete (after a hard
-crash, read the CSV: the Parquet copy is readable once closed).
+uint64, bool, string, binary). Column names are one line each, and readable by fmpy.util.read_csv:
+a comma in a name is written ``;``, a double quote ``'``, a control character escaped (``\\n``).
+
+The header is on disk before the first row is computed, and the rows are flushed to the operating
+system at least once per second of wall time (``FLUSH_S``; the clock is read once per row), so a
+run that fails, is interrupted or crashes (a segfault inside an FMU: the process is gone, the
+operating system keeps what it was given) leaves everything up to about a second before it
+readable; summary.json then says ``"complete": false`` with the reason. summary.json says
+``"complete": false, "reason": "running"`` from the start and is rewritten last, so only a finished
+run's folder says complete (after a hard crash, read the CSV: the Parquet copy is readable once
+closed).
 """
 
 from __future__ import annotations
@@ -19,13 +25,18 @@ import io
 import json
 import logging
 import math
+import time
 from pathlib import Path
 
 import numpy as np
 
 from uvms.plant.errors import UvmsError
 
+from .archives import printable
+
 log = logging.getLogger(__name__)
+
+FLUSH_S = 0.5  # s of wall time between flushes at most (a row after that flushes): a crash loses at most 1 s
 
 
 class ResultsWriter:
@@ -33,12 +44,12 @@ class ResultsWriter:
     long runs); ``finish`` closes both and writes summary.json. ``kinds`` (orchestration.cosim.values)
     gives each column's type; without it every column is a double and rows are float arrays.
 
-    Rows of doubles go into one preallocated block, written to the CSV every ``flush_every`` rows by
-    Arrow's CSV writer (C++: the shortest digits that read back exactly, two to three times faster
-    than Python's repr) and to Parquet when a row group is full; rows of other types are formatted
-    one by one (0/1, quoted strings, hexadecimal binaries)."""
+    Rows of doubles go into one preallocated block, written to the CSV by Arrow's CSV writer (C++:
+    the shortest digits that read back exactly, two to three times faster than Python's repr) when
+    ``flush_s`` seconds have passed since the last flush, and to Parquet when a row group is full;
+    rows of other types are formatted one by one (0/1, quoted strings, hexadecimal binaries)."""
 
-    def __init__(self, out_dir: str | Path, columns: list[str], flush_every: int = 50, group_rows: int = 10_000,
+    def __init__(self, out_dir: str | Path, columns: list[str], flush_s: float = FLUSH_S, group_rows: int = 10_000,
                  kinds: list | None = None):
         import pyarrow as pa
         import pyarrow.csv as pa_csv
@@ -46,7 +57,7 @@ class ResultsWriter:
 
         self.dir = Path(out_dir)
         # FMI 2.0 names multi-dimensional array elements A[1,2]: a comma would split the CSV column
-        columns = [c.replace(",", ";").replace('"', "'") for c in columns]
+        columns = [printable(c).replace(",", ";").replace('"', "'") for c in columns]
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
             # until the run ends, the folder says so: a crash leaves it marked incomplete
@@ -55,12 +66,14 @@ class ResultsWriter:
             header = io.StringIO()
             csv.writer(header, lineterminator="\n").writerow(["time"] + columns)
             self._file.write(header.getvalue().encode())
+            self._file.flush()  # before the first step: a crash in it leaves a CSV with its header
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the output folder cannot be written ({exc.strerror})") from None
         self.columns = columns
         self.rows = 0
         self.last_time: float | None = None
-        self._flush_every = flush_every
+        self._flush_s = flush_s
+        self._next_flush = time.monotonic() + flush_s
         kinds = list(kinds) if kinds is not None else [None] * len(columns)
         self.typed = any(k is not None and (k.category != "real" or k.dtype != np.float64) for k in kinds)
         self._pa, self._csv = pa, pa_csv
@@ -90,14 +103,19 @@ class ResultsWriter:
             self._filled += 1
             self.rows += 1
             self.last_time = float(t)
-            if self.rows % self._flush_every == 0:
-                self._write_csv()
-                self._file.flush()
+            if time.monotonic() >= self._next_flush:
+                self.flush()
             if self._filled == self._group_rows:
                 self._write_csv()
                 self._write_group()
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written at t = {t:g} s ({exc.strerror})") from None
+
+    def flush(self) -> None:
+        """Hand every row written so far to the operating system (results.csv)."""
+        self._write_csv()
+        self._file.flush()
+        self._next_flush = time.monotonic() + self._flush_s
 
     def _write_csv(self) -> None:
         """The block's rows not yet in the CSV (rows of doubles)."""

@@ -7,8 +7,10 @@ parameter bindings with inline values of every SSV type (Real, Integer, Boolean,
 Enumeration by item name, Binary) as start values, and the stop time of the default experiment.
 Connections are oriented by the connectors' kinds (SSP: start and end do not say the direction).
 An .ssp archive is the .ssd as ``SystemStructure.ssd`` and its FMUs under ``resources/``; it is
-extracted with archives.safe_extract into one folder (``OUT/system`` for a run), and messages name
-its files as ``archive.ssp!entry``.
+extracted with archives.safe_extract into one folder (``OUT/system`` for a run), its components'
+sources must resolve inside it (an absolute path or a ``..`` that leaves it is refused), and
+messages name its files as ``archive.ssp!entry``. Names with control characters and systems without
+components are refused.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from pathlib import Path
 
 from uvms.plant.errors import UvmsError
 
-from .archives import check_archive, one_line, parse_xml_safely, safe_extract
+from .archives import check_archive, exists, names_checked, one_line, parse_xml_safely, safe_extract
 from .system import Connection, SystemDescription
 from .values import system_type, system_value
 
@@ -134,7 +136,7 @@ def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
         ssd = dest / "SystemStructure.ssd"
         if not ssd.is_file():
             raise UvmsError(f"{path}: no SystemStructure.ssd in the archive")
-        system = read_ssd(ssd, shown_as=f"{path}!SystemStructure.ssd")
+        system = read_ssd(ssd, shown_as=f"{path}!SystemStructure.ssd", inside=dest.resolve())
     except BaseException:
         shutil.rmtree(dest, ignore_errors=True)
         raise
@@ -166,8 +168,12 @@ def _refuse_unsupported(root, where: str) -> None:
         raise UvmsError(f"{where}: DefaultExperiment startTime {experiment.get('startTime')}: only 0 is supported")
 
 
-def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
-    """Read a SystemStructure.ssd (validated by fmpy against the SSP 1.0 schema)."""
+NAMES = ("name", "startElement", "startConnector", "endElement", "endConnector", "source")
+
+
+def read_ssd(path: Path, shown_as: str | None = None, inside: Path | None = None) -> SystemDescription:
+    """Read a SystemStructure.ssd (validated by fmpy against the SSP 1.0 schema); ``inside``: the
+    folder of an extracted .ssp, which every component's FMU must be in."""
     from fmpy.ssp.ssd import handle_system, ns, validate_tree
 
     path = Path(path)
@@ -180,6 +186,7 @@ def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
         root = parse_xml_safely(path)
         validate_tree(root, "SystemStructureDescription.xsd")
         _refuse_unsupported(root, where)
+        names_checked(root, NAMES, where)
         system = handle_system(root.find("ssd:System", namespaces=ns), filename=str(path))
     except UvmsError as exc:
         raise UvmsError(str(exc).replace(str(path), where, 1)) from None
@@ -187,6 +194,9 @@ def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
         raise UvmsError(f"{where}: not a valid SSP 1.0 system description ({one_line(exc)})") from None
     kinds = {(e.name, c.name): c.kind for e in system.elements for c in (e.connectors or [])}
     names = [e.name for e in system.elements if e.source is not None]
+    if not names:
+        raise UvmsError(f"{where}: the system has no components (no Component with a source in its Elements): "
+                        f"nothing to co-simulate")
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise UvmsError(f"{where}: two components are named {duplicates[0]!r}")
@@ -211,7 +221,10 @@ def read_ssd(path: Path, shown_as: str | None = None) -> SystemDescription:
         if element.source is None:
             continue
         fmu = (path.parent / element.source).resolve()
-        if not fmu.exists():
+        if inside is not None and not fmu.is_relative_to(inside):
+            raise UvmsError(f"{where}: component {element.name!r}: its source {element.source!r} is outside the "
+                            f"archive (an absolute path or a '..' that leaves it); an .ssp's FMUs must be in it")
+        if not exists(fmu, f"{where}: component {element.name!r}: its FMU {element.source}"):
             raise UvmsError(f"{where}: component {element.name!r}: its FMU {element.source} does not exist "
                             f"(build it with `uvms-cosim build`)")
         components[element.name] = fmu

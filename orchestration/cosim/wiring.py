@@ -13,6 +13,7 @@ from typing import Callable
 import numpy as np
 
 from .fmi import Component, CosimError
+from .guard import HERE
 from .system import Connection
 from .values import connection_problem, narrowing
 
@@ -146,13 +147,14 @@ class Wiring:
         write = port.write
         if len(port.blocks) == 1 and port.blocks[0].set_call is not None and not adds:  # one C call, inline
             block = port.blocks[0]
-            call = block.set_call
+            call, here, site = block.set_call, HERE, block.sites[1]
             if len(moves) == 1:
                 move, = moves
 
                 def set_inputs(t: float) -> None:
                     move(t)
                     comp.time = t
+                    here.site = site
                     status = call()
                     if status > 1:
                         block.failed(comp, 1, status)
@@ -162,6 +164,7 @@ class Wiring:
                 for move in moves:
                     move(t)
                 comp.time = t
+                here.site = site
                 status = call()
                 if status > 1:
                     block.failed(comp, 1, status)
@@ -201,10 +204,11 @@ class Wiring:
                 and port.blocks[0].get_call is not None:  # one real output: one C call and one check, inline
             values, names, buffer = checks[0]
             block = port.blocks[0]
-            call = block.get_call
+            call, here, site = block.get_call, HERE, block.sites[0]
 
             def get_outputs(t: float) -> None:
                 comp.time = t
+                here.site = site
                 status = call()
                 if status > 1:
                     block.failed(comp, 0, status)

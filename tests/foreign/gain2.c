@@ -50,6 +50,29 @@ static void fail(Instance *m, const char *fmt, ...) {
 
 #define INSTANCE(c) Instance *m = (Instance *)(c); if (!m) return fmi2Error
 
+#ifdef MISBEHAVE_HOW
+/* A test variant (foreign_fmus.build_misbehaving_gain): from t = MISBEHAVE_AT on, the call
+ * MISBEHAVE_IN (1 fmi2DoStep, 2 fmi2GetReal, 3 fmi2SetReal, 4 fmi2ExitInitializationMode) does what
+ * no FMU should: 1 exit(0), 2 segfault, 3 abort(), 4 never return, 5 return -1, 6 return 7 (both
+ * outside the fmi2Status enumeration). */
+#include <unistd.h>
+static int misbehave(int call, double t) {
+    if (call != MISBEHAVE_IN || t < MISBEHAVE_AT - 1e-12) return 0;
+    switch (MISBEHAVE_HOW) {
+    case 1: exit(0);
+    case 2: { volatile int *nowhere = NULL; *nowhere = 1; break; }
+    case 3: abort();
+    case 4: for (;;) pause(); /* signals return from pause: wait again */
+    case 5: return -1;
+    case 6: return 7;
+    }
+    return 0;
+}
+#define MISBEHAVE(call, t) do { int status_ = misbehave(call, t); if (status_) return (fmi2Status)status_; } while (0)
+#else
+#define MISBEHAVE(call, t) ((void)0)
+#endif
+
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
@@ -130,6 +153,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     INSTANCE(c);
+    MISBEHAVE(4, m->s.time);
     if (m->phase != INITIALIZATION) {
         fail(m, "fmi2ExitInitializationMode: not in initialization mode");
         return fmi2Error;
@@ -156,6 +180,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     INSTANCE(c);
+    if (m->phase == STEPPING) MISBEHAVE(2, m->s.time);
 #ifdef FAIL_GET_AT /* a test variant (foreign_fmus.build_failing_gain): fmi2GetReal fails from FAIL_GET_AT */
     if (m->phase == STEPPING && m->s.time >= FAIL_GET_AT - 1e-12) {
         fail(m, "fmi2GetReal: refused at t = %g (test variant)", m->s.time);
@@ -177,6 +202,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     INSTANCE(c);
+    if (m->phase == STEPPING) MISBEHAVE(3, m->s.time);
 #ifdef FAIL_SET_AT /* a test variant (foreign_fmus.build_failing_gain): fmi2SetReal fails from FAIL_SET_AT */
     if (m->phase == STEPPING && m->s.time >= FAIL_SET_AT - 1e-12) {
         fail(m, "fmi2SetReal: refused at t = %g (test variant)", m->s.time);
@@ -337,6 +363,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
              currentCommunicationPoint, m->s.time);
         return fmi2Error;
     }
+    MISBEHAVE(1, currentCommunicationPoint);
 #ifdef DISCARD_AT /* a test variant (foreign_fmus.build_discarding_gain): no step past DISCARD_AT */
     if (currentCommunicationPoint >= DISCARD_AT - 1e-12) {
         fail(m, "fmi2DoStep: cannot step past t = %g", (double)DISCARD_AT);
