@@ -33,7 +33,7 @@ from .cosim.fmi import variables
 from .cosim.guard import ProcessEnds
 from .cosim.master import Settings, run
 from .cosim.osp import read_osp
-from .cosim.results import ResultsWriter, metrics_from_results
+from .cosim.results import FLUSH_S, ResultsWriter, metrics_from_results
 from .simulate import MAX_STEPS
 from .cosim.ssp import read_ssd, read_ssp
 from .cosim.system import SystemDescription
@@ -213,7 +213,9 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     results before summary.json is written (once, last); ``kinds``: the recorded values' types;
     ``on_end``: what else to do when the process must end where it is (after the results are marked)."""
     _check_times(settings.step, settings.stop)
-    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record], kinds=kinds)
+    # paced to the wall clock, rows are few and watched as they come (hardware, a viewer): each flushed
+    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record], kinds=kinds,
+                           flush_s=0.0 if settings.real_time else FLUSH_S)
     writing = threading.Lock()  # the rows and the marking of a process that ends (another thread) exclude each other
 
     def on_row(t, row):

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from foreign_fmus import build_foreign_fmus, build_logging_gain  # noqa: E402
+from foreign_fmus import build_foreign_fmus, build_logging_gain, build_misbehaving_gain, expected  # noqa: E402
 
 CLI = [sys.executable, "-m", "uvms.orchestration.cli"]
 
@@ -51,7 +51,7 @@ def test_a_component_failing_mid_run_frees_every_instance_and_keeps_the_rows(sys
     assert np.isfinite(data["fmi3_template.y0"]).all()  # the rows written are those before the failure
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=["SIGINT", "SIGTERM", "SIGHUP"])
 def test_an_interrupted_run_frees_every_instance_and_is_marked_incomplete(system, tmp_path, sig):
     out = tmp_path / "out"
     proc = subprocess.Popen(CLI + ["run", str(system), "--stop", "100", "--real-time", "--out", str(out)],
@@ -84,18 +84,51 @@ def test_repeated_runs_are_bit_identical(tmp_path):
     assert {k: v for k, v in sa.items() if k not in timing} == {k: v for k, v in sb.items() if k not in timing}
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_a_signal_while_a_run_is_set_up_is_one_line_too(tmp_path, sig):
-    proc = subprocess.Popen(CLI + ["run", "paper", "--out", str(tmp_path / "out")], stdout=subprocess.PIPE,
+def _signals_caught(pid: int) -> int:
+    """The mask of signals process ``pid`` has handlers for (Linux: /proc/PID/status, SigCgt)."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            return next((int(line.split()[1], 16) for line in status if line.startswith("SigCgt:")), 0)
+    except OSError:
+        return 0
+
+
+def _when(moment: str, proc, out: Path) -> None:
+    """Wait, without a fixed delay, until the process is at ``moment``: "starting" (its handlers are
+    installed, the CLI's heavy imports have just begun: SIGHUP is caught, which Python itself never
+    does), "setting-up" (the command runs: it holds the output folder)."""
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if moment == "starting" and _signals_caught(proc.pid) >> (signal.SIGHUP - 1) & 1:
+            return
+        if moment == "setting-up" and (out / ".lock").exists():
+            return
+        time.sleep(0.002)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=["SIGINT", "SIGTERM", "SIGHUP"])
+@pytest.mark.parametrize("moment,program", [("starting", "module"), ("starting", "console-script"),
+                                            ("setting-up", "module")])
+def test_a_signal_while_a_run_starts_or_is_set_up_is_one_line_too(tmp_path, sig, moment, program):
+    """Issue #14 §4: the handlers are installed before the CLI's heavy imports (orchestration/entry.py), so a
+    signal at these moments is one line and 128 + the signal however loaded the machine is (it used to
+    land before the handler: Python's traceback, or killed by the signal)."""
+    out = tmp_path / "out"
+    start = CLI if program == "module" else [str(Path(sys.executable).parent / "uvms-cosim")]
+    proc = subprocess.Popen(start + ["run", "paper", "--out", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(1.5)  # the CLI is up, the FMUs are being built or the references checked
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
-    if proc.returncode == 0:
-        pytest.skip("the run finished before the signal")
+    try:
+        _when(moment, proc, out)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
     assert proc.returncode == 128 + sig and err.count("\n") == 1 and "Traceback" not in err, err
-    assert err.startswith(f"error: interrupted (signal {sig.name} ")
+    what = "while the command was starting" if moment == "starting" else "while the run was being set up"
+    assert err == f"error: interrupted (signal {sig.name} {what})\n", err
+    assert not (out / "summary.json").exists() or not json.loads((out / "summary.json").read_text())["complete"]
 
 
 def _rows_when_written(out: Path, rows: int, proc) -> None:
@@ -149,3 +182,193 @@ def test_a_folder_whose_holder_was_killed_is_free_again(tmp_path):
         holder.wait(timeout=30)
     with exclusive_folder(out, "simulate"):
         assert (out / ".lock").read_text() == f"simulate {os.getpid()}\n"
+
+
+# -- issue #14 §3-§4: crashes, FMUs that end the process or hang, statuses outside the enumeration --
+
+@pytest.fixture(scope="module")
+def foreign_base(tmp_path_factory):
+    return build_foreign_fmus(tmp_path_factory.mktemp("foreign"))
+
+
+def _misbehaving(foreign_base, tmp_path, how, call="fmi2DoStep", at=0.5, ssp=False, step_sleep=0.0) -> Path:
+    """The foreign loop with gain2.fmu doing ``how`` in ``call`` from ``at`` (foreign_fmus.MISBEHAVIOURS);
+    its .ssd, or an .ssp of it."""
+    folder = tmp_path / "system"
+    shutil.copytree(foreign_base["ssd"].parent, folder)
+    build_misbehaving_gain(folder / "gain2.fmu", how, call, at, step_sleep)
+    if not ssp:
+        return folder / "foreign.ssd"
+    import zipfile
+    with zipfile.ZipFile(tmp_path / "foreign.ssp", "w") as zf:
+        zf.writestr("SystemStructure.ssd", (folder / "foreign.ssd").read_text().replace('source="', 'source="resources/'))
+        for fmu in ("integrator1.fmu", "gain2.fmu", "template3.fmu"):
+            zf.write(folder / fmu, f"resources/{fmu}")
+    return tmp_path / "foreign.ssp"
+
+
+def _run_cli(args: list[str], tmp_path: Path, timeout: float = 120) -> subprocess.CompletedProcess:
+    """The CLI in a process of its own, its temporary folders in tmp_path/tmp (to see what it leaves)."""
+    (tmp_path / "tmp").mkdir(exist_ok=True)
+    return subprocess.run(CLI + args, capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, "TMPDIR": str(tmp_path / "tmp")})
+
+
+def _rows(out: Path) -> np.ndarray:
+    """results.csv as read by fmpy (every line is whole: rows are written whole)."""
+    from fmpy.util import read_csv
+    return read_csv(out / "results.csv")
+
+
+@pytest.mark.parametrize("how,at", [("segfault", 2.0), ("abort", 2.0), ("segfault", 0.0)],
+                         ids=["segfault-late", "abort-late", "segfault-in-the-first-step"])
+def test_a_crash_inside_an_fmu_loses_at_most_the_last_second_of_rows(foreign_base, tmp_path, how, at):
+    """Issue #14 §3: the header is on disk before the first step, rows at least every second of wall time
+    (each step takes 0.1 s of wall time here, so simulated time runs at most as fast as the wall clock)."""
+    ssd = _misbehaving(foreign_base, tmp_path, how, at=at, step_sleep=0.1)
+    out = tmp_path / "out"
+    done = _run_cli(["run", str(ssd), "--stop", "10", "--out", str(out)], tmp_path)
+    assert done.returncode == -(signal.SIGSEGV if how == "segfault" else signal.SIGABRT), done.stderr
+    header = (out / "results.csv").read_text().splitlines()[0]
+    assert header == "time,fmi1_integrator.x,fmi2_gain.y,fmi3_template.y0"  # never a 0-byte file
+    assert json.loads((out / "summary.json").read_text()) == {"complete": False, "reason": "running"}
+    if at > 0:
+        rows = _rows(out)
+        assert at - 1.0 <= rows["time"][-1] <= at  # at most the last second lost
+        assert np.allclose(rows["fmi1_integrator.x"], expected("jacobi")["fmi1_integrator.x"][:len(rows)])
+
+
+def test_rows_reach_the_disk_within_the_flush_interval_of_wall_time(tmp_path, monkeypatch):
+    """The writer's rule, with its clock in the test's hands: the header at once, then a row that comes
+    FLUSH_S after the last flush hands every row so far to the operating system."""
+    from uvms.orchestration.cosim import results
+    clock = [100.0]
+    monkeypatch.setattr(results.time, "monotonic", lambda: clock[0])
+    writer = results.ResultsWriter(tmp_path, ["a.y", "b.y"])
+    on_disk = lambda: (tmp_path / "results.csv").read_text().splitlines()  # noqa: E731
+    assert on_disk() == ["time,a.y,b.y"]
+    for k in range(5):
+        writer.write(0.1 * k, [k, -k])
+        clock[0] += 0.1
+    assert on_disk() == ["time,a.y,b.y"]  # 0.4 s: not yet
+    clock[0] = 100.0 + results.FLUSH_S
+    writer.write(0.5, [5, -5])  # FLUSH_S after the header: these six rows go out
+    assert len(on_disk()) == 7 and on_disk()[-1] == "0.5,5,-5"
+    clock[0] += 10.0
+    writer.write(0.6, [6, -6])
+    assert on_disk()[-1] == "0.6,6,-6"
+    writer.close()
+
+
+def test_simulate_writes_through_the_same_flushing_writer(tmp_path):
+    """simulate's rows: the header before the first step, a row after a slow step flushed with it."""
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.simulate import simulate
+    seen = {}
+
+    def progress(t, total):
+        lines = (tmp_path / "results.csv").read_text().splitlines()
+        if abs(t - 0.01) < 1e-9:
+            seen["header"] = lines[0].startswith("time,plant.p[1],")
+            time.sleep(0.6)  # a slow step: the next row is written more than FLUSH_S after the header
+        if abs(t - 0.03) < 1e-9:
+            seen["rows"] = len(lines) - 1
+    simulate(load_scenario("paper"), tmp_path, stop=0.05, progress=progress, feasibility=False)
+    assert seen == {"header": True, "rows": 2}  # rows t = 0 and 0.01, flushed as the second came
+
+
+@pytest.mark.parametrize("call,algorithm,at", [("fmi2DoStep", "jacobi", 0.5), ("fmi2GetReal", "jacobi", 0.5),
+                                               ("fmi2SetReal", "gauss-seidel", 0.5),
+                                               ("fmi2ExitInitializationMode", "jacobi", 0.0)],
+                         ids=["doStep-compiled", "getReal-compiled", "setReal-python", "exitInitialization"])
+def test_an_fmu_that_ends_the_process_inside_a_call_does_not_look_like_success(foreign_base, tmp_path, call,
+                                                                               algorithm, at):
+    """Issue #14 §4: exit(0) inside a call ends the process through the C exit hook: one line naming the
+    component, the call and the time, exit status 2, the rows so far on disk and marked, nothing left behind."""
+    ssd = _misbehaving(foreign_base, tmp_path, "exit", call, at)
+    out = tmp_path / "out"
+    done = _run_cli(["run", str(ssd), "--stop", "2", "--algorithm", algorithm, "--out", str(out)], tmp_path)
+    line = f"fmi2_gain: the FMU ended the process (exit) inside {call} at t = {at:g} s"
+    assert done.returncode == 2 and done.stderr == f"error: {line}\n", done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and summary["reason"] == line
+    rows = 0 if not at else 5 if call == "fmi2GetReal" else 6  # a get at t ends the step before t's row
+    assert summary["rows"] == len((out / "results.csv").read_text().splitlines()) - 1 == rows
+    assert list((tmp_path / "tmp").iterdir()) == []  # the extracted FMUs are removed
+
+
+def test_an_fmu_that_ends_the_process_inside_an_ssp_run_leaves_no_extracted_system(foreign_base, tmp_path):
+    ssp = _misbehaving(foreign_base, tmp_path, "exit", ssp=True)
+    done = _run_cli(["run", str(ssp), "--stop", "2", "--out", str(tmp_path / "out")], tmp_path)
+    assert done.returncode == 2 and "the FMU ended the process (exit) inside fmi2DoStep" in done.stderr
+    assert not (tmp_path / "out" / "system").exists()
+
+
+@pytest.mark.parametrize("call,algorithm,at", [("fmi2DoStep", "jacobi", 0.5), ("fmi2SetReal", "gauss-seidel", 0.3),
+                                               ("fmi2ExitInitializationMode", "jacobi", 0.0)],
+                         ids=["doStep-compiled", "setReal-python", "exitInitialization"])
+def test_a_call_that_does_not_return_ends_the_run_after_the_step_timeout(foreign_base, tmp_path, call, algorithm, at):
+    ssd = _misbehaving(foreign_base, tmp_path, "hang", call, at)
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    done = _run_cli(["run", str(ssd), "--stop", "2", "--algorithm", algorithm, "--step-timeout", "0.5",
+                     "--out", str(out)], tmp_path)
+    line = f"fmi2_gain: {call} has not returned after 0.5 s (--step-timeout), called at t = {at:g} s; " \
+           f"the process ends without it"
+    assert done.returncode == 2 and done.stderr == f"error: {line}\n", done.stderr
+    assert time.monotonic() - t0 > 0.5
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and summary["reason"] == line
+    assert summary["rows"] == len((out / "results.csv").read_text().splitlines()) - 1 == round(at / 0.1) + (at > 0)
+    assert list((tmp_path / "tmp").iterdir()) == []
+
+
+def test_a_signal_while_a_call_does_not_return_still_ends_the_run(foreign_base, tmp_path):
+    """Python takes signals between bytecodes of the main thread, which a hung call never reaches: the
+    watchdog sees the signal and ends the process after its grace period."""
+    ssd = _misbehaving(foreign_base, tmp_path, "hang", at=0.5)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(CLI + ["run", str(ssd), "--stop", "2", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        _rows_when_written(out, 6, proc)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM and err.count("\n") == 1, err
+    assert err.startswith("error: interrupted (signal SIGTERM at t = 0.5 s; fmi2_gain's fmi2DoStep had not returned")
+    assert json.loads((out / "summary.json").read_text())["reason"].startswith("interrupted (signal SIGTERM")
+
+
+@pytest.mark.parametrize("how", ["status-1", "status7"])
+@pytest.mark.parametrize("call,algorithm,t", [("fmi2DoStep", "jacobi", 0.5), ("fmi2DoStep", "gauss-seidel", 0.5),
+                                              ("fmi2GetReal", "jacobi", 0.5), ("fmi2SetReal", "gauss-seidel", 0.5),
+                                              ("fmi2ExitInitializationMode", "jacobi", 0)],
+                         ids=["doStep-compiled", "doStep-python", "getReal-compiled", "setReal-python", "exitInit"])
+def test_a_status_outside_the_fmi_enumeration_is_an_error(foreign_base, tmp_path, capsys, how, call, algorithm, t):
+    from uvms.orchestration.cli import main
+    ssd = _misbehaving(foreign_base, tmp_path, how, call, 0.0 if call == "fmi2ExitInitializationMode" else 0.5)
+    out = tmp_path / "out"
+    assert main(["run", str(ssd), "--stop", "2", "--algorithm", algorithm, "--out", str(out)]) == 2
+    what = "doStep" if call == "fmi2DoStep" else call
+    line = f"fmi2_gain: {what} failed at t = {t:g} s (it returned {how[6:]}, which is not an fmi2Status (0 to 5))"
+    assert capsys.readouterr().err == f"error: {line}\n"
+    assert json.loads((out / "summary.json").read_text())["reason"] == line
+
+
+def test_ctrl_c_during_real_time_pacing_is_taken_at_once(system, tmp_path):
+    """A paced wait of 30 s between steps ends at the signal, not after it."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen(CLI + ["run", str(system), "--step", "30", "--stop", "300", "--real-time", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _rows_when_written(out, 1, proc)  # paced: every row is flushed as it comes
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signal.SIGINT and err == "error: interrupted (signal SIGINT at t = 30 s)\n", err
+    assert _life_cycle(tmp_path) == ["terminate fmi2_gain", "free fmi2_gain"]

@@ -11,6 +11,9 @@
  * communication point; the start time after fmi2SetupExperiment), with fmi2Error and a message.
  * The FMU state (k, u, time) can be got, set and serialized. */
 
+#if defined(MISBEHAVE_HOW) || defined(STEP_SLEEP_S)
+#define _POSIX_C_SOURCE 200809L /* pause, nanosleep */
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -49,6 +52,16 @@ static void fail(Instance *m, const char *fmt, ...) {
 }
 
 #define INSTANCE(c) Instance *m = (Instance *)(c); if (!m) return fmi2Error
+
+#ifdef STEP_SLEEP_S /* a test variant: every doStep takes STEP_SLEEP_S seconds of wall time */
+#include <time.h>
+static void slow_step(void) {
+    struct timespec d = {(time_t)STEP_SLEEP_S, (long)((STEP_SLEEP_S - (time_t)STEP_SLEEP_S) * 1e9)};
+    while (nanosleep(&d, &d) != 0) {}
+}
+#else
+#define slow_step() ((void)0)
+#endif
 
 #ifdef MISBEHAVE_HOW
 /* A test variant (foreign_fmus.build_misbehaving_gain): from t = MISBEHAVE_AT on, the call
@@ -363,6 +376,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
              currentCommunicationPoint, m->s.time);
         return fmi2Error;
     }
+    slow_step();
     MISBEHAVE(1, currentCommunicationPoint);
 #ifdef DISCARD_AT /* a test variant (foreign_fmus.build_discarding_gain): no step past DISCARD_AT */
     if (currentCommunicationPoint >= DISCARD_AT - 1e-12) {
