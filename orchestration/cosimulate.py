@@ -13,7 +13,9 @@ from __future__ import annotations
 import fnmatch
 import logging
 import math
+import os
 import shutil
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -35,7 +37,7 @@ from .cosim.master import Settings, run
 from .cosim.osp import read_osp
 from .cosim.results import FLUSH_S, ResultsWriter, metrics_from_results
 from .simulate import MAX_STEPS
-from .cosim.ssp import read_ssd, read_ssp
+from .cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from .cosim.system import SystemDescription
 from .cosim.wiring import expand_arrays
 
@@ -77,16 +79,53 @@ def _options(options: RunOptions | None, kwargs: dict) -> RunOptions:
 
 
 def read_system(path: Path, out_dir: Path) -> SystemDescription:
-    """A system file by its kind: .ssd, .ssp (extracted into OUT/system, removed after the run unless
-    --keep) or OSP .xml."""
+    """A system file by its kind: .ssd, .ssp (extracted beside OUT/system, see ``_kept``) or OSP .xml."""
     path = Path(path)
     if path.suffix == ".ssd":
         return read_ssd(path)
     if path.suffix == ".ssp":
-        return read_ssp(path, into=out_dir / "system")
+        folder = _extraction_folder(out_dir)
+        try:
+            return read_ssp(path, into=folder)
+        except BaseException:  # (a refused archive: before it is extracted, or after)
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
     if path.suffix == ".xml":
         return read_osp(path)
     raise UvmsError(f"{path}: not a system file (.ssd, .ssp or OspSystemStructure.xml) nor a scenario")
+
+
+def _extraction_folder(out_dir: Path) -> Path:
+    """A new folder in ``out_dir`` to extract an .ssp into. It becomes OUT/system when a run with
+    --keep ends (``_kept``): an earlier run's OUT/system stays as it was while the inputs are checked,
+    so a refused run leaves it (issue #14 §2). An OUT/system this tool did not extract is refused."""
+    kept = Path(out_dir) / "system"
+    if kept.exists() and not (kept / EXTRACTED_MARK).is_file():
+        raise UvmsError(f"{kept}: exists and is not a folder this tool extracted a system into "
+                        f"(move it, or choose another --out)")
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        return Path(tempfile.mkdtemp(prefix=".system-", dir=out_dir))
+    except OSError as exc:
+        raise UvmsError(f"{out_dir}: the folder for the extracted system cannot be made ({exc.strerror})") from None
+
+
+def _kept(system: SystemDescription, out_dir: Path, keep: bool, started: bool) -> None:
+    """After a run of an extracted .ssp: its folder becomes OUT/system (``keep``) or is removed. A run
+    that started replaced the earlier results: their OUT/system (marked ours) goes too; a refused
+    run leaves it."""
+    if system.extracted is None:
+        return
+    if started:
+        shutil.rmtree(Path(out_dir) / "system", ignore_errors=True)
+    if keep and started:
+        try:
+            os.replace(system.extracted, Path(out_dir) / "system")
+            return
+        except OSError as exc:
+            log.warning("%s: the extracted system cannot be kept as %s (%s)", system.extracted,
+                        Path(out_dir) / "system", exc.strerror)
+    shutil.rmtree(system.extracted, ignore_errors=True)
 
 
 def is_system_file(name: str) -> bool:
@@ -169,6 +208,7 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
     globs select). Keyword arguments set fields of ``options``."""
     options = _options(options, kwargs)
     system = read_system(path, out_dir)
+    started = False
     try:
         plant = Path(options.plant) if options.plant is not None else None
         system = swap_components(system, plant, options.controller_fmu, options.lenient)
@@ -180,20 +220,20 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
             raise UvmsError(f"{path}: give {' and '.join(missing)} (neither the system nor its FMUs say "
                             f"{'them' if len(missing) > 1 else 'it'})")
         record = selected(outputs(system, mds), options.record_patterns)
-        return _run(system, record, out_dir, options.settings(step, stop),
-                    {"system": system.name, "system_file": str(path)}, progress, kinds=kinds(mds, record),
-                    on_end=_removing(system, options))
+        settings = options.settings(step, stop)
+        _check_times(settings.step, settings.stop)
+        started = True  # the earlier results are replaced from here on
+        return _run(system, record, out_dir, settings, {"system": system.name, "system_file": str(path)},
+                    progress, kinds=kinds(mds, record), on_end=_removing(system, out_dir, options))
     finally:
-        if system.extracted is not None and not options.keep:
-            shutil.rmtree(system.extracted, ignore_errors=True)
+        _kept(system, out_dir, options.keep, started)
 
 
-def _removing(system: SystemDescription, options: RunOptions) -> Callable[[ProcessEnds], None]:
-    """``options.on_process_end``, after the extracted .ssp (unless --keep) is removed: the process
-    ends without the ``finally`` that would remove it."""
+def _removing(system: SystemDescription, out_dir: Path, options: RunOptions) -> Callable[[ProcessEnds], None]:
+    """``options.on_process_end``, after the extracted .ssp is kept or removed (``_kept``): the process
+    ends without the ``finally`` that would do it."""
     def end(exc: ProcessEnds) -> None:
-        if system.extracted is not None and not options.keep:
-            shutil.rmtree(system.extracted, ignore_errors=True)
+        _kept(system, out_dir, options.keep, True)
         if options.on_process_end is not None:
             options.on_process_end(exc)
     return end

@@ -708,3 +708,157 @@ def test_a_sweep_of_an_effect_the_plant_lacks_is_refused(tmp_path, capsys, edits
     spec.write_text(_edited(_SWEEP, *edits))
     _refused(capsys, ["sweep", str(spec), "--out", str(tmp_path / "sw")], f"error: s.toml: {reason}")
     assert not (tmp_path / "sw").exists()
+
+
+# -- §2, §5: names in system files and FMUs; .ssp archives (the engine's side of issue #14) -----------
+# Refused before any FMU is loaded, so in this process; every case leaves no output folder and nothing
+# extracted (no OUT/.system-*).
+FOREIGN_COMPONENTS = ("integrator1.fmu", "gain2.fmu", "template3.fmu")
+
+
+def _ssp_of(foreign, path: Path, ssd: str | None = None, extra=(), source=lambda s: "resources/" + s) -> Path:
+    """The foreign loop as an .ssp (deflated), its sources rewritten by ``source``, with ``extra`` entries."""
+    text = ssd if ssd is not None else foreign["ssd"].read_text()
+    for fmu in FOREIGN_COMPONENTS:
+        text = text.replace(f'source="{fmu}"', f'source="{source(fmu)}"')
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", text)
+        for fmu in FOREIGN_COMPONENTS:
+            zf.write(foreign["ssd"].parent / fmu, f"resources/{fmu}")
+        for name, data in extra:
+            zf.writestr(name, data)
+    return path
+
+
+def _osp_variant(foreign, tmp_path, edit) -> Path:
+    folder = tmp_path / "system"
+    shutil.copytree(foreign["ssd"].parent, folder)
+    osp = folder / "OspSystemStructure.xml"
+    osp.write_text(edit(osp.read_text()))
+    return osp
+
+
+def _no_simulators(text: str) -> str:
+    import re
+    text = re.sub(r"<Simulators>.*</Simulators>", "<Simulators/>", text, flags=re.S)
+    return re.sub(r"<Connections>.*</Connections>", "", text, flags=re.S)
+
+
+def _no_elements(text: str) -> str:
+    import re
+    return re.sub(r"<ssd:Elements>.*</ssd:Connections>", "", text, flags=re.S)
+
+
+_GAIN = 'name="fmi2_gain"', 'Element="fmi2_gain"'
+SYSTEM_NAME_CASES = {
+    "newline-in-component-name": ("ssd", lambda t: t.replace(_GAIN[0], 'name="fmi2&#10;gain"').replace(
+        _GAIN[1], 'Element="fmi2&#10;gain"'), "Component name='fmi2\\ngain': a name with a control character (\\n)"),
+    "tab-in-connector-name": ("ssd", lambda t: t.replace('Connector name="y"', 'Connector name="y&#9;"', 1),
+                              "Connector name='y\\t': a name with a control character (\\t)"),
+    "carriage-return-in-source": ("ssd", lambda t: t.replace('source="gain2.fmu"', 'source="gain2&#13;.fmu"'),
+                                  "Component source='gain2\\r.fmu': a name with a control character (\\r)"),
+    "line-separator-in-connection": ("ssd", lambda t: t.replace('startConnector="y"', 'startConnector="y&#8232;"', 1),
+                                     "startConnector='y\\u2028': a name with a control character"),
+    "next-line-in-osp-simulator": ("osp", lambda t: t.replace('name="fmi2_gain"', 'name="fmi2&#133;gain"', 1),
+                                "Simulator name='fmi2\\x85gain': a name with a control character (\\x85)"),
+    "newline-in-osp-variable": ("osp", lambda t: t.replace('variable="k"', 'variable="k&#10;"', 1),
+                                "InitialValue variable='k\\n': a name with a control character (\\n)"),
+    "source-too-long": ("ssd", lambda t: t.replace('source="gain2.fmu"', f'source="{"g" * 300}.fmu"'),
+                        "component 'fmi2_gain': its FMU ggggg", "(304 characters): not a possible file name"),
+    "osp-source-too-long": ("osp", lambda t: t.replace('source="gain2.fmu"', f'source="{"g" * 300}.fmu"'),
+                            "simulator 'fmi2_gain': its FMU ggggg", "(304 characters): not a possible file name"),
+    "ssd-without-components": ("ssd", _no_elements, "the system has no components (no Component with a source"),
+    "osp-without-simulators": ("osp", _no_simulators, "the system has no simulators (no Simulator in Simulators)"),
+}
+
+
+@pytest.mark.parametrize("case", list(SYSTEM_NAME_CASES))
+def test_a_system_file_with_unusable_names_or_no_components_is_one_line(foreign, tmp_path, capsys, case):
+    kind, edit, *reasons = SYSTEM_NAME_CASES[case]
+    path = _variant(foreign, tmp_path, ssd=edit) if kind == "ssd" else _osp_variant(foreign, tmp_path, edit)
+    line = _refused(capsys, ["run", str(path), "--stop", "1", "--out", str(tmp_path / "out")], str(path), *reasons)
+    assert len(line) < 400 and not (tmp_path / "out").exists()
+
+
+def test_an_fmu_variable_with_a_control_character_is_refused_or_escaped_with_lenient(foreign, tmp_path, capsys):
+    """FMI forbids CR, LF and TAB in names: refused naming the variable; with --lenient, loaded with the
+    name escaped, so that results.csv keeps one header line that fmpy reads."""
+    copy = '''    <ScalarVariable name="y&#10;copy" valueReference="2" causality="output" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+  </ModelVariables>'''
+    ssd = _variant(foreign, tmp_path, fmus={"gain2.fmu": _xml(
+        "  </ModelVariables>", copy,
+        'dependenciesKind="fixed"/>', 'dependenciesKind="fixed"/>\n      <Unknown index="4" dependencies="2" dependenciesKind="fixed"/>')})
+    _refused(capsys, ["run", str(ssd), "--stop", "1", "--out", str(tmp_path / "strict")],
+             "gain2.fmu: its model description has 1 problem, the first: variable 'y\\ncopy' (vr 2): its name has a "
+             "control character (\\n), which FMI does not allow in names. Run with --lenient")
+    assert not (tmp_path / "strict").exists()
+    out = tmp_path / "lenient"
+    done = subprocess.run([sys.executable, "-m", "uvms.orchestration.cli", "run", str(ssd), "--stop", "1", "--lenient",
+                           "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stderr.count("\n") == 1 and "variable 'y\\ncopy' (vr 2)" in done.stderr
+    header = (out / "results.csv").read_text().splitlines()[0]
+    assert header == "time,fmi1_integrator.x,fmi2_gain.y,fmi2_gain.y\\ncopy,fmi3_template.y0"
+    from fmpy.util import read_csv
+    data = read_csv(out / "results.csv")
+    assert len(data) == 11 and (data["fmi2_gain.y\\ncopy"] == data["fmi2_gain.y"]).all()  # the alias of y
+
+
+SSP_CASES = {
+    "absolute-source": (dict(source=lambda s: "{base}/" + s),
+                        "component 'fmi1_integrator': its source '{base}/integrator1.fmu' is outside the archive"),
+    "dotdot-source": (dict(source=lambda s: "../" + s), "its source '../integrator1.fmu' is outside the archive"),
+    "dotdot-inside-then-out": (dict(source=lambda s: "resources/../../" + s),
+                               "its source 'resources/../../integrator1.fmu' is outside the archive"),
+    "entry-name-too-long": (dict(extra=[("resources/" + "x" * 300, b"x")]),
+                            "has a name of 300 bytes, more than the 255 a file system allows; refused"),
+    "zip-bomb-entry": (dict(extra=[("resources/zeros.bin", b"\0" * (8 * 2**20))]),
+                       "times its packed size (8 MiB), more than the 200 an archive entry may (a zip bomb?)"),
+    "no-components": (dict(ssd="{no-elements}"), "!SystemStructure.ssd: the system has no components"),
+}
+
+
+@pytest.mark.parametrize("case", list(SSP_CASES))
+def test_an_ssp_archive_is_refused_before_anything_is_left_on_disk(foreign, tmp_path, capsys, case):
+    """Issue #14 §5: sources resolve inside the archive; the caps of FMUs (names, ratio); no empty systems."""
+    spec, reason = SSP_CASES[case]
+    base = str(foreign["ssd"].parent)
+    if spec.get("ssd") == "{no-elements}":
+        spec = dict(ssd=_no_elements(foreign["ssd"].read_text()))
+    if "source" in spec:
+        rewrite = spec["source"]
+        spec = dict(source=lambda s: rewrite(s).replace("{base}", base))
+    ssp = _ssp_of(foreign, tmp_path / "s.ssp", **spec)
+    _refused(capsys, ["run", str(ssp), "--stop", "1", "--out", str(tmp_path / "out")], f"{ssp}", reason.replace("{base}", base))
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("cap,value,reason", [("MAX_ENTRIES", 4, "s.ssp: 5 entries, more than the 4 an archive may have"),
+                                              ("MAX_UNPACKED_BYTES", 2**21, "s.ssp: unpacks to 4 MiB, more than the 2 MiB limit")],
+                         ids=["too-many-entries", "too-large"])
+def test_an_ssp_archive_has_the_caps_of_an_fmu(foreign, tmp_path, capsys, monkeypatch, cap, value, reason):
+    import random
+    from uvms.orchestration.cosim import archives
+    monkeypatch.setattr(archives, cap, value)  # the real caps (100 000 entries, 4 GiB) made small
+    ssp = _ssp_of(foreign, tmp_path / "s.ssp", extra=[("resources/data.txt", bytes(random.Random(0).choices(b"01", k=2**22)))])  # packs 7 to 1
+    _refused(capsys, ["run", str(ssp), "--stop", "1", "--out", str(tmp_path / "out")], reason)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_refused_ssp_run_leaves_the_earlier_kept_system_and_results_as_they_were(foreign, tmp_path, capsys):
+    """Issue #14 §2 for archives: the archive is extracted beside OUT/system and becomes it only when a run
+    with --keep ends; a run that starts replaces it, a refused one leaves it."""
+    from uvms.orchestration.cosimulate import run_system
+    good, out = _ssp_of(foreign, tmp_path / "good.ssp"), tmp_path / "out"
+    assert run_system(good, out, stop=1.0, keep=True)["complete"]
+    before = _files(out)
+    assert "system/resources/gain2.fmu" in before and "summary.json" in before
+    outside = _ssp_of(foreign, tmp_path / "outside.ssp", source=lambda s: "../" + s)
+    for args, reason in [([str(outside)], "is outside the archive"), ([str(good), "--step", "0.3"], "whole number of steps"),
+                         ([str(good), "--record", "nothing.*"], "--record nothing.*: matches no output"),
+                         ([str(good), "--step-timeout", "-1"], "--step-timeout: must be a positive number")]:
+        _refused(capsys, ["run", *args, "--stop", "1", "--keep", "--out", str(out)], reason)
+        assert _files(out) == before and not list(out.glob(".system-*"))
+    assert run_system(good, out, stop=0.5)["complete"]  # started without --keep: the earlier system goes
+    assert not (out / "system").exists() and not list(out.glob(".system-*"))

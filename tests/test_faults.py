@@ -301,7 +301,7 @@ def test_an_fmu_that_ends_the_process_inside_an_ssp_run_leaves_no_extracted_syst
     ssp = _misbehaving(foreign_base, tmp_path, "exit", ssp=True)
     done = _run_cli(["run", str(ssp), "--stop", "2", "--out", str(tmp_path / "out")], tmp_path)
     assert done.returncode == 2 and "the FMU ended the process (exit) inside fmi2DoStep" in done.stderr
-    assert not (tmp_path / "out" / "system").exists()
+    assert not (tmp_path / "out" / "system").exists() and not list((tmp_path / "out").glob(".system-*"))
 
 
 @pytest.mark.parametrize("call,algorithm,at", [("fmi2DoStep", "jacobi", 0.5), ("fmi2SetReal", "gauss-seidel", 0.3),

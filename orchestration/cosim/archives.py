@@ -13,7 +13,7 @@ import unicodedata
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from uvms.plant.documents import regular_file_problem
+from uvms.plant.documents import regular_file_problem, shown_name
 from uvms.plant.errors import UvmsError
 
 log = logging.getLogger(__name__)
@@ -22,6 +22,7 @@ MAX_UNPACKED_BYTES = 4 * 2**30  # 4 GiB: far beyond any FMU of this project, sho
 MAX_ENTRIES = 100_000
 MAX_XML_BYTES = 64 * 2**20  # a modelDescription.xml or system file: parsed in memory
 MAX_RATIO = 200  # unpacked / packed size of one entry: text deflates 5 to 20 times, zeros about 1000 times
+MAX_NAME_BYTES = 255  # one part of an entry's path: NAME_MAX of Linux's file systems
 RATIO_FLOOR = 2**20  # entries unpacking to less than this are not ratio-checked (harmless whatever their ratio)
 
 
@@ -62,13 +63,18 @@ def check_archive(path: Path) -> list[zipfile.ZipInfo]:
             raise UvmsError(f"{path}: entry {e.filename!r} points outside the archive (absolute path or '..'); refused")
         if stat.S_ISLNK(e.external_attr >> 16):
             raise UvmsError(f"{path}: entry {e.filename!r} is a symbolic link; refused")
+        longest = max((len(part.encode()) for part in parts), default=0)
+        if longest > MAX_NAME_BYTES:  # no file system extracts it: refused before anything is written
+            raise UvmsError(f"{path}: entry {shown_name(repr(e.filename))} has a name of {longest} bytes, more than "
+                            f"the {MAX_NAME_BYTES} a file system allows; refused")
         if e.file_size > RATIO_FLOOR and e.file_size > MAX_RATIO * max(e.compress_size, 1):
             raise UvmsError(f"{path}: entry {e.filename!r} unpacks {e.file_size / max(e.compress_size, 1):.0f} times "
                             f"its packed size ({e.file_size / 2**20:.0f} MiB), more than the {MAX_RATIO} an archive "
                             f"entry may (a zip bomb?); refused")
         total += e.file_size
     if total > MAX_UNPACKED_BYTES:
-        raise UvmsError(f"{path}: unpacks to {total / 2**30:.1f} GiB, more than the {MAX_UNPACKED_BYTES / 2**30:g} GiB limit")
+        raise UvmsError(f"{path}: unpacks to {total / 2**20:.0f} MiB, more than the {MAX_UNPACKED_BYTES / 2**20:.0f} MiB "
+                        f"limit")
     return entries
 
 
@@ -81,7 +87,7 @@ def safe_extract(path: Path, dest: Path) -> Path:
         with zipfile.ZipFile(path) as zf:
             zf.extractall(dest)
     except (zipfile.BadZipFile, OSError, EOFError) as exc:
-        raise UvmsError(f"{path}: cannot be extracted ({exc})") from None
+        raise UvmsError(f"{path}: cannot be extracted ({getattr(exc, 'strerror', None) or exc})") from None
     return dest
 
 
@@ -183,7 +189,7 @@ def model_description_problems(md, root) -> list[str]:
 def name_problems(md) -> list[str]:
     """Names with a control character: FMI forbids CR, LF and TAB in variable names (FMI 2.0,
     section 2.2.9; 3.0, 2.4.7.5), and any would split messages and the results' header."""
-    named = [("modelName", md.modelName)] + [(f"variable {printable(v.name)!r} (vr {v.valueReference})", v.name)
+    named = [("modelName", md.modelName)] + [(f"variable '{printable(v.name)}' (vr {v.valueReference})", v.name)
                                              for v in md.modelVariables]
     return [f"{what}: its name has a control character ({ch}), which FMI does not allow in names"
             for what, name in named if (ch := control_character(name))]

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from uvms.plant.documents import shown_name
 from uvms.plant.errors import UvmsError
 
 from .archives import control_character, exists, model_name, names_checked, parse_xml_safely
@@ -120,8 +121,8 @@ def read_osp(path: Path) -> SystemDescription:
         if name in components:
             raise UvmsError(f"{path}: two simulators are named {name!r}")
         fmu = (path.parent / source).resolve()
-        if not exists(fmu, f"{path}: simulator {name!r}: its FMU {source}"):
-            raise UvmsError(f"{path}: simulator {name!r}: its FMU {source} does not exist")
+        if not exists(fmu, f"{path}: simulator {name!r}: its FMU {shown_name(source)}"):
+            raise UvmsError(f"{path}: simulator {name!r}: its FMU {shown_name(source)} does not exist")
         components[name] = fmu
         if sim.get("stepSize") is not None:
             step_sizes[name] = number(f"simulator {name!r} stepSize", sim.get("stepSize"), positive=True)

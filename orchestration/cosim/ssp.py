@@ -22,6 +22,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from uvms.plant.documents import shown_name
 from uvms.plant.errors import UvmsError
 
 from .archives import check_archive, exists, names_checked, one_line, parse_xml_safely, safe_extract
@@ -122,12 +123,12 @@ def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
         if dest is None:
             dest = Path(tempfile.mkdtemp(prefix="uvms-ssp-"))
         else:
-            if dest.exists():
+            if dest.exists() and any(dest.iterdir()):  # (an empty folder: made for this, orchestration.cosimulate)
                 if not (dest / EXTRACTED_MARK).is_file():
                     raise UvmsError(f"{dest}: exists and is not a folder this tool extracted a system into "
                                     f"(move it, or choose another --out)")
                 shutil.rmtree(dest)
-            dest.mkdir(parents=True)
+            dest.mkdir(parents=True, exist_ok=True)
         (dest / EXTRACTED_MARK).write_text(f"{path}\n")
     except OSError as exc:
         raise UvmsError(f"{dest}: the folder for the extracted system cannot be made ({exc.strerror})") from None
@@ -224,8 +225,8 @@ def read_ssd(path: Path, shown_as: str | None = None, inside: Path | None = None
         if inside is not None and not fmu.is_relative_to(inside):
             raise UvmsError(f"{where}: component {element.name!r}: its source {element.source!r} is outside the "
                             f"archive (an absolute path or a '..' that leaves it); an .ssp's FMUs must be in it")
-        if not exists(fmu, f"{where}: component {element.name!r}: its FMU {element.source}"):
-            raise UvmsError(f"{where}: component {element.name!r}: its FMU {element.source} does not exist "
+        if not exists(fmu, f"{where}: component {element.name!r}: its FMU {shown_name(element.source)}"):
+            raise UvmsError(f"{where}: component {element.name!r}: its FMU {shown_name(element.source)} does not exist "
                             f"(build it with `uvms-cosim build`)")
         components[element.name] = fmu
         values = {}
