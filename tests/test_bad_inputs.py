@@ -862,3 +862,41 @@ def test_a_refused_ssp_run_leaves_the_earlier_kept_system_and_results_as_they_we
         assert _files(out) == before and not list(out.glob(".system-*"))
     assert run_system(good, out, stop=0.5)["complete"]  # started without --keep: the earlier system goes
     assert not (out / "system").exists() and not list(out.glob(".system-*"))
+
+
+def test_bare_names_stay_shipped_in_a_folder_holding_files_of_those_names(tmp_path, monkeypatch, capsys):
+    """Issue #14 §2's rule (plant.documents.names_a_file) for every argument that takes a document: --plant,
+    open-loop's vehicle, a vehicle's ``extends``; ``paper.toml`` is the file."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "paper").mkdir()
+    for junk in ("aiauv", "aiauv-rigid", "paper.toml"):
+        (tmp_path / junk).write_text("not a document = [")
+    assert main(["simulate", "paper", "--plant", "aiauv", "--stop", "0.05", "--no-feasibility-check", "--out", "o"]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["plant"] == "aiauv" and summary["controller_model"] == "aiauv-rigid"
+    capsys.readouterr()
+    assert main(["open-loop", "aiauv", "--duration", "0.05", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["vehicle"] == "aiauv"
+    (tmp_path / "mine.toml").write_text('format = "uvms-vehicle"\nversion = 1\nname = "mine"\nextends = "aiauv"\n')
+    assert main(["vehicle", "check", "mine.toml"]) == 0 and capsys.readouterr().out.startswith("ok: mine.toml: mine")
+    _refused(capsys, ["simulate", "paper.toml", "--out", "o2"], "paper.toml: syntax: ")
+    _refused(capsys, ["vehicle", "check", "./aiauv-rigid"], "aiauv-rigid: syntax: ")
+
+
+def test_an_ssp_run_into_a_held_folder_extracts_nothing(foreign, tmp_path, capsys):
+    """The folder is held before the archive is read: a second run leaves the first's OUT/system alone."""
+    from uvms.orchestration.outputs import exclusive_folder
+    out = tmp_path / "out"
+    (out / "system").mkdir(parents=True)
+    (out / "system" / ".uvms-extracted").write_text("first\n")
+    ssp = _ssp_of(foreign, tmp_path / "s.ssp")
+    with exclusive_folder(out, "run"):
+        _refused(capsys, ["run", str(ssp), "--keep", "--out", str(out)], "another run is running in this folder")
+    assert sorted(p.name for p in out.rglob("*")) == [".lock", ".uvms-extracted", "system"]
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+def test_a_step_timeout_that_is_no_positive_number_of_seconds_is_refused(foreign, tmp_path, capsys, value):
+    _refused(capsys, ["run", str(foreign["ssd"]), "--stop", "1", "--step-timeout", value, "--out", str(tmp_path / "o")],
+             f"error: --step-timeout: must be a positive number of seconds (got {float(value):g})")
+    assert not (tmp_path / "o").exists()
