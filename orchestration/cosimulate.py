@@ -16,9 +16,11 @@ import math
 import os
 import shutil
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Callable
 
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
@@ -30,11 +32,12 @@ from uvms.plant.errors import UvmsError
 from .cosim.archives import read_model_description
 from .contract import check_fmu
 from .cosim.fmi import variables
+from .cosim.guard import ProcessEnds
 from .cosim.master import Settings, run
 from .cosim.osp import read_osp
-from .cosim.results import ResultsWriter, metrics_from_results
+from .cosim.results import FLUSH_S, ResultsWriter, metrics_from_results
 from .simulate import MAX_STEPS
-from .cosim.ssp import read_ssd, read_ssp
+from .cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from .cosim.system import SystemDescription
 from .cosim.wiring import expand_arrays
 
@@ -46,7 +49,10 @@ class RunOptions:
     """How ``uvms-cosim run`` runs: the algorithm, base step and stop time (None: the system's or the
     FMUs'), pacing, what to record (``COMPONENT.VARIABLE`` globs), replacement plant (vehicle or
     FMU) and controller FMU, ``lenient`` loading of defective model descriptions, whether an
-    extracted .ssp archive is kept (``keep``), and the Assumption 3 check of scenarios."""
+    extracted .ssp archive is kept (``keep``), the Assumption 3 check of scenarios, the step
+    timeout (``step_timeout``: an FMI call that has not returned after that many seconds ends the
+    process), and ``on_process_end(exc)``: called (after the results are marked incomplete) when the
+    process ends where it is (orchestration.cosim.guard: the CLI prints its one line there)."""
 
     algorithm: str = "jacobi"
     step: float | None = None
@@ -58,9 +64,14 @@ class RunOptions:
     lenient: bool = False
     keep: bool = False
     feasibility: bool = True
+    step_timeout: float | None = None
+    on_process_end: Callable[[ProcessEnds], None] | None = None
 
     def settings(self, step: float, stop: float) -> Settings:
-        return Settings(float(step), float(stop), self.algorithm, real_time=self.real_time, lenient=self.lenient)
+        if self.step_timeout is not None and not (math.isfinite(self.step_timeout) and self.step_timeout > 0):
+            raise UvmsError(f"--step-timeout: must be a positive number of seconds (got {self.step_timeout:g})")
+        return Settings(float(step), float(stop), self.algorithm, real_time=self.real_time, lenient=self.lenient,
+                        step_timeout=self.step_timeout)
 
 
 def _options(options: RunOptions | None, kwargs: dict) -> RunOptions:
@@ -68,16 +79,53 @@ def _options(options: RunOptions | None, kwargs: dict) -> RunOptions:
 
 
 def read_system(path: Path, out_dir: Path) -> SystemDescription:
-    """A system file by its kind: .ssd, .ssp (extracted into OUT/system, removed after the run unless
-    --keep) or OSP .xml."""
+    """A system file by its kind: .ssd, .ssp (extracted beside OUT/system, see ``_kept``) or OSP .xml."""
     path = Path(path)
     if path.suffix == ".ssd":
         return read_ssd(path)
     if path.suffix == ".ssp":
-        return read_ssp(path, into=out_dir / "system")
+        folder = _extraction_folder(out_dir)
+        try:
+            return read_ssp(path, into=folder)
+        except BaseException:  # (a refused archive: before it is extracted, or after)
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
     if path.suffix == ".xml":
         return read_osp(path)
     raise UvmsError(f"{path}: not a system file (.ssd, .ssp or OspSystemStructure.xml) nor a scenario")
+
+
+def _extraction_folder(out_dir: Path) -> Path:
+    """A new folder in ``out_dir`` to extract an .ssp into. It becomes OUT/system when a run with
+    --keep ends (``_kept``): an earlier run's OUT/system stays as it was while the inputs are checked,
+    so a refused run leaves it (issue #14 §2). An OUT/system this tool did not extract is refused."""
+    kept = Path(out_dir) / "system"
+    if kept.exists() and not (kept / EXTRACTED_MARK).is_file():
+        raise UvmsError(f"{kept}: exists and is not a folder this tool extracted a system into "
+                        f"(move it, or choose another --out)")
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        return Path(tempfile.mkdtemp(prefix=".system-", dir=out_dir))
+    except OSError as exc:
+        raise UvmsError(f"{out_dir}: the folder for the extracted system cannot be made ({exc.strerror})") from None
+
+
+def _kept(system: SystemDescription, out_dir: Path, keep: bool, started: bool) -> None:
+    """After a run of an extracted .ssp: its folder becomes OUT/system (``keep``) or is removed. A run
+    that started replaced the earlier results: their OUT/system (marked ours) goes too; a refused
+    run leaves it."""
+    if system.extracted is None:
+        return
+    if started:
+        shutil.rmtree(Path(out_dir) / "system", ignore_errors=True)
+    if keep and started:
+        try:
+            os.replace(system.extracted, Path(out_dir) / "system")
+            return
+        except OSError as exc:
+            log.warning("%s: the extracted system cannot be kept as %s (%s)", system.extracted,
+                        Path(out_dir) / "system", exc.strerror)
+    shutil.rmtree(system.extracted, ignore_errors=True)
 
 
 def is_system_file(name: str) -> bool:
@@ -160,6 +208,7 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
     globs select). Keyword arguments set fields of ``options``."""
     options = _options(options, kwargs)
     system = read_system(path, out_dir)
+    started = False
     try:
         plant = Path(options.plant) if options.plant is not None else None
         system = swap_components(system, plant, options.controller_fmu, options.lenient)
@@ -171,11 +220,23 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
             raise UvmsError(f"{path}: give {' and '.join(missing)} (neither the system nor its FMUs say "
                             f"{'them' if len(missing) > 1 else 'it'})")
         record = selected(outputs(system, mds), options.record_patterns)
-        return _run(system, record, out_dir, options.settings(step, stop),
-                    {"system": system.name, "system_file": str(path)}, progress, kinds=kinds(mds, record))
+        settings = options.settings(step, stop)
+        _check_times(settings.step, settings.stop)
+        started = True  # the earlier results are replaced from here on
+        return _run(system, record, out_dir, settings, {"system": system.name, "system_file": str(path)},
+                    progress, kinds=kinds(mds, record), on_end=_removing(system, out_dir, options))
     finally:
-        if system.extracted is not None and not options.keep:
-            shutil.rmtree(system.extracted, ignore_errors=True)
+        _kept(system, out_dir, options.keep, started)
+
+
+def _removing(system: SystemDescription, out_dir: Path, options: RunOptions) -> Callable[[ProcessEnds], None]:
+    """``options.on_process_end``, after the extracted .ssp is kept or removed (``_kept``): the process
+    ends without the ``finally`` that would do it."""
+    def end(exc: ProcessEnds) -> None:
+        _kept(system, out_dir, options.keep, True)
+        if options.on_process_end is not None:
+            options.on_process_end(exc)
+    return end
 
 
 def _check_times(h: float, t_end: float) -> None:
@@ -187,44 +248,64 @@ def _check_times(h: float, t_end: float) -> None:
 
 
 def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, info: dict, progress=None,
-         metrics=None, kinds=None) -> dict:
+         metrics=None, kinds=None, on_end: Callable[[ProcessEnds], None] | None = None) -> dict:
     """Co-simulate into ``out_dir``; ``metrics(csv_path)``: more summary keys, computed from the closed
-    results before summary.json is written (once, last); ``kinds``: the recorded values' types."""
+    results before summary.json is written (once, last); ``kinds``: the recorded values' types;
+    ``on_end``: what else to do when the process must end where it is (after the results are marked)."""
     _check_times(settings.step, settings.stop)
-    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record], kinds=kinds)
+    # paced to the wall clock, rows are few and watched as they come (hardware, a viewer): each flushed
+    writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record], kinds=kinds,
+                           flush_s=0.0 if settings.real_time else FLUSH_S)
+    writing = threading.Lock()  # the rows and the marking of a process that ends (another thread) exclude each other
 
     def on_row(t, row):
-        writer.write(t, row)
+        with writing:
+            writer.write(t, row)
         if progress is not None:
             progress(t, settings.stop)
 
-    wall0, compiled0 = time.perf_counter(), compile_seconds()
-    try:
-        outcome = run(system, settings, record, on_row=on_row)
-    except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
-        reason = str(exc) if isinstance(exc, UvmsError) else \
-            "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+    def incomplete(reason: str) -> None:
         try:
             writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
                            "last_time_s": writer.last_time})
         except UvmsError:  # the disk is what failed: summary.json still says "running" (incomplete)
             log.info("the incomplete run's summary could not be written (it still says running)")
+
+    def ending(exc: ProcessEnds) -> None:  # the process ends where it is: the rows so far, marked
+        writing.acquire(timeout=5)  # (not forever: the thread that holds it may be the stuck one)
+        incomplete(str(exc))
+        if on_end is not None:
+            on_end(exc)
+
+    wall0, compiled0 = time.perf_counter(), compile_seconds()
+    try:
+        outcome = run(system, settings, record, on_row=on_row, on_end=ending)
+        summary = _summary(system, settings, info, outcome, time.perf_counter() - wall0, compile_seconds() - compiled0)
+        if metrics is not None:
+            writer.close()
+            summary.update(metrics(out_dir / "results.csv"))
+        writer.finish(summary)
+    except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
+        incomplete(str(exc) if isinstance(exc, UvmsError) else
+                   "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}")
         raise
-    wall = time.perf_counter() - wall0
+    return summary
+
+
+def _summary(system: SystemDescription, settings: Settings, info: dict, outcome, wall: float,
+             compiling: float) -> dict:
+    """summary.json of a finished run (the metrics of a scenario run aside); ``compiling``: the seconds
+    of kernel compilation the run paid (reported beside the loop's real-time factor, not in it)."""
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
                "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
                "real_time_factor": outcome.end_time / outcome.loop_s if outcome.loop_s > 0 else None,  # the loop
                "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s,
-               "compile_time_s": compile_seconds() - compiled0}
+               "compile_time_s": compiling}
     if system.step_sizes:
         summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:
         summary["terminated_by"] = outcome.terminated_by
         summary["ended"] = f"{outcome.terminated_by} asked to end the simulation at t = {outcome.end_time:g} s"
-    if metrics is not None:
-        writer.close()
-        summary.update(metrics(out_dir / "results.csv"))
-    writer.finish(summary)
     return summary
 
 
@@ -276,7 +357,8 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                                        scen.tasks[0]["type"] == "cg-momentum", scen.convergence_time, h,
                                        tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
                                        [a.name for a in v.thrusters] + [j.name for j in v.joints])}
-    return _run(system, record, out_dir, options.settings(h, t_end), info, progress, metrics, kinds(mds, record))
+    return _run(system, record, out_dir, options.settings(h, t_end), info, progress, metrics, kinds(mds, record),
+                on_end=options.on_process_end)
 
 
 def _same_file(a: Path, b: Path) -> bool:

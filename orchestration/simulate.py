@@ -227,6 +227,9 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 if progress is not None:
                     progress(t + h, t_end)
             loop = clock() - loop0
+            if pending:  # a signal after the loop's last look: the run is done, but was asked to stop
+                raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {K * h:g} s, "
+                                  f"after the last step)", pending[0])
         except (UvmsError, KeyboardInterrupt) as exc:
             if writer is not None:
                 reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
