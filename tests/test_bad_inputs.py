@@ -892,7 +892,7 @@ def test_an_ssp_run_into_a_held_folder_extracts_nothing(foreign, tmp_path, capsy
     ssp = _ssp_of(foreign, tmp_path / "s.ssp")
     with exclusive_folder(out, "run"):
         _refused(capsys, ["run", str(ssp), "--keep", "--out", str(out)], "another run is running in this folder")
-    assert sorted(p.name for p in out.rglob("*")) == [".lock", ".uvms-extracted", "system"]
+    assert sorted(p.name for p in out.rglob("*")) == [".uvms-extracted", "system"]  # the lock file goes with its holder
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])

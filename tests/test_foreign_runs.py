@@ -167,3 +167,34 @@ def test_a_failure_in_the_compiled_step_reads_as_in_the_python_step(foreign, tmp
         assert outcomes["compiled"][:3] == ("ended", "fmi2_gain", 1.0)
     else:
         assert outcomes["compiled"][1].startswith(messages[failing]), outcomes
+
+
+def test_an_fmu_instantiated_elsewhere_in_the_process_does_not_take_the_masters_messages(foreign, tmp_path):
+    """fmpy's native logger proxy keeps one logger per process: an FMU instantiated through fmpy with
+    callbacks of its own (as a build's check or a user's script makes them) after the master's first
+    run took it over, and the master's next errors lost the FMU's own message."""
+    import ctypes
+
+    from fmpy import extract, fmi2, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.logging import addLoggerProxy
+    run_system(_libcosim_loop(foreign, tmp_path / "first"), tmp_path / "first-out", stop=0.5)  # the master's callbacks exist
+    system = _libcosim_loop(foreign, tmp_path / "system")
+    other = system.parent / "integrator-elsewhere.fmu"
+    ff.build_failing_gain(other, "get", 1.0)
+    md = read_model_description(str(other))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(other), str(tmp_path / "elsewhere")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="elsewhere")
+    heard = []
+    callbacks = fmi2.fmi2CallbackFunctions()
+    callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(lambda *args: heard.append(args[4]))
+    callbacks.allocateMemory, callbacks.freeMemory = fmi2.defaultCallbacks.allocateMemory, fmi2.defaultCallbacks.freeMemory
+    addLoggerProxy(ctypes.byref(callbacks))  # fmpy's documented way to log variadic messages: the proxy is now this one's
+    fmu.instantiate(callbacks=callbacks)
+    fmu.freeInstance()
+    ff.build_failing_gain(system.parent / "gain2.fmu", "set", 1.0)
+    with pytest.raises(UvmsError) as failure:
+        run_system(system, tmp_path / "out", stop=2.0)
+    assert str(failure.value).startswith(
+        "fmi2_gain: fmi2SetReal failed at t = 1 s (fmi2SetReal: refused at t = 1 (test variant))"), failure.value
+    assert not any(b"refused" in (m or b"") for m in heard)  # and nothing of the master's FMUs went to the other logger

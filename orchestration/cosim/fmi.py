@@ -744,9 +744,15 @@ def _fmi12_logger(component, instance_name: bytes, status: int, category: bytes,
 def _callbacks(version: str):
     """The FMI 1.0 / 2.0 callback structures, made once per process and kept alive: fmpy's native
     logger proxy (which formats the variadic message) holds on to the Python logger it was given,
-    so a per-instance logger freed with its instance would be called after it is gone."""
+    so a per-instance logger freed with its instance would be called after it is gone.
+
+    That proxy keeps one logger for the whole process (a static in fmpy's logging library): whatever
+    else in the process instantiated an FMU through fmpy since (fmpy's own defaults, a build's check,
+    a user's script) took it over, and every message of the master's FMUs would go there. So each
+    instantiation points the proxy back at the master's logger, which hands messages to their
+    component by instance name (``_LISTENERS``)."""
+    from fmpy.logging import addLoggerProxy
     if version not in _CALLBACKS:
-        from fmpy.logging import addLoggerProxy
         if version == "1.0":
             from fmpy.fmi1 import defaultCallbacks as d, fmi1CallbackFunctions as Functions
             from fmpy.fmi1 import fmi1CallbackLoggerTYPE as Logger
@@ -754,8 +760,9 @@ def _callbacks(version: str):
             from fmpy.fmi2 import defaultCallbacks as d, fmi2CallbackFunctions as Functions
             from fmpy.fmi2 import fmi2CallbackLoggerTYPE as Logger
         callbacks = Functions()
-        callbacks.logger = Logger(_fmi12_logger)
         callbacks.allocateMemory, callbacks.freeMemory = d.allocateMemory, d.freeMemory
-        addLoggerProxy(ctypes.byref(callbacks))
-        _CALLBACKS[version] = (callbacks, callbacks.logger)
-    return _CALLBACKS[version][0]
+        _CALLBACKS[version] = (callbacks, Logger(_fmi12_logger))
+    callbacks, logger = _CALLBACKS[version]
+    callbacks.logger = logger  # the Python logger again (the proxy replaced it), then the proxy in front of it
+    addLoggerProxy(ctypes.byref(callbacks))
+    return callbacks
