@@ -12,7 +12,7 @@ from numba import njit
 
 from . import rbda
 from .model import Model
-from .spatial import _JIT, skew
+from .spatial import _JIT, rots_to_quats, skew
 
 
 def link_poses(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -24,6 +24,19 @@ def link_poses(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _link_poses(buf, xi):
     a = rbda.unpack(buf)
     return rbda.forward_kinematics(a, rbda.joint_rotations(a, xi[7:]), xi[0:3], xi[3:7])
+
+
+def pose_signals(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The link origins o[i], the links' quaternions and the CG, in one compiled call (the poses the
+    plant publishes after every step)."""
+    return _pose_signals(model.packed, np.ascontiguousarray(xi, dtype=float))
+
+
+@njit(**_JIT)
+def _pose_signals(buf, xi):
+    a = rbda.unpack(buf)
+    R, o = rbda.forward_kinematics(a, rbda.joint_rotations(a, xi[7:]), xi[0:3], xi[3:7])
+    return o, rots_to_quats(R), rbda.centre_of_gravity(a, R, o)
 
 
 def link_jacobians(model: Model, theta: np.ndarray) -> np.ndarray:
@@ -93,37 +106,50 @@ def momentum(model: Model, xi: np.ndarray, zeta: np.ndarray, current=None) -> np
     motion relative to the water: in a ``current`` (m/s, world) the added-mass part is taken on the
     relative velocities. ``rigid_body_momentum`` is the bodies' own momentum.
     """
-    V_c = np.zeros(3) if current is None else np.asarray(current, float).reshape(3)
-    return _momentum_about_cg(model.packed, np.ascontiguousarray(xi, dtype=float),
-                              np.ascontiguousarray(zeta, dtype=float), V_c, True)
+    return momenta(model, xi, zeta, current)[1]
 
 
 def rigid_body_momentum(model: Model, xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     """The rigid bodies' momentum about the CG, world axes, [m_tot p_cg_dot; rotational] (eq. 16 with
     the rigid-body inertias only, no fluid impulse): what the first task (cg-momentum) drives."""
-    return _momentum_about_cg(model.packed, np.ascontiguousarray(xi, dtype=float),
-                              np.ascontiguousarray(zeta, dtype=float), np.zeros(3), False)
+    return momenta(model, xi, zeta, None, with_fluid=False)[0]
+
+
+def momenta(model: Model, xi: np.ndarray, zeta: np.ndarray, current=None,
+            with_fluid: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(rigid_body_momentum, momentum) in one compiled call, sharing the kinematics (the plant publishes
+    both after every step); without ``with_fluid`` the second is not computed (zeros)."""
+    V_c = np.zeros(3) if current is None else np.asarray(current, float).reshape(3)
+    return _momenta_about_cg(model.packed, np.ascontiguousarray(xi, dtype=float),
+                             np.ascontiguousarray(zeta, dtype=float), V_c, with_fluid)
 
 
 @njit(**_JIT)
-def _momentum_about_cg(buf, xi, zeta, V_c, with_fluid: bool) -> np.ndarray:
+def _momenta_about_cg(buf, xi, zeta, V_c, with_fluid: bool):
     a = rbda.unpack(buf)
     n = a.parent.shape[0] - 1
     E = rbda.joint_rotations(a, xi[7:7 + n])
     R, o = rbda.forward_kinematics(a, E, xi[0:3], xi[3:7])
     v, _ = rbda.link_velocities(a, E, zeta[0:6], zeta[6:])
     hb = rbda.base_momentum_of(a, E, v, a.I_rb)  # momentum at the base origin, base coordinates
-    if with_fluid:  # + the fluid's impulse, on the velocities relative to the water
-        zeta_r = zeta.copy()
-        for k in range(3):
-            zeta_r[k] -= R[0, 0, k] * V_c[0] + R[0, 1, k] * V_c[1] + R[0, 2, k] * V_c[2]
-        v_r, _ = rbda.link_velocities(a, E, zeta_r[0:6], zeta_r[6:])
-        hb += rbda.base_momentum_of(a, E, v_r, a.I - a.I_rb)
     cg = rbda.centre_of_gravity(a, R, o)
     d = cg - xi[0:3]
     r = np.empty(3)  # the CG in base coordinates; the shift to the CG is h_c = Ad_cb^{-T} h_b
     for k in range(3):
         r[k] = R[0, 0, k] * d[0] + R[0, 1, k] * d[1] + R[0, 2, k] * d[2]
+    h_fluid = np.zeros(6)
+    if with_fluid:  # + the fluid's impulse, on the velocities relative to the water
+        zeta_r = zeta.copy()
+        for k in range(3):
+            zeta_r[k] -= R[0, 0, k] * V_c[0] + R[0, 1, k] * V_c[1] + R[0, 2, k] * V_c[2]
+        v_r, _ = rbda.link_velocities(a, E, zeta_r[0:6], zeta_r[6:])
+        h_fluid = _about_cg(R, r, hb + rbda.base_momentum_of(a, E, v_r, a.I - a.I_rb))
+    return _about_cg(R, r, hb), h_fluid
+
+
+@njit(**_JIT)
+def _about_cg(R, r, hb):
+    """A momentum at the base origin in base coordinates, about the CG (base coordinates r) in world axes."""
     lin = hb[0:3]
     ang = hb[3:6] - np.array([r[1] * lin[2] - r[2] * lin[1], r[2] * lin[0] - r[0] * lin[2],
                               r[0] * lin[1] - r[1] * lin[0]])

@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import cg_position, link_poses, momentum, rigid_body_momentum
+from .kinematics import momenta, pose_signals
 from .model import Model
-from .spatial import rots_to_quats
 
 STATE = ("p", "q", "theta", "nu", "theta_dot")
 
@@ -28,7 +27,9 @@ class PlantSignals:
         self.plant = plant
         self.out = {k: np.zeros(s) for k, s in (("p", 3), ("q", 4), ("theta", n), ("nu", 6), ("theta_dot", n),
                                                    ("p_cg", 3), ("h_rigid", 6), ("h_with_fluid", 6))}
-        self.links = {lk.name: (np.zeros(3), np.zeros(4)) for lk in model.vehicle.links}
+        # the link poses as views of one block, [origin; quaternion] per row, filled by two assignments
+        self._poses = np.zeros((len(model.vehicle.links), 7))
+        self.links = {lk.name: (self._poses[i, :3], self._poses[i, 3:]) for i, lk in enumerate(model.vehicle.links)}
         self._xi = np.zeros(7 + n)
         self._zeta = np.zeros(6 + n)
         self._poses_stale = self._momentum_stale = True
@@ -48,17 +49,12 @@ class PlantSignals:
     def refresh_poses(self) -> None:
         """p_cg and the link poses, if stale."""
         if self._poses_stale:
-            R, origins = link_poses(self.model, self._xi)
-            self.out["p_cg"][:] = cg_position(self.model, self._xi, poses=(R, origins))
-            quats = rots_to_quats(np.ascontiguousarray(R))
-            for i, (p, q) in enumerate(self.links.values()):
-                p[:], q[:] = origins[i], quats[i]
+            self._poses[:, :3], self._poses[:, 3:], self.out["p_cg"][:] = pose_signals(self.model, self._xi)
             self._poses_stale = False
 
     def refresh_momentum(self) -> None:
         """h_rigid and h_with_fluid, the momenta about the CG (eq. 16), if stale."""
         if self._momentum_stale:
             current = None if self.plant is None else self.plant.current_velocity()
-            self.out["h_rigid"][:] = rigid_body_momentum(self.model, self._xi, self._zeta)
-            self.out["h_with_fluid"][:] = momentum(self.model, self._xi, self._zeta, current)
+            self.out["h_rigid"][:], self.out["h_with_fluid"][:] = momenta(self.model, self._xi, self._zeta, current)
             self._momentum_stale = False
