@@ -27,10 +27,10 @@ def main() -> None:
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print(f"paper scenario, {scen.duration:g} s at {scen.step:g} s (100 Hz), CSV results written by both:")
     loop = co["loop_time_s"]
-    print(f"  co-simulation (fmpy master, 3 FMUs, Jacobi)  wall {co['wall_time_s']:6.2f} s   RTF {co['real_time_factor']:5.1f}"
-          f"   (target >= 10; FMU loading included)")
+    print(f"  co-simulation (fmpy master, 3 FMUs, Jacobi)  wall {co['wall_time_s']:6.2f} s   RTF {scen.duration / loop:5.1f}"
+          f" over the stepping loop (target >= 35), {scen.duration / co['wall_time_s']:.1f} with the FMUs' loading")
     print(f"    of which loading, instantiating, initialising the FMUs {co['setup_time_s']:.2f} s, "
-          f"stepping loop {loop:.2f} s (RTF {scen.duration / loop:.1f})")
+          f"stepping loop {loop:.2f} s")
     print(f"  in-process simulate (stepping loop)          wall {s:6.2f} s   RTF {scen.duration / s:5.1f}")
     print(f"  ratio co-simulation / simulate, loop to loop {loop / s:6.2f}   (target <= 1.3)")
     print(f"  ratio with the FMU loading included          {co['wall_time_s'] / s:6.2f}")
