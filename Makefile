@@ -28,6 +28,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_dynamics.py
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_controller.py
+	$(BIN)/python benchmarks/bench_fmus.py
 	$(BIN)/python benchmarks/bench_cosim.py
 
 images: setup  # the README's pictures (docs/img/)
