@@ -34,6 +34,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import threading
 import time
 import tomllib
 import uuid
@@ -112,6 +113,9 @@ def recorded_site_packages() -> str:
     return os.pathsep.join(p for p in site.getsitepackages() if Path(p).exists())
 
 
+_HELD = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # held while the staged files are moved into place
+
+
 class Staging:
     """Files written beside their final place, in a hidden folder of the output folder (so on the same
     file system), then moved into place together by ``commit``; discarded if the block fails."""
@@ -134,17 +138,24 @@ class Staging:
         return self.out / name
 
     def commit(self) -> None:
-        """Move every staged file into place. SIGINT and SIGTERM wait until all are moved, so that an
-        interrupted build never leaves a mix of old and new files."""
-        blocked = {signal.SIGINT, signal.SIGTERM}
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+        """Move every staged file into place. SIGINT, SIGTERM and SIGHUP that come meanwhile wait until
+        all are moved (then they act as they would have), so that an interrupted build never leaves a
+        mix of old and new files. Their Python handlers are swapped for ones that note the signal: a
+        signal mask would not do, as the kernel may deliver a process's signal to another thread (numpy's
+        BLAS workers) and Python then runs the handler in this one all the same."""
+        noted: list[int] = []
+        swap = threading.current_thread() is threading.main_thread()
+        previous = {sig: signal.signal(sig, lambda signum, frame: noted.append(signum)) for sig in _HELD} if swap else {}
         try:
             for name in self.names:
                 os.replace(self.folder / name, self.out / name)
         except OSError as exc:
             raise UvmsError(f"{self.out}: the built files cannot be moved into place ({exc.strerror})") from None
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            for signum in noted[:1]:  # now that every file is in place, as it came
+                signal.raise_signal(signum)
         self.discard()
 
     def discard(self) -> None:

@@ -291,3 +291,31 @@ def test_run_with_a_plant_fmu_lying_in_out_fmus_uses_it_and_never_overwrites_it(
     assert users.read_bytes() == content
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] and summary["plant_fmu"] == str(users)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_while_the_built_files_are_moved_acts_once_all_are_in_place(tmp_path, monkeypatch, sig):
+    """The moves of a build's staged files are never split by a signal, whichever thread the kernel hands
+    it to (numpy's BLAS workers are threads too): it acts, as it came, once every file is new."""
+    from uvms.fmus.build import Staging
+    out = tmp_path / "out"
+    out.mkdir()
+    for k in range(5):
+        (out / f"f{k}.fmu").write_text("old")
+    staging = Staging(out)
+    for k in range(5):
+        staging.path(f"f{k}.fmu").write_text("new")
+    moved = os.replace
+
+    def replace_and_signal(a, b):
+        moved(a, b)
+        if Path(b).name == "f1.fmu":  # a signal between two moves
+            os.kill(os.getpid(), sig)
+    seen = []
+    monkeypatch.setattr(os, "replace", replace_and_signal)
+    previous = signal.signal(sig, lambda signum, frame: seen.append((signum, sorted(p.read_text() for p in out.glob("f*")))))
+    try:
+        staging.commit()
+    finally:
+        signal.signal(sig, previous)
+    assert seen == [(sig, ["new"] * 5)] and not staging.folder.exists()
