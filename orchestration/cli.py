@@ -211,7 +211,8 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 def _timing_line(s: dict) -> str:
     """Wall time and the loop's real-time factor, with setting up (and compiling, if any) beside them."""
     compiled = f", of which compiling {s['compile_time_s']:.1f} s" if s.get("compile_time_s", 0) >= 0.05 else ""
-    return (f"  wall time {s['wall_time_s']:.2f} s (setup {s['setup_time_s']:.2f} s{compiled}), "
+    built = f"; building and checking before it {s['build_time_s']:.2f} s" if "build_time_s" in s else ""
+    return (f"  wall time {s['wall_time_s']:.2f} s (setup {s['setup_time_s']:.2f} s{built}{compiled}), "
             f"real-time factor {s['real_time_factor']:.1f} (stepping loop)")
 
 

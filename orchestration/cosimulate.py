@@ -300,7 +300,7 @@ def _summary(system: SystemDescription, settings: Settings, info: dict, outcome,
                "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
                "real_time_factor": outcome.end_time / outcome.loop_s if outcome.loop_s > 0 else None,  # the loop
                "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s,
-               "compile_time_s": compiling}
+               "compile_time_s": info.get("compile_time_s", 0.0) + compiling}  # with what the build compiled
     if system.step_sizes:
         summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:
@@ -314,6 +314,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     """Build the scenario's FMUs and co-simulate them. ``options.plant``: another plant vehicle
     (shipped name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md.
     Keyword arguments set fields of ``options``."""
+    began, compiled_at_start = time.perf_counter(), compile_seconds()
     options = _options(options, kwargs)
     plant = options.plant
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
@@ -357,7 +358,10 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                                        scen.tasks[0]["type"] == "cg-momentum", scen.convergence_time, h,
                                        tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
                                        [a.name for a in v.thrusters] + [j.name for j in v.joints])}
-    return _run(system, record, out_dir, options.settings(h, t_end), info, progress, metrics, kinds(mds, record),
+    settings = options.settings(h, t_end)
+    # before the run: loading the scenario, the feasibility check and the build (where a first run compiles)
+    info.update(build_time_s=time.perf_counter() - began, compile_time_s=compile_seconds() - compiled_at_start)
+    return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),
                 on_end=options.on_process_end)
 
 

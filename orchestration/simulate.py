@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import signal
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -194,7 +195,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         try:
             held = update(0.0, plant.xi, plant.zeta, [tr.at(0.0) for tr in trajectories])  # initialisation
             setup = clock() - started
-            loop0 = clock()
+            loop0, compiled_before_loop = clock(), compile_seconds()
             for k in range(K + 1):
                 t = k * h  # the time grid by multiplication, never accumulated
                 if pending:
@@ -226,7 +227,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 held = now
                 if progress is not None:
                     progress(t + h, t_end)
-            loop = clock() - loop0
+            # a kernel compiled inside the loop (the first run after an edit) counts as compiling, not stepping
+            loop = clock() - loop0 - (compile_seconds() - compiled_before_loop)
             if pending:  # a signal after the loop's last look: the run is done, but was asked to stop
                 raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {K * h:g} s, "
                                   f"after the last step)", pending[0])
@@ -261,19 +263,22 @@ def warm_up() -> float:
     from uvms.plant import (bias_forces, coriolis_matrix, damping_forces, forward_dynamics, inverse_dynamics,
                             link_jacobians, load_vehicle, mass_matrix, momentum, restoring_forces, rigid_body_momentum)
     from uvms.plant.kinematics import link_poses
+    from uvms.plant.signals import PlantSignals
     from uvms.plant.spatial import rots_to_quats
 
     before = compile_seconds()
     level = log.level
     log.setLevel(logging.ERROR)  # a 0.05 s run has no error metrics: no need to say so here
     try:
-        simulate(load_scenario("paper"), stop=0.05, feasibility=True)
+        with tempfile.TemporaryDirectory(prefix="uvms-warm-up-") as tmp:  # the results path too
+            simulate(load_scenario("paper"), out_dir=tmp, stop=0.05, feasibility=True)
     finally:
         log.setLevel(level)
     model = build_model(load_vehicle("aiauv"))  # what the plant FMU computes beside the state
     xi, zeta = np.r_[np.zeros(3), 1.0, np.zeros(3 + model.n)], np.zeros(6 + model.n)
     momentum(model, xi, zeta, np.zeros(3)), rigid_body_momentum(model, xi, zeta)
     rots_to_quats(np.ascontiguousarray(link_poses(model, xi)[0]))
+    PlantSignals(model)  # its derived outputs' kernels (pose_signals, momenta)
     u = np.zeros(model.m + model.n)  # and the rest of the plant's public API
     forward_dynamics(model, xi, zeta, u), inverse_dynamics(model, xi, zeta, zeta), bias_forces(model, xi, zeta)
     mass_matrix(model, xi[7:]), coriolis_matrix(model, xi[7:], zeta), link_jacobians(model, xi[7:])
