@@ -24,7 +24,7 @@ from typing import Callable
 
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
-from uvms.fmus.build import KINDS, build_fmus, fmu_file_names
+from uvms.fmus.build import Staging, build_fmus
 from uvms.fmus.connections import interface_connections
 from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
@@ -327,28 +327,29 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
         controller, trajectories = build_controller(scen)
         check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
-    # A given FMU is used as it is and never rebuilt over, even when it lies in OUT/fmus under the name
-    # of the FMU the build makes: that one is then built aside (its description wires the system).
-    # build_fmus is atomic: an earlier run's FMUs are replaced only once the new ones are built and checked.
     controller_fmu = options.controller_fmu
-    given = {"plant": plant_fmu, "controller": Path(controller_fmu) if controller_fmu is not None else None}
-    names = fmu_file_names(scen)
-    clash = tuple(k for k, fmu in given.items() if fmu is not None and _same_file(fmu, out_dir / "fmus" / names[k]))
-    with tempfile.TemporaryDirectory(prefix="uvms-aside-") as aside:
-        fmus = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus",
-                          kinds=tuple(k for k in KINDS if k not in clash))
-        if clash:
-            fmus.update(build_fmus(scenario, vehicle=vehicle, out_dir=aside, kinds=clash))
-        system, _ = default_system(scen, fmus)
+    given = [Path(f) for f in (plant_fmu, controller_fmu) if f is not None]
+    # The FMUs are built beside OUT/fmus and moved into it only once every check of the run has passed,
+    # so that a refused run leaves an earlier run's FMUs as they were.
+    with Staging(out_dir / "fmus") as staging:
+        staged = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus", staging=staging)
+        system, _ = default_system(scen, staged)
         system = swap_components(system, plant_fmu, controller_fmu, options.lenient)
-    mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}
-    record = outputs(system, mds, ["plant", "reference", "controller"])
-    info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
-            **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
-    needed = ("controller.tau_", "controller.sat_", "plant.p_cg[", f"reference.{scen.tasks[0]['name']}.x_d[",
-              *(f"controller.{t['name']}.error[" for t in scen.tasks))
-    essential = [(c, v) for c, v in record if f"{c}.{v}".startswith(needed)]
-    record = list(dict.fromkeys(selected(record, options.record_patterns) + essential))  # the metrics need these
+        mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}
+        record = outputs(system, mds, ["plant", "reference", "controller"])
+        info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
+                **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
+        needed = ("controller.tau_", "controller.sat_", "plant.p_cg[", f"reference.{scen.tasks[0]['name']}.x_d[",
+                  *(f"controller.{t['name']}.error[" for t in scen.tasks))
+        essential = [(c, v) for c, v in record if f"{c}.{v}".startswith(needed)]
+        record = list(dict.fromkeys(selected(record, options.record_patterns) + essential))  # the metrics need these
+        settings = options.settings(h, t_end)
+        # a given FMU is used as it is and never built over, even when it lies in OUT/fmus under the name
+        # the build gives the scenario's own
+        staging.names = [n for n in staging.names if not any(_same_file(f, staging.final(n)) for f in given)]
+        staging.commit()
+    system = replace(system, components={k: staging.final(p.name) if Path(p).parent == staging.folder else p
+                                         for k, p in system.components.items()})
     v = scen.controller_vehicle
 
     def metrics(csv: Path) -> dict:
@@ -358,7 +359,6 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                                        scen.tasks[0]["type"] == "cg-momentum", scen.convergence_time, h,
                                        tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
                                        [a.name for a in v.thrusters] + [j.name for j in v.joints])}
-    settings = options.settings(h, t_end)
     # before the run: loading the scenario, the feasibility check and the build (where a first run compiles)
     info.update(build_time_s=time.perf_counter() - began, compile_time_s=compile_seconds() - compiled_at_start)
     return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),

@@ -319,3 +319,23 @@ def test_a_signal_while_the_built_files_are_moved_acts_once_all_are_in_place(tmp
     finally:
         signal.signal(sig, previous)
     assert seen == [(sig, ["new"] * 5)] and not staging.folder.exists()
+
+
+@pytest.mark.parametrize("refusal,message", [
+    (["--record", "nomatch.*"], "--record nomatch.*"),
+    (["--controller", "/nonexistent/c.fmu"], "--controller /nonexistent/c.fmu: no such FMU"),
+    (["--step-timeout", "-1"], "--step-timeout"),
+], ids=["record", "controller", "step-timeout"])
+def test_a_refused_run_leaves_the_earlier_runs_fmus_as_they_were(tmp_path, refusal, message):
+    """The run's FMUs are built beside OUT/fmus and moved in only once every check has passed: a run
+    refused after its build (its --record, --controller or --step-timeout) leaves the earlier ones, the
+    same files (inodes), and nothing staged behind."""
+    out = tmp_path / "run"
+    first = _cli("run", "paper", "--stop", "0.1", "--no-feasibility-check", "--out", str(out))
+    assert first.wait(600) == 0, first.stderr.read()
+    fmus = out / "fmus"
+    before = {p.name: (p.stat().st_ino, p.read_bytes()) for p in fmus.iterdir()}
+    refused = _cli("run", "paper", "--stop", "0.1", "--no-feasibility-check", "--out", str(out), *refusal)
+    status, err = refused.wait(600), refused.stderr.read()
+    assert status == 2 and err.count("\n") == 1 and message in err, err
+    assert {p.name: (p.stat().st_ino, p.read_bytes()) for p in fmus.iterdir()} == before
