@@ -217,6 +217,26 @@ def test_two_builds_of_the_same_inputs_are_identical_and_other_inputs_change_the
     assert read_model_description(str(other["plant"])).guid != read_model_description(str(fmus["plant"])).guid
 
 
+def test_the_system_archive_of_the_same_fmus_is_the_same_file(fmus, tmp_path):
+    """The .ssp of a build is reproducible too: fixed dates and modes, whatever the FMU files' own."""
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.cosim.ssp import write_ssp
+    from uvms.orchestration.cosimulate import default_system
+    scen = load_scenario("paper")
+    archives = []
+    for name in ("a", "b"):
+        copies = {}
+        for kind, path in fmus.items():
+            copies[kind] = tmp_path / name / path.name
+            copies[kind].parent.mkdir(exist_ok=True)
+            shutil.copy(path, copies[kind])
+            os.utime(copies[kind], (1e9 if name == "a" else 1.5e9,) * 2)  # other dates on disk
+        system, connectors = default_system(scen, copies)
+        archives.append(tmp_path / name / "paper.ssp")
+        write_ssp(archives[-1], system, connectors)
+    assert archives[0].read_bytes() == archives[1].read_bytes()
+
+
 # -- atomic builds -----------------------------------------------------------------------------
 def _cli(*args: str, **kwargs) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "uvms.orchestration.cli", *args], stdout=subprocess.PIPE,

@@ -92,11 +92,14 @@ def write_ssp(path: Path, system: SystemDescription, connectors: dict[str, list[
     """Write ``system`` as an .ssp archive: SystemStructure.ssd and the FMUs in resources/."""
     sources = {n: f"resources/{Path(f).name}" for n, f in system.components.items()}
 
-    def write(p: Path) -> None:
+    def write(p: Path) -> None:  # fixed dates and modes: the same system gives the same archive (reproducible)
+        entries = {"SystemStructure.ssd": ssd_text(system, connectors, sources).encode()}
+        entries.update({sources[name]: Path(fmu).read_bytes() for name, fmu in system.components.items()})
         with zipfile.ZipFile(p, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("SystemStructure.ssd", ssd_text(system, connectors, sources))
-            for name, fmu in system.components.items():
-                zf.write(fmu, sources[name])
+            for entry, data in entries.items():
+                info = zipfile.ZipInfo(entry, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, 0o644 << 16
+                zf.writestr(info, data)
     _write(path, write)
 
 
