@@ -118,9 +118,11 @@ _HELD = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # held while the staged 
 
 class Staging:
     """Files written beside their final place, in a hidden folder of the output folder (so on the same
-    file system), then moved into place together by ``commit``; discarded if the block fails."""
+    file system), then moved into place together by ``commit``; discarded if the block fails (and the
+    output folder with it when the staging made it and nothing else came into it)."""
 
     def __init__(self, out: Path):
+        self._made = [p for p in (Path(out), *Path(out).parents) if not p.exists()]  # deepest first
         self.out = output_folder(out)
         _remove_stale_staging(self.out)
         try:
@@ -166,6 +168,12 @@ class Staging:
 
     def __exit__(self, *exc) -> bool:
         self.discard()
+        if exc[0] is not None:  # failed: the folders made for it go again if they stayed empty
+            for folder in self._made:
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
         return False
 
 

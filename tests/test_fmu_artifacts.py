@@ -359,3 +359,12 @@ def test_a_refused_run_leaves_the_earlier_runs_fmus_as_they_were(tmp_path, refus
     status, err = refused.wait(600), refused.stderr.read()
     assert status == 2 and err.count("\n") == 1 and message in err, err
     assert {p.name: (p.stat().st_ino, p.read_bytes()) for p in fmus.iterdir()} == before
+
+
+def test_a_run_refused_after_its_build_into_a_new_folder_leaves_no_folder(tmp_path):
+    """The folders a refused run made (OUT, OUT/fmus) go again: nothing of it is left on disk."""
+    out = tmp_path / "new" / "run"
+    refused = _cli("run", "paper", "--stop", "0.1", "--no-feasibility-check", "--record", "nomatch.*", "--out", str(out))
+    status, err = refused.wait(600), refused.stderr.read()
+    assert status == 2 and err.count("\n") == 1 and "--record nomatch.*" in err, err
+    assert not (tmp_path / "new").exists()
