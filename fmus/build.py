@@ -189,11 +189,6 @@ def _remove_stale_staging(out: Path) -> None:
             continue
 
 
-def fmu_file_names(scen: Scenario) -> dict[str, str]:
-    """The file name of each FMU ``build_fmus`` makes for a scenario."""
-    return {kind: f"{spec.model_name}_{_file_slug(kind, scen)}.fmu" for kind, spec in KINDS.items()}
-
-
 def _file_slug(kind: str, scen: Scenario) -> str:
     return _slug(scen.plant_vehicle.name if kind == "plant" else f"{scen.name}_{scen.plant_vehicle.name}")
 

@@ -358,7 +358,7 @@ def test_gains_that_are_no_matrix_or_absurd_name_their_field(tmp_path, capsys, g
     text = PAPER.replace("gains = { Lambda = 1.0, K = 10.0, D = 10.0 }", f"gains = {{ Lambda = 1.0, K = {gain}, D = 10.0 }}")
     (tmp_path / "bad.toml").write_text(text)
     _in_process(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")],
-                f"bad.toml: tasks[tail].gains.K: ")
+                "bad.toml: tasks[tail].gains.K: ")
     _in_process(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")], reason)
 
 
