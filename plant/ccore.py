@@ -1,0 +1,67 @@
+"""The compiled core (C11 sources in plant/core, controller/core and orchestration/cosim/core) as one
+ctypes library.
+
+``pip install`` compiles the sources into ``_core*.so`` next to this file (``setup.py``); an FMU that
+carries the core names its own copy with ``UVMS_CORE_LIBRARY``. Calls go through ctypes with the
+argument types declared once (``declare``) and the arrays' addresses taken once, where the arrays are
+allocated (``address``), so that a call costs well under a microsecond of marshalling.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.machinery
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UvmsError
+
+ABI = 1  # UVMS_CORE_ABI in plant/core/uvms_core.h
+LIBRARY_ENV = "UVMS_CORE_LIBRARY"
+
+_lib: ctypes.CDLL | None = None
+
+
+def library_path() -> Path:
+    """The shared library to load: $UVMS_CORE_LIBRARY, else the one pip built beside this module."""
+    if os.environ.get(LIBRARY_ENV):
+        return Path(os.environ[LIBRARY_ENV])
+    here = Path(__file__).resolve().parent
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        candidate = here / f"_core{suffix}"
+        if candidate.is_file():
+            return candidate
+    raise UvmsError(f"{here}: the compiled core (_core*.so) is not built; run `pip install -e .` (or `make setup`)")
+
+
+def lib() -> ctypes.CDLL:
+    """The loaded core (loaded once per process), its ABI checked against this module's."""
+    global _lib
+    if _lib is None:
+        path = library_path()
+        try:
+            loaded = ctypes.CDLL(str(path))
+        except OSError as exc:
+            raise UvmsError(f"{path}: cannot load the compiled core ({exc})") from None
+        loaded.uvms_core_abi.restype = ctypes.c_int
+        found = loaded.uvms_core_abi()
+        if found != ABI:
+            raise UvmsError(f"{path}: compiled core ABI {found}, expected {ABI}; rebuild with `pip install -e .`")
+        _lib = loaded
+    return _lib
+
+
+def declare(name: str, argtypes: list, restype=ctypes.c_int):
+    """The core's function ``name`` with its C signature declared (ctypes then converts no more than it must)."""
+    fn = getattr(lib(), name)
+    fn.argtypes, fn.restype = argtypes, restype
+    return fn
+
+
+def address(array: np.ndarray) -> int:
+    """The data address of a C-contiguous array, taken once where the array is allocated."""
+    if not array.flags.c_contiguous:
+        raise ValueError("the core takes C-contiguous arrays only")
+    return array.ctypes.data
