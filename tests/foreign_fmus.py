@@ -437,6 +437,16 @@ def build_discarding_gain(fmu: Path, discard_at: float, terminate: bool) -> Path
     return Path(fmu)
 
 
+def build_stair_gain(fmu: Path, event_at: float) -> Path:
+    """gain2.fmu as the Reference-FMUs' Stair: y = k u + floor(t), and an event at ``event_at`` that
+    ends the simulation: the doStep reaching it advances to it and returns fmi2Discard, then the FMU
+    reports fmi2Terminated with fmi2LastSuccessfulTime = ``event_at``."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as work:
+        _build_gain2(Path(work), Path(fmu), (f"TERMINATE_EVENT_AT={event_at!r}",))
+    return Path(fmu)
+
+
 def build_failing_gain(fmu: Path, call: str, at: float) -> Path:
     """gain2.fmu whose ``call`` ("set": fmi2SetReal, "get": fmi2GetReal) fails with fmi2Error from
     t = ``at`` on (once stepping)."""

@@ -406,8 +406,9 @@ def expected(algorithm: str = "jacobi", n_steps: int = round(STOP / STEP), conne
     the sources step with their inputs at the start values; the destinations with the source's
     outputs of t_n (Jacobi) or of t_{n+1}, just produced (Gauss-Seidel: sources step first).
     ``connected``: the FMI 1.0/2.0 types connected (the others' inputs stay at their start values);
-    ``b``: the bindings (default: typed.ssd's)."""
-    out = {"time": [STEP * n for n in range(n_steps + 1)]}
+    ``b``: the bindings (default: typed.ssd's). The times are libcosim's: n h_ns / 1e9 in integer
+    nanoseconds (0.3, where 3 x 0.1 is 0.30000000000000004)."""
+    out = {"time": [n * round(STEP * 1e9) / 1e9 for n in range(n_steps + 1)]}
     b = bindings() if b is None else b
     for v in ("1", "2"):
         src = [{t: _bound(b.get(f"fmi{v}_src", {}).get(f"p_{t}", P12[t])) for t in TYPES12}]

@@ -98,8 +98,10 @@ class Batch:
     checks: list[Callable[[float], None]]
     blocks: list[tuple]  # (input block, output block) per component, for the messages of a failure
     where: np.ndarray = None  # the call being made and a failed status (written by the compiled call)
-    k: int = 0  # the base step in progress, and the base step
-    h: float = 0.0
+    setters: dict = None  # the Python path's set_inputs and get_outputs per component (after a discard)
+    getters: dict = None
+    t: float = 0.0  # the base step in progress: from t to t1
+    t1: float = 0.0
 
     @classmethod
     def of(cls, components: dict[str, Component], wiring: Wiring) -> "Batch | None":
@@ -121,30 +123,38 @@ class Batch:
         jacobi_calls(np.zeros((0, 10), dtype=np.int64), 0.0, 0.0, np.zeros(2, dtype=np.int64))  # compiled now
         return cls(list(components.values()), np.array(rows, dtype=np.int64).reshape(len(rows), 10),
                    [m for n in components for m in wiring.moves[n]], [wiring.checks[n] for n in components], blocks,
-                   np.zeros(2, dtype=np.int64))
+                   np.zeros(2, dtype=np.int64), wiring.setters, wiring.getters)
 
-    def step(self, k: int, h: float) -> None:
-        """Base step k: the components' inputs from the outputs of t_k, every set and doStep, every get,
-        then the outputs checked at t_{k+1} (the time grid by multiplication, as the master's)."""
-        t = k * h
+    def step(self, k: int, grid) -> None:
+        """Base step k: the components' inputs from the outputs of t_k, every set and doStep over
+        t_{k+1} - t_k, every get, then the outputs checked at t_{k+1} (the master's time grid,
+        orchestration.cosim.grid)."""
+        t, t1 = grid.t(k), grid.t(k + 1)
         for move in self.moves:
             move(t)
-        self.k, self.h = k, h
+        self.t, self.t1 = t, t1
         HERE.site = self
-        call = jacobi_calls(self.table, t, h, self.where)
+        call = jacobi_calls(self.table, t, t1 - t, self.where)
         if call >= 0:
-            self._failed(call, k, h)
-        t = (k + 1) * h
+            self._failed(call, t, t1)
         for check in self.checks:
-            check(t)
+            check(t1)
 
-    def _failed(self, call: int, k: int, h: float) -> None:
-        """The message the Python path would have given: the component, the call, the time, its message."""
+    def _failed(self, call: int, t: float, t1: float) -> None:
+        """The message the Python path would have given: the component, the call, the time, its message.
+        A discarded step whose FMU has terminated at the step's end (``Component.terminate_at``) is
+        no failure: the calls the compiled step did not make after it are made here."""
         status, which, i = int(self.where[STATUS]) & 0xFFFFFFFF, call % 4, call // 4
         comp, (block_in, block_out) = self.components[i], self.blocks[i]
         if which == 1:
-            comp._step_failed(k * h, h, status)
-        comp.time = k * h if which == 0 else (k + 1) * h
+            comp._step_failed(t, t1 - t, status)  # raises, unless the FMU ended the simulation at t1
+            for later in self.components[i + 1:]:
+                self.setters[later.name](t)
+                later.step(t, t1 - t)
+            for each in self.components:
+                self.getters[each.name](t1)
+            return
+        comp.time = t if which == 0 else t1
         (block_in if which == 0 else block_out).failed(comp, 1 if which == 0 else 0, status)
 
     # -- the call in progress, as a guard.CallSite
@@ -161,4 +171,4 @@ class Batch:
         which, comp = call % 4, self.components[call // 4]
         block_in, block_out = self.blocks[call // 4]
         function = comp._do_step_name if which == 1 else (block_in.functions[1] if which == 0 else block_out.functions[0])
-        return comp.name, function, self.k * self.h if which < 2 else (self.k + 1) * self.h
+        return comp.name, function, self.t if which < 2 else self.t1

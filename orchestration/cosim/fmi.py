@@ -366,9 +366,10 @@ class Component:
 
     def _prepared_step(self) -> Callable[[float, float], None]:
         """doStep from t over h, its arguments made once. A discarded step is an error, unless the FMU
-        says it has terminated (then ``Terminated``): a fixed-step master cannot redo a step. FMI 3.0's
-        terminateSimulation after a whole step sets ``terminate_at`` (the master records that point
-        and ends); within the step, it ends the run at t."""
+        says it has terminated: a fixed-step master cannot redo a step. An FMU that ends the
+        simulation at the step's end -- FMI 3.0's terminateSimulation, FMI 2.0's fmi2Terminated with
+        fmi2LastSuccessfulTime = t + h (fmpy's reading) -- sets ``terminate_at`` (the master records
+        that point and ends); one that stops within the step ends the run at t (``Terminated``)."""
         tc, hc, failed = self._t, self._h, self._step_failed
         here, site = HERE, CallSite(self.name, self._do_step_name, lambda: tc.value)
         if self.version != "3.0":
@@ -406,7 +407,11 @@ class Component:
         self._error = max(self._error, status)
         if status == DISCARD and self._terminated():
             self._release()
-            raise Terminated(self.name, t)
+            last = self._last_successful_time()
+            if last is not None and last >= t + h - 1e-9 * max(1.0, abs(t + h)):
+                self.terminate_at = t + h  # it reached the step's end: its values there are the last row
+                return
+            raise Terminated(self.name, t)  # it stopped within the step: the run ends at t
         detail = self._detail(f"status {status}")
         if status == DISCARD:
             raise CosimError(f"{self.name}: discarded the step from t = {t:g} s over {h:g} s ({detail}); "
@@ -443,6 +448,14 @@ class Component:
     def _now(self) -> float:
         """The communication point of the get or set in progress (for guard.CallSite)."""
         return self.time
+
+    def _last_successful_time(self) -> float | None:
+        """FMI 2.0's fmi2GetRealStatus(fmi2LastSuccessfulTime): how far a discarded step got (None:
+        the FMU does not say)."""
+        try:
+            return float(self.fmu.getRealStatus(2))  # fmi2LastSuccessfulTime = 2
+        except Exception:
+            return None
 
     def _terminated(self) -> bool:
         """FMI 2.0's fmi2GetBooleanStatus(fmi2Terminated) (FMI 1.0 has no such status)."""

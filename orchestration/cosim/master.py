@@ -10,8 +10,10 @@ values to a fixed point, and the stepping policy is a small swappable function:
 - ``gauss_seidel``: components step in the order of the connection graph, each with the outputs its
   predecessors have just produced.
 
-Both are multi-rate: a component of rate r steps over r base steps every r base steps, and under
-Jacobi its outputs are published when its step ends. What to do with an algebraic loop that does
+Both are multi-rate: a component of rate r steps over r base steps every r base steps, its outputs
+are published when its step ends, and a connection moves a value only at the base steps libcosim
+moves it (``wiring.transfer_periods``). Time is counted in integer nanoseconds, as libcosim counts
+it (``grid.TimeGrid``): t_k = k h_ns / 1e9, never a sum. What to do with an algebraic loop that does
 not converge at initialisation is a policy too (``LOOP_POLICIES``). Every instance is terminated
 and freed on every exit path. What no exception can report -- a call that does not return
 (``Settings.step_timeout``), a signal while one does not, an FMU that ends the process -- is
@@ -33,9 +35,10 @@ from typing import Callable
 
 from .batch import Batch
 from .fmi import Component, CosimError, Terminated
+from .grid import TimeGrid
 from .guard import HERE, ExitHook, ProcessEnds, Watchdog
 from .system import SystemDescription
-from .wiring import Wiring, expand_arrays, loop_through, order
+from .wiring import Wiring, expand_arrays, loop_through, order, transfer_periods
 
 log = logging.getLogger(__name__)
 
@@ -139,48 +142,67 @@ class Stepper:
 
 @dataclass(frozen=True)
 class Plan:
-    """The components in the system's order and in Gauss-Seidel's (``sequence``)."""
+    """The components in the system's order and in Gauss-Seidel's (``sequence``); ``refresh(name,
+    k)``: the copies of ``name``'s outputs that multi-rate connections read, taken at base step k."""
 
     steppers: tuple[Stepper, ...]
     sequence: tuple[Stepper, ...]
     single_rate: bool
     batch: Batch | None = None  # the FMI calls of a Jacobi step compiled in one (when the system allows)
+    refresh: Callable[[str, int], None] | None = None  # None: no connection is held between transfers
 
     @classmethod
     def of(cls, components: dict[str, Component], wiring: Wiring, sequence: list[str], compiled: bool = True) -> "Plan":
         """``compiled``: try the compiled Jacobi step (``Batch``)."""
         steppers = {n: Stepper(n, c.rate, wiring.setters[n], c.step, wiring.getters[n]) for n, c in components.items()}
         return cls(tuple(steppers.values()), tuple(steppers[n] for n in sequence),
-                   all(c.rate == 1 for c in components.values()), Batch.of(components, wiring) if compiled else None)
+                   all(c.rate == 1 for c in components.values()), Batch.of(components, wiring) if compiled else None,
+                   wiring.refresh if wiring.latches else None)
 
 
-def jacobi(plan: Plan, k: int, h: float) -> None:
-    """Every component due at base step k steps from t_k with the inputs of t_k; outputs are
-    published when a component's step ends. (``plan.batch`` makes the same calls from compiled code.)"""
+def jacobi(plan: Plan, k: int, grid: TimeGrid) -> None:
+    """Every component due at base step k steps from t_k with the inputs of t_k, over
+    t_{k+r} - t_k; outputs are published when a component's step ends. (``plan.batch`` makes the
+    same calls from compiled code.)"""
     if plan.batch is not None:
-        plan.batch.step(k, h)
+        plan.batch.step(k, grid)
         return
-    t = k * h
-    due = plan.steppers if plan.single_rate else [c for c in plan.steppers if k % c.rate == 0]
-    for c in due:  # inputs from the outputs published at t_k: they change only when read below
-        c.set_inputs(t)
-        c.step(t, c.rate * h)
-    t = (k + 1) * h
-    for c in due if plan.single_rate else [c for c in plan.steppers if (k + 1) % c.rate == 0]:
+    t = grid.t(k)
+    if plan.single_rate:
+        dt = grid.t(k + 1) - t
+        for c in plan.steppers:  # inputs from the outputs published at t_k: they change only when read below
+            c.set_inputs(t)
+            c.step(t, dt)
+        t = grid.t(k + 1)
+        for c in plan.steppers:
+            c.get_outputs(t)
+        return
+    for c in plan.steppers:
+        if k % c.rate == 0:
+            c.set_inputs(t)
+            c.step(t, grid.t(k + c.rate) - t)
+    t = grid.t(k + 1)
+    done = [c for c in plan.steppers if (k + 1) % c.rate == 0]
+    for c in done:
         c.get_outputs(t)
+    if plan.refresh is not None:
+        for c in done:
+            plan.refresh(c.name, k + 1)
 
 
-def gauss_seidel(plan: Plan, k: int, h: float) -> None:
+def gauss_seidel(plan: Plan, k: int, grid: TimeGrid) -> None:
     """Components due at base step k step one after the other in graph order, with the outputs
     their predecessors have just published; a multi-rate component's outputs are published when
     its step ends (at the base step that reaches its end time), never ahead of time."""
-    t = k * h
+    t = grid.t(k)
     for c in plan.sequence:
         if k % c.rate == 0:
             c.set_inputs(t)
-            c.step(t, c.rate * h)
+            c.step(t, grid.t(k + c.rate) - t)
         if (k + 1) % c.rate == 0:
-            c.get_outputs((k + 1) * h)
+            c.get_outputs(grid.t(k + 1))
+            if plan.refresh is not None:
+                plan.refresh(c.name, k + 1)
 
 
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
@@ -237,15 +259,14 @@ def deferred_signals():
 
 
 def step_multiples(system: SystemDescription, settings: Settings) -> dict[str, int]:
-    """Each slower component's step as a whole number of base steps, and one that ends on the stop time."""
-    rates, K = {}, int(round(settings.stop / settings.step))
+    """Each slower component's step as a whole number of base steps (in ticks: exactly), and one
+    that ends on the stop time."""
+    grid = TimeGrid.of(settings.step, settings.stop)
+    rates, K = {}, grid.steps
     for name, size in system.step_sizes.items():
         if name not in system.components:
             raise CosimError(f"step size of {name!r}: not a component")
-        ratio = size / settings.step
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise CosimError(f"{name}: its step {size:g} s is not a whole multiple of the base step {settings.step:g} s")
-        rates[name] = int(round(ratio))
+        rates[name] = grid.rate(size, name)
         if K % rates[name]:
             raise CosimError(f"--stop {settings.stop:g}: not a whole number of {name}'s {size:g} s steps "
                              f"(it would step past the stop time)")
@@ -294,7 +315,8 @@ def run(system: SystemDescription, settings: Settings, record: list[tuple[str, s
 def _loop(components, system, settings, record, on_row, policy, pending) -> Outcome:
     """Load, set the start values, wire, initialise, then record and step over the time grid until
     the stop time, or until a component asks to end (its last values recorded)."""
-    K = int(round(settings.stop / settings.step))
+    grid = TimeGrid.of(settings.step, settings.stop)
+    K = grid.steps
     rows, t, ended = 0, 0.0, None
     start = time.perf_counter()
     unknown = [n for n in system.start_values if n not in components]
@@ -306,15 +328,16 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
         for comp in components.values():  # before initialisation (initial="approx" too)
             comp.set_start_values(system.start_values.get(comp.name, {}))
         links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
-        wiring = Wiring(components, links, record)
+        wiring = Wiring(components, links, record, transfer_periods(links, {n: c.rate for n, c in components.items()}))
         plan = Plan.of(components, wiring, order(components, links), compiled=policy is jacobi)
         initialize(components, wiring, links, settings)
-        may_end = [c for c in components.values() if c.version == "3.0"]  # terminateSimulation after a step
+        # terminateSimulation (FMI 3.0) or a discard with fmi2Terminated (FMI 2.0) at the end of a step
+        may_end = [c for c in components.values() if c.version in ("2.0", "3.0")]
         wall0 = time.perf_counter()
         setup = wall0 - start
-        row, h, here = wiring.row, settings.step, HERE
+        row, here = wiring.row, HERE
         for k in range(K + 1):
-            t = k * h  # the time grid by multiplication
+            t = grid.t(k)  # integer ticks, divided once
             here.site, here.step, here.t = None, k, t  # between calls (guard)
             if on_row is not None:
                 on_row(t, row())
@@ -323,12 +346,12 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
                 break
             if pending:
                 raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
-            policy(plan, k, h)
+            policy(plan, k, grid)
             if may_end:
                 ended = next((c.name for c in may_end if c.terminate_at is not None), None)
             if settings.real_time:  # a signal ends the wait at once
                 here.site = None
-                pending.sleep((k + 1) * h - (time.perf_counter() - wall0))
+                pending.sleep(grid.t(k + 1) - (time.perf_counter() - wall0))
     except Terminated as done:
         log.info("%s", done)
         ended = done.component

@@ -212,7 +212,7 @@ def _linear(name: str, factor: float, offset: float):
         sources, targets = signals.get((name, "in"), []), signals.get((name, "out"), [])
         if len(sources) != 1 or not targets:
             raise UvmsError(f"{where}: needs one input signal and at least one output signal")
-        return [Connection(*sources[0], *target, factor, offset) for target in targets]
+        return [Connection(*sources[0], *target, factor, offset, via=name) for target in targets]
     return links
 
 
@@ -229,7 +229,7 @@ def _sum(name: str, count: int, dimension: int | None):
             ins = signals.get((name, f"in[{i}]"), [])
             if len(ins) != size:
                 raise UvmsError(f"{where}: its input 'in[{i}]' is connected to {len(ins)} variable(s), it needs {size}")
-            out += [Connection(*src, *dst, summed=True) for src, dst in zip(ins, outs)]
+            out += [Connection(*src, *dst, summed=True, via=name) for src, dst in zip(ins, outs)]
         return out
     return links
 

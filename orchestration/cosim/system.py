@@ -13,7 +13,8 @@ __all__ = ["Connection", "SystemDescription"]
 class Connection:
     """``target.input = factor * source.output + offset`` (an SSP linear transformation; identity by
     default). ``summed``: one term of a sum -- the input takes the sum of every term that feeds it
-    (OSP's Sum and VectorSum functions)."""
+    (OSP's Sum and VectorSum functions). ``via``: the OSP function it passes through (its name), which
+    sets when a multi-rate system transfers it (orchestration.cosim.wiring.transfer_periods)."""
 
     source: str  # instance name
     output: str  # variable name
@@ -22,6 +23,7 @@ class Connection:
     factor: float = 1.0
     offset: float = 0.0
     summed: bool = False
+    via: str = ""
 
 
 @dataclass

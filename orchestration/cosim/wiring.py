@@ -7,7 +7,7 @@ Gauss-Seidel, the algebraic loops of initialisation)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -17,7 +17,7 @@ from .guard import HERE
 from .system import Connection
 from .values import connection_problem, narrowing
 
-__all__ = ["Wiring", "expand_arrays", "order", "loop_through"]
+__all__ = ["Wiring", "expand_arrays", "order", "loop_through", "transfer_periods"]
 
 
 @dataclass
@@ -48,7 +48,12 @@ class Wiring:
     every connection joins an output to an input of a compatible type and the same unit (or says
     how to convert), and that an input is fed once (or by the terms of one sum)."""
 
-    def __init__(self, components: dict[str, Component], links: list[Connection], record: list[tuple[str, str]]):
+    def __init__(self, components: dict[str, Component], links: list[Connection], record: list[tuple[str, str]],
+                 periods: dict[Connection, int] | None = None):
+        """``periods``: the connections a multi-rate system transfers only every so many base steps
+        (``transfer_periods``); they read a copy of their source's outputs taken at those steps."""
+        self.periods = periods or {}
+        self.latches: dict[str, list[tuple[int, object, object]]] = {}  # source -> (period, outputs, copy)
         fed: dict[tuple[str, str], list[Connection]] = {}
         for c in links:
             _check_link(components, c)
@@ -90,10 +95,11 @@ class Wiring:
         for c in feeds:
             sb, _ = self.outputs[c.source].where[c.output]
             tb, _ = port.where[c.input]
-            groups.setdefault((c.source, sb, tb), []).append(c)
+            groups.setdefault((c.source, sb, tb, self.periods.get(c, 0)), []).append(c)
         transfers = []
-        for (src, sb, tb), mine in groups.items():
+        for (src, sb, tb, period), mine in groups.items():
             source, target = self.outputs[src].blocks[sb], port.blocks[tb]
+            values, buffer = (source.values, source.buffer) if not period else (self._latch(src, sb, period), None)
             out_idx = np.array([self.outputs[src].where[c.output][1] for c in mine], dtype=int)
             in_idx = np.array([port.where[c.input][1] for c in mine], dtype=int)
             factor, offset = np.array([c.factor for c in mine]), np.array([c.offset for c in mine])
@@ -104,9 +110,26 @@ class Wiring:
                 hi = min(np.iinfo(source.kind.dtype).max, np.iinfo(target.kind.dtype).max)
                 dtype = np.asarray(source.values).dtype
                 bounds = (np.asarray(lo, dtype=dtype), np.asarray(hi, dtype=dtype), target.kind.dtype)
-            transfers.append(Transfer(source.values, out_idx, target.values, in_idx, affine, bounds, mine,
-                                      source.kind.category in ("string", "binary"), source.buffer, target.buffer))
+            transfers.append(Transfer(values, out_idx, target.values, in_idx, affine, bounds, mine,
+                                      source.kind.category in ("string", "binary"), buffer, target.buffer))
         return transfers
+
+    def _latch(self, name: str, block: int, period: int):
+        """The copy of one output block of ``name`` that connections of ``period`` read (made once)."""
+        values = self.outputs[name].blocks[block].values
+        for p, v, copy in self.latches.get(name, ()):
+            if p == period and v is values:
+                return copy
+        copy = list(values) if isinstance(values, list) else values.copy()
+        self.latches.setdefault(name, []).append((period, values, copy))
+        return copy
+
+    def refresh(self, name: str, counter: int) -> None:
+        """After ``name`` published its outputs at base step ``counter``: the copies of the periods
+        that divide it take them (libcosim transfers such a connection only then)."""
+        for period, values, copy in self.latches.get(name, ()):
+            if counter % period == 0:
+                copy[:] = values
 
     def _plan_record(self, record: list[tuple[str, str]]) -> None:
         """How ``row`` gathers the recorded values: one index array per (component, block), then
@@ -134,8 +157,10 @@ class Wiring:
         self.setters[name](t)
 
     def get_outputs(self, components: dict[str, Component], name: str, t: float) -> None:
-        """Read a component's outputs; a non-finite real value ends the run, naming it and the time."""
+        """Read a component's outputs (at initialisation: every copy of them refreshed too); a
+        non-finite real value ends the run, naming it and the time."""
         self.getters[name](t)
+        self.refresh(name, 0)
 
     def _setter(self, comp: Component, name: str) -> Callable[[float], None]:
         port = self.inputs[name]
@@ -336,6 +361,26 @@ def _move(tr: Transfer, t: float, add: bool = False) -> None:
         tr.dst[tr.in_idx] = values
 
 
+def transfer_periods(links: list[Connection], rates: dict[str, int]) -> dict[Connection, int]:
+    """libcosim's multi-rate rule (its fixed-step algorithm), as a period in base steps for the
+    connections where it differs from "the value its source last published": a connection moves a
+    value after base step n only when n is a multiple of lcm(r_source, r_target) (the rates in base
+    steps); a function (``Connection.via``) is evaluated every lcm of its targets' rates, and a
+    source feeds it every lcm(r_source, that). Where the period equals the source's or the
+    target's rate the two rules agree, and the connection is left out."""
+    functions: dict[str, int] = {}
+    for c in links:
+        if c.via:
+            functions[c.via] = math.lcm(functions.get(c.via, 1), rates.get(c.target, 1))
+    periods = {}
+    for c in links:
+        rs, rt = rates.get(c.source, 1), rates.get(c.target, 1)
+        period = math.lcm(rs, functions[c.via] if c.via else rt)
+        if period not in (rs, rt):
+            periods[c] = period
+    return periods
+
+
 def expand_arrays(vars_of: dict[str, dict], links: list[Connection]) -> list[Connection]:
     """The connections as the master makes them (``vars_of``: each component's variables by name):
     oriented from output to input, and a connection between whole arrays (``x`` to ``y``, FMI 3.0
@@ -351,8 +396,7 @@ def expand_arrays(vars_of: dict[str, dict], links: list[Connection]) -> list[Con
         if 0 in sizes or sizes[0] != sizes[1]:
             raise CosimError(f"connection {c.source}.{c.output} -> {c.target}.{c.input}: size mismatch "
                              f"({sizes[0] or 1} -> {sizes[1] or 1} elements)")
-        out += [Connection(c.source, f"{c.output}[{k}]", c.target, f"{c.input}[{k}]", c.factor, c.offset, c.summed)
-                for k in range(1, sizes[0] + 1)]
+        out += [replace(c, output=f"{c.output}[{k}]", input=f"{c.input}[{k}]") for k in range(1, sizes[0] + 1)]
     return out
 
 
@@ -363,7 +407,7 @@ def _oriented(vars_of: dict[str, dict], c: Connection) -> Connection:
         v = vs.get(var) or vs.get(f"{var}[1]")
         return v.causality if v is not None else None
     if causality(c.source, c.output) == "input" and causality(c.target, c.input) in ("output", "calculatedParameter"):
-        return Connection(c.target, c.input, c.source, c.output, c.factor, c.offset, c.summed)
+        return replace(c, source=c.target, output=c.input, target=c.source, input=c.output)
     return c
 
 

@@ -53,6 +53,16 @@ static void fail(Instance *m, const char *fmt, ...) {
 
 #define INSTANCE(c) Instance *m = (Instance *)(c); if (!m) return fmi2Error
 
+#ifdef TERMINATE_EVENT_AT
+/* A test variant (foreign_fmus.build_stair_gain), the Reference-FMUs' Stair in this FMU: y gets a
+ * stair floor(time) added, and at t = TERMINATE_EVENT_AT an event ends the simulation. The doStep
+ * that reaches it advances to the event, returns fmi2Discard and then reports fmi2Terminated, with
+ * fmi2LastSuccessfulTime the event time (at the step's end or within it). */
+#define STAIR(t) floor((t) + 1e-9)
+#else
+#define STAIR(t) 0.0
+#endif
+
 #ifdef STEP_SLEEP_S /* a test variant: every doStep takes STEP_SLEEP_S seconds of wall time */
 #include <time.h>
 static void slow_step(void) {
@@ -204,7 +214,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         switch (vr[i]) {
         case VR_K: value[i] = m->s.k; break;
         case VR_U: value[i] = m->s.u; break;
-        case VR_Y: value[i] = m->s.k * m->s.u; break;
+        case VR_Y: value[i] = m->s.k * m->s.u + STAIR(m->s.time); break;
         default:
             fail(m, "fmi2GetReal: no Real variable with value reference %u", vr[i]);
             return fmi2Error;
@@ -384,6 +394,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return fmi2Discard;
     }
 #endif
+#ifdef TERMINATE_EVENT_AT
+    if (currentCommunicationPoint + communicationStepSize >= TERMINATE_EVENT_AT - 1e-9) {
+        m->s.time = TERMINATE_EVENT_AT;
+        m->phase = TERMINATED;
+        fail(m, "fmi2DoStep: the simulation ends at the event at t = %g", (double)TERMINATE_EVENT_AT);
+        return fmi2Discard;
+    }
+#endif
     /* y = k * u is algebraic: nothing to integrate */
     m->s.time = currentCommunicationPoint + communicationStepSize;
     return fmi2OK;
@@ -412,6 +430,8 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     if (s != fmi2Terminated) return fmi2Discard;
 #if defined(DISCARD_AT) && defined(TERMINATE_AT_DISCARD)
     *value = m->s.time >= DISCARD_AT - 1e-12 ? fmi2True : fmi2False;
+#elif defined(TERMINATE_EVENT_AT)
+    *value = m->phase == TERMINATED ? fmi2True : fmi2False;
 #else
     *value = fmi2False;
 #endif
