@@ -289,14 +289,18 @@ def plot_cmd(folder: str) -> None:
 def validate_cmd(fmu: str, lenient: bool) -> None:
     """fmpy's validation of an FMU plus the interface contract of docs/interface.md (for UVMSPlant-like
     plants: the state outputs and the inputs with their sizes and units), and whether run accepts it."""
-    from uvms.orchestration.contract import check_fmu
-    from uvms.orchestration.cosim.fmi import acceptance
+    from uvms.orchestration.contract import check_fmu, is_plant, verdict
+    from uvms.orchestration.cosim.archives import compact
 
     problems = check_fmu(Path(fmu), lenient=lenient)
-    refusal = acceptance(Path(fmu), lenient)
+    judged = verdict(Path(fmu), lenient)  # the check run (run --plant for a plant) makes
+    refusal = judged.refusal
     for p in problems:
         click.echo(p)
-    run = "run --lenient" if lenient else "run"
+    if judged.undeclared:
+        click.echo(f"{len(judged.undeclared)} variable(s) declare no unit ({compact(judged.undeclared)}): "
+                   f"accepted, taken in the units of docs/interface.md")
+    run = ("run --lenient" if lenient else "run") + (" --plant" if is_plant(Path(fmu)) else "")
     click.echo(f"{run}: accepts this FMU" if refusal is None else f"{run}: refuses this FMU: {refusal}")
     if problems:
         raise UvmsError(f"{fmu}: {len(problems)} problem(s), the first: {problems[0]}")

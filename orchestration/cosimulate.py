@@ -30,7 +30,7 @@ from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
 from .cosim.archives import read_model_description
-from .contract import check_fmu
+from .contract import verdict, warn_units
 from .cosim.fmi import variables
 from .cosim.guard import ProcessEnds
 from .cosim.master import Settings, run
@@ -147,11 +147,11 @@ def swap_components(system: SystemDescription, plant_fmu: Path | None, controlle
                             f"(components: {', '.join(components)})")
         if not fmu.is_file():
             raise UvmsError(f"--{role} {fmu}: no such FMU")
-        if role == "plant":
-            problems = [p for p in check_fmu(fmu, as_plant=True, lenient=lenient) if ":" in p and
-                        p.split(":")[0].split("[")[0] in ("tau_thr", "tau_joint", "p", "q", "theta", "nu", "theta_dot")]
-            if problems:
-                raise UvmsError(f"--plant {fmu}: does not meet the plant interface (docs/interface.md): {problems[0]}")
+        if role == "plant":  # the verdict validate prints (orchestration.contract.verdict)
+            judged = verdict(fmu, lenient=lenient, as_plant=True)
+            if judged.refusal is not None:
+                raise UvmsError(f"--plant {fmu}: {judged.refusal}")
+            warn_units(fmu, judged, f"--plant {fmu}")
         names = set(variables(read_model_description(fmu, lenient=lenient)))
         dropped = [n for n in starts.get(role, {}) if n not in names]
         if dropped:

@@ -165,6 +165,31 @@ def warn_once(shown: str, problem: str) -> None:
         log.warning("%s: model-description problem, loaded anyway (--lenient): %s", shown, problem)
 
 
+_UNITS_WARNED: set[str] = set()  # FMUs already warned about for units they leave undeclared
+
+
+def compact(names: list[str]) -> str:
+    """Variable names with runs of array elements shortened: ``tau_thr[1..9], p[1..3], x``."""
+    runs: list[list] = []
+    for name in names:
+        base, _, index = name.partition("[")
+        k = int(index[:-1]) if index.endswith("]") and index[:-1].isdigit() else None
+        if k is not None and runs and runs[-1][0] == base and runs[-1][2] == k - 1:
+            runs[-1][2] = k
+        else:
+            runs.append([base if k is not None else name, k, k])
+    return ", ".join(b if k is None else (f"{b}[{k}]" if k == e else f"{b}[{k}..{e}]") for b, k, e in runs)
+
+
+def warn_undeclared_units(fmu, shown: str, names: list[str], why: str) -> None:
+    """The one warning per FMU and process about the variables it connects without declaring a unit
+    (pythonfmu 0.7 declares none): accepted, and taken to be in the unit ``why`` says."""
+    key = str(Path(fmu).resolve())
+    if names and key not in _UNITS_WARNED:
+        _UNITS_WARNED.add(key)
+        log.warning("%s: %d variable(s) declare no unit (%s); accepted, %s", shown, len(names), compact(names), why)
+
+
 def model_description_problems(md, root) -> list[str]:
     """What fmpy's strict reading refuses: the XML schema of the FMI version, then the rules of
     fmpy.validation (unique names, start values, causality/variability, units)."""

@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from .archives import warn_undeclared_units
 from .fmi import Component, CosimError
 from .guard import HERE
 from .system import Connection
@@ -58,6 +59,7 @@ class Wiring:
         for c in links:
             _check_link(components, c)
             fed.setdefault((c.target, c.input), []).append(c)
+        _warn_undeclared(components, links)
         for terms in fed.values():
             if len(terms) > 1 and not all(c.summed for c in terms):
                 a, b = terms[0], terms[1]
@@ -444,6 +446,21 @@ def _check_link(components: dict[str, Component], c: Connection) -> None:
     if identity and out.unit and inp.unit and out.unit != inp.unit:
         raise CosimError(f"{what}: unit mismatch, {out.unit} -> {inp.unit} (give the connection a "
                          f"linear transformation that converts them)")
+
+
+def _warn_undeclared(components: dict[str, Component], links: list[Connection]) -> None:
+    """One warning per FMU naming its connected variables that declare no unit where the other end
+    declares one: accepted (pythonfmu 0.7 declares none), taken in the other end's unit."""
+    missing: dict[str, list[str]] = {}
+    for c in links:
+        out, inp = components[c.source].vars[c.output], components[c.target].vars[c.input]
+        for (name, var), other in (((c.source, out), inp), ((c.target, inp), out)):
+            if not var.unit and other.unit and var.name not in missing.setdefault(name, []):
+                missing[name].append(var.name)
+    for name, names in missing.items():
+        comp = components[name]
+        warn_undeclared_units(comp.path, comp.shown or str(comp.path), names,
+                              "taken in the units of the variables they connect to")
 
 
 def order(components: dict[str, Component], links: list[Connection]) -> list[str]:
