@@ -85,8 +85,13 @@ def vehicle_info(name: str) -> None:
 @click.argument("file", metavar="FILE|NAME")  # not click.Path: a folder named like a shipped vehicle must not shadow it
 def vehicle_check(file: str) -> None:
     """Validate a vehicle file or a shipped vehicle (schema, physical checks, Assumption 1)."""
+    from uvms.plant.plausibility import buoyancy_warning
+
     v = load_vehicle(file)
     check_actuation(v)
+    warning = buoyancy_warning(v)
+    if warning:
+        click.echo(f"warning: {v.source}: {warning}")
     click.echo(f"ok: {v.source}: {v.name}, n = {v.n}, m = {v.m}; rank B_thr = 6 on 65 sampled configurations")
 
 
@@ -302,11 +307,11 @@ def validate_cmd(fmu: str, lenient: bool) -> None:
                    f"accepted, taken in the units of docs/interface.md")
     run = ("run --lenient" if lenient else "run") + (" --plant" if is_plant(Path(fmu)) else "")
     click.echo(f"{run}: accepts this FMU" if refusal is None else f"{run}: refuses this FMU: {refusal}")
-    if problems:
-        raise UvmsError(f"{fmu}: {len(problems)} problem(s), the first: {problems[0]}")
-    if refusal is not None:
-        raise UvmsError(f"{fmu}: {run} refuses it: {refusal}")
-    click.echo(f"ok: {fmu}")
+    if refusal is not None:  # the exit status is run's verdict: the same FMUs fail here and there
+        raise UvmsError(f"{fmu}: {len(problems)} problem(s), the first: {problems[0]}" if problems else
+                        f"{fmu}: {run} refuses it: {refusal}")
+    tolerated = f" ({len(problems)} problem(s) above that run does not refuse)" if problems else ""
+    click.echo(f"ok: {fmu}{tolerated}")
 
 
 @cli.command("inspect")

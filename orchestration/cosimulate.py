@@ -31,6 +31,7 @@ from uvms.plant.errors import UvmsError
 
 from .cosim.archives import read_model_description
 from .contract import verdict, warn_units
+from uvms.plant.plausibility import divergence_hint, model_mismatch
 from .cosim.fmi import variables
 from .cosim.guard import ProcessEnds
 from .cosim.master import Settings, run
@@ -320,6 +321,9 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
     vehicle = None if plant_fmu is not None else plant
     scen = load_scenario(scenario, plant=vehicle)
+    mismatch = model_mismatch(scen.plant_vehicle, scen.controller_vehicle) if plant_fmu is None else None
+    if mismatch:
+        log.warning("%s", mismatch)
     h = scen.step if options.step is None else float(options.step)
     t_end = scen.duration if options.stop is None else float(options.stop)
     _check_times(h, t_end)

@@ -27,7 +27,8 @@ from uvms.controller.scenario import MAX_STEPS, Scenario, build_controller  # MA
 from uvms.controller.tasks import CGMomentumTask, FramePoseTask
 from uvms.plant import Plant, build_model, cg_position
 from uvms.plant.compiled import compile_seconds
-from uvms.plant.errors import UvmsError
+from uvms.plant.errors import StateError, UvmsError
+from uvms.plant.plausibility import divergence_hint, model_mismatch
 
 from .cosim.master import Interrupted, deferred_signals
 from .cosim.results import ResultsWriter, vector_columns
@@ -164,6 +165,9 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         raise UvmsError(f"--step/--stop: {t_end / h:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
     if abs(round(t_end / h) * h - t_end) > 1e-9 * max(1.0, t_end):
         raise UvmsError(f"--stop: {t_end:g} s is not a whole number of {h:g} s steps")
+    mismatch = model_mismatch(scen.plant_vehicle, scen.controller_vehicle)
+    if mismatch:
+        log.warning("%s", mismatch)
     controller, trajectories = build_controller(scen)
     tasks = controller.tasks
     if feasibility:
@@ -222,7 +226,11 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                     break
                 record.command(out)
                 c4 = clock()
-                plant.advance(h, out.tau_thr, out.tau_joint)
+                try:
+                    plant.advance(h, out.tau_thr, out.tau_joint)
+                except StateError as exc:  # diverged: say what can be seen of why
+                    recent = record.saturated[: max(1, min(k + 1, len(record.saturated)))]
+                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, float(recent.any(axis=1).mean()))}") from None
                 spent["plant"] += clock() - c4
                 held = now
                 if progress is not None:

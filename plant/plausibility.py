@@ -141,3 +141,60 @@ def check_angles(rpy, src: str, fld: str) -> None:
 
 def _vec(values) -> str:
     return "[" + ", ".join(f"{float(x):.4g}" for x in values) + "]"
+
+
+NET_BUOYANCY_SHARE = 0.03  # |buoyancy - weight| / weight above which `vehicle check` warns
+
+
+def net_buoyancy(vehicle) -> tuple[float, float]:
+    """(net buoyancy B - W in N, weight W in N) of the whole vehicle: rho g sum(V) - g sum(m), the
+    restoring force's vertical part (eq. (1b)'s g(xi) at any attitude; positive: it rises)."""
+    g, rho = vehicle.gravity, vehicle.fluid_density
+    weight = g * sum(lk.mass for lk in vehicle.links)
+    return rho * g * sum(lk.volume for lk in vehicle.links) - weight, weight
+
+
+def buoyancy_warning(vehicle) -> str | None:
+    """A warning when the net buoyancy exceeds NET_BUOYANCY_SHARE of the weight (None otherwise):
+    the thrusters then hold it all the time, and a controller whose model differs sees it as a
+    disturbance."""
+    net, weight = net_buoyancy(vehicle)
+    if weight <= 0 or vehicle.fluid_density <= 0 or abs(net) <= NET_BUOYANCY_SHARE * weight:
+        return None
+    mass = sum(lk.mass for lk in vehicle.links)
+    return (f"net buoyancy {net:+.0f} N ({100 * abs(net) / weight:.0f} % of the weight {weight:.0f} N, "
+            f"{'rises' if net > 0 else 'sinks'}): the thrusters must hold it; neutral would be a mass of "
+            f"{mass + net / vehicle.gravity:.4g} kg for the {mass:.4g} kg given, or that displaced volume")
+
+
+def model_mismatch(plant, model) -> str | None:
+    """One line when the controller's model ``model`` differs from the plant vehicle ``plant`` in
+    mass or net buoyancy (what it must hold and accelerate), naming both and the largest difference;
+    None when they agree (to 0.1 % and 1 N), as a model without added mass does (Assumption 4)."""
+    mass = [sum(lk.mass for lk in v.links) for v in (plant, model)]
+    net = [net_buoyancy(v)[0] for v in (plant, model)]
+    g = max(plant.gravity, model.gravity, 1e-9)
+    d_mass, d_net = abs(mass[0] - mass[1]), abs(net[0] - net[1])
+    if d_mass <= 1e-3 * max(mass) and d_net <= max(1.0, 1e-3 * g * max(mass)):
+        return None
+    largest = (f"net buoyancy {net[0]:+.0f} N against {net[1]:+.0f} N" if d_net >= g * d_mass else
+               f"mass {mass[0]:.4g} kg against {mass[1]:.4g} kg")
+    return (f"the plant {plant.name} differs from the controller's model {model.name}: {largest} "
+            f"(mass {mass[0]:.4g} / {mass[1]:.4g} kg, net buoyancy {net[0]:+.0f} / {net[1]:+.0f} N)")
+
+
+def divergence_hint(plant, model, saturated: float = 0.0) -> str:
+    """The likely cause of a run that diverged, from what can be seen: a model mismatch, actuators
+    saturated (``saturated``: the share of recent commands outside the limits), else a singular
+    configuration."""
+    causes = []
+    mismatch = model_mismatch(plant, model)
+    if mismatch:
+        causes.append(f"{mismatch}: the controller does not hold the difference (use a controller_model "
+                      f"that matches, or a neutral plant)")
+    if saturated > 0:
+        causes.append(f"{100 * saturated:.0f} % of the last commands were outside the actuator limits")
+    if not causes:
+        causes.append("no model mismatch or saturation seen: likely a singular configuration the references "
+                      "pass near (check the feasibility margin, min_singular_value)")
+    return "likely cause: " + "; ".join(causes)
