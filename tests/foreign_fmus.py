@@ -748,4 +748,11 @@ if __name__ == "__main__":
         assert max(result.values()) < 1e-12, result
         print("CASE OK", flush=True)
         os._exit(0)  # without libcosim's teardown at exit (see tests/fmu_cases.py)
-    raise SystemExit("usage: python tests/foreign_fmus.py libcosim OUT_DIR")
+    if sys.argv[1:2] == ["gain2"] and len(sys.argv) == 3:  # examples/osp-system: the FMU of another generator
+        import tempfile
+        Path(sys.argv[2]).parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory() as work:
+            _build_gain2(Path(work), Path(sys.argv[2]))
+        print(sys.argv[2])
+        raise SystemExit(0)
+    raise SystemExit("usage: python tests/foreign_fmus.py libcosim OUT_DIR | gain2 OUT.fmu")
