@@ -19,7 +19,7 @@ import numpy as np
 from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, input_matrix, load_vehicle,
                         mass_matrix, momentum, shipped_vehicles, to_urdf)
 from uvms.plant.documents import shown_name
-from uvms.plant.vehicle import check_actuation
+from uvms.plant.actuation import check_actuation
 from uvms.orchestration.cosim.master import Interrupted
 from uvms.orchestration.outputs import holds_output_folder
 

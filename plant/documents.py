@@ -3,10 +3,8 @@ checks with one-line errors naming the file and the field."""
 
 from __future__ import annotations
 
-import errno
 import os
 import re
-import stat
 import tomllib
 from pathlib import Path
 from typing import Callable
@@ -14,10 +12,11 @@ from typing import Callable
 import jsonschema
 import numpy as np
 
+from uvms.common.text import MAX_DOCUMENT_BYTES, regular_file_problem, shown_name  # noqa: F401  (used by importers)
+
 ErrorFactory = Callable[[str, str, str], Exception]  # (file, field, reason) -> the exception to raise
 
 
-MAX_DOCUMENT_BYTES = 16 * 2**20  # vehicle, scenario, sweep and system files: far beyond any real one
 SHIPPED_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}")  # the names of shipped documents (and of any document)
 
 
@@ -30,32 +29,6 @@ def names_a_file(name_or_path: str | Path) -> bool:
         return True
     text = str(name_or_path)
     return "/" in text or (os.sep in text) or text.endswith(".toml")
-
-
-def shown_name(name) -> str:
-    """A name as an error message shows it: a long one shortened (the message stays one readable line)."""
-    text = str(name)
-    if any(ord(c) < 32 or c == "\x7f" for c in text):
-        text = repr(text)[1:-1]  # a newline would break the line
-    return text if len(text) <= 80 else f"{text[:60]}... ({len(text)} characters)"
-
-
-def regular_file_problem(path: Path, limit: int = MAX_DOCUMENT_BYTES) -> str | None:
-    """Why ``path`` is not a readable document (missing, not a regular file, too large), or None:
-    a device (/dev/zero) or a FIFO would otherwise be read without end."""
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        return "does not exist"
-    except OSError as exc:
-        if exc.errno == errno.ENAMETOOLONG:
-            return "is not a possible file name (too long for the file system)"
-        return f"cannot be read ({exc.strerror})"
-    if not stat.S_ISREG(st.st_mode):
-        return "is not a regular file"
-    if st.st_size > limit:
-        return f"is {st.st_size / 2**20:.0f} MiB, more than the {limit / 2**20:.0f} MiB a document may have"
-    return None
 
 
 def read_toml(path: Path, error: ErrorFactory) -> dict:

@@ -2,8 +2,7 @@
 the CLI prints it without a traceback and exits non-zero."""
 
 
-class UvmsError(Exception):
-    """Base class of every error caused by user input (files, arguments, states)."""
+from uvms.common.errors import UvmsError
 
 
 class VehicleError(UvmsError, ValueError):

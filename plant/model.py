@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .hydrodynamics import rigid_inertia
 from .rbda import ModelArrays, pack
-from .vehicle import Vehicle
+
+if TYPE_CHECKING:  # (a type only: the vehicle loader builds models to check Assumption 1)
+    from .vehicle import Vehicle
 
 
 @dataclass(frozen=True)

@@ -125,7 +125,7 @@ def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_s
     # build from a copy of the sources (another version of the code: a comment added), then delete the
     # copy: the build checkout is gone
     source = tmp_path / "checkout" / "uvms"
-    for sub in ("plant", "controller", "fmus", "orchestration"):
+    for sub in ("common", "plant", "controller", "fmus", "orchestration"):
         shutil.copytree(ROOT / sub, source / sub, ignore=shutil.ignore_patterns("__pycache__", "dist"))
     with open(source / "plant" / "rbda.py", "a") as f:
         f.write("# (a copy of the sources, changed, for the relocated-FMU test)\n")

@@ -114,7 +114,7 @@ def test_the_thrust_matrix_of_the_actuation_check_is_the_base_block_of_B(name):
     the 6 x m base block of eq. (3)'s B(theta) that the dynamics use."""
     import numpy as np
     from uvms.plant import build_model, input_matrix
-    from uvms.plant.vehicle import thrust_matrix
+    from uvms.plant.actuation import thrust_matrix
     model = build_model(load_vehicle(name))
     rng = np.random.default_rng(14)
     for _ in range(5):

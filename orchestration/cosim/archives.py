@@ -13,8 +13,8 @@ import unicodedata
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from uvms.plant.documents import regular_file_problem, shown_name
-from uvms.plant.errors import UvmsError
+from uvms.common.text import one_line, regular_file_problem, shown_name, whole_sentences
+from uvms.common.errors import UvmsError
 
 log = logging.getLogger(__name__)
 
@@ -136,23 +136,6 @@ def exists(path: Path, shown: str) -> bool:
         return Path(path).exists()
     except OSError as exc:
         raise UvmsError(f"{shown}: not a possible file name ({exc.strerror})") from None
-
-
-def one_line(exc_or_text) -> str:
-    """An exception's (or a text's) message on one line, whole: never cut mid-sentence."""
-    return " ".join(str(exc_or_text).split())
-
-
-def whole_sentences(exc_or_text, limit: int) -> str:
-    """The message on one line, shortened to the sentences that fit in about ``limit`` characters
-    (at least the first, whole), never cut mid-sentence."""
-    text = one_line(exc_or_text)
-    if len(text) <= limit:
-        return text
-    ends = [i + 1 for i, ch in enumerate(text) if ch in ".;" and (i + 1 == len(text) or text[i + 1] == " ")]
-    fitting = [i for i in ends if i <= limit]
-    end = fitting[-1] if fitting else (ends[0] if ends else len(text))
-    return text[:end] + (" ..." if end < len(text) else "")
 
 
 _WARNED: set[tuple[str, str]] = set()  # (FMU, problem) pairs already warned about: each once per process

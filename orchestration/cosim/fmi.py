@@ -32,7 +32,7 @@ from typing import Callable
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
 
 from .archives import one_line, printable, read_model_description, safe_extract
 from .guard import HERE, CallSite

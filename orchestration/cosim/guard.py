@@ -39,7 +39,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
 
 log = logging.getLogger(__name__)
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from uvms.plant.documents import shown_name
-from uvms.plant.errors import UvmsError
+from uvms.common.text import shown_name
+from uvms.common.errors import UvmsError
 
 from .archives import control_character, exists, model_name, names_checked, parse_xml_safely
 from .system import Connection, SystemDescription

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
 
 from .archives import printable
 

@@ -22,8 +22,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from uvms.plant.documents import shown_name
-from uvms.plant.errors import UvmsError
+from uvms.common.text import shown_name
+from uvms.common.errors import UvmsError
 
 from .archives import check_archive, exists, names_checked, one_line, parse_xml_safely, safe_extract
 from .system import Connection, SystemDescription
