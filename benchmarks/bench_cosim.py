@@ -11,8 +11,8 @@ import tempfile
 from pathlib import Path
 
 from uvms.controller.scenario import load_scenario
-from uvms.orchestration.cosimulate import cosimulate
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.cosimulate import cosimulate
+from uvms.orchestration.run.simulate import simulate
 
 
 def main() -> None:

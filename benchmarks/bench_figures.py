@@ -18,7 +18,7 @@ from uvms.orchestration.figures.figure1 import run_cases
 from uvms.orchestration.figures.motion import motion_of
 from uvms.orchestration.figures.runs import read_run, run_vehicle
 from uvms.orchestration.figures.viewer import write_viewer
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 from uvms.plant import build_model, load_vehicle
 from uvms.plant.workspace import compute_workspace
 

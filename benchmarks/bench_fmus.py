@@ -26,7 +26,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
 
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.fmus.build import build_fmus
-from uvms.fmus.connections import interface_connections
+from uvms.orchestration.run.interface import interface_connections
 from uvms.plant import Plant, build_model
 
 STEPS = 1000

@@ -27,7 +27,7 @@ from foreign_fmus import STEP, build_foreign_fmus, osp_text  # noqa: E402
 
 from uvms.orchestration.cosim.master import Settings, run  # noqa: E402
 from uvms.orchestration.cosim.osp import read_osp  # noqa: E402
-from uvms.orchestration.cosimulate import run_system  # noqa: E402
+from uvms.orchestration.run.cosimulate import run_system  # noqa: E402
 
 ROUNDS = 5
 

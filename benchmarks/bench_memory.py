@@ -15,7 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from uvms.orchestration.cosimulate import run_system
+from uvms.orchestration.run.cosimulate import run_system
 
 
 def rss_mb() -> float:

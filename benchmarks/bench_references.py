@@ -1,7 +1,7 @@
 """Sampling the paper scenario's task references (issue 13): us per control step, the current
 implementation against the numpy one it replaced, side by side in one run.
 
-A step samples every task's reference once, as orchestration/simulate.py does
+A step samples every task's reference once, as orchestration/run/simulate.py does
 (``[tr.at(t) for tr in trajectories]``). The old implementation is loaded from git (``--old``, by
 default the commit before the plain-float rewrite) into a temporary module, so nothing of it stays
 in the package. Both sample the same time grid (the scenario's 40 s at 100 Hz); the rounds

@@ -19,7 +19,7 @@ from pathlib import Path
 from bench_dynamics import minimum_us
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.orchestration.cosim.results import ResultsWriter
-from uvms.orchestration.simulate import result_columns, result_row, simulate, warm_up
+from uvms.orchestration.run.simulate import result_columns, result_row, simulate, warm_up
 from uvms.plant import Plant, build_model, cg_position
 
 TARGET_RTF = 50.0

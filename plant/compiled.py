@@ -3,7 +3,7 @@
 numba compiles a kernel the first time it is called with given argument types and keeps the machine
 code in ``__pycache__`` next to the sources, so only the first run after installing compiles (about
 half a minute for the plant and the controller together); ``make setup`` does it once
-(``uvms.orchestration.simulate.warm_up``). Two things here:
+(``uvms.orchestration.run.simulate.warm_up``). Two things here:
 
 * numba checks a cached kernel against its own source file only, not against the kernels it calls
   from other files, which it has compiled into it: after an edit of ``rbda.py`` the cached

@@ -35,7 +35,7 @@ def libcosim_host(folder: Path, stop: float) -> None:
     from libcosimpy.CosimSlave import CosimLocalSlave
 
     from uvms.controller.scenario import load_scenario
-    from uvms.fmus.connections import interface_connections
+    from uvms.orchestration.run.interface import interface_connections
 
     log_output_level(CosimLogLevel.ERROR)
     paths = fmu_paths(folder)
@@ -57,7 +57,7 @@ def fmpy_host(folder: Path, stop: float) -> None:
     from fmpy.fmi2 import FMU2Slave
 
     from uvms.controller.scenario import load_scenario
-    from uvms.fmus.connections import interface_connections
+    from uvms.orchestration.run.interface import interface_connections
 
     paths = fmu_paths(folder)
     mds = {k: read_model_description(str(p)) for k, p in paths.items()}

@@ -17,8 +17,8 @@ from fmpy.fmi2 import FMU2Slave
 
 from uvms.controller.scenario import load_scenario
 from uvms.fmus.build import build_fmus
-from uvms.fmus.connections import interface_connections
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.interface import interface_connections
+from uvms.orchestration.run.simulate import simulate
 from uvms.plant import Plant, build_model, load_vehicle
 
 

@@ -302,7 +302,7 @@ def test_a_model_description_that_unpacks_too_large_is_refused(foreign, tmp_path
 
 def test_a_connection_between_arrays_of_different_sizes_is_refused(paper_fmus, tmp_path):
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.cosimulate import default_system
+    from uvms.orchestration.run.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd
     system, connectors = default_system(load_scenario("paper"), paper_fmus)
     ssd = Path(paper_fmus["plant"]).parent / "size.ssd"
@@ -513,7 +513,7 @@ def test_a_refused_run_into_a_new_folder_leaves_no_folder(tmp_path, capsys):
     ("build", ["run", "paper", "--stop", "0.05"]),
 ], ids=["simulate-while-run", "build-while-simulate", "run-while-sweep", "run-while-build"])
 def test_a_second_command_on_a_held_folder_is_refused(capsys, earlier, holder, args):
-    from uvms.orchestration.outputs import exclusive_folder
+    from uvms.orchestration.run.folder import exclusive_folder
     before = _files(earlier)
     with exclusive_folder(earlier, holder):  # as another process would hold it (flock: per open file)
         _refused(capsys, args + ["--out", str(earlier)],
@@ -522,7 +522,7 @@ def test_a_second_command_on_a_held_folder_is_refused(capsys, earlier, holder, a
 
 
 def test_a_sweep_into_a_folder_a_run_holds_is_refused(tmp_path, capsys):
-    from uvms.orchestration.outputs import exclusive_folder
+    from uvms.orchestration.run.folder import exclusive_folder
     spec = tmp_path / "s.toml"
     spec.write_text(_SWEEP)
     with exclusive_folder(tmp_path / "sw", "run"):
@@ -849,7 +849,7 @@ def test_an_ssp_archive_has_the_caps_of_an_fmu(foreign, tmp_path, capsys, monkey
 def test_a_refused_ssp_run_leaves_the_earlier_kept_system_and_results_as_they_were(foreign, tmp_path, capsys):
     """Issue #14 §2 for archives: the archive is extracted beside OUT/system and becomes it only when a run
     with --keep ends; a run that starts replaces it, a refused one leaves it."""
-    from uvms.orchestration.cosimulate import run_system
+    from uvms.orchestration.run.cosimulate import run_system
     good, out = _ssp_of(foreign, tmp_path / "good.ssp"), tmp_path / "out"
     assert run_system(good, out, stop=1.0, keep=True)["complete"]
     before = _files(out)
@@ -885,7 +885,7 @@ def test_bare_names_stay_shipped_in_a_folder_holding_files_of_those_names(tmp_pa
 
 def test_an_ssp_run_into_a_held_folder_extracts_nothing(foreign, tmp_path, capsys):
     """The folder is held before the archive is read: a second run leaves the first's OUT/system alone."""
-    from uvms.orchestration.outputs import exclusive_folder
+    from uvms.orchestration.run.folder import exclusive_folder
     out = tmp_path / "out"
     (out / "system").mkdir(parents=True)
     (out / "system" / ".uvms-extracted").write_text("first\n")

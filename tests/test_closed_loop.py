@@ -9,7 +9,7 @@ import numpy as np
 
 from uvms.controller.scenario import load_scenario, scenario_path
 from uvms.plant.vehicle import vehicle_path
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 
 
 def _errors(out_dir, task: str):

@@ -167,9 +167,9 @@ def test_a_second_command_on_the_folder_of_a_running_one_is_refused_and_the_firs
 
 def test_a_folder_whose_holder_was_killed_is_free_again(tmp_path):
     """The lock is the kernel's (flock): a process killed with SIGKILL leaves no stale lock behind."""
-    from uvms.orchestration.outputs import exclusive_folder
+    from uvms.orchestration.run.folder import exclusive_folder
     out = tmp_path / "out"
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom uvms.orchestration.outputs import "
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom uvms.orchestration.run.folder import "
                                "exclusive_folder\nwith exclusive_folder(sys.argv[1], 'run'):\n    print('held', "
                                "flush=True)\n    time.sleep(600)\n", str(out)], stdout=subprocess.PIPE, text=True)
     try:
@@ -188,7 +188,7 @@ def test_a_folder_whose_holder_was_killed_is_free_again(tmp_path):
 def test_a_held_folder_keeps_only_what_the_command_wrote(tmp_path):
     """The lock file of an existing folder goes too when the command ends (its holder deletes it while
     holding it), and a second holder after the first takes a fresh lock."""
-    from uvms.orchestration.outputs import exclusive_folder
+    from uvms.orchestration.run.folder import exclusive_folder
     out = tmp_path / "out"
     out.mkdir()
     (out / "results.csv").write_text("time\n0\n")
@@ -277,7 +277,7 @@ def test_rows_reach_the_disk_within_the_flush_interval_of_wall_time(tmp_path, mo
 def test_simulate_writes_through_the_same_flushing_writer(tmp_path):
     """simulate's rows: the header before the first step, a row after a slow step flushed with it."""
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.simulate import simulate
+    from uvms.orchestration.run.simulate import simulate
     seen = {}
 
     def progress(t, total):

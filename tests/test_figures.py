@@ -15,7 +15,7 @@ from PIL import Image
 
 from uvms.controller.scenario import load_scenario
 from uvms.orchestration.cli import main
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 
 from test_workspace import arm_vehicle
 

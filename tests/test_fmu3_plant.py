@@ -265,7 +265,7 @@ def closed_loop(paths):
     controller and reference generator, in this one process: the SSP-style names ``theta[3]`` of the
     FMI 2.0 connections address element 3 (1-based) of the FMI 3.0 array ``theta``."""
     from uvms.controller.scenario import load_scenario
-    from uvms.fmus.connections import interface_connections
+    from uvms.orchestration.run.interface import interface_connections
 
     theta0 = [float(v) for v in load_scenario("paper").theta0]
     mds = {k: read_model_description(paths[k]) for k in ("plant", "controller", "reference")}

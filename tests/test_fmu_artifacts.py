@@ -221,7 +221,7 @@ def test_the_system_archive_of_the_same_fmus_is_the_same_file(fmus, tmp_path):
     """The .ssp of a build is reproducible too: fixed dates and modes, whatever the FMU files' own."""
     from uvms.controller.scenario import load_scenario
     from uvms.orchestration.cosim.ssp import write_ssp
-    from uvms.orchestration.cosimulate import default_system
+    from uvms.orchestration.run.cosimulate import default_system
     scen = load_scenario("paper")
     archives = []
     for name in ("a", "b"):

@@ -122,7 +122,7 @@ def test_cli_build_writes_three_fmus_and_reports_bad_input(tmp_path, capsys):
 
 def test_libcosim_from_the_same_ssd_matches_the_masters_jacobi_run_at_every_step(fmus, tmp_path):
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.cosimulate import default_system
+    from uvms.orchestration.run.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd
 
     system, connectors = default_system(load_scenario("paper"), fmus)

@@ -15,7 +15,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from foreign_fmus import build_foreign_fmus, expected  # noqa: E402
 
-from uvms.orchestration.cosimulate import run_system  # noqa: E402
+from uvms.orchestration.run.cosimulate import run_system  # noqa: E402
 from uvms.plant.errors import UvmsError  # noqa: E402
 
 SIGNALS = ("fmi1_integrator.x", "fmi2_gain.y", "fmi3_template.y0")

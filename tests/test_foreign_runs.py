@@ -21,7 +21,7 @@ import foreign_fmus as ff  # noqa: E402
 import foreign_typed as ft  # noqa: E402
 
 from uvms.orchestration.cosim.master import Settings  # noqa: E402
-from uvms.orchestration.cosimulate import run_system  # noqa: E402
+from uvms.orchestration.run.cosimulate import run_system  # noqa: E402
 from uvms.plant.errors import UvmsError  # noqa: E402
 
 CLI = [sys.executable, "-m", "uvms.orchestration.cli"]

@@ -19,7 +19,7 @@ HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 import foreign_fmus as ff  # noqa: E402
 
-from uvms.orchestration.cosimulate import run_system  # noqa: E402
+from uvms.orchestration.run.cosimulate import run_system  # noqa: E402
 from uvms.plant.errors import UvmsError  # noqa: E402
 
 CLI = [sys.executable, "-m", "uvms.orchestration.cli"]

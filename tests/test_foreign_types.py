@@ -23,7 +23,7 @@ HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 import foreign_typed as ft  # noqa: E402
 
-from uvms.orchestration.cosimulate import run_system  # noqa: E402
+from uvms.orchestration.run.cosimulate import run_system  # noqa: E402
 from uvms.plant.errors import UvmsError  # noqa: E402
 
 

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from uvms.controller.scenario import load_scenario
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:

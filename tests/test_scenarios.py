@@ -7,7 +7,7 @@ import pytest
 from uvms.controller.errors import InfeasibleError, ScenarioError
 from uvms.controller.scenario import load_scenario, scenario_path
 from uvms.orchestration.cli import main
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 
 PAPER = scenario_path("paper").read_text()
 TAIL = '''[[tasks]]

@@ -171,7 +171,7 @@ def _sweep_cmd(spec: Path, out: Path, *extra: str) -> list[str]:
     from uvms.orchestration import cli
     if "sweep" in cli.cli.commands:
         return [sys.executable, "-m", "uvms.orchestration.cli", "sweep", str(spec), "--out", str(out), *extra]
-    code = "from uvms.orchestration.cli_studies import sweep; sweep(prog_name='uvms-cosim sweep')"
+    code = "from uvms.orchestration.cli.studies import sweep; sweep(prog_name='uvms-cosim sweep')"
     return [sys.executable, "-c", code, str(spec), "--out", str(out), *extra]
 
 

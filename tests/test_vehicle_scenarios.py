@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from uvms.controller.scenario import load_scenario
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 from uvms.plant.spatial import quat_to_rot
 
 HOLD = 24.0  # s: every reference of both scenarios is constant from here on

@@ -14,7 +14,7 @@ import pytest
 
 from uvms.controller.scenario import load_scenario
 from uvms.orchestration.cli import main
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 BODY = np.array([140, 140, 140])  # the body's grey, #8c8c8c

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from uvms.common.errors import UvmsError
+from uvms.common.signals import interruption
 
 log = logging.getLogger(__name__)
 
@@ -175,8 +176,8 @@ class Watchdog:
             if signalled and now - signalled_at >= SIGNAL_GRACE and lasted >= SIGNAL_GRACE:
                 component, function, t = site.locate()
                 end_process(SignalDuringCall(
-                    f"interrupted (signal {signal.Signals(signalled).name} at t = {t:g} s; {component}'s {function} "
-                    f"had not returned {now - signalled_at:.0f} s later: the process ends without it)", signalled),
+                    interruption(signalled, f"at t = {t:g} s; {component}'s {function} had not returned "
+                                 f"{now - signalled_at:.0f} s later: the process ends without it"), signalled),
                     self.end)
                 return
             if self.timeout and site.function not in UNTIMED and lasted >= self.timeout:

@@ -22,14 +22,12 @@ from __future__ import annotations
 
 import logging
 import os
-import select
 import shutil
-import signal
-import threading
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Callable
+
+from uvms.common.signals import SIGNALS, Interrupted, Pending, deferred_signals  # noqa: F401  (importers)
 
 from .batch import Batch
 from .fmi import Component, CosimError, Terminated
@@ -40,17 +38,6 @@ from .wiring import Wiring, expand_arrays, loop_through, order
 log = logging.getLogger(__name__)
 
 __all__ = ["CosimError", "Interrupted", "ProcessEnds", "Settings", "Outcome", "run", "POLICIES"]
-
-SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # each stops a run between steps (SIGHUP: as SIGTERM)
-
-
-class Interrupted(CosimError):
-    """A run stopped by SIGINT, SIGTERM or SIGHUP (taken between steps); ``signal`` is its number."""
-
-    def __init__(self, message: str, signum: int):
-        super().__init__(message)
-        self.signal = signum
-
 
 @dataclass(frozen=True)
 class Settings:
@@ -186,56 +173,6 @@ def gauss_seidel(plan: Plan, k: int, h: float) -> None:
 POLICIES = {"jacobi": jacobi, "gauss-seidel": gauss_seidel}
 
 
-class Pending(list):
-    """The signals noted while deferred, first first; ``sleep`` waits until a time or a signal,
-    whichever comes first (a byte written to a pipe by the handler: no lock a handler could
-    deadlock on)."""
-
-    def __init__(self):
-        super().__init__()
-        self._read, self._write = os.pipe()
-        os.set_blocking(self._write, False)
-
-    def note(self, signum: int, frame=None) -> None:
-        self.append(signum)
-        try:
-            os.write(self._write, b"!")
-        except OSError:  # the pipe is full: a signal is noted already
-            pass
-
-    def sleep(self, seconds: float) -> None:
-        if not self and seconds > 0:
-            select.select([self._read], [], [], seconds)
-
-    def close(self) -> None:
-        os.close(self._read)
-        os.close(self._write)
-
-
-@contextmanager
-def deferred_signals():
-    """SIGINT, SIGTERM and SIGHUP noted, not raised where they land: a KeyboardInterrupt raised inside
-    an FMU's own Python code (pythonfmu) would crash the process. The loop checks ``pending``
-    between steps. Signals the handler replaced here had noted but nobody acted on (its
-    ``received``: a KeyboardInterrupt some code swallowed) are pending from the start."""
-    pending = Pending()
-    if threading.current_thread() is not threading.main_thread():
-        try:
-            yield pending
-        finally:
-            pending.close()
-        return
-    previous = {sig: signal.signal(sig, pending.note) for sig in SIGNALS}
-    for signum in getattr(previous[signal.SIGTERM], "received", ())[:1]:
-        pending.note(signum)
-    try:
-        yield pending
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        pending.close()
-
-
 def step_multiples(system: SystemDescription, settings: Settings) -> dict[str, int]:
     """Each slower component's step as a whole number of base steps, and one that ends on the stop time."""
     rates, K = {}, int(round(settings.stop / settings.step))
@@ -286,8 +223,7 @@ def run(system: SystemDescription, settings: Settings, record: list[tuple[str, s
                 comp.close()
             HERE.site = None
         if pending:  # a signal after the loop's last look: the run did end, but was asked not to finish
-            raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {outcome.end_time:g} s, "
-                              f"after the last step)", pending[0])
+            raise Interrupted.at(pending[0], f"at t = {outcome.end_time:g} s, after the last step")
         return outcome
 
 
@@ -322,7 +258,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             if k == K or ended is not None:
                 break
             if pending:
-                raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
+                raise Interrupted.at(pending[0], f"at t = {t:g} s")
             policy(plan, k, h)
             if may_end:
                 ended = next((c.name for c in may_end if c.terminate_at is not None), None)

@@ -126,7 +126,7 @@ def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
         if dest is None:
             dest = Path(tempfile.mkdtemp(prefix="uvms-ssp-"))
         else:
-            if dest.exists() and any(dest.iterdir()):  # (an empty folder: made for this, orchestration.cosimulate)
+            if dest.exists() and any(dest.iterdir()):  # (an empty folder: made for this, orchestration.run.cosimulate)
                 if not (dest / EXTRACTED_MARK).is_file():
                     raise UvmsError(f"{dest}: exists and is not a folder this tool extracted a system into "
                                     f"(move it, or choose another --out)")

@@ -43,7 +43,7 @@ import numpy as np
 import tomli_w
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from uvms.orchestration.outputs import exclusive_folder
+from uvms.orchestration.run.folder import exclusive_folder
 from uvms.plant.documents import check_document, names_a_file, read_toml
 from uvms.plant.errors import UvmsError
 
@@ -429,7 +429,7 @@ def _now() -> str:
 
 def _run_here(folder: Path, task: dict) -> tuple[str | None, str]:
     """cosimulate in this process, its printed and logged messages captured."""
-    from uvms.orchestration.cosimulate import cosimulate
+    from uvms.orchestration.run.cosimulate import cosimulate
 
     out, handler = io.StringIO(), logging.StreamHandler()
     handler.stream = out

@@ -6,9 +6,9 @@ from pathlib import Path
 
 from fmpy.validation import validate_fmu
 
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
 
-from .cosim.archives import one_line, read_model_description, warn_once
+from ..cosim.archives import one_line, read_model_description, warn_once
 
 # signal -> (causality, unit of each element, size rule: a number or "n"/"m")
 PLANT_CONTRACT = {
@@ -37,7 +37,7 @@ def check_fmu(path: Path, as_plant: bool = False, lenient: bool = False) -> list
         for p in problems:
             warn_once(str(path), p)
         problems = []
-    from .cosim.fmi import variables as elements
+    from ..cosim.fmi import variables as elements
 
     variables = elements(md)  # FMI 3.0 arrays as their elements name[k]
     if not any(n.startswith("tau_thr[") for n in variables):

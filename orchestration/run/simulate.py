@@ -13,7 +13,6 @@ that the co-simulation of issue #5 is checked against.
 from __future__ import annotations
 
 import logging
-import signal
 import tempfile
 import time
 from dataclasses import dataclass
@@ -29,8 +28,9 @@ from uvms.plant import Plant, build_model, cg_position
 from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
-from .cosim.master import Interrupted, deferred_signals
-from .cosim.results import ResultsWriter, vector_columns
+from uvms.common.signals import Interrupted, deferred_signals
+
+from ..cosim.results import ResultsWriter, vector_columns
 
 log = logging.getLogger(__name__)
 
@@ -199,7 +199,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
             for k in range(K + 1):
                 t = k * h  # the time grid by multiplication, never accumulated
                 if pending:
-                    raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {t:g} s)", pending[0])
+                    raise Interrupted.at(pending[0], f"at t = {t:g} s")
                 x = plant.x
                 xi, zeta = x[0:7 + v.n], x[7 + v.n:]
                 c0 = clock()
@@ -230,8 +230,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
             # a kernel compiled inside the loop (the first run after an edit) counts as compiling, not stepping
             loop = clock() - loop0 - (compile_seconds() - compiled_before_loop)
             if pending:  # a signal after the loop's last look: the run is done, but was asked to stop
-                raise Interrupted(f"interrupted (signal {signal.Signals(pending[0]).name} at t = {K * h:g} s, "
-                                  f"after the last step)", pending[0])
+                raise Interrupted.at(pending[0], f"at t = {K * h:g} s, after the last step")
         except (UvmsError, KeyboardInterrupt) as exc:
             if writer is not None:
                 reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)

@@ -1,8 +1,7 @@
-"""The ``uvms-cosim`` command line. Only this module prints; the library logs."""
+"""The ``uvms-cosim`` commands of vehicles and runs, the group they belong to, and ``main``: a user error
+becomes one line and an exit status, never a traceback."""
 
 from __future__ import annotations
-
-from uvms.orchestration import entry as _entry  # first: run as the program (-m), it takes signals from here on
 
 import errno
 import json
@@ -20,8 +19,11 @@ from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, 
                         mass_matrix, momentum, shipped_vehicles, to_urdf)
 from uvms.plant.documents import shown_name
 from uvms.plant.actuation import check_actuation
-from uvms.orchestration.cosim.master import Interrupted
-from uvms.orchestration.outputs import holds_output_folder
+from uvms.common import signals as _signals  # the process's signal handler (orchestration.entry)
+from uvms.common.signals import Interrupted
+from uvms.orchestration.run.folder import holds_output_folder
+
+from .progress import Notice, Progress
 
 
 @click.group()
@@ -33,7 +35,7 @@ def cli(verbose: int) -> None:
     compiled = logging.getLogger("uvms.plant.compiled")  # "compiling the dynamics kernels, once, ..."
     compiled.setLevel(logging.INFO)
     compiled.propagate = False
-    compiled.handlers = [_Notice(verbose > 0)]
+    compiled.handlers = [Notice(verbose > 0)]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
@@ -123,7 +125,7 @@ def open_loop(name: str, duration: float, step: float, thrusts: tuple[str, ...],
         raise UvmsError(f"--duration: must be positive (got {duration})")
     if not (np.isfinite(step) and 0 < step <= duration):
         raise UvmsError(f"--step: must be positive and at most the duration (got {step})")
-    from uvms.orchestration.simulate import MAX_STEPS
+    from uvms.orchestration.run.simulate import MAX_STEPS
     if duration / step > MAX_STEPS:  # the limit of run and simulate
         raise UvmsError(f"--duration/--step: {duration / step:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
     v = load_vehicle(name)
@@ -189,10 +191,10 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
                  no_feasibility_check: bool) -> None:
     """Controller and plant stepped in one process at a fixed control step (inputs held)."""
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.simulate import simulate
+    from uvms.orchestration.run.simulate import simulate
 
     scen = load_scenario(scenario, plant=plant)
-    with _progress(stop if stop is not None else scen.duration) as progress:
+    with Progress(stop if stop is not None else scen.duration) as progress:
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
                           feasibility=not no_feasibility_check)
     s = result.summary
@@ -241,7 +243,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
             record: tuple[str, ...], lenient: bool, keep: bool, step_timeout: float | None) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
-    from uvms.orchestration.cosimulate import RunOptions, cosimulate, is_system_file, run_system
+    from uvms.orchestration.run.cosimulate import RunOptions, cosimulate, is_system_file, run_system
 
     options = RunOptions(algorithm, step, stop, real_time, list(record), plant,
                          Path(controller_fmu) if controller_fmu else None, lenient, keep, not no_feasibility_check,
@@ -249,12 +251,12 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
-        with _progress(stop or 0.0) as progress:
+        with Progress(stop or 0.0) as progress:
             s = run_system(Path(system), Path(out_dir), options, progress)
         click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
     else:
-        with _progress(stop or 0.0) as progress:
+        with Progress(stop or 0.0) as progress:
             s = cosimulate(system, Path(out_dir), options, progress)
         click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
@@ -289,7 +291,7 @@ def plot_cmd(folder: str) -> None:
 def validate_cmd(fmu: str, lenient: bool) -> None:
     """fmpy's validation of an FMU plus the interface contract of docs/interface.md (for UVMSPlant-like
     plants: the state outputs and the inputs with their sizes and units), and whether run accepts it."""
-    from uvms.orchestration.contract import check_fmu
+    from uvms.orchestration.run.contract import check_fmu
     from uvms.orchestration.cosim.fmi import acceptance
 
     problems = check_fmu(Path(fmu), lenient=lenient)
@@ -311,7 +313,7 @@ def validate_cmd(fmu: str, lenient: bool) -> None:
 def inspect_cmd(path: str, lenient: bool) -> None:
     """Variables of an FMU, or the components (FMI version, generator, FMU, parameter bindings),
     connections and base step of a system file, as run reads them."""
-    from uvms.orchestration.cosimulate import inspect_fmu, inspect_system, is_system_file
+    from uvms.orchestration.run.cosimulate import inspect_fmu, inspect_system, is_system_file
 
     for line in (inspect_system if is_system_file(path) else inspect_fmu)(Path(path), lenient):
         click.echo(line)
@@ -329,7 +331,7 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
     its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
     from uvms.fmus.build import Staging, build_fmus
-    from uvms.orchestration.cosimulate import default_system
+    from uvms.orchestration.run.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
     scen = load_scenario(scenario, plant=vehicle)
@@ -352,53 +354,12 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
         click.echo(f"{'plant3':10s} {path}")
 
 
-class _Notice(logging.Handler):
-    """The compile notice as a plain line on stderr, like the progress bar on a terminal only (or with -v),
-    so that a script reading stderr still gets one line per error."""
-
-    def __init__(self, always: bool):
-        super().__init__()
-        self.always = always
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if self.always or sys.stderr.isatty():
-            click.echo(record.getMessage(), err=True)
-
-
 def _process_ends(exc: Exception) -> None:
     """The one line of a run that ends where it is (orchestration.cosim.guard: a call that does not
     return, an FMU that ends the process); the guard then ends the process with the run's status."""
     click.echo(f"error: {exc}", err=True)
     sys.stdout.flush()
     sys.stderr.flush()
-
-
-class _progress:
-    """A progress bar (simulated time, real-time factor) for runs longer than a couple of seconds,
-    on a terminal only."""
-
-    def __init__(self, total: float):
-        self.total, self.bar, self.t0 = total, None, time.perf_counter()
-
-    def __enter__(self):
-        if sys.stderr.isatty():
-            from tqdm import tqdm
-            self.bar = tqdm(total=self.total, unit="s", unit_scale=False, file=sys.stderr, delay=2.0,
-                            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}{postfix}]")
-        return self
-
-    def __call__(self, t: float, total: float) -> None:
-        if self.bar is not None and total and self.bar.total != total:
-            self.bar.total = total
-        if self.bar is not None and (t - self.bar.n >= 0.1 or t >= total):
-            wall = time.perf_counter() - self.t0
-            self.bar.update(t - self.bar.n)
-            self.bar.set_postfix_str(f"RTF {t / wall:.1f}" if wall > 0 else "", refresh=False)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.close()
-        return False
 
 
 def _write(path: Path, text: str) -> None:
@@ -408,12 +369,12 @@ def _write(path: Path, text: str) -> None:
         raise UvmsError(f"{shown_name(path)}: cannot be written ({exc.strerror})") from None
 
 
-from .cli_studies import compare, sweep  # noqa: E402  (issue #6; they use _progress above)
+from .studies import compare, sweep  # noqa: E402  (issue #6)
 
 cli.add_command(sweep)
 cli.add_command(compare)
 
-from .cli_figures import animate, draw, figure1, workspace  # noqa: E402  (issue #15)
+from .figures import animate, draw, figure1, workspace  # noqa: E402  (issue #15)
 
 vehicle.add_command(draw)
 for _command in (figure1, workspace, animate):
@@ -423,15 +384,15 @@ for _command in (figure1, workspace, animate):
 def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors become one line on stderr and exit status 2, never a traceback; a
     signal (SIGINT, SIGTERM, SIGHUP) at any moment, one line and 128 + the signal (orchestration.entry)."""
-    previous = _entry.install()  # (already, from the console entry point: here for callers in a process of theirs)
-    _entry.HANDLER.received.clear()
-    _entry.HANDLER.mode = "raising"
+    previous = _signals.install()  # (already, from the console entry point: here for callers in a process of theirs)
+    _signals.HANDLER.received.clear()
+    _signals.HANDLER.mode = "raising"
     try:
         status, line = _command(list(sys.argv[1:] if argv is None else argv))
     finally:
-        _entry.HANDLER.mode = "noting"
-        _entry.restore(previous)
-    signalled = _entry.HANDLER.line("while the run was being set up")
+        _signals.HANDLER.mode = "noting"
+        _signals.restore(previous)
+    signalled = _signals.HANDLER.line("while the run was being set up")
     if signalled is not None and status != signalled[0]:  # a signal came, whatever else happened meanwhile
         status, line = signalled
     if line:
@@ -514,17 +475,13 @@ def _end(status: int) -> None:
     (128 + signal) also without them: a KeyboardInterrupt that crossed an import made while the run
     was set up leaves the interpreter's "unhandled KeyboardInterrupt" mark, and its teardown would
     then kill the process with SIGINT instead of exiting with this status."""
-    status = _entry.exit_status(status)  # issue #14: a signal after the command still makes the status
+    status = _signals.exit_status(status)  # issue #14: a signal after the command still makes the status
     if status > 128 or pythonfmu_binaries_loaded():
         sys.stdout.flush()
         sys.stderr.flush()
         logging.shutdown()
         os._exit(status)
     sys.exit(status)
-
-
-if __name__ == "__main__":
-    _end(main())
 
 
 def entry_point() -> None:

@@ -3,7 +3,7 @@ ReferenceGenerator -> TaskPriorityController <-> UVMSPlant."""
 
 from __future__ import annotations
 
-from uvms.orchestration.cosim.system import Connection
+from ..cosim.system import Connection
 
 STATE_SIGNALS = ("p", "q", "theta", "nu", "theta_dot")
 INPUT_SIGNALS = ("tau_thr", "tau_joint")

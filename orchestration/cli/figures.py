@@ -1,40 +1,19 @@
 """``uvms-cosim vehicle draw``, ``figure1``, ``workspace`` and ``animate``: pictures (issue #15).
 
-Registered on the main group by ``orchestration/cli.py``; as there, only these commands print and a
+Registered on the main group by ``cli/commands.py``; as there, only these commands print and a
 UvmsError becomes one line. The drawing is in orchestration/figures/, the computations in
 uvms.plant (reaction, workspace).
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
 import click
 import numpy as np
 
-
-class _bar:
-    """A progress bar of ``total`` steps (frames, joints, cases) on a terminal only: ``bar(done, total)``."""
-
-    def __init__(self, unit: str, delay: float = 1.0):
-        self.unit, self.delay, self.bar = unit, delay, None
-
-    def __enter__(self):
-        return self
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.bar is None and sys.stderr.isatty():
-            from tqdm import tqdm
-            self.bar = tqdm(total=total, unit=self.unit, file=sys.stderr, delay=self.delay, leave=False)
-        if self.bar is not None:
-            self.bar.update(done - self.bar.n)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.close()
-        return False
+from .progress import Bar
 
 
 def _theta(text: str | None, model, scenario: str | None) -> np.ndarray | None:
@@ -74,7 +53,7 @@ def draw(name: str, output: str | None, theta: str | None, scenario: str | None)
     """Fig. 2 for a vehicle (shipped NAME or a .toml file): the body, joint axes (blue) and thrusters
     (orange), numbered, in three views and an isometric one."""
     from uvms.plant import build_model, load_vehicle
-    from .figures.vehicle import draw_vehicle
+    from ..figures.vehicle import draw_vehicle
 
     model = build_model(load_vehicle(name))
     path = Path(output or f"{model.vehicle.name}.png")
@@ -88,9 +67,9 @@ def draw(name: str, output: str | None, theta: str | None, scenario: str | None)
 def figure1(out_dir: str, angle: float, duration: float) -> None:
     """Fig. 1: the same joint motion with thrusters off on a fixed base, uvms-heavy, aiauv and
     space-robot; overlaid snapshots and how far the base and the CG moved."""
-    from .figures.figure1 import figure1 as make
+    from ..figures.figure1 import figure1 as make
 
-    with _bar("case") as bar:
+    with Bar("case") as bar:
         cases, paths = make(out_dir, angle=angle, duration=duration, progress=bar)
     click.echo(f"every joint +{angle:g} rad (min-jerk, {duration:g} s, then 1 s held), thrusters off:")
     click.echo(f"  {'case':30s} {'base share':>10s} {'base moved':>11s} {'base turned':>11s} {'CG moved':>10s} "
@@ -118,7 +97,7 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
     against the same arm with the base fixed: sections as PNG, volumes in JSON and here."""
     from uvms.plant import UvmsError, build_model, load_vehicle
     from uvms.plant.workspace import compute_workspace, cross_check
-    from .figures.workspace import check_scenario, draw_workspace, volume_text
+    from ..figures.workspace import check_scenario, draw_workspace, volume_text
 
     model = build_model(load_vehicle(name))
     scen = None
@@ -129,7 +108,7 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
         if model.vehicle.name not in names:
             raise UvmsError(f"--scenario {scenario}: it is for {' and '.join(sorted(names))}, not {model.vehicle.name}")
     t0 = time.perf_counter()
-    with _bar("joint") as bar:
+    with Bar("joint") as bar:
         ws = compute_workspace(model, resolution=resolution, frame=frame, progress=bar)
     check = cross_check(model, ws, samples) if samples else None
     ref = check_scenario(ws, scen) if scen is not None else None
@@ -166,10 +145,10 @@ def animate(folder: str, vehicle: str | None, fps: float, speed: float, fmt: str
             output: str | None, no_viewer: bool) -> None:
     """The run in FOLDER (of `simulate` or `run`) in 3-D: FOLDER/motion.mp4 or .gif, and FOLDER/viewer.html,
     a self-contained page that plays it (rotate, zoom, play/pause, time slider)."""
-    from .figures.animation import animate as render, still as render_still
-    from .figures.motion import motion_of
-    from .figures.runs import read_run, run_vehicle
-    from .figures.viewer import write_viewer
+    from ..figures.animation import animate as render, still as render_still
+    from ..figures.motion import motion_of
+    from ..figures.runs import read_run, run_vehicle
+    from ..figures.viewer import write_viewer
 
     run = read_run(folder)
     if run.incomplete_note:
@@ -180,7 +159,7 @@ def animate(folder: str, vehicle: str | None, fps: float, speed: float, fmt: str
         click.echo(str(render_still(motion, still, Path(output or Path(folder) / "frame.png"))))
         return
     t0 = time.perf_counter()
-    with _bar("frame") as bar:
+    with Bar("frame") as bar:
         path = render(motion, folder, fps=fps, fmt=fmt, progress=bar)
     click.echo(f"{path}  ({len(motion.t)} frames, {motion.t[-1] - motion.t[0]:g} s simulated, "
                f"rendered in {time.perf_counter() - t0:.1f} s)")

@@ -25,21 +25,21 @@ from typing import Callable
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.fmus.build import Staging, build_fmus
-from uvms.fmus.connections import interface_connections
+from .interface import interface_connections
 from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
-from .cosim.archives import read_model_description
+from ..cosim.archives import read_model_description
 from .contract import check_fmu
-from .cosim.fmi import variables
-from .cosim.guard import ProcessEnds
-from .cosim.master import Settings, run
-from .cosim.osp import read_osp
-from .cosim.results import FLUSH_S, ResultsWriter, metrics_from_results
+from ..cosim.fmi import variables
+from ..cosim.guard import ProcessEnds
+from ..cosim.master import Settings, run
+from ..cosim.osp import read_osp
+from ..cosim.results import FLUSH_S, ResultsWriter, metrics_from_results
 from .simulate import MAX_STEPS
-from .cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
-from .cosim.system import SystemDescription
-from .cosim.wiring import expand_arrays
+from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
+from ..cosim.system import SystemDescription
+from ..cosim.wiring import expand_arrays
 
 log = logging.getLogger(__name__)
 
@@ -405,7 +405,7 @@ def inspect_system(path: Path, lenient: bool = False) -> list[str]:
     connections (after variable groups and functions are expanded)."""
     import tempfile
 
-    from .cosim.fmi import acceptance
+    from ..cosim.fmi import acceptance
 
     with tempfile.TemporaryDirectory(prefix="uvms-inspect-") as tmp:
         system = read_system(Path(path), Path(tmp))
@@ -445,7 +445,7 @@ def inspect_system(path: Path, lenient: bool = False) -> list[str]:
 def inspect_fmu(path: Path, lenient: bool = False) -> list[str]:
     """An FMU as ``run`` sees it: FMI version, generation tool, file, default experiment, whether run
     accepts it, and its variables (name, causality, variability, type, unit, start)."""
-    from .cosim.fmi import acceptance
+    from ..cosim.fmi import acceptance
 
     md = read_model_description(Path(path), lenient=lenient)
     vs = variables(md)

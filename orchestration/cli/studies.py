@@ -1,42 +1,17 @@
 """``uvms-cosim sweep`` and ``uvms-cosim compare``: studies of many co-simulations (issue #6).
 
-Registered on the main group by ``orchestration/cli.py``; as there, only these commands print and a
-UvmsError becomes one line. ``cli.py`` is imported only when a command runs (it imports this module
-to register the commands).
+Registered on the main group by ``cli/commands.py``; as there, only these commands print and a
+UvmsError becomes one line.
 """
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
 import click
 
-
-def _points(total: int):
-    """The progress bar of a study (cli.py's ``_progress``): points finished out of those to run,
-    with the ok / failed counts."""
-    from .cli import _progress
-
-    class Points(_progress):
-        def __enter__(self):
-            if sys.stderr.isatty():
-                from tqdm import tqdm
-                self.bar = tqdm(total=self.total, unit="point", file=sys.stderr, delay=1.0,
-                                bar_format="{l_bar}{bar}| {n}/{total} points [{elapsed}<{remaining}{postfix}]")
-            return self
-
-        def __call__(self, done: int, total: int, counts: dict) -> None:
-            if self.bar is None:
-                return
-            if self.bar.total != total:
-                self.bar.total = total
-            self.bar.update(done - self.bar.n)
-            self.bar.set_postfix_str(f"ok {counts['ok']}, failed {counts['failed']}"
-                                     + (f", lost {counts['lost']}" if counts["lost"] else ""))
-
-    return Points(total)
+from .progress import Points
 
 
 def _cluster_options(f):
@@ -58,12 +33,12 @@ def sweep(spec: str, workers: int | None, scheduler: str | None, out_dir: str | 
           retry_failed: bool) -> None:
     """Co-simulate every point of a sweep file (docs/sweep-format.md) on a Dask cluster; per-point
     metrics go to OUT/points.parquet as points finish."""
-    from .studies.sweep import load_sweep, run_sweep, sample_points
+    from ..studies.sweep import load_sweep, run_sweep, sample_points
 
     s = load_sweep(spec)
     out = Path(out_dir or f"results/sweeps/{s.name}")
     t0 = time.perf_counter()
-    with _points(len(sample_points(s))) as bar:  # SIGTERM acts as Ctrl-C: cli.main
+    with Points(len(samplePoints(s))) as bar:  # SIGTERM acts as Ctrl-C: cli.main
         r = run_sweep(s, out, workers=workers, scheduler=scheduler, keep_timeseries=keep_timeseries,
                       retry_failed=retry_failed, progress=bar)
     click.echo(f"{s.name}: {r.total} points, {r.ok} ok, {len(r.failed)} failed"
@@ -90,16 +65,16 @@ def compare(scenario: str, workers: int | None, scheduler: str | None, out_dir: 
     """The proposed hierarchy (CG and rotational momentum first) against base pose first, with the
     same end-effector task and references, over a sweep of the plant's added mass: a Markdown
     report with its plots in OUT."""
-    from uvms.plant.errors import UvmsError
+    from uvms.common.errors import UvmsError
 
-    from .studies.compare import compare as run_compare
+    from ..studies.compare import compare as run_compare
 
     try:
         values = tuple(float(x) for x in scales.split(",") if x.strip())
     except ValueError:
         raise UvmsError(f"--added-mass: a comma-separated list of numbers (got {scales!r})") from None
     joints = tuple(j.strip() for j in hold_joints.split(",")) if hold_joints else None
-    with _points(2 * len(values)) as bar:  # SIGTERM acts as Ctrl-C: cli.main
+    with Points(2 * len(values)) as bar:  # SIGTERM acts as Ctrl-C: cli.main
         r = run_compare(scenario, Path(out_dir), added_mass_scales=values, stop=stop, workers=workers,
                         scheduler=scheduler, hold_joints=joints, progress=bar)
     click.echo(f"{r.report}")
