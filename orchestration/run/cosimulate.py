@@ -35,8 +35,10 @@ from ..cosim.fmi import variables
 from ..cosim.guard import ProcessEnds
 from ..cosim.master import Settings, run
 from ..cosim.osp import read_osp
-from ..cosim.results import FLUSH_S, ResultsWriter, metrics_from_results
-from .simulate import MAX_STEPS
+from ..cosim.results import FLUSH_S, ResultsWriter
+from .metrics import metrics_of_results, task_specs
+from .summary import incomplete as incomplete_summary, scenario_info
+from .options import check_times
 from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from ..cosim.system import SystemDescription
 from ..cosim.wiring import expand_arrays
@@ -221,7 +223,7 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
                             f"{'them' if len(missing) > 1 else 'it'})")
         record = selected(outputs(system, mds), options.record_patterns)
         settings = options.settings(step, stop)
-        _check_times(settings.step, settings.stop)
+        check_times(settings.step, settings.stop)
         started = True  # the earlier results are replaced from here on
         return _run(system, record, out_dir, settings, {"system": system.name, "system_file": str(path)},
                     progress, kinds=kinds(mds, record), on_end=_removing(system, out_dir, options))
@@ -239,20 +241,11 @@ def _removing(system: SystemDescription, out_dir: Path, options: RunOptions) -> 
     return end
 
 
-def _check_times(h: float, t_end: float) -> None:
-    if not (math.isfinite(h) and math.isfinite(t_end)) or not (h > 0 and t_end / h <= MAX_STEPS):
-        raise UvmsError(f"--step/--stop: need a finite step > 0 and a finite stop time, at most {MAX_STEPS:.0e} "
-                        f"steps (got {h:g}, {t_end:g})")
-    if not (t_end >= h and abs(round(t_end / h) * h - t_end) <= 1e-9 * max(1.0, t_end)):
-        raise UvmsError(f"--step/--stop: need 0 < step <= stop and a whole number of steps (got {h:g}, {t_end:g})")
-
-
 def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, info: dict, progress=None,
          metrics=None, kinds=None, on_end: Callable[[ProcessEnds], None] | None = None) -> dict:
     """Co-simulate into ``out_dir``; ``metrics(csv_path)``: more summary keys, computed from the closed
     results before summary.json is written (once, last); ``kinds``: the recorded values' types;
     ``on_end``: what else to do when the process must end where it is (after the results are marked)."""
-    _check_times(settings.step, settings.stop)
     # paced to the wall clock, rows are few and watched as they come (hardware, a viewer): each flushed
     writer = ResultsWriter(out_dir, [f"{c}.{v}" for c, v in record], kinds=kinds,
                            flush_s=0.0 if settings.real_time else FLUSH_S)
@@ -264,10 +257,9 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         if progress is not None:
             progress(t, settings.stop)
 
-    def incomplete(reason: str) -> None:
+    def incomplete(exc: BaseException | str) -> None:
         try:
-            writer.finish({"complete": False, "reason": reason, **info, "rows": writer.rows,
-                           "last_time_s": writer.last_time})
+            writer.finish(incomplete_summary(exc, info, writer.rows, writer.last_time))
         except UvmsError:  # the disk is what failed: summary.json still says "running" (incomplete)
             log.info("the incomplete run's summary could not be written (it still says running)")
 
@@ -286,8 +278,7 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
             summary.update(metrics(out_dir / "results.csv"))
         writer.finish(summary)
     except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
-        incomplete(str(exc) if isinstance(exc, UvmsError) else
-                   "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}")
+        incomplete(exc)
         raise
     return summary
 
@@ -297,7 +288,8 @@ def _summary(system: SystemDescription, settings: Settings, info: dict, outcome,
     """summary.json of a finished run (the metrics of a scenario run aside); ``compiling``: the seconds
     of kernel compilation the run paid (reported beside the loop's real-time factor, not in it)."""
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
-               "stop_s": outcome.end_time, "rows": outcome.rows, "wall_time_s": wall,
+               "stop_s": outcome.end_time, "rows": outcome.rows,
+               "wall_time_s": info.get("build_time_s", 0.0) + wall,  # with the build, before this
                "real_time_factor": outcome.end_time / outcome.loop_s if outcome.loop_s > 0 else None,  # the loop
                "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s,
                "compile_time_s": info.get("compile_time_s", 0.0) + compiling}  # with what the build compiled
@@ -322,7 +314,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     scen = load_scenario(scenario, plant=vehicle)
     h = scen.step if options.step is None else float(options.step)
     t_end = scen.duration if options.stop is None else float(options.stop)
-    _check_times(h, t_end)
+    check_times(h, t_end)
     if options.feasibility:  # Assumption 3 checked before anything is built, as simulate does
         controller, trajectories = build_controller(scen)
         check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
@@ -337,7 +329,8 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
         system = swap_components(system, plant_fmu, controller_fmu, options.lenient)
         mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}
         record = outputs(system, mds, ["plant", "reference", "controller"])
-        info = {"scenario": scen.name, **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
+        info = {**scenario_info(scen, scen.plant_vehicle.name if plant_fmu is None else Path(plant_fmu).stem),
+                **({"plant_fmu": str(plant_fmu)} if plant_fmu else {}),
                 **({"controller_fmu": str(controller_fmu)} if controller_fmu else {})}
         needed = ("controller.tau_", "controller.sat_", "plant.p_cg[", f"reference.{scen.tasks[0]['name']}.x_d[",
                   *(f"controller.{t['name']}.error[" for t in scen.tasks))
@@ -353,12 +346,8 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     v = scen.controller_vehicle
 
     def metrics(csv: Path) -> dict:
-        return {"plant": scen.plant_vehicle.name if plant_fmu is None else Path(plant_fmu).stem,
-                "controller_model": v.name, "convergence_time_s": scen.convergence_time,
-                **metrics_from_results(csv, [spec["name"] for spec in scen.tasks],
-                                       scen.tasks[0]["type"] == "cg-momentum", scen.convergence_time, h,
-                                       tuple(s["name"] for s in scen.tasks if s["type"] in ("frame-pose", "base-pose")),
-                                       [a.name for a in v.thrusters] + [j.name for j in v.joints])}
+        return metrics_of_results(csv, task_specs(scen), scen.convergence_time, h,
+                                  [a.name for a in v.thrusters] + [j.name for j in v.joints])
     # before the run: loading the scenario, the feasibility check and the build (where a first run compiles)
     info.update(build_time_s=time.perf_counter() - began, compile_time_s=compile_seconds() - compiled_at_start)
     return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),

@@ -1,0 +1,36 @@
+"""The options every run has, checked once: the base step and the stop time (``check_times``), for
+``simulate``, ``run`` (scenarios and system files), a sweep's points, compare's runs and open-loop."""
+
+from __future__ import annotations
+
+import math
+
+from uvms.common.errors import UvmsError
+from uvms.controller.scenario import MAX_STEPS  # (a scenario's duration has the same limit)
+
+
+def steps_of(h: float, t_end: float) -> int:
+    """The number of steps K of a run checked by ``check_times``: t_K = K h = t_end."""
+    return int(round(t_end / h))
+
+
+def check_times(h: float, t_end: float, step_option: str = "--step", stop_option: str = "--stop") -> None:
+    """A positive finite step, a finite stop time of a whole number of steps, at least one and at most
+    MAX_STEPS; else a one-line error naming the options (as the user spelt them)."""
+    if not (math.isfinite(h) and h > 0):
+        if math.isnan(h) or h == math.inf:
+            raise UvmsError(f"{step_option}/{stop_option}: need a finite step > 0 and a finite stop time "
+                            f"(got {h:g}, {t_end:g})")
+        raise UvmsError(f"{step_option}: must be a positive number of seconds (got {h:g})")
+    if not math.isfinite(t_end):
+        raise UvmsError(f"{step_option}/{stop_option}: need a finite step > 0 and a finite stop time "
+                        f"(got {h:g}, {t_end:g})")
+    if t_end <= 0:
+        raise UvmsError(f"{stop_option}: must be positive (got {t_end:g})")
+    if t_end < h:
+        raise UvmsError(f"{stop_option}: must be at least one step ({h:g} s) (got {t_end:g})")
+    if t_end / h > MAX_STEPS:
+        raise UvmsError(f"{stop_option}/{step_option}: {t_end / h:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
+    if abs(round(t_end / h) * h - t_end) > 1e-9 * max(1.0, t_end):
+        raise UvmsError(f"{stop_option}: {t_end:g} s is not a whole number of {h:g} s steps (a run's stop time "
+                        f"must be a whole number of steps)")
