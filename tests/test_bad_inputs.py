@@ -335,7 +335,7 @@ def test_a_scenario_name_can_carry_neither_code_nor_a_path(tmp_path, capsys, nam
     """The scenario's name goes into file names and the FMUs it builds: only a plain identifier is taken."""
     text = PAPER.replace('name = "paper"', f"name = {json.dumps(name)}", 1)
     (tmp_path / "bad.toml").write_text(text)
-    _in_process(capsys, ["build", "--scenario", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "dist")],
+    _in_process(capsys, ["build", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "dist")],
                 "bad.toml: name:")
     assert not (tmp_path / "dist").exists() and not (tmp_path.parent / "escaped").exists()
 
@@ -470,7 +470,7 @@ def test_a_document_name_that_goes_into_file_names_is_bounded(tmp_path, capsys, 
         _refused(capsys, ["sweep", str(spec), "--out", str(tmp_path / "sw")], field)
         return
     (tmp_path / "bad.toml").write_text(_edited(PAPER if kind == "scenario" else AIAUV, *edit))
-    args = ["build", "--scenario", str(tmp_path / "bad.toml")] if kind == "scenario" else \
+    args = ["build", str(tmp_path / "bad.toml")] if kind == "scenario" else \
         ["vehicle", "check", str(tmp_path / "bad.toml")]
     _refused(capsys, args + (["--out", str(tmp_path / "dist")] if kind == "scenario" else []), field, "is too long")
     assert not (tmp_path / "dist").exists()
@@ -487,7 +487,7 @@ def test_a_document_name_that_goes_into_file_names_is_bounded(tmp_path, capsys, 
     (["run", "paper", "--algorithm", "rk4"], "'rk4' is not one of"),
     (["run", "paper", "--step", "0.03", "--stop", "1"], "whole number of steps"),
     (["run", "{tmp}/missing.ssd"], "missing.ssd"),
-    (["build", "--scenario", "paperr"], "paperr: name: no shipped scenario"),
+    (["build", "paperr"], "paperr: name: no shipped scenario"),
 ], ids=["simulate-misspelled", "simulate-bad-step", "simulate-bad-stop", "simulate-misspelled-plant",
         "simulate-infeasible", "run-misspelled", "run-bad-flag", "run-bad-step", "run-missing-system",
         "build-misspelled"])
@@ -595,10 +595,10 @@ def test_a_scheduler_address_that_is_no_dask_scheduler_is_one_line(tmp_path, cap
     assert time.perf_counter() - t0 < 10 and not (tmp_path / "sw").exists()
 
 
-@pytest.mark.parametrize("args", [["--duration", "1e9", "--step", "0.001"], ["--duration", "1e300"]],
+@pytest.mark.parametrize("args", [["--stop", "1e9", "--step", "0.001"], ["--stop", "1e300"]],
                          ids=["long", "absurd"])
 def test_open_loop_has_the_step_limit_of_run_and_simulate(capsys, args):
-    _refused(capsys, ["open-loop", "aiauv", *args], "--duration/--step: ", "steps, more than the 1e+08 a run may have")
+    _refused(capsys, ["open-loop", "aiauv", *args], "--stop/--step: ", "steps, more than the 1e+08 a run may have")
 
 
 # -- §7: vehicles valid but meaningless -----------------------------------------------------------------
@@ -875,7 +875,7 @@ def test_bare_names_stay_shipped_in_a_folder_holding_files_of_those_names(tmp_pa
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["plant"] == "aiauv" and summary["controller_model"] == "aiauv-rigid"
     capsys.readouterr()
-    assert main(["open-loop", "aiauv", "--duration", "0.05", "--json"]) == 0
+    assert main(["open-loop", "aiauv", "--stop", "0.05", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["vehicle"] == "aiauv"
     (tmp_path / "mine.toml").write_text('format = "uvms-vehicle"\nversion = 1\nname = "mine"\nextends = "aiauv"\n')
     assert main(["vehicle", "check", "mine.toml"]) == 0 and capsys.readouterr().out.startswith("ok: mine.toml: mine")

@@ -33,7 +33,7 @@ def test_urdf_to_an_unwritable_place_is_one_line(tmp_path, capsys):
 
 
 def test_open_loop_summary_moves_forward_under_tail_thrust(capsys):
-    assert main(["open-loop", "aiauv", "--duration", "2", "--json"]) == 0
+    assert main(["open-loop", "aiauv", "--stop", "2", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["duration_s"] == pytest.approx(2.0)
     assert summary["base_position_m"][0] > 0.1  # tail thrusters push along +x
@@ -41,7 +41,7 @@ def test_open_loop_summary_moves_forward_under_tail_thrust(capsys):
 
 
 @pytest.mark.parametrize("args,message", [
-    (["open-loop", "aiauv", "--duration", "-1"], "--duration: must be positive"),
+    (["open-loop", "aiauv", "--stop", "-1"], "--stop: must be positive"),
     (["open-loop", "aiauv", "--thrust", "nothere=3"], "has no thruster 'nothere'"),
     (["open-loop", "aiauv", "--thrust", "tail_port=lots"], "must be a number"),
     (["vehicle", "info", "nonesuch"], "no shipped vehicle of that name"),

@@ -62,7 +62,7 @@ def test_vehicle_draw_takes_a_shape_and_refuses_a_wrong_one(tmp_path, capsys):
 
 
 def test_figure1_writes_the_snapshots_and_the_table(tmp_path, capsys):
-    assert main(["figure1", "--out", str(tmp_path), "--duration", "2"]) == 0
+    assert main(["figure1", "--out", str(tmp_path), "--stop", "2"]) == 0
     out = capsys.readouterr().out
     assert "space-robot" in out and "uvms-heavy (heavy base)" in out
     doc = json.loads((tmp_path / "figure1.json").read_text())
@@ -151,9 +151,9 @@ def test_animate_needs_to_know_the_vehicle(sim, tmp_path, capsys):
     assert main(["animate", str(folder)]) == 2
     err = capsys.readouterr().err
     assert "give --vehicle" in err and err.count("\n") == 1
-    assert main(["animate", str(folder), "--vehicle", "space-robot"]) == 2
+    assert main(["animate", str(folder), "--plant", "space-robot"]) == 2
     assert "has 6 joints, the results 8" in capsys.readouterr().err
-    assert main(["animate", str(folder), "--vehicle", "aiauv-rigid", "--format", "gif", "--no-viewer"]) == 0
+    assert main(["animate", str(folder), "--plant", "aiauv-rigid", "--format", "gif", "--no-viewer"]) == 0
     capsys.readouterr()
     (folder / "summary.json").write_text(json.dumps({"complete": False, "reason": "interrupted"}))
     (folder / "fmus").mkdir()  # the plant FMU a `run` built carries its resolved vehicle file

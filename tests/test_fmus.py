@@ -116,7 +116,7 @@ def test_cli_build_writes_three_fmus_and_reports_bad_input(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "out").glob("*.fmu")) == [
         "ReferenceGenerator_paper_aiauv.fmu", "TaskPriorityController_paper_aiauv.fmu", "UVMSPlant_aiauv.fmu"]
     capsys.readouterr()
-    assert main(["build", "--vehicle", "uvms-heavy"]) == 2
+    assert main(["build", "--plant", "uvms-heavy"]) == 2
     assert "does not match the plant" in capsys.readouterr().err
 
 

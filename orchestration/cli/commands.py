@@ -24,9 +24,12 @@ from uvms.common.signals import Interrupted
 from uvms.orchestration.run.folder import holds_output_folder
 
 from .progress import Notice, Progress
+from .summaries import metrics_lines, timing_line
+from .vocabulary import renamed, spelling
 
 
 @click.group()
+@click.version_option(package_name="uvms-cosim", prog_name="uvms-cosim", message="%(prog)s %(version)s")
 @click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
 def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
@@ -106,7 +109,8 @@ def vehicle_urdf(name: str, output: str | None) -> None:
 
 @cli.command("open-loop")
 @click.argument("name", default="aiauv")
-@click.option("--duration", default=10.0, show_default=True, type=float, help="Simulated time [s].")
+@click.option("--stop", "duration", type=float, help="Stop time (simulated) [s]  [default: 10].")
+@renamed("--duration", "--stop", "duration", type=float)
 @click.option("--step", default=0.01, show_default=True, type=float, help="Output interval [s].")
 @click.option("--thrust", "thrusts", multiple=True, metavar="NAME=N",
               help="Constant thrust of a thruster (repeatable); default: 20 N on each thruster named "
@@ -121,13 +125,10 @@ def open_loop(name: str, duration: float, step: float, thrusts: tuple[str, ...],
     servos (a PD law tuned per joint to 1 Hz, critically damped, on the joint's free-floating inertia at theta = 0,
     as a real joint module's position loop would) unless --free-joints.
     """
-    if not (np.isfinite(duration) and duration > 0):
-        raise UvmsError(f"--duration: must be positive (got {duration})")
-    if not (np.isfinite(step) and 0 < step <= duration):
-        raise UvmsError(f"--step: must be positive and at most the duration (got {step})")
-    from uvms.orchestration.run.simulate import MAX_STEPS
-    if duration / step > MAX_STEPS:  # the limit of run and simulate
-        raise UvmsError(f"--duration/--step: {duration / step:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
+    from uvms.orchestration.run.options import check_times
+
+    duration = 10.0 if duration is None else duration
+    check_times(step, duration, stop_option=spelling("duration", "--stop"))
     v = load_vehicle(name)
     tau = np.zeros(v.m)
     names = [t.name for t in v.thrusters]
@@ -200,22 +201,9 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
     s = result.summary
     click.echo(f"{scen.name}: plant {s['plant']}, controller model {s['controller_model']}, "
                f"{s['stop_s']:g} s at {s['step_s']:g} s steps -> {out_dir}/results.csv, summary.json")
-    if s["cg_error_after"] is None:
-        click.echo(f"  (the run ends before the convergence time {s['convergence_time_s']:g} s: no error metrics)")
-    else:
-        click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
-        click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
-    click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} N^2 m^2 s, "
-               f"saturation_count {s['saturation_count']}")
-    click.echo(_timing_line(s))
-
-
-def _timing_line(s: dict) -> str:
-    """Wall time and the loop's real-time factor, with setting up (and compiling, if any) beside them."""
-    compiled = f", of which compiling {s['compile_time_s']:.1f} s" if s.get("compile_time_s", 0) >= 0.05 else ""
-    built = f"; building and checking before it {s['build_time_s']:.2f} s" if "build_time_s" in s else ""
-    return (f"  wall time {s['wall_time_s']:.2f} s (setup {s['setup_time_s']:.2f} s{built}{compiled}), "
-            f"real-time factor {s['real_time_factor']:.1f} (stepping loop)")
+    for line in metrics_lines(s):
+        click.echo(line)
+    click.echo(timing_line(s))
 
 
 @cli.command("run")
@@ -260,15 +248,11 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
             s = cosimulate(system, Path(out_dir), options, progress)
         click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
-        if s["cg_error_after"] is not None:
-            click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
-        if all(v is not None for v in s["task_error_max"].values()):
-            click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
-        click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} "
-                   f"N^2 m^2 s, saturation_count {s['saturation_count']}")
+        for line in metrics_lines(s):
+            click.echo(line)
     if s.get("terminated_by"):
         click.echo(f"  ended early: {s['ended']}")
-    click.echo(_timing_line(s))
+    click.echo(timing_line(s))
 
 
 @cli.command("plot", short_help="Figs. 3-5 of a run as PNG (any run: the outputs of a system run).")
@@ -320,20 +304,23 @@ def inspect_cmd(path: str, lenient: bool) -> None:
 
 
 @cli.command("build")
-@click.option("--vehicle", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
-@click.option("--scenario", default="paper", show_default=True, help="Scenario (shipped name or .toml).")
+@click.argument("scenario", required=False, metavar="[SCENARIO]")
+@click.option("--plant", "vehicle", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
+@renamed("--vehicle", "--plant", "vehicle")
+@renamed("--scenario", "SCENARIO (positional)", "scenario")
 @click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for the FMUs.")
 @click.option("--plant-fmi3", is_flag=True, help="Also build the plant as an FMI 3.0 FMU (pythonfmu3, native arrays).")
 @holds_output_folder("build")  # one at a time per folder; earlier results kept until a run starts
-def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool) -> None:
-    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
-    its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
+def build_cmd(vehicle: str | None, scenario: str | None, out_dir: str, plant_fmi3: bool) -> None:
+    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of SCENARIO
+    (default: paper), and its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
     from uvms.fmus.build import Staging, build_fmus
     from uvms.orchestration.run.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
+    scenario = scenario or "paper"
     scen = load_scenario(scenario, plant=vehicle)
     with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
         fmus = build_fmus(scenario, vehicle, out_dir, staging=staging)
@@ -377,6 +364,10 @@ cli.add_command(compare)
 from .figures import animate, draw, figure1, workspace  # noqa: E402  (issue #15)
 
 vehicle.add_command(draw)
+
+from .scenarios import scenario  # noqa: E402
+
+cli.add_command(scenario)
 for _command in (figure1, workspace, animate):
     cli.add_command(_command)
 

@@ -14,6 +14,7 @@ import click
 import numpy as np
 
 from .progress import Bar
+from .vocabulary import renamed
 
 
 def _theta(text: str | None, model, scenario: str | None) -> np.ndarray | None:
@@ -63,11 +64,14 @@ def draw(name: str, output: str | None, theta: str | None, scenario: str | None)
 @click.command("figure1", short_help="Fig. 1: the same joint motion on a fixed, a heavy and light bases.")
 @click.option("--out", "out_dir", default="results/figure1", show_default=True, type=click.Path(file_okay=False))
 @click.option("--angle", default=0.6, show_default=True, type=float, help="Every joint turns by this angle [rad].")
-@click.option("--duration", default=4.0, show_default=True, type=float, help="Duration of the joint motion [s].")
-def figure1(out_dir: str, angle: float, duration: float) -> None:
+@click.option("--stop", "duration", type=float, help="End of the joint motion [s]  [default: 4].")
+@renamed("--duration", "--stop", "duration", type=float)
+def figure1(out_dir: str, angle: float, duration: float | None) -> None:
     """Fig. 1: the same joint motion with thrusters off on a fixed base, uvms-heavy, aiauv and
     space-robot; overlaid snapshots and how far the base and the CG moved."""
     from ..figures.figure1 import figure1 as make
+
+    duration = 4.0 if duration is None else duration
 
     with Bar("case") as bar:
         cases, paths = make(out_dir, angle=angle, duration=duration, progress=bar)
@@ -133,7 +137,8 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
 
 @click.command("animate", short_help="A run in 3-D: motion.mp4/.gif and a self-contained viewer.html.")
 @click.argument("folder", type=click.Path(file_okay=False))
-@click.option("--vehicle", help="The plant's vehicle, if the folder does not say (shipped name or .toml).")
+@click.option("--plant", "vehicle", help="The plant's vehicle, if the folder does not say (shipped name or .toml).")
+@renamed("--vehicle", "--plant", "vehicle")
 @click.option("--fps", default=10.0, show_default=True, type=float, help="Frames per second of the video.")
 @click.option("--speed", default=1.0, show_default=True, type=float, help="Simulated seconds per second of video.")
 @click.option("--format", "fmt", type=click.Choice(["auto", "mp4", "gif"]), default="auto", show_default=True,
