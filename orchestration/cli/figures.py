@@ -14,7 +14,7 @@ import click
 import numpy as np
 
 from .progress import Bar
-from .vocabulary import renamed
+from .vocabulary import renamed, spelling
 
 
 def _theta(text: str | None, model, scenario: str | None) -> np.ndarray | None:
@@ -71,7 +71,11 @@ def figure1(out_dir: str, angle: float, duration: float | None) -> None:
     space-robot; overlaid snapshots and how far the base and the CG moved."""
     from ..figures.figure1 import figure1 as make
 
+    from uvms.common.errors import UvmsError
+
     duration = 4.0 if duration is None else duration
+    if not (np.isfinite(duration) and duration > 0):
+        raise UvmsError(f"{spelling('duration', '--stop')}: must be a positive number of seconds (got {duration:g})")
 
     with Bar("case") as bar:
         cases, paths = make(out_dir, angle=angle, duration=duration, progress=bar)
