@@ -273,21 +273,28 @@ def plot_cmd(folder: str) -> None:
 @click.argument("fmu", type=click.Path(dir_okay=False))
 @click.option("--lenient", is_flag=True, help="Model-description problems as warnings, as run --lenient loads it.")
 def validate_cmd(fmu: str, lenient: bool) -> None:
-    """fmpy's validation of an FMU plus the interface contract of docs/interface.md (for UVMSPlant-like
-    plants: the state outputs and the inputs with their sizes and units), and whether run accepts it."""
-    from uvms.orchestration.run.contract import check_fmu
+    """fmpy's validation of an FMU, the interface contract of docs/interface.md that it claims (plant,
+    controller-allocator or reference generator, recognised from its variables; none: FMI compliance
+    only), and whether run accepts it. The last line is the verdict, and the exit status says the same."""
+    from uvms.orchestration.run.contract import CONTRACTS, validate
     from uvms.orchestration.cosim.fmi import acceptance
 
-    problems = check_fmu(Path(fmu), lenient=lenient)
+    contract, problems = validate(Path(fmu), lenient=lenient)
     refusal = acceptance(Path(fmu), lenient)
+    click.echo(f"{fmu}: " + (f"claims the contract of {CONTRACTS[contract]} (docs/interface.md)" if contract else
+                             "claims no contract of docs/interface.md (no tau_thr, no <task>.x_d): "
+                             "FMI compliance only"))
     for p in problems:
         click.echo(p)
     run = "run --lenient" if lenient else "run"
-    click.echo(f"{run}: accepts this FMU" if refusal is None else f"{run}: refuses this FMU: {refusal}")
-    if problems:
-        raise UvmsError(f"{fmu}: {len(problems)} problem(s), the first: {problems[0]}")
     if refusal is not None:
+        click.echo(f"{run}: refuses this FMU: {refusal}")
         raise UvmsError(f"{fmu}: {run} refuses it: {refusal}")
+    if problems:
+        what = f"the {contract} contract" if contract else "FMI compliance"
+        raise UvmsError(f"{fmu}: {len(problems)} problem(s) of {what}, the first: {problems[0]} "
+                        f"({run} would load it, but not as a valid {contract or 'FMU'})")
+    click.echo(f"{run}: accepts this FMU")
     click.echo(f"ok: {fmu}")
 
 

@@ -22,10 +22,106 @@ PLANT_CONTRACT = {
 }
 
 
+CONTRACTS = {"plant": "the plant (UVMSPlant)", "controller": "the controller-allocator (TaskPriorityController)",
+             "reference": "the reference generator (ReferenceGenerator)"}
+STATE = ("p", "q", "theta", "nu", "theta_dot")
+REFERENCE_PARTS = ("x_d", "xd_d", "xdd_d")
+
+
+def claimed_contract(variables: dict) -> str | None:
+    """Which contract of docs/interface.md an FMU's interface claims: ``plant`` (thruster-force inputs),
+    ``controller`` (thruster-force outputs), ``reference`` (``<task>.x_d`` outputs), or None."""
+    causality = {v.causality for n, v in variables.items() if n.startswith("tau_thr[")}
+    if "input" in causality:
+        return "plant"
+    if "output" in causality:
+        return "controller"
+    if any(v.causality == "output" and n.split("[")[0].endswith(".x_d") for n, v in variables.items()):
+        return "reference"
+    return None
+
+
+def _sizes(variables: dict, base: str) -> int:
+    return sum(1 for n in variables if n.startswith(base + "["))
+
+
+def _signal(variables: dict, md, base: str, causality: str, units: list[str], expected: int) -> list[str]:
+    """The problems of the signal ``base``[1..expected]: its size, each element's causality and unit."""
+    found = _sizes(variables, base)
+    if found != expected:
+        return [f"{base}: expected {expected} elements {base}[1..{expected}], found {found}"]
+    problems = []
+    for k in range(expected):
+        v = variables[f"{base}[{k + 1}]"]
+        unit = units[k] if len(units) > 1 else units[0]
+        if v.causality != causality:
+            problems.append(f"{v.name}: causality {v.causality}, expected {causality}")
+        mixed = len(set(units)) > 1  # an FMI 3.0 array has one unit: a mixed-unit one may declare none
+        if unit is not None and (v.unit or "") != unit and not (mixed and not v.unit and md.fmiVersion == "3.0"):
+            problems.append(f"{v.name}: unit {v.unit or '(none)'}, expected {unit}")
+    return problems
+
+
+def _plant_problems(variables: dict, md) -> list[str]:
+    n, m = _sizes(variables, "tau_joint"), _sizes(variables, "tau_thr")
+    problems = []
+    for base, (causality, units, rule) in PLANT_CONTRACT.items():
+        problems += _signal(variables, md, base, causality, units, {"n": n, "m": m}.get(rule, rule))
+    return problems
+
+
+def _controller_problems(variables: dict, md) -> list[str]:
+    """The controller's side of the contract: the plant's state as inputs (as the plant gives them), the
+    actuator commands and saturation flags as outputs, and each task's reference as inputs."""
+    n, m = _sizes(variables, "tau_joint"), _sizes(variables, "tau_thr")
+    problems = []
+    for base, (causality, units, rule) in PLANT_CONTRACT.items():
+        flipped = "output" if causality == "input" else "input"
+        problems += _signal(variables, md, base, flipped, units, {"n": n, "m": m}.get(rule, rule))
+    problems += _signal(variables, md, "sat_thr", "output", [None], m)
+    problems += _signal(variables, md, "sat_joint", "output", [None], n)
+    tasks = sorted({name.split("[")[0][:-len(".error")] for name in variables if name.split("[")[0].endswith(".error")})
+    if not tasks:
+        problems.append("<task>.error: no task error outputs (docs/interface.md: one per task)")
+    for t in tasks:
+        for part in REFERENCE_PARTS:
+            if not _sizes(variables, f"{t}.{part}"):
+                problems.append(f"{t}.{part}: task {t} has no reference input {t}.{part}[...]")
+    return problems
+
+
+def _reference_problems(variables: dict, md) -> list[str]:
+    """For each task, its desired value, velocity and acceleration as outputs, the last two of one size."""
+    tasks = sorted({n.split("[")[0][:-len(".x_d")] for n, v in variables.items() if n.split("[")[0].endswith(".x_d")})
+    problems = []
+    for t in tasks:
+        sizes = {part: _sizes(variables, f"{t}.{part}") for part in REFERENCE_PARTS}
+        for part, size in sizes.items():
+            if not size:
+                problems.append(f"{t}.{part}: task {t} has no output {t}.{part}[...]")
+            for k in range(size):
+                v = variables.get(f"{t}.{part}[{k + 1}]")
+                if v is None:
+                    problems.append(f"{t}.{part}[{k + 1}]: missing ({size} elements found)")
+                elif v.causality != "output":
+                    problems.append(f"{v.name}: causality {v.causality}, expected output")
+        if sizes["xd_d"] and sizes["xdd_d"] and sizes["xd_d"] != sizes["xdd_d"]:
+            problems.append(f"{t}.xdd_d: {sizes['xdd_d']} elements, expected {sizes['xd_d']} as {t}.xd_d")
+    return problems
+
+
+CHECKS = {"plant": _plant_problems, "controller": _controller_problems, "reference": _reference_problems}
+
+
 def check_fmu(path: Path, as_plant: bool = False, lenient: bool = False) -> list[str]:
-    """fmpy's validation problems, then, for an FMU with a ``tau_thr`` input (or any, ``as_plant``),
-    the plant contract: missing, mis-sized, wrong-causality or unit-mismatched variables, each named.
-    With ``lenient`` the model description's problems are warnings (logged once), not problems."""
+    """fmpy's validation problems, then those of the contract the FMU claims (``claimed_contract``; the
+    plant's, ``as_plant``): missing, mis-sized, wrong-causality or unit-mismatched variables, each
+    named. With ``lenient`` the model description's problems are warnings (logged once), not problems."""
+    return validate(path, as_plant, lenient)[1]
+
+
+def validate(path: Path, as_plant: bool = False, lenient: bool = False) -> tuple[str | None, list[str]]:
+    """(the contract checked, or None: FMI compliance only; the problems), as ``check_fmu``."""
     if not path.exists():
         raise UvmsError(f"{path}: no such FMU")
     md = read_model_description(path, lenient=True, quiet=True)  # the contract is checked whatever fmpy finds
@@ -40,27 +136,9 @@ def check_fmu(path: Path, as_plant: bool = False, lenient: bool = False) -> list
     from ..cosim.fmi import variables as elements
 
     variables = elements(md)  # FMI 3.0 arrays as their elements name[k]
-    if not any(n.startswith("tau_thr[") for n in variables):
-        if as_plant:
-            return problems + ["tau_thr: no thruster inputs tau_thr[1..m]: not a plant (docs/interface.md)"]
-        return problems  # not a plant: the generic validation only
-    sizes = {}
-    for base, (_, _, rule) in PLANT_CONTRACT.items():
-        sizes[base] = sum(1 for n in variables if n.startswith(base + "["))
-    n, m = sizes["tau_joint"], sizes["tau_thr"]
-    for base, (causality, units, rule) in PLANT_CONTRACT.items():
-        expected = {"n": n, "m": m}.get(rule, rule)
-        if sizes[base] != expected:
-            problems.append(f"{base}: expected {expected} elements {base}[1..{expected}], found {sizes[base]}")
-            continue
-        for k in range(expected):
-            v = variables[f"{base}[{k + 1}]"]
-            unit = units[k] if len(units) > 1 else units[0]
-            if v.causality != causality:
-                problems.append(f"{v.name}: causality {v.causality}, expected {causality}")
-            mixed = len(set(units)) > 1  # an FMI 3.0 array has one unit: a mixed-unit one may declare none
-            if (v.unit or "") != unit and not (mixed and not v.unit and md.fmiVersion == "3.0"):
-                problems.append(f"{v.name}: unit {v.unit or '(none)'}, expected {unit}")
-    if n and sizes["theta"] != n:
-        problems.append(f"theta: {sizes['theta']} elements for {n} joint torques")
-    return problems
+    contract = "plant" if as_plant else claimed_contract(variables)
+    if contract is None:
+        return None, problems  # no contract claimed: the FMI validation only
+    if as_plant and _sizes(variables, "tau_thr") == 0:
+        return contract, problems + ["tau_thr: no thruster inputs tau_thr[1..m]: not a plant (docs/interface.md)"]
+    return contract, problems + CHECKS[contract](variables, md)

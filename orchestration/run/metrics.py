@@ -19,7 +19,7 @@ import numpy as np
 from uvms.common.errors import UvmsError
 
 POSE_TYPES = ("frame-pose", "base-pose")  # tasks whose error is [position (m); orientation (rad)]
-ERROR_UNITS = {"cg-momentum": "m", "frame-position": "m", "joint-angles": "rad", "link-pointing": ""}
+ERROR_UNITS = {"cg-momentum": "m", "frame-position": "m", "joint-angles": "rad", "link-pointing": "rad"}
 
 
 @dataclass(frozen=True)
