@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.patches import Polygon
 
+from .labels import Label
 from .scene import Scene
 
 JOINT_COLOUR = "tab:blue"
@@ -77,12 +78,14 @@ def draw_body(ax, scene: Scene, view: str, colour=BODY_COLOUR, alpha: float = 0.
     ax.autoscale_view()
 
 
-def draw_actuators(ax, scene: Scene, view: str, length: float, numbers: bool = True) -> None:
+def draw_actuators(ax, scene: Scene, view: str, length: float) -> list[Label]:
     """Joint axes (blue; an axis normal to the view as a circle, dotted if it points out of the
-    page) and thrusters (orange arrows along their direction), numbered 1.. in theta / file order."""
+    page) and thrusters (orange arrows along their direction); returns their number labels (1.. in
+    theta / file order), for ``labels.place_labels`` once the layout is fixed."""
     i, j = VIEWS[view]
     k = 3 - i - j  # the axis normal to the view; the view looks along -k for the top view (z into page)
     out_of_page = {"top": -1.0, "side": 1.0, "rear": -1.0}[view]  # + k towards the viewer (sign of e_k)
+    labels = []
     for n, (p, axis) in enumerate(scene.joints, start=1):
         inplane = axis[[i, j]]
         if np.hypot(*inplane) < 0.3:  # along the view direction
@@ -94,9 +97,7 @@ def draw_actuators(ax, scene: Scene, view: str, length: float, numbers: bool = T
             a = p[[i, j]] - 0.5 * length * inplane
             ax.annotate("", xy=a + length * inplane, xytext=a, zorder=5,
                         arrowprops=dict(arrowstyle="-|>", color=JOINT_COLOUR, linewidth=1.4, mutation_scale=9))
-        if numbers:
-            ax.annotate(f"J{n}", p[[i, j]], xytext=(4, 4), textcoords="offset points", color=JOINT_COLOUR, fontsize=7,
-                        zorder=7)
+        labels.append(Label(p[[i, j]], n, "J", JOINT_COLOUR))
     for n, (p, d) in enumerate(scene.thrusters, start=1):
         inplane = d[[i, j]]
         if np.hypot(*inplane) < 0.3:
@@ -107,9 +108,8 @@ def draw_actuators(ax, scene: Scene, view: str, length: float, numbers: bool = T
         else:
             ax.annotate("", xy=p[[i, j]] + length * inplane, xytext=p[[i, j]], zorder=5,
                         arrowprops=dict(arrowstyle="-|>", color=THRUSTER_COLOUR, linewidth=1.4, mutation_scale=9))
-        if numbers:
-            ax.annotate(str(n), p[[i, j]], xytext=(-10, -11), textcoords="offset points", color=THRUSTER_COLOUR,
-                        fontsize=8, fontweight="bold", zorder=7)
+        labels.append(Label(p[[i, j]], n, "", THRUSTER_COLOUR))
+    return labels
 
 
 def setup_3d(ax, points: np.ndarray, margin: float = 0.1, flat: float = 0.25) -> None:

@@ -19,8 +19,11 @@ matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from matplotlib.figure import Figure  # noqa: E402
+
 from .files import save  # noqa: E402
-from .runs import Run, read_run  # noqa: E402
+from .quantities import task_errors, task_kinds, task_values  # noqa: E402
+from .runs import Run, read_run, run_scenario  # noqa: E402
 
 OUTPUTS_PER_PAGE = 12
 
@@ -40,56 +43,165 @@ def plot_results(folder: str | Path) -> Plotted:
     return Plotted(paths + ([body] if body is not None else []), run.incomplete_note)
 
 
-def _end(fig, run: Run, title: str) -> None:
-    note = run.incomplete_note
-    fig.suptitle(title + (f"\n{note}" if note else ""), fontsize=11 if not note else 10)
+LEGEND_PT = 9  # legend text readable at 100 % (the PNGs are written at 110 dpi)
+REFERENCE = dict(color="k", linestyle=(0, (4, 2)), linewidth=1.2, zorder=5)  # drawn above the measured lines
+OVER = dict(color="tab:red", marker="x", s=22, linewidths=1.2, zorder=6)  # a command beyond its limit
+LIMIT = dict(color="0.35", linestyle=":", linewidth=1.2, zorder=4)
+
+
+def _end(fig, run: Run, title: str, note: str | None = None) -> None:
+    notes = [n for n in (note, run.incomplete_note) if n]
+    fig.suptitle("\n".join([title] + notes), fontsize=12 if not notes else 11)
+
+
+def _legend(ax, **kw) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=LEGEND_PT, frameon=False, **kw)
 
 
 def _paper_figures(run: Run) -> list[Path]:
-    t, tasks, folder = run.time, run.tasks, run.folder
-    written = []
-    fig, axes = plt.subplots(len(tasks), 1, figsize=(9, 2.6 * max(len(tasks), 1)), sharex=True, squeeze=False)
-    for ax, name in zip(axes[:, 0], tasks):
-        x, xd = run.block(f"controller.{name}.x["), run.block(f"reference.{name}.x_d[")
-        k = min(x.shape[1], 3 if x.shape[1] >= 7 else x.shape[1])  # positions of a pose task
-        for i in range(k):
-            line, = ax.plot(t, x[:, i], label=f"{name}[{i + 1}]")
-            if xd.shape[1] > i:
-                ax.plot(t, xd[:, i], "--", color=line.get_color(), linewidth=1)
-        ax.set_ylabel(name)
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
+    scenario = run_scenario(run)
+    return [save(fig3_tasks(run, scenario), run.folder / "fig3_tasks.png"),
+            save(fig4_actuators(run, scenario), run.folder / "fig4_actuators.png"),
+            save(fig5_errors(run, scenario), run.folder / "fig5_errors.png")]
+
+
+def fig3_tasks(run: Run, scenario=None) -> Figure:
+    """Fig. 3: each task's value against its reference, one quantity (one unit) a panel; for the CG
+    task also the rotational momentum h_rot, for a pose task its orientation as roll, pitch, yaw."""
+    kinds = task_kinds(run, scenario)
+    panels = [q for name in run.tasks for q in task_values(run, name, kinds[name])]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 1.9 * len(panels) + 1.2), sharex=True, squeeze=False)
+    for ax, q in zip(axes[:, 0], panels):
+        for i, c in enumerate(q.components):
+            ax.plot(run.time, q.values[:, i], linewidth=1.6, label=c)
+        for i in range(len(q.components) if q.reference is not None else 0):
+            ax.plot(run.time, q.reference[:, i], **REFERENCE, label="reference" if i == 0 else None)
+        ax.set_ylabel(f"{q.label}\n[{q.unit}]", fontsize=9)
+        ax.grid(True, linewidth=0.3, alpha=0.5)
+        _legend(ax)
     axes[-1, 0].set_xlabel("time [s]")
-    _end(fig, run, "Fig. 3: task trajectories (solid) and references (dashed)")
-    written.append(save(fig, folder / "fig3_tasks.png"))
+    _end(fig, run, "Fig. 3: task trajectories (solid) and their references (black, dashed)")
+    fig.tight_layout()
+    return fig
 
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    for ax, prefix, label in ((axes[0], "plant.theta[", "joint angle [rad]"),
-                              (axes[1], "controller.tau_joint[", "joint torque [N m]"),
-                              (axes[2], "controller.tau_thr[", "thrust [N]")):
-        values = run.block(prefix)
-        for i in range(values.shape[1]):
-            ax.plot(t, values[:, i], linewidth=1, label=str(i + 1))
-        ax.set_ylabel(label)
-        if values.shape[1]:
-            ax.legend(loc="upper right", fontsize=6, ncol=5)
+
+def _limits(scenario) -> tuple[np.ndarray, np.ndarray, list[str], list[str]] | None:
+    """[thrusters; joints] lower and upper actuator limits of the controller's vehicle, and their names."""
+    if scenario is None:
+        return None
+    v = scenario.controller_vehicle
+    lower = np.array([t.thrust_min for t in v.thrusters] + [-j.torque_limit for j in v.joints])
+    upper = np.array([t.thrust_max for t in v.thrusters] + [j.torque_limit for j in v.joints])
+    return lower, upper, [t.name for t in v.thrusters], [j.name for j in v.joints]
+
+
+def fig4_actuators(run: Run, scenario=None) -> Figure:
+    """Fig. 4: joint angles, and the applied joint torques and thruster forces: the commands held to
+    the actuators' limits (dotted), every sample of a command beyond its limit marked."""
+    t = run.time
+    theta, tau_joint, tau_thr = run.block("plant.theta["), run.block("controller.tau_joint["), run.block("controller.tau_thr[")
+    limits = _limits(scenario)
+    m = tau_thr.shape[1]
+    if limits is not None and limits[0].size != m + tau_joint.shape[1]:
+        limits = None
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    note, worst = None, None
+    ax = axes[0]
+    for i in range(theta.shape[1]):
+        ax.plot(t, theta[:, i], linewidth=1.2, label=f"J{i + 1}")
+    ax.set_ylabel("joint angle θ\n[rad]", fontsize=9)
+    panels = ((axes[1], tau_joint, slice(m, None), "applied joint torque\n[N·m]", "J{}"),
+              (axes[2], tau_thr, slice(0, m), "applied thruster force\n[N]", "T{}"))
+    over_total = 0
+    for ax, command, part, ylabel, name in panels:
+        lo = hi = None
+        if limits is not None:
+            lo, hi = limits[0][part], limits[1][part]
+        applied = command if lo is None else np.clip(command, lo, hi)
+        for i in range(command.shape[1]):
+            label = name.format(i + 1)
+            if limits is not None:
+                label += "  " + (limits[3] if part.start == m else limits[2])[i]
+            line, = ax.plot(t, applied[:, i], linewidth=1.2, label=label)
+            if lo is not None:
+                over = (command[:, i] < lo[i]) | (command[:, i] > hi[i])
+                if over.any():
+                    ax.scatter(t[over], applied[over, i], **OVER,
+                               label=None if over_total else "command beyond its limit")
+                    over_total += int(over.sum())
+                    k = int(np.argmax(np.abs(command[:, i])))
+                    if worst is None or abs(command[k, i]) / max(hi[i], -lo[i]) > worst[0]:
+                        worst = (abs(command[k, i]) / max(hi[i], -lo[i]), label.split()[0], command[k, i], t[k])
+        if lo is not None:
+            bounds = sorted({float(b) for b in np.concatenate([lo, hi]) if np.isfinite(b)})
+            for k, b in enumerate(bounds):
+                ax.axhline(b, **LIMIT, label="limits" if k == 0 else None)
+            finite = np.isfinite(applied).all(axis=0)
+            if finite.any() and bounds:
+                top = max(np.abs(applied[:, finite]).max(), max(abs(b) for b in bounds))
+                ax.set_ylim(-1.08 * top, 1.08 * top)
+        ax.set_ylabel(ylabel, fontsize=9)
+    for ax in axes:
+        ax.grid(True, linewidth=0.3, alpha=0.5)
+        _legend(ax, ncol=2 if len(ax.get_legend_handles_labels()[0]) > 10 else 1)
     axes[-1].set_xlabel("time [s]")
-    _end(fig, run, "Fig. 4: joint angles, joint torques and thruster forces")
-    written.append(save(fig, folder / "fig4_actuators.png"))
+    if limits is None:
+        note = "actuator limits unknown (no scenario in summary.json): the commands as sent"
+    elif over_total:
+        clip = scenario.clip
+        note = (f"{over_total} command samples beyond their limits (x), the worst {worst[1]} = {worst[2]:.3g} at "
+                f"t = {worst[3]:g} s; " + ("the plant got them clipped (clip = true)" if clip else
+                                           "the scenario does not clip: the plant got them as commanded"))
+    _end(fig, run, "Fig. 4: joint angles and the applied joint torques and thruster forces (limits dotted)", note)
+    fig.tight_layout()
+    return fig
 
-    fig, ax = plt.subplots(figsize=(9, 4))
-    for name in tasks:
-        e = run.block(f"controller.{name}.error[")
-        if e.shape[1] == 6:  # a pose task: translation and rotation apart, as in the paper
-            ax.semilogy(t, np.linalg.norm(e[:, 0:3], axis=1) + 1e-16, label=f"{name} (translation)")
-            ax.semilogy(t, np.linalg.norm(e[:, 3:6], axis=1) + 1e-16, label=f"{name} (rotation)")
-        else:
-            ax.semilogy(t, np.linalg.norm(e, axis=1) + 1e-16, label=name)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("error norm")
-    ax.legend(fontsize=8)
-    _end(fig, run, "Fig. 5: error norms")
-    written.append(save(fig, folder / "fig5_errors.png"))
-    return written
+
+UNITS_ERROR = ("m", "rad")
+UNITS_S = ("m/s", "rad/s", "kg·m²/s")
+
+
+def fig5_errors(run: Run, scenario=None) -> Figure:
+    """Fig. 5: the norms of the tracking errors x_tilde (left) and of the sliding variables s (right),
+    the pose task split into translation and rotation; one unit an axis, logarithmic."""
+    kinds = task_kinds(run, scenario)
+    errors, slides = [], []
+    for name in run.tasks:
+        e, s = task_errors(run, name, kinds[name])
+        errors += e
+        slides += s
+    columns = [[(u, [q for q in errors if q.unit == u]) for u in UNITS_ERROR],
+               [(u, [q for q in slides if q.unit == u]) for u in UNITS_S]]
+    columns = [[(u, qs) for u, qs in col if qs] for col in columns]
+    rows = max(len(c) for c in columns)
+    fig, axes = plt.subplots(rows, 2, figsize=(13, 2.6 * rows + 1.2), sharex=True, squeeze=False)
+    colours = {name: f"C{k}" for k, name in enumerate(run.tasks)}
+    for col, (panels, what) in enumerate(zip(columns, ("tracking error |x̃|", "sliding variable |s|"))):
+        for row in range(rows):
+            ax = axes[row, col]
+            if row >= len(panels):
+                ax.axis("off")
+                continue
+            unit, qs = panels[row]
+            top = 0.0
+            for k, q in enumerate(qs):
+                y = q.values[:, 0]
+                style = "-" if k == 0 or q.task != qs[k - 1].task else "--"
+                ax.plot(run.time, np.where(y > 0, y, np.nan), style, color=colours[q.task], linewidth=1.4, label=q.label)
+                top = max(top, np.nanmax(y) if np.isfinite(y).any() else 0.0)
+            ax.set_yscale("log")
+            if top > 0:  # five decades below the largest: zeros at the start do not stretch the axis
+                ax.set_ylim(bottom=max(top * 1e-5, ax.get_ylim()[0]), top=top * 3)
+            ax.set_ylabel(f"{what}\n[{unit}]", fontsize=9)
+            ax.grid(True, which="both", linewidth=0.3, alpha=0.4)
+            ax.legend(fontsize=LEGEND_PT, loc="best")
+            ax.xaxis.set_tick_params(labelbottom=True)
+    for col in range(2):
+        axes[min(len(columns[col]), rows) - 1, col].set_xlabel("time [s]")
+    _end(fig, run, "Fig. 5: norms of the tracking errors (left) and of the sliding variables (right)")
+    fig.tight_layout()
+    return fig
 
 
 def _outputs(run: Run) -> list[Path]:
@@ -139,12 +251,16 @@ def _body_sequence(run: Run) -> Path | None:
         pts = np.array([[run.column(f"plant.links.{n}.p[{i}]")[k] for i in (1, 2, 3)] for n in names])
         top.plot(pts[:, 0], pts[:, 1], "o-", markersize=3, label=f"t = {run.time[k]:.1f} s")
         side.plot(pts[:, 0], pts[:, 2], "o-", markersize=3)
-    top.set_title("top view (x north, y east)")
-    side.set_title("side view (z down)")
+    top.set_title("top view (seen from above)", fontsize=10)
+    side.set_title("side view (seen from starboard)", fontsize=10)
+    top.set_ylabel("y east [m]")
+    side.set_ylabel("z down [m]")
     for ax in (top, side):
         ax.invert_yaxis()  # y east and z down point down the page: seen from above and from starboard
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
-    top.legend(fontsize=7)
-    _end(fig, run, "the body's link origins")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x north [m]")
+        ax.grid(True, linewidth=0.3, alpha=0.5)
+    top.legend(fontsize=LEGEND_PT)
+    _end(fig, run, "the body's link origins (dots, joined tail to head) at six instants")
+    fig.tight_layout()
     return save(fig, run.folder / "body_sequence.png")

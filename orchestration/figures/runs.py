@@ -168,6 +168,20 @@ def _vehicle_in_fmu(fmu: Path) -> Vehicle:
         return load_vehicle(path)
 
 
+def run_scenario(run: Run):
+    """The scenario the summary names (its task kinds, actuator limits, clip), or None if it cannot be loaded."""
+    name = run.summary.get("scenario")
+    if not name:
+        return None
+    try:
+        from uvms.controller.scenario import load_scenario
+        return load_scenario(name)
+    except (UvmsError, OSError) as exc:
+        log.warning("%s: scenario %r not loaded (%s): task kinds from the column sizes, no actuator limits",
+                    run.folder, name, exc)
+        return None
+
+
 def configurations(run: Run) -> np.ndarray:
     """xi = [p; q; theta] at every row."""
     return np.hstack([run.block("plant.p["), run.block("plant.q["), run.block("plant.theta[")])
