@@ -18,6 +18,7 @@ from uvms.orchestration.simulate import simulate
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 BODY = np.array([140, 140, 140])  # the body's grey, #8c8c8c
+PANE = np.array([244, 244, 244])  # the scene's background, #f4f4f4
 
 
 def _browser():
@@ -63,6 +64,9 @@ def test_the_viewer_draws_the_body_and_plays_in_chromium(tmp_path):
         body = (np.abs(shot[:, 200:] - BODY).max(axis=2) <= 10).sum()  # right of the legend: the 3-D scene
         assert body > 400, f"the body is not drawn ({body} body-coloured pixels; screenshot {tmp_path / 'viewer.png'})"
         assert len(np.unique(shot.reshape(-1, 3), axis=0)) > 50  # not a blank canvas
+        plot = driver.execute_script("return document.getElementById('plot').getBoundingClientRect().height")
+        pane = (np.abs(shot[: int(plot)] - PANE).max(axis=2) <= 3).mean()  # the 3-D scene's background panes
+        assert pane > 0.22, f"the scene's panes cover {pane:.0%} of the plot (15 % with the camera of old)"
         assert driver.execute_script("return window.uvmsViewer.time") == 0.0
         driver.find_element(By.ID, "play").click()
         _wait(driver, "return window.uvmsViewer.time > 0.3", timeout=15)

@@ -23,6 +23,8 @@ import numpy as np  # noqa: E402
 from uvms.plant import build_model, load_vehicle  # noqa: E402
 from uvms.plant.reaction import Reaction, perform_joint_motion, same_joint_motion  # noqa: E402
 
+from matplotlib.ticker import MaxNLocator  # noqa: E402
+
 from .drawing import draw_body_3d, setup_3d  # noqa: E402
 from .files import save  # noqa: E402
 from .scene import body_scene  # noqa: E402
@@ -38,7 +40,7 @@ class Case:
     fixed_base: bool
     base_share: float  # base link mass / total mass
     reaction: Reaction
-    cg_displacement_no_fluid: float | None  # the same motion without added mass and damping, m
+    cg_displacement_no_fluid: float | None  # the same motion without added mass and damping, m (None: base held)
 
     def row(self) -> dict:
         r = self.reaction
@@ -58,9 +60,11 @@ def run_cases(angle: float = 0.6, duration: float = 4.0, hold: float = 1.0, prog
         model = build_model(v)
         motion = same_joint_motion(model, angle, duration)
         reaction = perform_joint_motion(model, motion, hold=hold, fixed_base=fixed)
-        dry = None
+        dry = None  # a held base: an external force, no momentum argument
         if not fixed and v.fluid_density > 0:
             dry = perform_joint_motion(build_model(v, added_mass=False, damping=False), motion, hold=hold).cg_displacement
+        elif not fixed:  # no fluid to take away
+            dry = reaction.cg_displacement
         cases.append(Case(label, name, fixed, v.links[0].mass / v.total_mass, reaction, dry))
         if progress is not None:
             progress(k + 1, len(CASES))
@@ -73,7 +77,7 @@ def figure1(out_dir: str | Path, angle: float = 0.6, duration: float = 4.0, hold
     out = Path(out_dir)
     cases = run_cases(angle, duration, hold, progress)
     fig = plt.figure(figsize=(16, 7.2))
-    grid = fig.add_gridspec(2, 4, height_ratios=[3.2, 1])
+    grid = fig.add_gridspec(2, 4, height_ratios=[3.2, 1.1])
     for col, case in enumerate(cases):
         ax = fig.add_subplot(grid[0, col], projection="3d")
         _snapshots(ax, case)
@@ -89,9 +93,11 @@ def figure1(out_dir: str | Path, angle: float = 0.6, duration: float = 4.0, hold
     tab.auto_set_font_size(False)
     tab.set_fontsize(9)
     tab.scale(1, 1.4)
-    fig.suptitle(f"Fig. 1: the same joint motion (every joint +{angle:g} rad, min-jerk over {duration:g} s, then "
-                 f"{hold:g} s held), thrusters off: the CG stays (up to the fluid's forces), the base moves, the more "
-                 "so the lighter it is", fontsize=10)
+    fig.suptitle(title(cases, angle, duration, hold), fontsize=11)
+    table.set_title("The body at five instants, light grey (start) to dark grey (end); black: the path of the base "
+                    "origin; red: the path of the CG (dot: start, cross: end).\n'CG moved, no fluid': the same motion "
+                    "with added mass and damping taken away; a held base is an external force, so there the CG moves.",
+                    fontsize=9)
     fig.tight_layout()
     paths = [save(fig, out / "figure1.png")]
     doc = {"joint_motion": {"angle_rad": angle, "duration_s": duration, "hold_s": hold,
@@ -105,6 +111,21 @@ def figure1(out_dir: str | Path, angle: float = 0.6, duration: float = 4.0, hold
         from uvms.plant.errors import UvmsError
         raise UvmsError(f"{out / 'figure1.json'}: cannot be written ({exc.strerror})") from None
     return cases, paths + [out / "figure1.json"]
+
+
+def title(cases: list[Case], angle: float, duration: float, hold: float) -> str:
+    """The figure's title: the motion, and only what the table shows: how far the CG moved where no
+    fluid acts (the momentum argument) against how far the free-floating bases moved."""
+    free = [c for c in cases if not c.fixed_base]
+    dry = [c.cg_displacement_no_fluid if c.cg_displacement_no_fluid is not None else c.reaction.cg_displacement
+           for c in free]
+    base = [c.reaction.base_displacement for c in free]
+    head = (f"Fig. 1: the same joint motion (every joint +{angle:g} rad, min-jerk over {duration:g} s, then {hold:g} s "
+            "held), thrusters off")
+    if not free:
+        return head
+    return (head + f"\nwithout the fluid's forces the CG moved at most {max(dry):.2g} m; the free-floating bases moved "
+            f"{min(base):.2g}-{max(base):.3g} m")
 
 
 def _snapshots(ax, case: Case, count: int = 5) -> None:
@@ -125,5 +146,10 @@ def _snapshots(ax, case: Case, count: int = 5) -> None:
     ax.scatter(*r.p_cg[0], color="tab:red", s=25, depthshade=False)
     ax.scatter(*r.p_cg[-1], color="tab:red", marker="x", s=40, depthshade=False)
     ax.view_init(elev=25, azim=-125)
-    ax.set_title(f"{case.label}\nbase moved {r.base_displacement:.3g} m, CG {r.cg_displacement:.2g} m", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(4))
+    ax.tick_params(labelsize=7)
+    v = load_vehicle(case.vehicle)
+    dry = "" if case.fixed_base or v.fluid_density == 0 else f"\n({case.cg_displacement_no_fluid:.2g} m without the fluid)"
+    ax.set_title(f"{case.label}\nbase moved {r.base_displacement:.3g} m, CG {r.cg_displacement:.2g} m{dry}", fontsize=9)
+    ax.legend(fontsize=8, loc="upper left")

@@ -19,7 +19,7 @@ from uvms.plant import UvmsError
 
 from .motion import Motion, bounds
 
-BODY, THRUST, CG, EE = "#8c8c8c", "#ff7f0e", "#d62728", "#1f77b4"
+BODY, THRUST, CG, EE, BASE = "#8c8c8c", "#ff7f0e", "#d62728", "#1f77b4", "#303030"
 
 
 def _xyz(points: np.ndarray) -> list[list]:
@@ -32,19 +32,36 @@ def _segments(pairs) -> np.ndarray:
     return np.array(out).reshape(-1, 3) if out else np.full((1, 3), np.nan)
 
 
+def _arrow(p: np.ndarray, v: np.ndarray, head: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Segments of an arrow from p along v: the shaft and four barbs at the tip (a head seen from any side)."""
+    length = float(np.linalg.norm(v))
+    if length < 1e-9:
+        return []
+    u = v / length
+    a = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 else [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(u, a)
+    h = min(head, 0.5 * length)
+    tip = p + v
+    return [(p, tip)] + [(tip, tip - h * u + 0.5 * h * w) for w in (a, -a, b, -b)]
+
+
 def motion_json(motion: Motion) -> dict:
     """The page's data: frame times, traces (moving ones with a point list per frame), axis ranges."""
     box = bounds(motion)
     centre, span = box.mean(axis=0), float(np.ptp(box, axis=0).max())
     half = np.maximum(np.ptp(box, axis=0) / 2, 0.35 * span / 2) * 1.05
     arrow = 0.15 * span / motion.thrust_scale
-    body, thrust, cg, ee = [], [], [], []
+    head = 0.03 * span  # arrowhead length, m
+    body, thrust, cg, ee, base = [], [], [], [], []
     for k in range(len(motion.t)):
         s = motion.scene(k)
         body.append(_xyz(_segments([(c.a, c.b) for c in s.capsules] + [e for b in s.boxes for e in b.edges()])))
         if motion.thrust is not None:
-            thrust.append(_xyz(_segments([(p, p + arrow * f * d) for (p, d), f in zip(s.thrusters, motion.thrust[k])])))
+            thrust.append(_xyz(_segments([seg for (p, d), f in zip(s.thrusters, motion.thrust[k])
+                                          for seg in _arrow(p, arrow * f * d, head)])))
         cg.append(_xyz(s.cg[None, :]))
+        base.append(_xyz(motion.xi[k][None, 0:3]))
         point = motion.ee(k)
         if point is not None:
             ee.append(_xyz(point[None, :]))
@@ -52,11 +69,14 @@ def motion_json(motion: Motion) -> dict:
     if thrust:
         traces.append({"name": f"thrust ({motion.thrust_scale:.3g} N = {0.15 * span:.2g} m)", "mode": "lines",
                        "color": THRUST, "width": 5, "frames": thrust})
+    traces.append({"name": "base link origin", "mode": "markers+text", "color": BASE, "size": 6, "symbol": "square",
+                   "text": "base", "frames": base})
     traces.append({"name": "CG", "mode": "markers", "color": CG, "size": 6, "frames": cg})
     if motion.cg_ref is not None:
         traces.append({"name": "CG reference", "mode": "lines", "color": CG, "width": 2, "xyz": _xyz(motion.cg_ref)})
     if ee:
-        traces.append({"name": "end-effector", "mode": "markers", "color": EE, "size": 5, "frames": ee})
+        traces.append({"name": "end-effector", "mode": "markers+text", "color": EE, "size": 6, "symbol": "diamond",
+                       "text": "end-effector", "frames": ee})
     if motion.ee_ref is not None:
         traces.append({"name": "end-effector reference", "mode": "lines", "color": EE, "width": 2,
                        "xyz": _xyz(motion.ee_ref)})
