@@ -17,6 +17,7 @@ $(VENV)/.installed: pyproject.toml
 main: setup
 	$(BIN)/uvms-cosim run paper --out results/paper
 	$(BIN)/uvms-cosim plot results/paper
+	@echo "what each figure shows: results/paper/figures.md"
 
 test: setup
 	$(BIN)/python -m pytest -q

@@ -89,7 +89,7 @@ def test_plot_of_a_system_run_draws_every_output(tmp_path, capsys):
                                         + "".join(",".join(map(repr, r)) + "\n" for r in rows.tolist()))
     (folder / "summary.json").write_text(json.dumps({"complete": True, "system": "foreign"}))
     assert main(["plot", str(folder)]) == 0
-    assert capsys.readouterr().out.split() == [str(folder / "outputs_1.png")]
+    assert capsys.readouterr().out.split() == [str(folder / "outputs_1.png"), str(folder / "figures.md")]
     assert _pixels(folder / "outputs_1.png", BLUE) > 200
 
 
@@ -105,7 +105,9 @@ def test_plot_of_an_incomplete_run_draws_what_is_there(sim, tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     rows = cut.count("\n") - 1
     assert out[0].startswith(f"{folder}: incomplete run (interrupted): {rows} rows, up to t = ")
-    assert {p.split("/")[-1] for p in out[1:]} == {"fig3_tasks.png", "fig4_actuators.png", "fig5_errors.png"}
+    assert {p.split("/")[-1] for p in out[1:]} == {"fig3_tasks.png", "fig4_actuators.png", "fig5_errors.png",
+                                                   "figures.md"}
+    assert "incomplete run (interrupted)" in (folder / "figures.md").read_text()
     (folder / "results.csv").write_text(text.splitlines(keepends=True)[0])  # only the header
     assert main(["plot", str(folder)]) == 2
     err = capsys.readouterr().err

@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from .files import save  # noqa: E402
+from .index import write_index  # noqa: E402
 from .quantities import task_errors, task_kinds, task_values  # noqa: E402
 from .runs import Run, read_run, run_scenario  # noqa: E402
 
@@ -30,17 +31,18 @@ OUTPUTS_PER_PAGE = 12
 
 @dataclass(frozen=True)
 class Plotted:
-    paths: list[Path]
+    paths: list[Path]  # the PNGs, then figures.md (their index)
     note: str | None  # why the run is incomplete, if it is
 
 
 def plot_results(folder: str | Path) -> Plotted:
-    """Write the figures of a results folder into it; returns their paths and, for an incomplete run,
-    what it is."""
+    """Write the figures of a results folder into it, and figures.md, their index; returns their paths
+    and, for an incomplete run, what it is."""
     run = read_run(folder)
     paths = _paper_figures(run) if run.is_scenario else _outputs(run)
     body = _body_sequence(run)
-    return Plotted(paths + ([body] if body is not None else []), run.incomplete_note)
+    paths += [body] if body is not None else []
+    return Plotted(paths + [write_index(run, paths, f"uvms-cosim plot {folder}")], run.incomplete_note)
 
 
 LEGEND_PT = 9  # legend text readable at 100 % (the PNGs are written at 110 dpi)
@@ -242,7 +244,12 @@ def _outputs(run: Run) -> list[Path]:
 
 
 def _body_sequence(run: Run) -> Path | None:
-    """Top (x-y) and side (x-z) views of the link origins at a few instants."""
+    fig = body_sequence_figure(run)
+    return None if fig is None else save(fig, run.folder / "body_sequence.png")
+
+
+def body_sequence_figure(run: Run) -> Figure | None:
+    """Top (x-y) and side (x-z) views of the link origins at six instants, if the run has the link poses."""
     names = [c.split(".")[2] for c in run.names if c.startswith("plant.links.") and c.endswith(".p[1]")]  # link order
     if not names:
         return None
@@ -263,4 +270,4 @@ def _body_sequence(run: Run) -> Path | None:
     top.legend(fontsize=LEGEND_PT)
     _end(fig, run, "the body's link origins (dots, joined tail to head) at six instants")
     fig.tight_layout()
-    return save(fig, run.folder / "body_sequence.png")
+    return fig
