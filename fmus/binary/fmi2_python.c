@@ -40,17 +40,22 @@
  * The Python C API is resolved at run time (dlsym), from the process's Python or from the libpython
  * this binary loads for a host without one (resources/uvms_python.txt, or UVMS_COSIM_LIBPYTHON and
  * UVMS_COSIM_PYTHONHOME); only functions of the stable ABI are used (and _Py_IsFinalizing before 3.13).
- * Build: cc -shared -fPIC -O2 -I<fmi2 headers> -DPY_VERSION_DIR='"3.11"' fmi2_python.c -ldl
+ * Build: cc -shared -fPIC -O2 -I<fmi2 headers> -DPY_VERSION_DIR='"3.11"' fmi2_python.c -ldl -lm
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <libgen.h>
+#include <pthread.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -162,6 +167,33 @@ typedef struct {
 enum { SLOT_READ = 1, SLOT_SET = 2 }; /* SLOT_SET: settable at any time (inputs, tunable parameters) */
 #define BRIDGE_VERSION 1
 
+/* The FMI 2.0 co-simulation state machine (section 4.2.4), one bit per state, and for each entry point
+ * the mask of the states the standard's table of allowed calls gives it. A call outside its mask is
+ * fmi2Error with a message naming the call and the state, and changes nothing: this binary leaves an
+ * instance usable after any fmi2Error (see the top), so it has no error state of its own. */
+typedef enum {
+    ST_INSTANTIATED = 1,
+    ST_INITIALIZATION = 2,
+    ST_STEP_COMPLETE = 4,
+    ST_STEP_FAILED = 8, /* a doStep returned fmi2Discard */
+    ST_TERMINATED = 16
+} Mode;
+#define ST_ANY (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)
+#define ST_GET (ST_INITIALIZATION | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)
+#define ST_SET (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE)
+#define ST_STATUS (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)
+
+static const char *mode_name(int m) {
+    switch (m) {
+    case ST_INSTANTIATED: return "instantiated";
+    case ST_INITIALIZATION: return "initializationMode";
+    case ST_STEP_COMPLETE: return "stepComplete";
+    case ST_STEP_FAILED: return "stepFailed";
+    case ST_TERMINATED: return "terminated";
+    }
+    return "unknown";
+}
+
 typedef struct {
     char *name;
     char *resources; /* a folder path */
@@ -170,7 +202,9 @@ typedef struct {
     fmi2CallbackFunctions host;
     int host_logging;
     int error_logged;
-    double last_successful_time;
+    int mode;        /* Mode */
+    int set_up;      /* fmi2SetupExperiment was called (in this life: reset clears it) */
+    double last_successful_time; /* where the next doStep must start */
     PyObject *klass, *slave, *log_queue;
     PyObject *m_do_step, *m_after_set, *m_refresh;
     PyObject *strings; /* keeps the strings fmi2GetString returned until the next call */
@@ -180,6 +214,8 @@ typedef struct {
 } Instance;
 
 typedef struct {
+    int mode;       /* the instance's state machine state, and its time, when the state was taken */
+    double time;
     PyObject *state;
     PyObject *bytes; /* the serialised form, between fmi2SerializedFMUstateSize and fmi2SerializeFMUstate */
 } State;
@@ -356,38 +392,95 @@ static void read_runtime(const char *binaries, char *libpython, char *home, size
 #define PY_VERSION_DIR "3"
 #endif
 
-/* Makes sure an interpreter runs in this process; 0 with a message logged if none can. */
-static int ensure_python(const fmi2CallbackFunctions *cb, const char *name, const char *binaries) {
-    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
-        char libpython[4096] = "", home[4096] = "", text[9000];
-        read_runtime(binaries, libpython, home, sizeof libpython);
-        if (!dlopen(libpython, RTLD_NOW | RTLD_GLOBAL)) {
-            snprintf(text, sizeof text, "%s: cannot load the Python runtime '%s' (%s); set UVMS_COSIM_LIBPYTHON",
-                     name, libpython, dlerror());
-            host_log(cb, name, fmi2Error, "logStatusError", text);
-            return 0;
-        }
-        if (*home && !getenv("PYTHONHOME")) setenv("PYTHONHOME", home, 0);
-        const char *used = getenv("PYTHONHOME");
-        char probe[4200];
-        snprintf(probe, sizeof probe, "%s/lib/python%s/encodings/__init__.py", used ? used : "", PY_VERSION_DIR);
-        FILE *f = used ? fopen(probe, "r") : NULL;
-        if (!f) { /* Py_Initialize would abort the host: refuse instead */
-            snprintf(text, sizeof text, "%s: no Python standard library under PYTHONHOME '%s'; set UVMS_COSIM_PYTHONHOME",
-                     name, used ? used : "(unset)");
-            host_log(cb, name, fmi2Error, "logStatusError", text);
-            return 0;
-        }
-        fclose(f);
+/* The runtime is started exactly once per process, whatever the number of threads that instantiate
+ * at once and whatever the number of this project's FMUs (each a copy of this binary, with statics
+ * of its own) in the process:
+ *   - within one binary, pthread_once runs start_runtime once, and every other thread waits for it;
+ *   - across binaries, Py_IsInitialized and Py_InitializeEx are called under an flock on the file
+ *     that holds them (libpython, or the executable): the one lock every copy of this binary finds,
+ *     since each opens that file anew (flock locks of separate open files exclude each other, even in
+ *     one process).
+ * The thread that starts the interpreter releases the GIL at once (PyEval_SaveThread); every entry
+ * point takes it with PyGILState_Ensure and gives it back with PyGILState_Release. */
+static pthread_once_t runtime_once = PTHREAD_ONCE_INIT;
+static char runtime_error[9000]; /* why no interpreter can run here ("" once one runs) */
+
+/* An flock on the file at `path`, -1 if none can be had: the start goes on unlocked then (only a
+ * second copy of this binary starting at the same moment could race it). */
+static int lock_runtime(const char *path) {
+    int fd = path && *path ? open(path, O_RDONLY | O_CLOEXEC) : -1;
+    if (fd >= 0 && flock(fd, LOCK_EX) != 0) {
+        close(fd);
+        fd = -1;
     }
-    if (!resolve_api()) {
-        host_log(cb, name, fmi2Error, "logStatusError", "the Python in this process lacks functions the FMU needs");
+    return fd;
+}
+
+static void unlock_runtime(int fd) {
+    if (fd < 0) return;
+    flock(fd, LOCK_UN);
+    close(fd);
+}
+
+/* PYTHONHOME as recorded (unless the environment sets it), and whether it holds the standard
+ * library: Py_Initialize would abort the host without one. 0 with runtime_error set. */
+static int find_stdlib(const char *home) {
+    if (*home && !getenv("PYTHONHOME")) setenv("PYTHONHOME", home, 0);
+    const char *used = getenv("PYTHONHOME");
+    char probe[4200];
+    snprintf(probe, sizeof probe, "%s/lib/python%s/encodings/__init__.py", used ? used : "", PY_VERSION_DIR);
+    FILE *f = used ? fopen(probe, "r") : NULL;
+    if (!f) {
+        snprintf(runtime_error, sizeof runtime_error, "no Python standard library under PYTHONHOME '%s'; set "
+                 "UVMS_COSIM_PYTHONHOME", used ? used : "(unset)");
         return 0;
     }
-    if (!py.IsInitialized()) {
-        /* Started here, kept for the life of the process (never finalised: see the top). */
+    fclose(f);
+    return 1;
+}
+
+/* pthread_once's routine: runtime_error says why no interpreter runs, or stays empty. */
+static void start_runtime(void) {
+    void *present = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    const char *lacks = "the Python in this process lacks functions the FMU needs";
+    if (present && ((int (*)(void))present)()) { /* the host's own Python, or one another FMU started */
+        if (!resolve_api()) snprintf(runtime_error, sizeof runtime_error, "%s", lacks);
+        return;
+    }
+    char binaries[4096], identifier[512], libpython[4096] = "", home[4096] = "";
+    if (!self_handle(binaries, sizeof binaries, identifier, sizeof identifier)) {
+        snprintf(runtime_error, sizeof runtime_error, "cannot find this FMU's binary (dladdr)");
+        return;
+    }
+    read_runtime(binaries, libpython, home, sizeof libpython);
+    /* a host without Python: this FMU's recorded runtime (dlopen is thread-safe and counts its loads) */
+    if (!present && !dlopen(libpython, RTLD_NOW | RTLD_GLOBAL)) {
+        snprintf(runtime_error, sizeof runtime_error, "cannot load the Python runtime '%s' (%s); set "
+                 "UVMS_COSIM_LIBPYTHON", libpython, dlerror());
+        return;
+    }
+    /* the check and the start under the lock of the file that holds the interpreter */
+    Dl_info info;
+    present = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    int fd = lock_runtime(present && dladdr(present, &info) ? info.dli_fname : NULL);
+    if (!resolve_api()) {
+        snprintf(runtime_error, sizeof runtime_error, "%s", lacks);
+    } else if (!py.IsInitialized() && find_stdlib(home)) {
+        /* started here, kept for the life of the process (never finalised: see the top) */
         py.InitializeEx(0);
-        py.SaveThread(); /* release the GIL: every call below takes it with PyGILState_Ensure */
+        py.SaveThread(); /* release the GIL: every entry point takes it with PyGILState_Ensure */
+    }
+    unlock_runtime(fd);
+}
+
+/* Makes sure an interpreter runs in this process; 0 with a message logged if none can. */
+static int ensure_python(const fmi2CallbackFunctions *cb, const char *name) {
+    char text[9200];
+    pthread_once(&runtime_once, start_runtime);
+    if (*runtime_error) {
+        snprintf(text, sizeof text, "%s: %s", name, runtime_error);
+        host_log(cb, name, fmi2Error, "logStatusError", text);
+        return 0;
     }
     if (!python_alive()) {
         host_log(cb, name, fmi2Error, "logStatusError", "the process's Python is shutting down");
@@ -562,9 +655,10 @@ static char *resource_folder(const char *uri) {
 /* ---------------------------------------------------------------------------------------------
  * Calls into Python: every entry point takes the GIL around them and reports what went wrong
  * ------------------------------------------------------------------------------------------- */
-#define ENTER(c, fail)                                                                       \
+#define ENTER(c, fail, call, mask)                                                            \
     Instance *self = (Instance *)(c);                                                        \
     if (!self) return fail;                                                                  \
+    if (!allowed(self, call, mask)) return fail;                                             \
     if (!python_alive()) {                                                                   \
         note(self, fmi2Error, "logStatusError", "%s: the process's Python is shutting down", \
              self->name);                                                                    \
@@ -576,6 +670,14 @@ static char *resource_folder(const char *uri) {
     drain_log(self); \
     hand_back_interrupt(); \
     py.GILRelease(gil_);
+
+/* Whether `call` may be made in the instance's state; if not, the message that says why. */
+static int allowed(Instance *self, const char *call, int mask) {
+    if (self->mode & mask) return 1;
+    note(self, fmi2Error, "logStatusError", "%s: %s is not allowed in state %s (FMI 2.0, section 4.2.4)", self->name,
+         call, mode_name(self->mode));
+    return 0;
+}
 
 /* fn(a, b, c) (arguments up to the first NULL): a new reference, or NULL with the exception
  * reported; what the slave logged meanwhile reaches the host first. Needs the GIL. */
@@ -626,17 +728,62 @@ static PyObject *real_or_none(int defined, double v) {
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
+/* The GUID in this FMU's modelDescription.xml (beside binaries/<platform>/, or beside resources/), in
+ * `out`; 0 if neither file can be read or names one. */
+static int own_guid(const char *binaries, const char *resources, char *out, size_t n) {
+    const char *folders[2] = {binaries, resources};
+    const char *ups[2] = {"/../..", "/.."};
+    for (int k = 0; k < 2; k++) {
+        char path[4200], head[65536];
+        snprintf(path, sizeof path, "%s%s/modelDescription.xml", folders[k] ? folders[k] : "", ups[k]);
+        FILE *f = folders[k] ? fopen(path, "r") : NULL;
+        if (!f) continue;
+        size_t got = fread(head, 1, sizeof head - 1, f);
+        fclose(f);
+        head[got] = 0;
+        /* the guid attribute of the fmiModelDescription start tag */
+        char *tag = strstr(head, "<fmiModelDescription"), *end = tag ? strchr(tag, '>') : NULL, *at = tag;
+        while (at && end && (at = strstr(at + 1, "guid=\"")) && at < end) {
+            if (at[-1] != ' ' && at[-1] != '\t' && at[-1] != '\n' && at[-1] != '\r') continue;
+            char *close = strchr(at + 6, '"');
+            if (!close || close > end || (size_t)(close - at - 6) >= n) return 0;
+            snprintf(out, n, "%.*s", (int)(close - at - 6), at + 6);
+            return 1;
+        }
+        return 0;
+    }
+    return 0;
+}
+
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean loggingOn) {
-    (void)guid;
-    const char *label = name ? name : "instance";
+    const char *label = name && *name ? name : "instance";
+    char text[9000];
     if (type != fmi2CoSimulation) {
-        host_log(cb, label, fmi2Error, "logStatusError", "this FMU supports co-simulation only");
+        host_log(cb, label, fmi2Error, "logStatusError", "fmi2Instantiate: this FMU supports co-simulation only");
         return NULL;
     }
-    char binaries[4096], identifier[512];
+    if (!resources || !*resources || strstr(resources, "%00")) { /* a decoded %00 would cut the path short */
+        snprintf(text, sizeof text, "fmi2Instantiate: the resource location '%.4000s' is %s", resources ? resources : "",
+                 resources && *resources ? "not a usable URI (it holds %00)" : "missing");
+        host_log(cb, label, fmi2Error, "logStatusError", text);
+        return NULL;
+    }
+    char binaries[4096], identifier[512], expected[256];
     if (!self_handle(binaries, sizeof binaries, identifier, sizeof identifier)) return NULL;
-    if (!ensure_python(cb, label, binaries)) return NULL;
+    char *folder = resource_folder(resources);
+    int known = own_guid(binaries, folder, expected, sizeof expected);
+    free(folder);
+    if (!known || !guid || strcmp(guid, expected) != 0) { /* another FMU's description, or none */
+        if (!known)
+            snprintf(text, sizeof text, "fmi2Instantiate: cannot read the GUID of this FMU's modelDescription.xml");
+        else
+            snprintf(text, sizeof text, "fmi2Instantiate: the GUID %s%.300s%s is not this FMU's (%s)", guid ? "'" : "",
+                     guid ? guid : "NULL", guid ? "'" : "", expected);
+        host_log(cb, label, fmi2Error, "logStatusError", text);
+        return NULL;
+    }
+    if (!ensure_python(cb, label)) return NULL;
     Instance *self = (Instance *)calloc(1, sizeof(Instance));
     if (!self) return NULL;
     self->name = strdup(label);
@@ -645,6 +792,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (cb) self->host = *cb;
     self->visible = visible;
     self->host_logging = loggingOn;
+    self->mode = ST_INSTANTIATED;
     self->last_successful_time = 0.0;
     if (!self->name || !self->identifier || !self->resources) {
         free(self->name);
@@ -701,38 +849,53 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
  * ------------------------------------------------------------------------------------------- */
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_on, fmi2Real tol, fmi2Real t0, fmi2Boolean stop_on,
                                fmi2Real t1) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SetupExperiment", ST_INSTANTIATED)
     PyObject *a = py.FloatFromDouble(t0), *b = real_or_none(stop_on, t1), *d = real_or_none(tol_on, tol);
     fmi2Status s = call_method(self, "setup_experiment", a, b, d);
     py.DecRef(a);
     py.DecRef(b);
     py.DecRef(d);
-    self->last_successful_time = t0;
+    if (s == fmi2OK) {
+        self->last_successful_time = t0;
+        self->set_up = 1;
+    }
     LEAVE()
     return s;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    ENTER(c, fmi2Error)
-    fmi2Status s = call_method(self, "enter_initialization_mode", NULL, NULL, NULL);
-    load_bridge(self);
+    ENTER(c, fmi2Error, "fmi2EnterInitializationMode", ST_INSTANTIATED)
+    fmi2Status s = fmi2Error;
+    if (!self->set_up) { /* FMI 2.0, section 2.1.6: fmi2SetupExperiment comes first */
+        note(self, fmi2Error, "logStatusError", "%s: fmi2EnterInitializationMode before fmi2SetupExperiment (state "
+             "instantiated)", self->name);
+    } else {
+        s = call_method(self, "enter_initialization_mode", NULL, NULL, NULL);
+        load_bridge(self);
+        if (s == fmi2OK) self->mode = ST_INITIALIZATION;
+    }
     LEAVE()
     return s;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2ExitInitializationMode", ST_INITIALIZATION)
     fmi2Status s = call_method(self, "exit_initialization_mode", NULL, NULL, NULL);
     load_bridge(self);
+    if (s == fmi2OK) self->mode = ST_STEP_COMPLETE;
     LEAVE()
     return s;
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_state_prior) {
     (void)no_set_state_prior;
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2DoStep", ST_STEP_COMPLETE)
     fmi2Status s = fmi2Error;
-    if (self->slave) {
+    double at = self->last_successful_time;
+    if (isfinite(t) && fabs(t - at) > 1e-9 * fmax(1.0, fabs(at))) { /* a step starts where the last one ended */
+        note(self, fmi2Error, "logStatusError", "%s: fmi2DoStep at t = %.15g s: the FMU is at t = %.15g s (the "
+             "communication point must be where the last step ended)", self->name, t, at);
+    } else if (self->slave) {
         PyObject *a = py.FloatFromDouble(t), *b = py.FloatFromDouble(h);
         PyObject *r = invoke(self, self->m_do_step, a, b, NULL, "doStep: ");
         py.DecRef(a);
@@ -743,6 +906,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
             s = self->error_logged || done < 0 ? fmi2Error : done ? fmi2OK : fmi2Discard;
             if (done < 0) py.ErrClear();
             if (s == fmi2OK) self->last_successful_time = t + h;
+            if (s == fmi2Discard) self->mode = ST_STEP_FAILED;
         }
     }
     LEAVE()
@@ -755,27 +919,30 @@ fmi2Status fmi2Terminate(fmi2Component c) {
              ((Instance *)c)->name);
         return fmi2OK;
     }
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2Terminate", ST_STEP_COMPLETE | ST_STEP_FAILED)
     fmi2Status s = call_method(self, "terminate", NULL, NULL, NULL);
+    if (s == fmi2OK) self->mode = ST_TERMINATED;
     LEAVE()
     return s;
 }
 
 /* A new model instance in place of the old one, as pythonfmu defines fmi2Reset. */
 fmi2Status fmi2Reset(fmi2Component c) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2Reset", ST_ANY)
     drain_log(self);
     drop_slave(self);
     fmi2Status s = make_slave(self) ? fmi2OK : fmi2Error;
     self->last_successful_time = 0.0;
+    self->mode = ST_INSTANTIATED;
+    self->set_up = 0;
     LEAVE()
     return s;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
     if (!c) return fmi2Error;
-    note((Instance *)c, fmi2Error, "logStatusError", "%s: fmi2CancelStep: steps are never asynchronous here",
-         ((Instance *)c)->name);
+    note((Instance *)c, fmi2Error, "logStatusError", "%s: fmi2CancelStep is not allowed in state %s: steps are never "
+         "asynchronous here", ((Instance *)c)->name, mode_name(((Instance *)c)->mode));
     return fmi2Error;
 }
 
@@ -819,9 +986,27 @@ static int run_hooks(Instance *self, PyObject *runner, uint64_t mask) {
     return !self->error_logged;
 }
 
+/* Whether every value reference names a variable (the fast path's table has one record per variable:
+ * without it the slave checks); if not, the message naming the call and the reference. */
+static int known_references(Instance *self, const char *fn, const fmi2ValueReference vr[], size_t n) {
+    for (size_t i = 0; self->slots && i < n; i++) {
+        if (vr[i] < self->n_slots) continue;
+        char call[64] = "fmi2"; /* get_real -> fmi2GetReal */
+        for (size_t j = 0, k = 4, up = 1; fn[j] && k < sizeof call - 1; j++) {
+            if (fn[j] == '_') up = 1;
+            else call[k++] = up ? (char)(fn[j] - 'a' + 'A') : fn[j], up = 0;
+        }
+        note(self, fmi2Error, "logStatusError", "%s: %s: no variable has value reference %u (this FMU has %zu)",
+             self->name, call, vr[i], self->n_slots);
+        return 0;
+    }
+    return 1;
+}
+
 /* The slave's get_<type>(list of value references) -> list; values converted by `put`. */
 static fmi2Status slow_get(Instance *self, const char *fn, const fmi2ValueReference vr[], size_t n,
                            int (*put)(PyObject *, size_t, void *), void *out) {
+    if (!known_references(self, fn, vr, n)) return fmi2Error;
     PyObject *vrs = py.ListNew((Py_ssize_t)n);
     if (!vrs) return fmi2Error;
     for (size_t i = 0; i < n; i++) py.ListSetItem(vrs, (Py_ssize_t)i, py.LongFromULL(vr[i]));
@@ -846,11 +1031,21 @@ static fmi2Status slow_get(Instance *self, const char *fn, const fmi2ValueRefere
 /* The slave's set_<type>(list of value references, list of values); values made by `make`. */
 static fmi2Status slow_set(Instance *self, const char *fn, const fmi2ValueReference vr[], size_t n,
                            PyObject *(*make)(const void *, size_t), const void *values) {
+    if (!known_references(self, fn, vr, n)) return fmi2Error;
     PyObject *vrs = py.ListNew((Py_ssize_t)n), *vals = py.ListNew((Py_ssize_t)n);
     if (!vrs || !vals) return fmi2Error;
     for (size_t i = 0; i < n; i++) {
         py.ListSetItem(vrs, (Py_ssize_t)i, py.LongFromULL(vr[i]));
-        py.ListSetItem(vals, (Py_ssize_t)i, make(values, i));
+        PyObject *value = make(values, i);
+        if (!value) { /* a string that is not UTF-8: refused, not replaced */
+            py.ErrClear();
+            note(self, fmi2Error, "logStatusError", "%s: %s: the value for value reference %u is not valid UTF-8",
+                 self->name, fn, vr[i]);
+            py.DecRef(vrs);
+            py.DecRef(vals);
+            return fmi2Error;
+        }
+        py.ListSetItem(vals, (Py_ssize_t)i, value);
     }
     fmi2Status s = call_method(self, fn, vrs, vals, NULL);
     py.DecRef(vrs);
@@ -884,11 +1079,12 @@ static PyObject *make_string(const void *v, size_t i) {
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     uint64_t hooks = 0;
     Instance *fast = (Instance *)c;
-    if (fast && fast->slots && python_alive() && fast_read(fast, vr, n, &hooks) && !hooks) {
+    if (fast && (fast->mode & ST_GET) && fast->slots && python_alive() && fast_read(fast, vr, n, &hooks) &&
+        !hooks) {
         for (size_t i = 0; i < n; i++) v[i] = *(const double *)(uintptr_t)fast->slots[vr[i]].address;
         return fmi2OK; /* no Python: the values are the model's arrays' elements */
     }
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2GetReal", ST_GET)
     fmi2Status s;
     if (self->slots && fast_read(self, vr, n, &hooks)) {
         s = run_hooks(self, self->m_refresh, hooks) ? fmi2OK : fmi2Error;
@@ -904,11 +1100,12 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     uint64_t hooks = 0;
     Instance *fast = (Instance *)c;
-    if (fast && fast->slots && python_alive() && fast_write(fast, vr, n, v, &hooks) && !hooks) {
+    if (fast && (fast->mode & ST_SET) && fast->slots && python_alive() && fast_write(fast, vr, n, v, &hooks) &&
+        !hooks) {
         for (size_t i = 0; i < n; i++) *(double *)(uintptr_t)fast->slots[vr[i]].address = v[i];
         return fmi2OK;
     }
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SetReal", ST_SET)
     fmi2Status s;
     if (self->slots && fast_write(self, vr, n, v, &hooks)) {
         for (size_t i = 0; i < n; i++) {
@@ -929,14 +1126,14 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2GetInteger", ST_GET)
     fmi2Status s = slow_get(self, "get_integer", vr, n, put_integer, v);
     LEAVE()
     return s;
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2GetBoolean", ST_GET)
     fmi2Status s = slow_get(self, "get_boolean", vr, n, put_boolean, v);
     LEAVE()
     return s;
@@ -950,9 +1147,9 @@ static int put_string(PyObject *o, size_t i, void *out) {
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2GetString", ST_GET)
     fmi2Status s = fmi2Error;
-    PyObject *vrs = py.ListNew((Py_ssize_t)n);
+    PyObject *vrs = known_references(self, "get_string", vr, n) ? py.ListNew((Py_ssize_t)n) : NULL;
     if (vrs) {
         for (size_t i = 0; i < n; i++) py.ListSetItem(vrs, (Py_ssize_t)i, py.LongFromULL(vr[i]));
         PyObject *r = invoke_method(self, "get_string", vrs, NULL, NULL);
@@ -975,21 +1172,21 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SetInteger", ST_SET)
     fmi2Status s = slow_set(self, "set_integer", vr, n, make_integer, v);
     LEAVE()
     return s;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SetBoolean", ST_SET)
     fmi2Status s = slow_set(self, "set_boolean", vr, n, make_boolean, v);
     LEAVE()
     return s;
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SetString", ST_SET)
     fmi2Status s = slow_set(self, "set_string", vr, n, make_string, v);
     LEAVE()
     return s;
@@ -1001,7 +1198,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *out) {
     if (!out) return fmi2Error;
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2GetFMUstate", ST_ANY)
     fmi2Status s = fmi2Error;
     PyObject *state = invoke_method(self, "_get_fmu_state", NULL, NULL, NULL);
     if (state && !self->error_logged) {
@@ -1011,6 +1208,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *out) {
             release(&st->state);
             release(&st->bytes);
             st->state = state;
+            st->mode = self->mode;
+            st->time = self->last_successful_time;
             state = NULL;
             *out = st;
             s = fmi2OK;
@@ -1024,9 +1223,13 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *out) {
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     State *st = (State *)state;
     if (!st || !st->state) return fmi2Error;
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SetFMUstate", ST_ANY)
     fmi2Status s = call_method(self, "_set_fmu_state", st->state, NULL, NULL);
     load_bridge(self);
+    if (s == fmi2OK) { /* the state machine and the time come back with the state */
+        self->mode = st->mode;
+        self->last_successful_time = st->time;
+    }
     LEAVE()
     return s;
 }
@@ -1046,6 +1249,13 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
     return fmi2OK;
 }
 
+/* The serialised form: this header (the state machine state and the time), then the slave's bytes. */
+typedef struct {
+    char magic[4]; /* "UVMS" */
+    int32_t mode;
+    double time;
+} StateHeader;
+
 static PyObject *state_bytes(Instance *self, State *st) {
     if (!st->bytes) st->bytes = invoke_method(self, "_fmu_state_to_bytes", st->state, NULL, NULL);
     return st->bytes;
@@ -1054,13 +1264,13 @@ static PyObject *state_bytes(Instance *self, State *st) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
     State *st = (State *)state;
     if (!st || !size) return fmi2Error;
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SerializedFMUstateSize", ST_ANY)
     char *data;
     Py_ssize_t n = 0;
     PyObject *b = state_bytes(self, st);
     fmi2Status s = b && py.BytesAsStringAndSize(b, &data, &n) == 0 ? fmi2OK : fmi2Error;
     if (s != fmi2OK && py.ErrOccurred()) report_exception(self, "serialising the state: ");
-    *size = (size_t)n;
+    *size = (size_t)n + sizeof(StateHeader);
     LEAVE()
     return s;
 }
@@ -1068,18 +1278,23 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte out[], size_t size) {
     State *st = (State *)state;
     if (!st || !out) return fmi2Error;
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2SerializeFMUstate", ST_ANY)
     char *data;
     Py_ssize_t n = 0;
     PyObject *b = state_bytes(self, st);
     fmi2Status s = b && py.BytesAsStringAndSize(b, &data, &n) == 0 ? fmi2OK : fmi2Error;
     if (s != fmi2OK && py.ErrOccurred()) report_exception(self, "serialising the state: ");
-    if (s == fmi2OK && (size_t)n > size) {
+    size_t need = (size_t)n + sizeof(StateHeader);
+    if (s == fmi2OK && need > size) {
         note(self, fmi2Error, "logStatusError", "%s: fmi2SerializeFMUstate: the buffer holds %zu bytes, the state "
-             "needs %zu", self->name, size, (size_t)n);
+             "needs %zu", self->name, size, need);
         s = fmi2Error;
     }
-    if (s == fmi2OK) memcpy(out, data, (size_t)n);
+    if (s == fmi2OK) {
+        StateHeader head = {{'U', 'V', 'M', 'S'}, st->mode, st->time};
+        memcpy(out, &head, sizeof head);
+        memcpy(out + sizeof head, data, (size_t)n);
+    }
     release(&st->bytes);
     LEAVE()
     return s;
@@ -1087,9 +1302,16 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte o
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size, fmi2FMUstate *out) {
     if (!out || (!in && size)) return fmi2Error;
-    ENTER(c, fmi2Error)
+    ENTER(c, fmi2Error, "fmi2DeSerializeFMUstate", ST_ANY)
     fmi2Status s = fmi2Error;
-    PyObject *b = py.BytesFromStringAndSize(in, (Py_ssize_t)size);
+    StateHeader head = {{0}, 0, 0.0};
+    if (size >= sizeof head) memcpy(&head, in, sizeof head);
+    int valid = size >= sizeof head && memcmp(head.magic, "UVMS", 4) == 0 && (head.mode & ST_ANY) &&
+                !(head.mode & (head.mode - 1)) && isfinite(head.time);
+    if (!valid)
+        note(self, fmi2Error, "logStatusError", "%s: fmi2DeSerializeFMUstate: these %zu bytes are not a state this FMU "
+             "serialised", self->name, size);
+    PyObject *b = valid ? py.BytesFromStringAndSize(in + sizeof head, (Py_ssize_t)(size - sizeof head)) : NULL;
     PyObject *state = b ? invoke_method(self, "_fmu_state_from_bytes", b, NULL, NULL) : NULL;
     if (b) py.DecRef(b);
     if (state) {
@@ -1098,6 +1320,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t 
         if (st) {
             release(&st->state);
             release(&st->bytes);
+            st->mode = head.mode;
+            st->time = head.time;
             st->state = state;
             state = NULL;
             *out = st;
@@ -1137,6 +1361,7 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
     return unsupported(c, "fmi2GetStatus");
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    if (c && !allowed((Instance *)c, "fmi2GetRealStatus", ST_STATUS)) return fmi2Error;
     if (c && v && k == fmi2LastSuccessfulTime) {
         *v = ((Instance *)c)->last_successful_time;
         return fmi2OK;
@@ -1148,6 +1373,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Int
     return unsupported(c, "fmi2GetIntegerStatus");
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    if (c && !allowed((Instance *)c, "fmi2GetBooleanStatus", ST_STATUS)) return fmi2Error;
     if (c && v && k == fmi2Terminated) {
         *v = fmi2False; /* the slave never ends a simulation by itself */
         return fmi2OK;
