@@ -900,3 +900,61 @@ def test_a_step_timeout_that_is_no_positive_number_of_seconds_is_refused(foreign
     _refused(capsys, ["run", str(foreign["ssd"]), "--stop", "1", "--step-timeout", value, "--out", str(tmp_path / "o")],
              f"error: --step-timeout: must be a positive number of seconds (got {float(value):g})")
     assert not (tmp_path / "o").exists()
+
+
+# -- issue #24: system files with mistakes are refused, not run ------------------------------------
+# The readers refuse what they do not understand (an unknown element or attribute, a signal a function
+# does not have, a count that is not whole, a value given twice, two functions into one input):
+# each would otherwise leave a connection or a value out, or change it, and the run go on.
+_SCALE_IN, _FUNCTIONS = '<Signal function="scale" name="in"/>', "</Functions>"
+_SUM_INTO_U0 = '''<Sum name="s" inputCount="1"/>
+    </Functions>''', '''<SignalConnection>
+            <Variable simulator="fmi1_integrator" name="x"/>
+            <Signal function="s" name="in[0]"/>
+        </SignalConnection>
+        <SignalConnection>
+            <Signal function="s" name="out"/>
+            <Variable simulator="fmi3_template" name="u0"/>
+        </SignalConnection>
+    </Connections>'''
+OSP_MISTAKES = {
+    "misspelled-element": (lambda t: t.replace("VariableConnection>", "VariableConection>", 2),
+                           "<VariableConection> in <Connections>: unknown element (expected SignalConnection"),
+    "wrong-case-attribute": (lambda t: t.replace(" factor=", " Factor="),
+                             "<LinearTransformation> in <Functions>: unknown attribute 'Factor' (it has factor, name, "
+                             "offset; names are case-sensitive)"),
+    "signal-the-function-lacks": (lambda t: t.replace(_SCALE_IN, _SCALE_IN.replace('"in"', '"in[5]"')),
+                                  "SignalConnection to scale.in[5]: the function has no such signal (in, out)"),
+    "fractional-input-count": (lambda t: t.replace(_FUNCTIONS, '<Sum name="s" inputCount="2.7"/>' + _FUNCTIONS),
+                               "function 's' inputCount: not a whole number ('2.7')"),
+    "fractional-dimension": (lambda t: t.replace(_FUNCTIONS, '<VectorSum name="v" inputCount="1" dimension="0.5"/>'
+                                                 + _FUNCTIONS), "function 'v' dimension: not a whole number ('0.5')"),
+    "initial-value-twice": (lambda t: t.replace("</InitialValues>", '''<InitialValue variable="k">
+                    <Real value="3.0"/></InitialValue></InitialValues>''').replace(
+        '<InitialValue variable="x_start">', '<InitialValue variable="x_start"><Real value="1.0"/></InitialValue>'
+        '<InitialValue variable="x_start">', 1), "simulator 'fmi1_integrator': two InitialValues for 'x_start'"),
+    "two-functions-into-one-input": (lambda t: t.replace("</Functions>", _SUM_INTO_U0[0]).replace(
+        "</Connections>", _SUM_INTO_U0[1]), "fmi3_template.u0 is fed by two functions ('scale' and 's')"),
+    "element-of-another-namespace": (lambda t: t.replace("<Algorithm>", '<x:Note xmlns:x="urn:x"/><Algorithm>'),
+                                     "<Note> in <OspSystemStructure>: unknown element"),
+}
+
+
+@pytest.mark.parametrize("case", list(OSP_MISTAKES))
+def test_an_osp_system_structure_with_a_mistake_is_refused_by_name(foreign, tmp_path, capsys, case):
+    edit, reason = OSP_MISTAKES[case]
+    path = _osp_variant(foreign, tmp_path, edit)
+    assert path.read_text() != foreign["ssd"].parent.joinpath("OspSystemStructure.xml").read_text()
+    _refused(capsys, ["run", str(path), "--stop", "1", "--out", str(tmp_path / "out")], str(path), reason)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_nameless_variable_group_is_refused_rather_than_matched_by_another(tmp_path):
+    from uvms.orchestration.cosim.osp import read_groups
+    from uvms.plant.errors import UvmsError
+
+    path = tmp_path / "m_OspModelDescription.xml"
+    path.write_text('<OspModelDescription xmlns="https://open-simulation-platform.com/OspModelDescription/1.0.0">'
+                    '<VariableGroups><Generic><Variable ref="y"/></Generic></VariableGroups></OspModelDescription>')
+    with pytest.raises(UvmsError, match="a <Generic> variable group without a name"):
+        read_groups(path)

@@ -38,6 +38,64 @@ def _local(el) -> str | None:
     return el.tag.split("}")[-1] if isinstance(el.tag, str) else None
 
 
+# What an OspSystemStructure may hold, as far as this reader implements libcosim's schema: element ->
+# (its attributes, its child elements). Anything else is refused by name rather than dropped: a
+# misspelled element or a wrong-case attribute would otherwise leave a connection or a value out.
+_VALUE = ({"value"}, set())
+_STRUCTURE = {
+    "OspSystemStructure": ({"version"}, {"StartTime", "BaseStepSize", "Algorithm", "Simulators", "Functions",
+                                         "Connections"}),
+    "StartTime": (set(), set()), "BaseStepSize": (set(), set()), "Algorithm": (set(), set()),
+    "Simulators": (set(), {"Simulator"}),
+    "Simulator": ({"name", "source", "stepSize"}, {"InitialValues"}),
+    "InitialValues": (set(), {"InitialValue"}),
+    "InitialValue": ({"variable"}, {"Real", "Integer", "Boolean", "String", "Enumeration"}),
+    "Real": _VALUE, "Integer": _VALUE, "Boolean": _VALUE, "String": _VALUE, "Enumeration": _VALUE,
+    "Functions": (set(), None),  # any function element: _functions names the kinds it supports
+    "LinearTransformation": ({"name", "factor", "offset"}, set()),
+    "Sum": ({"name", "inputCount"}, set()),
+    "VectorSum": ({"name", "inputCount", "numericType", "dimension"}, set()),
+    "Connections": (set(), {"VariableConnection", "SignalConnection", "VariableGroupConnection",
+                            "SignalGroupConnection"}),
+    "VariableConnection": (set(), {"Variable"}), "SignalConnection": (set(), {"Variable", "Signal"}),
+    "VariableGroupConnection": (set(), {"VariableGroup"}),
+    "SignalGroupConnection": (set(), {"VariableGroup", "SignalGroup"}),
+    "Variable": ({"simulator", "name"}, set()), "VariableGroup": ({"simulator", "name"}, set()),
+    "Signal": ({"function", "name"}, set()), "SignalGroup": ({"function", "name"}, set()),
+}
+
+
+def _check_structure(el, path: Path, parent: str = "") -> None:
+    """Refuse an element or attribute the OSP structure does not have at its place (``_STRUCTURE``);
+    attributes of other namespaces (xsi:schemaLocation) are no concern of the structure."""
+    name = _local(el)
+    where = f"{path}: <{name}>" + (f" in <{parent}>" if parent else "")
+    if el.tag != f"{{{OSP}}}{name}":
+        raise UvmsError(f"{where}: not an element of the OSP system structure (namespace {OSP})")
+    attributes, children = _STRUCTURE.get(name, (None, None))
+    for attribute in el.attrib:
+        if not attribute.startswith("{") and attribute not in attributes:
+            known = ", ".join(sorted(attributes)) or "none"
+            raise UvmsError(f"{where}: unknown attribute {attribute!r} (it has {known}; names are case-sensitive)")
+    for child in _children(el):
+        if children is not None and _local(child) not in children:
+            raise UvmsError(f"{path}: <{_local(child)}> in <{name}>: unknown element (expected "
+                            f"{', '.join(sorted(children)) or 'none'})")
+        if children is not None or _local(child) in _STRUCTURE:
+            _check_structure(child, path, name)
+
+
+def _count(path: Path, tag: str, text: str | None) -> int:
+    """A whole number of at least 1 (inputCount, dimension): 2.7 or 0.5 is refused, not rounded."""
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        raise UvmsError(f"{path}: {tag}: not a whole number ({text!r})") from None
+    if value < 1:
+        raise UvmsError(f"{path}: {tag}: must be at least 1 (got {value})")
+    return value
+
+
 def _children(el, name: str | None = None) -> list:
     return [c for c in (el if el is not None else []) if _local(c) is not None and (name is None or _local(c) == name)]
 
@@ -46,10 +104,12 @@ class Group:
     """One variable group of an OspModelDescription: its type (element name), name, variables
     (``ref``) and sub-groups, in document order."""
 
-    def __init__(self, el):
+    def __init__(self, el, where: str = ""):
         self.type, self.name = _local(el), el.get("name")
+        if not self.name:  # a nameless group would match every nameless reference
+            raise UvmsError(f"{where}: a <{self.type}> variable group without a name")
         self.variables = [c.get("ref") for c in _children(el, "Variable")]
-        self.groups = [Group(c) for c in _children(el) if _local(c) != "Variable"]
+        self.groups = [Group(c, where) for c in _children(el) if _local(c) != "Variable"]
 
     def flat(self) -> list[str]:
         """Every variable: the sub-groups' (in order, recursively), then the group's own."""
@@ -66,7 +126,7 @@ def read_groups(path: Path) -> dict[str, Group]:
         raise UvmsError(f"{path}: not an OspModelDescription (root element {_local(root)})")
     top = next(iter(_children(root, "VariableGroups")), None)
     groups = {}
-    for g in (Group(el) for el in _children(top)):
+    for g in (Group(el, str(path)) for el in _children(top)):
         groups[g.name] = g
     return groups
 
@@ -93,6 +153,7 @@ def read_osp(path: Path) -> SystemDescription:
     if root.tag != f"{{{OSP}}}OspSystemStructure":
         raise UvmsError(f"{path}: not an OspSystemStructure (root element {root.tag})")
     names_checked(root, ("name", "simulator", "source", "variable", "function"), str(path))
+    _check_structure(root, path)
 
     def number(tag: str, text: str | None, positive: bool = False) -> float:
         try:
@@ -131,6 +192,8 @@ def read_osp(path: Path) -> SystemDescription:
             variable, typed = iv.get("variable"), next(iter(_children(iv)), None)
             if not variable:
                 raise UvmsError(f"{path}: simulator {name!r}: an InitialValue without a variable")
+            if variable in values:
+                raise UvmsError(f"{path}: simulator {name!r}: two InitialValues for {variable!r}")
             if typed is None:
                 raise UvmsError(f"{path}: simulator {name!r}: initial value of {variable!r}: no value")
             try:
@@ -178,9 +241,19 @@ def read_osp(path: Path) -> SystemDescription:
                 raise UvmsError(f"{path}: {kind} to {fname!r}: no such function")
             names = _group(groups, simulator, var.get("name"), components, path)[1].flat() if grouped \
                 else [var.get("name")]
+            if sig.get("name") not in functions[fname].signals:
+                raise UvmsError(f"{path}: {kind} to {fname}.{sig.get('name')}: the function has no such signal "
+                                f"({', '.join(functions[fname].signals)})")
             signals.setdefault((fname, sig.get("name")), []).extend((simulator, n) for n in names)
+    fed: dict[tuple[str, str], str] = {}  # an input fed through a function: by which one
     for fname, fn in functions.items():
-        links += fn(signals, f"{path}: function {fname!r}")
+        made = fn(signals, f"{path}: function {fname!r}")
+        for c in made:
+            other = fed.setdefault((c.target, c.input), fname)
+            if other != fname:
+                raise UvmsError(f"{path}: {c.target}.{c.input} is fed by two functions ({other!r} and {fname!r}); "
+                                f"sum them in one Sum")
+        links += made
     return SystemDescription(path.stem, components, links, starts, base, None, step_sizes, source=path)
 
 
@@ -197,9 +270,9 @@ def _functions(root, path: Path, number) -> dict:
             offset = number(f"function {name!r} offset", fn.get("offset", "0"))
             functions[name] = _linear(name, factor, offset)
         elif kind in ("Sum", "VectorSum"):
-            count = number(f"function {name!r} inputCount", fn.get("inputCount"), positive=True)
-            dimension = number(f"function {name!r} dimension", fn.get("dimension", "1"), positive=True)
-            functions[name] = _sum(name, int(count), int(dimension) if kind == "VectorSum" else None)
+            count = _count(path, f"function {name!r} inputCount", fn.get("inputCount"))
+            dimension = _count(path, f"function {name!r} dimension", fn.get("dimension", "1"))
+            functions[name] = _sum(name, count, dimension if kind == "VectorSum" else None)
         else:
             raise UvmsError(f"{path}: function {name!r}: {kind} is not supported "
                             f"(LinearTransformation, Sum and VectorSum are)")
@@ -213,6 +286,7 @@ def _linear(name: str, factor: float, offset: float):
         if len(sources) != 1 or not targets:
             raise UvmsError(f"{where}: needs one input signal and at least one output signal")
         return [Connection(*sources[0], *target, factor, offset) for target in targets]
+    links.signals = ("in", "out")
     return links
 
 
@@ -231,6 +305,7 @@ def _sum(name: str, count: int, dimension: int | None):
                 raise UvmsError(f"{where}: its input 'in[{i}]' is connected to {len(ins)} variable(s), it needs {size}")
             out += [Connection(*src, *dst, summed=True) for src, dst in zip(ins, outs)]
         return out
+    links.signals = (*(f"in[{i}]" for i in range(count)), "out")
     return links
 
 
@@ -253,6 +328,8 @@ def _model_groups(components: dict[str, Path], path: Path) -> dict[str, dict[str
 
 
 def _group(groups, simulator: str, name: str, components, path: Path) -> tuple[str, Group]:
+    if not name:
+        raise UvmsError(f"{path}: a VariableGroup of {simulator} without a name")
     if simulator not in components:
         raise UvmsError(f"{path}: variable group {simulator}.{name}: {simulator!r} is not a simulator")
     mine = groups[simulator]
