@@ -958,3 +958,25 @@ def test_a_nameless_variable_group_is_refused_rather_than_matched_by_another(tmp
                     '<VariableGroups><Generic><Variable ref="y"/></Generic></VariableGroups></OspModelDescription>')
     with pytest.raises(UvmsError, match="a <Generic> variable group without a name"):
         read_groups(path)
+
+
+_K = '<ssv:Parameter name="k"><ssv:Real value="-0.5"/></ssv:Parameter>'
+SSD_MISTAKES = {
+    "parameter-bound-twice": (lambda t: t.replace(_K, _K + _K.replace("-0.5", "3.0")),
+                              "component 'fmi2_gain': parameter 'k' is bound twice"),
+    "connector-kind-against-the-fmu": (lambda t: t.replace('name="p0" kind="parameter"', 'name="p0" kind="input"'),
+                                       "component 'fmi3_template': connector 'p0' is of kind input, but the FMU's "
+                                       "variable has causality parameter"),
+    "connector-type-against-the-fmu": (lambda t: t.replace('name="k" kind="parameter"><ssc:Real/>',
+                                                           'name="k" kind="parameter"><ssc:Integer/>'),
+                                       "component 'fmi2_gain': connector 'k' is of type Integer, but the FMU's "
+                                       "variable is of type Real"),
+}
+
+
+@pytest.mark.parametrize("case", list(SSD_MISTAKES))
+def test_an_ssd_that_binds_twice_or_contradicts_its_fmus_is_refused(foreign, tmp_path, case):
+    edit, reason = SSD_MISTAKES[case]
+    path = _variant(foreign, tmp_path, ssd=edit)
+    assert path.read_text() != foreign["ssd"].read_text()
+    _cli(["run", str(path), "--stop", "1", "--out", str(tmp_path / "out")], reason, tmp_path / "out")

@@ -35,7 +35,7 @@ from .batch import Batch
 from .fmi import Component, CosimError, Terminated
 from .guard import HERE, ExitHook, ProcessEnds, Watchdog
 from .system import SystemDescription
-from .wiring import Wiring, expand_arrays, loop_through, order
+from .wiring import Wiring, check_connectors, expand_arrays, loop_through, order
 
 log = logging.getLogger(__name__)
 
@@ -303,6 +303,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
     try:
         for comp in components.values():
             comp.load()
+        check_connectors(components, system)
         for comp in components.values():  # before initialisation (initial="approx" too)
             comp.set_start_values(system.start_values.get(comp.name, {}))
         links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)

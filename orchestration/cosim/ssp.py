@@ -236,6 +236,8 @@ def read_ssd(path: Path, shown_as: str | None = None, inside: Path | None = None
         for binding in getattr(element, "parameterBindings", []) or []:
             for pset in binding.parameterValues:
                 for p in pset.parameters:
+                    if p.name in values:
+                        raise UvmsError(f"{where}: component {element.name!r}: parameter {p.name!r} is bound twice")
                     try:
                         values[p.name] = system_value(p.type or "Real", p.value)
                     except ValueError as exc:
@@ -247,4 +249,10 @@ def read_ssd(path: Path, shown_as: str | None = None, inside: Path | None = None
     experiment = root.find("ssd:DefaultExperiment", namespaces=ns)
     if experiment is not None and experiment.get("stopTime") is not None:
         stop = float(experiment.get("stopTime"))
-    return SystemDescription(system.name, components, links, starts, None, stop, source=path)
+    connectors = {}  # component -> connector -> (kind, its ssc type element or None)
+    for comp in root.findall("ssd:System/ssd:Elements/ssd:Component", namespaces=ns):
+        for c in comp.findall("ssd:Connectors/ssd:Connector", namespaces=ns):
+            typed = next((t.tag.split("}")[-1] for t in c if isinstance(t.tag, str) and t.tag.startswith(f"{{{SSC}}}")),
+                         None)
+            connectors.setdefault(comp.get("name"), {})[c.get("name")] = (c.get("kind"), typed)
+    return SystemDescription(system.name, components, links, starts, None, stop, source=path, connectors=connectors)

@@ -42,3 +42,6 @@ class SystemDescription:
     source: Path | None = None  # the file it was read from (for error messages)
     shown: dict[str, str] = field(default_factory=dict)
     extracted: Path | None = None  # the folder an .ssp archive was extracted into (removed after the run)
+    # what the system file says of the components' connectors: component -> connector -> (kind, type or
+    # None), checked against the FMUs once they are loaded (an SSD's connectors)
+    connectors: dict[str, dict[str, tuple[str, str | None]]] = field(default_factory=dict)

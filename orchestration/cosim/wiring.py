@@ -17,7 +17,33 @@ from .guard import HERE
 from .system import Connection
 from .values import connection_problem, narrowing
 
-__all__ = ["Wiring", "expand_arrays", "order", "loop_through"]
+__all__ = ["Wiring", "check_connectors", "expand_arrays", "order", "loop_through"]
+
+
+# an SSD connector's type element (ssc:Real, ...) for each kind of value
+SSC_TYPES = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String",
+             "enumeration": "Enumeration", "binary": "Binary"}
+
+
+def check_connectors(components: dict[str, Component], system) -> None:
+    """A connector of the system file that contradicts its FMU's variable (its kind against the
+    variable's causality, its type against the variable's) is refused, naming both: the file and the
+    FMU disagree on what is connected (SSP 1.0 section 5.3.3)."""
+    for name, connectors in system.connectors.items():
+        comp = components.get(name)
+        if comp is None:
+            continue
+        for connector, (kind, typed) in connectors.items():
+            v = comp.vars.get(connector)
+            if v is None:
+                continue  # not connected by name here: the connections' own checks name what is missing
+            where = f"{system.source}: component {name!r}: connector {connector!r}"
+            if kind in ("input", "output", "parameter", "calculatedParameter") and comp.version != "1.0" \
+                    and kind != v.causality:
+                raise CosimError(f"{where} is of kind {kind}, but the FMU's variable has causality {v.causality}")
+            want = SSC_TYPES.get(v.kind.category) if v.kind is not None else None
+            if typed is not None and want is not None and typed != want:
+                raise CosimError(f"{where} is of type {typed}, but the FMU's variable is of type {v.type}")
 
 
 @dataclass
