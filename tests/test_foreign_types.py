@@ -217,3 +217,52 @@ def test_libcosim_gives_the_same_integer_boolean_and_string_values(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "CASE OK" in done.stdout, (done.stdout[-3000:], done.stderr[-3000:])
     assert "320 values equal" in done.stdout  # 20 steps x 4 components x Real, Integer, Boolean, String
+
+
+# -- issue #24: typed values checked where they cross a connection ----------------------------------
+def test_an_integer_into_an_enumeration_input_that_is_no_item_ends_the_run(typed, tmp_path):
+    """y_int starts at p_int = 10 (then 10 + k (u + 1)); u_enumeration's items are 1, 2, 3: refused
+    at t = 0, before the FMU sees it, as a start value 10 would be."""
+    ssd = tmp_path / "enum.ssd"
+    ssd.write_text(ft.ssd_text("enum", {"src": str(typed["typed2"]), "dst": str(typed["typed3"])},
+                               [("src", "y_int", "dst", "u_enumeration")], {}))
+    with pytest.raises(UvmsError, match=r"dst: input u_enumeration is 10 at t = 0 s: not an item of its enumeration "
+                                        r"\(off = 1, low = 2, high = 3\)"):
+        run_system(ssd, tmp_path / "out", step=0.1)
+
+
+def test_raw_booleans_enumerations_and_strings_are_checked_where_they_are_read():
+    """The one check of values crossing a connection (orchestration.cosim.wiring.value_check and the
+    string decoding of orchestration.cosim.fmi): a raw fmi2Boolean 2, an enumeration value -3 and
+    a string that is not UTF-8 are refused naming the variable and the time, not passed on as 1,
+    kept, or turned into U+FFFD."""
+    from types import SimpleNamespace
+
+    from uvms.orchestration.cosim.fmi import CosimError, _decoded
+    from uvms.orchestration.cosim.values import KINDS_12
+    from uvms.orchestration.cosim.wiring import value_check
+
+    comp = SimpleNamespace(name="c", vars={"b": SimpleNamespace(items=None), "e": SimpleNamespace(items={"A": 1, "B": 2})})
+    booleans = np.array([1, 0], dtype=np.int32)
+    check = value_check(comp, SimpleNamespace(kind=KINDS_12["Boolean"], names=["a", "b"], values=booleans), "output")
+    check(0.0)
+    booleans[1] = 2
+    with pytest.raises(CosimError, match=r"c: output b is 2 at t = 0.5 s: not a Boolean \(0 or 1\)"):
+        check(0.5)
+    enums = np.array([2], dtype=np.int32)
+    check = value_check(comp, SimpleNamespace(kind=KINDS_12["Enumeration"], names=["e"], values=enums), "input")
+    check(0.0)
+    enums[0] = -3
+    with pytest.raises(CosimError, match=r"c: input e is -3 at t = 1 s: not an item of its enumeration \(A = 1, B = 2\)"):
+        check(1.0)
+    assert _decoded("c", ["s", "t"], [b"ok", "\u00e9".encode()], lambda: 0.0) == ["ok", "\u00e9"]
+    with pytest.raises(CosimError, match=r"c: output t at t = 2 s: the string b'\\xff\\xfe' is not valid UTF-8"):
+        _decoded("c", ["s", "t"], [b"ok", b"\xff\xfe"], lambda: 2.0)
+
+
+def test_a_start_value_for_a_whole_fmi3_array_names_the_element_form(typed, tmp_path):
+    text = ft.ssd_text("whole", {"c": str(typed["typed3"])}, [], {"c": {"p_float64": 0.5}})
+    (tmp_path / "whole.ssd").write_text(text.replace('name="p_float64"', 'name="ua_float64"'))
+    with pytest.raises(UvmsError, match=r"c: start value for 'ua_float64': an array of 2 elements; bind each element "
+                                        r"\(ua_float64\[1\], \.\.\., ua_float64\[2\]\)"):
+        run_system(tmp_path / "whole.ssd", tmp_path / "out", step=0.1)

@@ -220,7 +220,26 @@ def _view(buffer, ctype) -> np.ndarray:
 
 
 def _decode(raw) -> str | None:
-    return raw.decode("utf-8", "replace") if raw is not None else None
+    """A string an FMU gave, which FMI says is UTF-8: one that is not is refused, not repaired with
+    U+FFFD (UnicodeDecodeError; the block names the variable)."""
+    return raw.decode("utf-8") if raw is not None else None
+
+
+def _decoded(component: str, names: list[str], raws, now: Callable[[], float]) -> list[str | None]:
+    try:
+        return [_decode(b) for b in raws]
+    except UnicodeDecodeError:
+        k = next(i for i, b in enumerate(raws) if b is not None and not _utf8(b))
+        raise CosimError(f"{component}: output {names[k]} at t = {now():g} s: the string {raws[k][:40]!r} is not valid "
+                         f"UTF-8") from None
+
+
+def _utf8(raw: bytes) -> bool:
+    try:
+        raw.decode("utf-8")
+        return True
+    except UnicodeDecodeError:
+        return False
 
 
 @dataclass
@@ -528,7 +547,7 @@ class Component:
                 status = get(component, vr, count, buffer)
                 if status > 1:
                     self._failed(what[0], status)
-                values[:] = [_decode(b) for b in buffer]
+                values[:] = _decoded(self.name, names, list(buffer), self._now)
 
             def write():
                 buffer[:] = [(s or "").encode("utf-8") for s in values]
@@ -593,7 +612,7 @@ class Component:
                 def read():
                     here.site = get_site
                     check(get(component, vr, nvr, buffer, total_), get_name)
-                    values[:] = [_decode(buffer[i]) for i in index]
+                    values[:] = _decoded(self.name, names, [buffer[i] for i in index], self._now)
 
                 def write():
                     for k, i in enumerate(index):
@@ -658,7 +677,12 @@ class Component:
         variable's type; a value that does not fit names the variable and why."""
         unknown = [n for n in values if n not in self.vars]
         if unknown:
-            raise CosimError(f"{self.name}: start value for {unknown[0]!r}: no such variable")
+            name = unknown[0]
+            elements = [n for n in self.vars if n.startswith(f"{name}[") and self.vars[n].size > 1]
+            if elements:  # an FMI 3.0 array is bound element by element
+                raise CosimError(f"{self.name}: start value for {name!r}: an array of {len(elements)} elements; bind "
+                                 f"each element ({elements[0]}, ..., {elements[-1]})")
+            raise CosimError(f"{self.name}: start value for {name!r}: no such variable")
         converted = {}
         for name, value in values.items():
             v = self.vars[name]

@@ -107,7 +107,7 @@ class Wiring:
         self._plan_record(record)
         # the hot path, prepared once per component: set_inputs(t) and get_outputs(t)
         self.moves = {name: [_mover(tr) for tr in self.gather[name]] for name in components}
-        self.checks = {name: self._checker(name) for name in components}
+        self.checks = {name: self._checker(name, components[name]) for name in components}
         self.setters = {name: self._setter(comp, name) for name, comp in components.items()}
         self.getters = {name: self._getter(comp, name) for name, comp in components.items()}
 
@@ -170,8 +170,9 @@ class Wiring:
         moves = self.moves[name]
         zero, terms = self.sums[name]
         adds = [_mover(tr, add=True) for tr in terms]
+        guards = [c for b in port.blocks if (c := value_check(comp, b, "input")) is not None]
         write = port.write
-        if len(port.blocks) == 1 and port.blocks[0].set_call is not None and not adds:  # one C call, inline
+        if len(port.blocks) == 1 and port.blocks[0].set_call is not None and not adds and not guards:  # one C call
             block = port.blocks[0]
             call, here, site = block.set_call, HERE, block.sites[1]
             if len(moves) == 1:
@@ -204,20 +205,26 @@ class Wiring:
                     values[idx] = 0
                 for add in adds:
                     add(t)
+            for guard in guards:  # what the connections bring, checked before the FMU sees it
+                guard(t)
             comp.time = t
             write()
         return set_inputs
 
-    def _checker(self, name: str) -> Callable[[float], None]:
-        """The check of a component's outputs just read: a non-finite real ends the run, naming it."""
+    def _checker(self, name: str, comp: Component) -> Callable[[float], None]:
+        """The check of a component's outputs just read: a non-finite real, a Boolean other than 0
+        or 1, an enumeration value outside its items ends the run, naming it."""
         checks = [(b.values, b.names, b.buffer if b.buffer is not None and len(b.names) <= SMALL else None)
                   for b in self.outputs[name].blocks if b.kind.category == "real"]
+        typed = [c for b in self.outputs[name].blocks if (c := value_check(comp, b, "output")) is not None]
         isfinite = math.isfinite
 
         def check(t: float) -> None:
             for values, names, buffer in checks:  # a sum is finite if every term is (overflow: checked again)
                 if not isfinite(sum(buffer[:]) if buffer is not None else values.sum()):
                     _check_finite(name, values, names, t)
+            for typed_check in typed:
+                typed_check(t)
         return check
 
     def _getter(self, comp: Component, name: str) -> Callable[[float], None]:
@@ -291,6 +298,39 @@ class Wiring:
 
 def _nothing(t: float) -> None:
     return None
+
+
+def value_check(comp: Component, block, role: str) -> Callable[[float], None] | None:
+    """The check of a block's values where they cross a connection (read from an output, or about to
+    be set into an input): a Boolean is 0 or 1, an enumeration value one of its type's items. An FMU's
+    raw fmi2Boolean 2 would otherwise be passed on as it is (and recorded as 1), and an enumeration
+    value 7 set into an input whose items are 1 and 2. None when the block needs no check."""
+    category, names = block.kind.category, block.names
+    if category == "boolean":
+        raw = block.values.view(np.uint8) if block.values.dtype == np.bool_ else block.values
+
+        def booleans(t: float) -> None:
+            bad = np.flatnonzero((raw != 0) & (raw != 1))
+            if bad.size:
+                k = int(bad[0])
+                raise CosimError(f"{comp.name}: {role} {names[k]} is {int(raw[k])} at t = {t:g} s: not a Boolean "
+                                 f"(0 or 1)")
+        return booleans
+    if category != "enumeration":
+        return None
+    items = [comp.vars[n].items for n in names]
+    checked = [(k, set(i.values()), i) for k, i in enumerate(items) if i]
+    if not checked:
+        return None
+    values = block.values
+
+    def enumerations(t: float) -> None:
+        for k, allowed, declared in checked:
+            if int(values[k]) not in allowed:
+                listed = ", ".join(f"{item} = {number}" for item, number in declared.items())
+                raise CosimError(f"{comp.name}: {role} {names[k]} is {int(values[k])} at t = {t:g} s: not an item of "
+                                 f"its enumeration ({listed})")
+    return enumerations
 
 
 def _check_finite(name: str, values, names: list[str], t: float) -> None:
