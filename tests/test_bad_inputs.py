@@ -205,6 +205,16 @@ SYSTEM_CASES = {
                              "system-level parameter bindings are not supported"),
     "entity-in-model-description": (dict(fmus={"gain2.fmu": _xml("?>", '?><!DOCTYPE x [<!ENTITY big "boom">]>')}),
                                     "DTDs and entities are not allowed"),
+    # issue #24: model-description defects refused by name, not accepted or ended in an internal message
+    "start-above-max": (dict(fmus={"gain2.fmu": _xml(GAIN_U, GAIN_U.replace('<Real start="0"/>', '<Real start="5" max="1"/>'))}),
+                        "gain2.fmu: its model description has 1 problem, the first: variable 'u' (vr 1): its start value "
+                        "5 is outside [-inf, 1] (min, max). Run with --lenient"),
+    "value-reference-not-a-number": (dict(fmus={"gain2.fmu": _xml('name="k" valueReference="0"', 'name="k" valueReference="zero"')}),
+                                     "gain2.fmu: its model description cannot be read: variable 'k': valueReference "
+                                     "'zero' is not an unsigned integer"),
+    "structure-index-of-no-variable": (dict(fmus={"gain2.fmu": _xml('<Unknown index="3" dependencies="2"', '<Unknown index="99" dependencies="2"')}),
+                                       "gain2.fmu: its model description cannot be read: ModelStructure/Outputs/Unknown: "
+                                       "index '99' names no variable (the indices are 1 to 3"),
 }
 
 

@@ -8,6 +8,7 @@ control characters (``control_character``) or shown escaped (``printable``)."""
 from __future__ import annotations
 
 import logging
+import math
 import stat
 import unicodedata
 import zipfile
@@ -166,7 +167,57 @@ def model_description_problems(md, root) -> list[str]:
         problems += validate_model_description(md)
     except Exception as exc:  # a check fmpy could not complete on a defective description
         problems.append(one_line(exc))
-    return problems + name_problems(md)
+    return problems + name_problems(md) + value_problems(md)
+
+
+def structure_problem(root, version: str) -> str | None:
+    """A defect fmpy's reader cannot read past (it would end in "invalid literal for int()" or "list
+    index out of range"): a value reference that is no unsigned integer, a ModelStructure index or
+    dependency that names no variable. Refused even with --lenient: there is nothing to load by."""
+    variables = list(root.iterfind("ModelVariables/ScalarVariable" if version != "3.0" else "ModelVariables/*"))
+    for v in variables:
+        vr = (v.get("valueReference") or "").strip()
+        if not vr.isdigit() or int(vr) > 0xFFFFFFFF:
+            return f"variable {printable(v.get('name') or '?')!r}: valueReference {vr!r} is not an unsigned integer"
+    if version != "2.0":
+        return None
+    for unknown in root.iterfind("ModelStructure/*/Unknown"):
+        where = f"ModelStructure/{unknown.getparent().tag}/Unknown"
+        refs = [unknown.get("index") or ""] + (unknown.get("dependencies") or "").split()
+        for ref in refs:
+            if not ref.isdigit() or not 1 <= int(ref) <= len(variables):
+                return (f"{where}: index {ref!r} names no variable (the indices are 1 to {len(variables)}, the "
+                        f"ScalarVariables in order)")
+    return None
+
+
+def value_problems(md) -> list[str]:
+    """Start values outside their variable's [min, max], and (FMI 3.0, where value references are
+    unique across types) two variables of different types sharing one value reference."""
+    problems = []
+    for v in md.modelVariables:
+        declared = getattr(v, "declaredType", None)
+        low, high = v.min if v.min is not None else getattr(declared, "min", None), \
+            v.max if v.max is not None else getattr(declared, "max", None)
+        if v.start is None or isinstance(v.start, list) or (low is None and high is None):
+            continue
+        try:
+            starts = [float(x) for x in str(v.start).split()]
+            low, high = float(low) if low is not None else -math.inf, float(high) if high is not None else math.inf
+        except ValueError:
+            continue  # a start that is no number: the schema's and fmpy's checks name it
+        bad = next((x for x in starts if not low <= x <= high), None)
+        if bad is not None:
+            problems.append(f"variable '{printable(v.name)}' (vr {v.valueReference}): its start value {bad:g} is "
+                            f"outside [{low:g}, {high:g}] (min, max)")
+    if md.fmiVersion == "3.0":
+        types: dict[int, object] = {}
+        for v in md.modelVariables:
+            other = types.setdefault(v.valueReference, v)
+            if other.type != v.type:
+                problems.append(f"variables '{printable(other.name)}' ({other.type}) and '{printable(v.name)}' "
+                                f"({v.type}) share value reference {v.valueReference}, which FMI 3.0 makes unique")
+    return problems
 
 
 def name_problems(md) -> list[str]:
@@ -207,6 +258,9 @@ def read_model_description(path: Path, lenient: bool = False, shown_as: str | No
         raise UvmsError(f"{shown}: modelDescription.xml cannot be read ({exc})") from None
     except UvmsError as exc:
         raise UvmsError(str(exc).replace(str(path), shown, 1)) from None
+    structure = structure_problem(root, root.get("fmiVersion", ""))
+    if structure is not None:
+        raise UvmsError(f"{shown}: its model description cannot be read: {structure}")
     try:
         md = fmpy_read(str(path), validate=not lenient)
     except ValidationError as exc:
@@ -216,12 +270,12 @@ def read_model_description(path: Path, lenient: bool = False, shown_as: str | No
                         f"warnings).") from None
     except Exception as exc:
         raise UvmsError(f"{shown}: not a valid FMU model description ({one_line(exc)})") from None
-    names = name_problems(md) if not lenient else []
-    if names:
-        n = len(names)
+    names, values = (name_problems(md), value_problems(md)) if not lenient else ([], [])
+    if names or values:
+        n, first = len(names) + len(values), (names + values)[0]
+        how = "the names escaped, the problems as warnings" if names else "the problems as warnings"
         raise UvmsError(f"{shown}: its model description has {n} problem{'s' if n > 1 else ''}, the first: "
-                        f"{names[0]}. Run with --lenient to load it anyway (the names escaped, the problems as "
-                        f"warnings).")
+                        f"{first}. Run with --lenient to load it anyway ({how}).")
     if lenient and not quiet:
         for problem in model_description_problems(md, root):
             warn_once(shown, one_line(problem))

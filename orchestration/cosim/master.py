@@ -239,11 +239,11 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
     try:
         for comp in components.values():
             comp.load()
-        check_connectors(components, system)
         for comp in components.values():  # before initialisation (initial="approx" too)
             comp.set_start_values(system.start_values.get(comp.name, {}))
         links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
         wiring = Wiring(components, links, record)
+        check_connectors(components, system)  # after the connections' own checks, which say more
         plan = Plan.of(components, wiring, order(components, links), compiled=policy is jacobi)
         initialize(components, wiring, links, settings)
         may_end = [c for c in components.values() if c.version == "3.0"]  # terminateSimulation after a step
