@@ -15,7 +15,7 @@ from PIL import Image
 
 from uvms.controller.scenario import load_scenario
 from uvms.orchestration.cli import main
-from uvms.orchestration.simulate import simulate
+from uvms.orchestration.run.simulate import simulate
 
 from test_workspace import arm_vehicle
 
@@ -62,7 +62,7 @@ def test_vehicle_draw_takes_a_shape_and_refuses_a_wrong_one(tmp_path, capsys):
 
 
 def test_figure1_writes_the_snapshots_and_the_table(tmp_path, capsys):
-    assert main(["figure1", "--out", str(tmp_path), "--duration", "2"]) == 0
+    assert main(["figure1", "--out", str(tmp_path), "--stop", "2"]) == 0
     out = capsys.readouterr().out
     assert "space-robot" in out and "uvms-heavy (heavy base)" in out
     doc = json.loads((tmp_path / "figure1.json").read_text())
@@ -89,7 +89,7 @@ def test_plot_of_a_system_run_draws_every_output(tmp_path, capsys):
                                         + "".join(",".join(map(repr, r)) + "\n" for r in rows.tolist()))
     (folder / "summary.json").write_text(json.dumps({"complete": True, "system": "foreign"}))
     assert main(["plot", str(folder)]) == 0
-    assert capsys.readouterr().out.split() == [str(folder / "outputs_1.png")]
+    assert capsys.readouterr().out.split() == [str(folder / "outputs_1.png"), str(folder / "figures.md")]
     assert _pixels(folder / "outputs_1.png", BLUE) > 200
 
 
@@ -105,7 +105,9 @@ def test_plot_of_an_incomplete_run_draws_what_is_there(sim, tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     rows = cut.count("\n") - 1
     assert out[0].startswith(f"{folder}: incomplete run (interrupted): {rows} rows, up to t = ")
-    assert {p.split("/")[-1] for p in out[1:]} == {"fig3_tasks.png", "fig4_actuators.png", "fig5_errors.png"}
+    assert {p.split("/")[-1] for p in out[1:]} == {"fig3_tasks.png", "fig4_actuators.png", "fig5_errors.png",
+                                                   "figures.md"}
+    assert "incomplete run (interrupted)" in (folder / "figures.md").read_text()
     (folder / "results.csv").write_text(text.splitlines(keepends=True)[0])  # only the header
     assert main(["plot", str(folder)]) == 2
     err = capsys.readouterr().err
@@ -151,9 +153,9 @@ def test_animate_needs_to_know_the_vehicle(sim, tmp_path, capsys):
     assert main(["animate", str(folder)]) == 2
     err = capsys.readouterr().err
     assert "give --vehicle" in err and err.count("\n") == 1
-    assert main(["animate", str(folder), "--vehicle", "space-robot"]) == 2
+    assert main(["animate", str(folder), "--plant", "space-robot"]) == 2
     assert "has 6 joints, the results 8" in capsys.readouterr().err
-    assert main(["animate", str(folder), "--vehicle", "aiauv-rigid", "--format", "gif", "--no-viewer"]) == 0
+    assert main(["animate", str(folder), "--plant", "aiauv-rigid", "--format", "gif", "--no-viewer"]) == 0
     capsys.readouterr()
     (folder / "summary.json").write_text(json.dumps({"complete": False, "reason": "interrupted"}))
     (folder / "fmus").mkdir()  # the plant FMU a `run` built carries its resolved vehicle file

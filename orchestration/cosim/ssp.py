@@ -22,8 +22,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from uvms.plant.documents import shown_name
-from uvms.plant.errors import UvmsError
+from uvms.common.text import shown_name
+from uvms.common.errors import UvmsError
 
 from .archives import check_archive, exists, names_checked, one_line, parse_xml_safely, safe_extract
 from .system import Connection, SystemDescription
@@ -126,7 +126,7 @@ def read_ssp(path: Path, into: Path | None = None) -> SystemDescription:
         if dest is None:
             dest = Path(tempfile.mkdtemp(prefix="uvms-ssp-"))
         else:
-            if dest.exists() and any(dest.iterdir()):  # (an empty folder: made for this, orchestration.cosimulate)
+            if dest.exists() and any(dest.iterdir()):  # (an empty folder: made for this, orchestration.run.cosimulate)
                 if not (dest / EXTRACTED_MARK).is_file():
                     raise UvmsError(f"{dest}: exists and is not a folder this tool extracted a system into "
                                     f"(move it, or choose another --out)")
@@ -236,6 +236,8 @@ def read_ssd(path: Path, shown_as: str | None = None, inside: Path | None = None
         for binding in getattr(element, "parameterBindings", []) or []:
             for pset in binding.parameterValues:
                 for p in pset.parameters:
+                    if p.name in values:
+                        raise UvmsError(f"{where}: component {element.name!r}: parameter {p.name!r} is bound twice")
                     try:
                         values[p.name] = system_value(p.type or "Real", p.value)
                     except ValueError as exc:
@@ -247,4 +249,10 @@ def read_ssd(path: Path, shown_as: str | None = None, inside: Path | None = None
     experiment = root.find("ssd:DefaultExperiment", namespaces=ns)
     if experiment is not None and experiment.get("stopTime") is not None:
         stop = float(experiment.get("stopTime"))
-    return SystemDescription(system.name, components, links, starts, None, stop, source=path)
+    connectors = {}  # component -> connector -> (kind, its ssc type element or None)
+    for comp in root.findall("ssd:System/ssd:Elements/ssd:Component", namespaces=ns):
+        for c in comp.findall("ssd:Connectors/ssd:Connector", namespaces=ns):
+            typed = next((t.tag.split("}")[-1] for t in c if isinstance(t.tag, str) and t.tag.startswith(f"{{{SSC}}}")),
+                         None)
+            connectors.setdefault(comp.get("name"), {})[c.get("name")] = (c.get("kind"), typed)
+    return SystemDescription(system.name, components, links, starts, None, stop, source=path, connectors=connectors)
