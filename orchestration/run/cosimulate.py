@@ -14,6 +14,7 @@ import fnmatch
 import logging
 import math
 import os
+import re
 import shutil
 import tempfile
 import threading
@@ -32,7 +33,7 @@ from uvms.plant.errors import UvmsError
 from ..cosim.archives import read_model_description
 from .contract import verdict, warn_units
 from uvms.plant.plausibility import divergence_hint, model_mismatch
-from ..cosim.fmi import variables
+from ..cosim.fmi import CosimError, variables
 from ..cosim.guard import ProcessEnds
 from ..cosim.master import Settings, run
 from ..cosim.osp import read_osp
@@ -354,8 +355,16 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                                   [a.name for a in v.thrusters] + [j.name for j in v.joints])
     # before the run: loading the scenario, the feasibility check and the build (where a first run compiles)
     info.update(build_time_s=time.perf_counter() - began, compile_time_s=compile_seconds() - compiled_at_start)
-    return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),
-                on_end=options.on_process_end)
+    try:
+        return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),
+                    on_end=options.on_process_end)
+    except CosimError as exc:  # a diverging plant: say what can be seen of why (the results are marked already)
+        if plant_fmu is None and DIVERGED.search(str(exc)):
+            raise CosimError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle)}") from None
+        raise
+
+
+DIVERGED = re.compile(r"diverged|non-finite|is (nan|inf|-inf) at t")  # the plant FMU's and the master's words
 
 
 def _same_file(a: Path, b: Path) -> bool:
