@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -517,14 +518,15 @@ def _check_link(components: dict[str, Component], c: Connection) -> None:
 def _warn_undeclared(components: dict[str, Component], links: list[Connection]) -> None:
     """One warning per FMU naming its connected variables that declare no unit where the other end
     declares one: accepted (pythonfmu 0.7 declares none), taken in the other end's unit."""
-    missing: dict[str, list[str]] = {}
+    missing: dict[str, tuple[Component, list[str]]] = {}  # by FMU file: instances of one FMU warn together
     for c in links:
         out, inp = components[c.source].vars[c.output], components[c.target].vars[c.input]
         for (name, var), other in (((c.source, out), inp), ((c.target, inp), out)):
-            if not var.unit and other.unit and var.name not in missing.setdefault(name, []):
-                missing[name].append(var.name)
-    for name, names in missing.items():
-        comp = components[name]
+            comp = components[name]
+            names = missing.setdefault(str(Path(comp.path).resolve()), (comp, []))[1]
+            if not var.unit and other.unit and var.name not in names:
+                names.append(var.name)
+    for comp, names in missing.values():
         warn_undeclared_units(comp.path, comp.shown or str(comp.path), names,
                               "taken in the units of the variables they connect to")
 
