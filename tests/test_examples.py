@@ -48,6 +48,7 @@ def ran(tmp_path_factory):
         args[0] = str(BIN / args[0].removeprefix(".venv/bin/"))
         proc = subprocess.run(args, cwd=root, capture_output=True, text=True, timeout=900)
         assert proc.returncode == 0, (line, proc.stdout[-2000:], proc.stderr[-3000:])
+        assert "deprecated" not in proc.stderr, (line, proc.stderr)  # written in the current spelling
         done[line] = proc
     return root, done
 
@@ -90,7 +91,8 @@ def test_the_osp_system_mixes_generators_and_holds_the_pose(ran):
     root, done = ran
     data = _read(root / "results" / "osp-system" / "results.csv")
     assert len(data) == 501 and "depth.y" in data.dtype.names  # the C FMU's output, recorded beside the plant's
-    assert np.array_equal(data["depth.y"], -data["plant.p[3]"])  # y = k u, k = -1, fed p[3] at every step
+    # y = k u, k = -1, fed p[3] at every step: under Jacobi its output at t_n is the input of t_(n-1)
+    assert np.array_equal(data["depth.y"][1:], -data["plant.p[3]"][:-1]) and data["depth.y"][0] == 0.0
     theta0 = [-0.3, -0.8, -1.0, -1.0, -1.0, -0.8, -1.0, -0.1]
     assert max(np.abs(data[f"plant.theta[{k + 1}]"] - t).max() for k, t in enumerate(theta0)) < 1e-9
 
