@@ -279,6 +279,10 @@ int layer_get(instance *s, const char *call, unsigned mask, const unsigned vr[],
         if (s->kind->calculate(s->m, &err)) return model_failed(s, call, &err);
         s->stale = 0;
     }
+    if (s->kind->before_get) { /* outputs computed only when read (the plant's poses and momenta) */
+        model_error err = {{0}};
+        if (s->kind->before_get(s->m, &err)) return model_failed(s, call, &err);
+    }
     size_t at = 0;
     for (size_t i = 0; i < n_vr; i++) {
         const uvms_variable *row = &s->vars.rows[vr[i]];

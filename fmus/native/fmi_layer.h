@@ -61,7 +61,7 @@ typedef struct {
 /* Log ``fmt`` with ``status`` (errors and warnings always; the rest when logging is on). */
 void layer_log(const instance *s, int status, const char *fmt, ...)
 #if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
+    __attribute__((format(UVMS_PRINTF, 3, 4)))
 #endif
     ;
 
@@ -71,7 +71,7 @@ int layer_allowed(instance *s, unsigned mask, const char *call);
 /* Fail a call: log the reason and move to the error state. Returns LAYER_ERROR. */
 int layer_fail(instance *s, const char *fmt, ...)
 #if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
+    __attribute__((format(UVMS_PRINTF, 2, 3)))
 #endif
     ;
 

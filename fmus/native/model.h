@@ -53,6 +53,8 @@ typedef struct {
     size_t (*state_size)(const model *m);
     void (*get_state)(const model *m, double *out);
     int (*set_state)(model *m, const double *in, model_error *err);
+    /* Before any values are read: outputs the model computes only when read (NULL: none). */
+    int (*before_get)(model *m, model_error *err);
 } model_kind;
 
 /* The kind named ``name`` (kinds.c lists those this binary holds), or NULL. */
@@ -61,7 +63,7 @@ const model_kind *model_kind_find(const char *name);
 /* printf into ``err`` and return 1: the models' way to fail. */
 int model_fail(model_error *err, const char *fmt, ...)
 #if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
+    __attribute__((format(UVMS_PRINTF, 2, 3)))
 #endif
     ;
 

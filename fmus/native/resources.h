@@ -13,6 +13,14 @@
 
 #define RESOURCES_ERROR_SIZE 512
 
+/* The printf archetype of the messages: MinGW's C99 printf (%zu) where it is built with
+ * __USE_MINGW_ANSI_STDIO, as the build does; the C library's elsewhere. */
+#if defined(__MINGW32__)
+#define UVMS_PRINTF gnu_printf
+#else
+#define UVMS_PRINTF printf
+#endif
+
 typedef struct {
     char *name;
     int is_int;
