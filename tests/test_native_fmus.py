@@ -1,0 +1,483 @@
+"""The native FMUs (fmus/native, uvms.fmus.native_build): compliance of both FMI versions, the FMI
+layer's checks and FMU state, the same trajectories in every host and on every platform, binaries
+that need the C runtime only, sources that build the FMU alone, memory and threads."""
+
+from __future__ import annotations
+
+import resource
+import shutil
+import subprocess
+import threading
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from uvms.fmus.build import _callbacks
+from uvms.fmus.native_build import available_kinds, build_native_fmus
+from uvms.plant import Plant, build_model, load_vehicle
+
+HERE = Path(__file__).parent
+HEADERS = Path(fmpy.__file__).parent / "c-code"
+WINE = Path("/usr/lib/wine/wine64")  # Debian's wine64 package (dpkg -L wine64)
+
+pytestmark = pytest.mark.skipif("plant" not in available_kinds(), reason="no compiled plant core (plant/core/plant.h)")
+
+
+@pytest.fixture(scope="module")
+def native(tmp_path_factory):
+    """The native FMUs of the paper scenario that this tree can build, FMI 2.0 and 3.0."""
+    kinds = tuple(available_kinds())
+    out = tmp_path_factory.mktemp("native")
+    return {2: build_native_fmus("paper", out_dir=out / "fmi2", kinds=kinds),
+            3: build_native_fmus("paper", out_dir=out / "fmi3", kinds=kinds, fmi3=True)}
+
+
+def extract(fmu: Path, folder: Path) -> Path:
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(folder)
+    return folder
+
+
+class Messages(list):
+    """The log lines an FMU sent to its host."""
+
+    def logger(self, component, instance, status, category, message):
+        self.append((status, (message or b"").decode()))
+
+
+def instance2(fmu: Path, folder: Path, name: str = "plant"):
+    """An instantiated FMI 2.0 slave of ``fmu``, extracted into ``folder`` unless it already is there
+    (extracting over a loaded binary would change it under the process)."""
+    md = read_model_description(str(fmu))
+    if not (folder / "modelDescription.xml").exists():
+        extract(fmu, folder)
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(folder),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    messages = Messages()
+    slave.instantiate(callbacks=_callbacks(messages.logger))
+    return slave, md, messages
+
+
+def vrs(md, prefix: str) -> list[int]:
+    return [v.valueReference for v in md.modelVariables if v.name.startswith(prefix + "[")]
+
+
+# ---------------------------------------------------------------------- compliance
+def test_fmpy_validates_every_native_fmu_of_both_versions_with_no_problem(native):
+    for version, fmus in native.items():
+        for kind, path in fmus.items():
+            assert validate_fmu(str(path)) == [], (version, kind)
+            md = read_model_description(str(path))
+            assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+            names = set(zipfile.ZipFile(path).namelist())
+            assert "sources/fmi_layer.c" in names and "resources/uvms_model.txt" in names
+            assert ("sources/buildDescription.xml" in names) == (version == 3)
+
+
+def test_the_native_plant_has_the_pythonfmu_plants_variables_units_and_causalities(native):
+    """The interface definition matches the pythonfmu adapter (names identical: systems keep working)."""
+    md = read_model_description(str(native[2]["plant"]))
+    ours = {v.name: (v.causality, v.variability, v.unit) for v in md.modelVariables}
+    model = build_model(load_vehicle("aiauv"))
+    expected = {"tau_thr": model.m, "tau_joint": model.n, "p": 3, "q": 4, "theta": model.n, "nu": 6,
+                "theta_dot": model.n, "p_cg": 3, "h_rigid": 6, "h_with_fluid": 6, "p_start": 3, "q_start": 4,
+                "theta_start": model.n, "nu_start": 6, "theta_dot_start": model.n, "current": 3,
+                "integrator_max_step": 1}
+    for link in model.vehicle.links:
+        expected[f"links.{link.name}.p"], expected[f"links.{link.name}.q"] = 3, 4
+    assert sorted(ours) == sorted(f"{k}[{i + 1}]" for k, size in expected.items() for i in range(size))
+    assert ours["tau_thr[1]"] == ("input", "continuous", "N")
+    assert ours["nu[4]"][2] == "rad/s" and ours["h_rigid[4]"][2] == "kg.m2/s"
+    assert ours["p_start[1]"][:2] == ("parameter", "fixed")
+
+
+# ---------------------------------------------------------------------- the plant against the library
+def test_the_native_plant_follows_the_librarys_plant_step_by_step(native, tmp_path):
+    """Open loop with held inputs from a moving start: the FMU's state equals uvms.plant.Plant's."""
+    slave, md, _ = instance2(native[2]["plant"], tmp_path)
+    model = build_model(load_vehicle("aiauv"))
+    rng = np.random.default_rng(7)
+    theta0, nu0 = rng.uniform(-0.5, 0.5, model.n), rng.normal(0, 0.2, 6)
+    tau_thr, tau_joint = rng.normal(0, 20, model.m), rng.normal(0, 2, model.n)
+    slave.setupExperiment(startTime=0.0)
+    slave.setReal(vrs(md, "theta_start") + vrs(md, "nu_start"), [*theta0, *nu0])
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    slave.setReal(vrs(md, "tau_thr") + vrs(md, "tau_joint"), [*tau_thr, *tau_joint])
+    plant = Plant(model)
+    plant.set_state(theta=theta0, nu=nu0)
+    state = [vrs(md, k) for k in ("p", "q", "theta", "nu", "theta_dot")]
+    worst = 0.0
+    for k in range(100):
+        slave.doStep(k * 0.01, 0.01)
+        x = plant.advance(0.01, tau_thr, tau_joint)
+        got = np.array(slave.getReal(sum(state, [])))
+        worst = max(worst, float(np.max(np.abs(got - x) / np.maximum(1.0, np.abs(x)))))
+    slave.terminate()
+    slave.freeInstance()
+    assert worst < 1e-12, worst
+
+
+# ---------------------------------------------------------------------- the FMI layer's checks
+def test_calls_out_of_state_unknown_references_and_bad_values_are_fmi2Error_with_a_message(native, tmp_path):
+    from fmpy.fmi1 import FMICallException
+
+    slave, md, messages = instance2(native[2]["plant"], tmp_path)
+    with pytest.raises(FMICallException):
+        slave.doStep(0.0, 0.01)  # before initialisation
+    assert "fmi2DoStep is not allowed in state instantiated" in messages[-1][1]
+    slave.reset()
+    with pytest.raises(FMICallException):
+        slave.setReal([len(md.modelVariables) + 5], [1.0])
+    assert f"no variable with value reference {len(md.modelVariables) + 5}" in messages[-1][1]
+    slave.reset()
+    with pytest.raises(FMICallException):
+        slave.setReal(vrs(md, "p")[:1], [1.0])
+    assert "p[1] cannot be set (causality output)" in messages[-1][1]
+    slave.reset()
+    with pytest.raises(FMICallException):
+        slave.setReal(vrs(md, "tau_thr")[:1], [float("nan")])
+    assert "tau_thr[1]: the value set is not finite" in messages[-1][1]
+    slave.reset()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    with pytest.raises(FMICallException):
+        slave.setReal(vrs(md, "p_start")[:1], [1.0])
+    assert "p_start[1] is a fixed parameter" in messages[-1][1]
+    slave.reset()
+    with pytest.raises(FMICallException):
+        slave.setReal(vrs(md, "integrator_max_step"), [-1.0])
+    assert "integrator_max_step: must be positive" in messages[-1][1]
+    slave.reset()  # the refused value was not kept: the FMU steps with the old one
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    slave.doStep(0.0, 0.01)
+    slave.freeInstance()
+
+
+def _bad_real(text: str, token: str) -> str:
+    lines = text.split("\n")
+    at = next(i for i, line in enumerate(lines) if line.startswith("double reals")) + 1
+    lines[at] = " ".join([token, *lines[at].split()[1:]])
+    return "\n".join(lines)
+
+
+@pytest.mark.parametrize("damage, reason", [
+    (lambda t: t[: len(t) // 2], "truncated"),
+    (lambda t: t.replace("double reals", "double reels", 1), "the array reals is missing"),
+    (lambda t: t.replace("\ndouble reals ", "\ndouble reals 1.2.3 ", 1), "expected a count"),
+    (lambda t: _bad_real(t, "1.2.3"), "reals[0]: '1.2.3' is not a number"),
+    (lambda t: _bad_real(t, "nan"), "reals[0]: 'nan' is not a number"),
+    (lambda t: "", "the file ends where uvms-model was expected"),
+    (lambda t: "<?xml " + t, "expected 'uvms-model 1'"),
+])
+def test_a_malformed_resource_file_is_refused_at_instantiation_with_a_message(native, tmp_path, damage, reason):
+    fmu = native[2]["plant"]
+    md = read_model_description(str(fmu))
+    folder = extract(fmu, tmp_path)
+    path = folder / "resources" / "uvms_model.txt"
+    path.write_text(damage(path.read_text()))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="UVMSPlant", instanceName="bad")
+    messages = Messages()
+    with pytest.raises(Exception):
+        slave.instantiate(callbacks=_callbacks(messages.logger))
+    assert messages and messages[-1][0] == 3 and "uvms_model.txt" in messages[-1][1], messages
+    assert reason in messages[-1][1] or (reason == "truncated" and "ends" in messages[-1][1]), messages[-1][1]
+
+
+def test_a_model_description_of_another_build_is_refused(native, tmp_path):
+    fmu = native[2]["plant"]
+    folder = extract(fmu, tmp_path)
+    slave = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=str(folder),
+                      modelIdentifier="UVMSPlant", instanceName="other")
+    messages = Messages()
+    with pytest.raises(Exception):
+        slave.instantiate(callbacks=_callbacks(messages.logger))
+    assert "is not this FMU's" in messages[-1][1]
+
+
+# ---------------------------------------------------------------------- FMU state
+def test_a_saved_and_serialised_state_continues_exactly_as_the_original(native, tmp_path):
+    slave, md, _ = instance2(native[2]["plant"], tmp_path)
+    slave.setupExperiment(startTime=0.0)
+    slave.setReal(vrs(md, "nu_start"), [0.3, 0.0, 0.1, 0.0, 0.2, 0.05])
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    for k in range(5):
+        slave.doStep(k * 0.01, 0.01)
+    saved = slave.serializeFMUstate(slave.getFMUstate())
+    slave.setReal(vrs(md, "tau_thr"), [10.0] * len(vrs(md, "tau_thr")))
+    for k in range(5, 15):
+        slave.doStep(k * 0.01, 0.01)
+    first = slave.getReal(out)
+    state = slave.deSerializeFMUstate(saved)
+    slave.setFMUstate(state)
+    slave.freeFMUstate(state)
+    assert slave.getReal(vrs(md, "tau_thr")) == [0.0] * len(vrs(md, "tau_thr"))
+    slave.setReal(vrs(md, "tau_thr"), [10.0] * len(vrs(md, "tau_thr")))
+    for k in range(5, 15):
+        slave.doStep(k * 0.01, 0.01)
+    assert slave.getReal(out) == first
+    slave.freeInstance()
+
+
+# ---------------------------------------------------------------------- FMI 3.0 arrays
+def test_the_fmi3_plant_takes_and_gives_whole_arrays_and_equals_the_fmi2_plant(native, tmp_path):
+    md3 = read_model_description(str(native[3]["plant"]))
+    slave = FMU3Slave(guid=md3.guid, unzipDirectory=str(extract(native[3]["plant"], tmp_path / "3")),
+                      modelIdentifier="UVMSPlant", instanceName="plant3")
+    slave.instantiate()
+    vr3 = {v.name: v.valueReference for v in md3.modelVariables}
+    slave.enterInitializationMode(startTime=0.0)
+    slave.setFloat64([vr3["nu_start"]], [0.3, 0.0, 0.1, 0.0, 0.2, 0.05])
+    slave.exitInitializationMode()
+    s2, md2, _ = instance2(native[2]["plant"], tmp_path / "2")
+    s2.setupExperiment(startTime=0.0)
+    s2.setReal(vrs(md2, "nu_start"), [0.3, 0.0, 0.1, 0.0, 0.2, 0.05])
+    s2.enterInitializationMode()
+    s2.exitInitializationMode()
+    for k in range(20):
+        slave.doStep(k * 0.01, 0.01)
+        s2.doStep(k * 0.01, 0.01)
+    assert slave.getFloat64([vr3["h_rigid"], vr3["p"]], 9) == s2.getReal(vrs(md2, "h_rigid") + vrs(md2, "p"))
+    assert slave.getFloat64([vr3["time"]], 1) == [pytest.approx(0.2)]
+    slave.freeInstance()
+    s2.freeInstance()
+
+
+# ---------------------------------------------------------------------- binaries and sources
+def test_the_binaries_depend_on_the_c_runtime_only(native, tmp_path):
+    if shutil.which("objdump") is None:
+        pytest.skip("objdump is not installed")
+    folder = extract(native[3]["plant"], tmp_path)
+    found = {}
+    for binary in sorted((folder / "binaries").glob("*/*")):
+        dump = subprocess.run(["objdump", "-p", str(binary)], capture_output=True, text=True).stdout
+        found[binary.parent.name] = {line.split()[-1] for line in dump.splitlines()
+                                     if line.strip().startswith(("NEEDED", "DLL Name"))}
+    assert found.pop("x86_64-linux") == {"libc.so.6", "libm.so.6"}
+    for platform, deps in found.items():
+        allowed = {"KERNEL32.dll", "msvcrt.dll"} if "windows" in platform else {"libc.so.6", "libm.so.6"}
+        assert deps <= allowed, (platform, deps)
+
+
+def test_an_fmu_stripped_of_its_binaries_is_built_from_its_sources_alone_and_runs(native, tmp_path):
+    """With the compiler command buildDescription.xml implies, and with fmpy's build_platform_binary."""
+    from fmpy.build import build_platform_binary
+
+    results = {}
+    for how in ("shipped", "cc", "fmpy"):
+        folder = extract(native[3]["plant"], tmp_path / how)
+        if how != "shipped":
+            shutil.rmtree(folder / "binaries")
+        if how == "cc":
+            target = folder / "binaries" / "x86_64-linux"
+            target.mkdir(parents=True)
+            sources = sorted(p.name for p in (folder / "sources").glob("*.c"))
+            subprocess.run([shutil.which("cc") or "gcc", "-std=c11", "-O2", "-shared", "-fPIC", "-I.", *sources, "-o",
+                            str(target / "UVMSPlant.so"), "-lm"], cwd=folder / "sources", check=True)
+        elif how == "fmpy":
+            if shutil.which("cmake") is None:
+                continue
+            (tmp_path / "cmake-build").mkdir()
+            build_platform_binary(folder, tmp_path / "cmake-build")
+        md = read_model_description(str(folder))
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        slave = FMU3Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="UVMSPlant", instanceName=how)
+        slave.instantiate()
+        slave.enterInitializationMode(startTime=0.0)
+        slave.setFloat64([vr["nu_start"]], [0.3, 0.0, 0.1, 0.0, 0.2, 0.05])
+        slave.exitInitializationMode()
+        for k in range(10):
+            slave.doStep(k * 0.01, 0.01)
+        results[how] = slave.getFloat64([vr["p"], vr["q"]], 7)
+        slave.freeInstance()
+    assert "cc" in results
+    for how, got in results.items():
+        np.testing.assert_allclose(got, results["shipped"], rtol=1e-12, atol=1e-12, err_msg=how)
+
+
+# ---------------------------------------------------------------------- the C host, other platforms
+def plan_text(fmus: dict[str, tuple[Path, str]], steps: int, h: float, starts=(), links=(), record=(), cycles=0,
+              windows: bool = False) -> str:
+    """A plan for tests/c_host/fmi2_loop.c: fmus = {name: (unzipped folder, binary path)}."""
+    lines = []
+    for name, (folder, binary) in fmus.items():
+        md = read_model_description(str(folder))
+        uri = (f"file:///Z:{folder}/resources" if windows else f"file://{folder}/resources")
+        lines.append(f"fmu {name} {('Z:' + str(binary)) if windows else binary} {uri} {md.guid}")
+    lines += [f"start {i} {vr} {value!r}" for i, vr, value in starts]
+    lines += [f"link {a} {va} {b} {vb}" for a, va, b, vb in links]
+    lines += [f"record {i} {vr}" for i, vr in record]
+    lines.append(f"cycles {cycles}" if cycles else f"run {steps} {h!r}")
+    return "\n".join(lines) + "\n"
+
+
+def compile_host(compiler: str, out: Path, extra=()) -> Path:
+    subprocess.run([compiler, "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{HEADERS}",
+                    str(HERE / "c_host" / "fmi2_loop.c"), "-o", str(out), *extra], check=True)
+    return out
+
+
+def plant_plan(folder: Path, binary: Path, steps: int = 200, windows: bool = False, cycles: int = 0) -> str:
+    md = read_model_description(str(folder))
+    by = {v.name: v.valueReference for v in md.modelVariables}
+    starts = [(0, by["nu_start[1]"], 0.4), (0, by["theta_start[2]"], 0.3), (0, by["tau_thr[1]"], 25.0)]
+    record = [(0, v.valueReference) for v in md.modelVariables if v.causality == "output"]
+    return plan_text({"plant": (folder, binary)}, steps, 0.01, starts=starts, record=record, cycles=cycles,
+                     windows=windows)
+
+
+def run_host(command: list[str], plan: Path) -> np.ndarray:
+    done = subprocess.run([*command, str(plan)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return np.loadtxt(done.stdout.splitlines())
+
+
+@pytest.fixture(scope="module")
+def linux_rows(native, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("host")
+    folder = extract(native[2]["plant"], tmp / "plant")
+    host = compile_host("gcc", tmp / "fmi2_loop", ["-ldl", "-lm"])
+    plan = tmp / "plan.txt"
+    plan.write_text(plant_plan(folder, folder / "binaries/linux64/UVMSPlant.so"))
+    return run_host(["env", "-i", str(host)], plan), folder
+
+
+def test_the_c_host_under_env_i_equals_fmpy_stepping_the_same_fmu(linux_rows, tmp_path):
+    rows, folder = linux_rows
+    md = read_model_description(str(folder))
+    by = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="UVMSPlant", instanceName="plant")
+    slave.instantiate()
+    slave.setReal([by["nu_start[1]"], by["theta_start[2]"], by["tau_thr[1]"]], [0.4, 0.3, 25.0])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    expected = [slave.getReal(out)]
+    for k in range(200):
+        slave.doStep(k * 0.01, 0.01)
+        expected.append(slave.getReal(out))
+    slave.freeInstance()
+    assert rows.shape == (201, 1 + len(out))
+    np.testing.assert_allclose(rows[:, 1:], np.array(expected), rtol=1e-12, atol=1e-12)
+
+
+def test_the_c_host_cross_built_for_windows_equals_linux_under_wine(native, linux_rows, tmp_path):
+    if shutil.which("x86_64-w64-mingw32-gcc") is None or not WINE.exists():
+        pytest.skip("mingw-w64 or wine64 is not installed")
+    rows, _ = linux_rows
+    folder = extract(native[2]["plant"], tmp_path / "plant")
+    host = compile_host("x86_64-w64-mingw32-gcc", tmp_path / "fmi2_loop.exe", ["-static", "-D__USE_MINGW_ANSI_STDIO=1"])
+    plan = tmp_path / "plan.txt"
+    plan.write_text(plant_plan(folder, folder / "binaries/win64/UVMSPlant.dll", windows=True))
+    env = ["env", f"WINEPREFIX={tmp_path / 'wine'}", "WINEDEBUG=-all"]
+    got = run_host([*env, str(WINE), str(host)], plan)
+    np.testing.assert_allclose(got, rows, rtol=1e-9, atol=1e-9)
+
+
+def test_the_c_host_cross_built_for_aarch64_equals_linux_under_qemu(native, linux_rows, tmp_path):
+    if shutil.which("aarch64-linux-gnu-gcc") is None or shutil.which("qemu-aarch64") is None:
+        pytest.skip("gcc-aarch64-linux-gnu or qemu-user is not installed")
+    rows, _ = linux_rows
+    folder = extract(native[3]["plant"], tmp_path / "plant3")
+    # the FMI 2.0 host loads the aarch64 binary of the FMI 3.0 FMU through its FMI 2.0 functions (one
+    # binary holds both) with the FMI 2.0 FMU's resources
+    folder2 = extract(native[2]["plant"], tmp_path / "plant")
+    host = compile_host("aarch64-linux-gnu-gcc", tmp_path / "fmi2_loop_arm", ["-ldl", "-lm"])
+    plan = tmp_path / "plan.txt"
+    plan.write_text(plant_plan(folder2, folder / "binaries/aarch64-linux/UVMSPlant.so"))
+    got = run_host(["qemu-aarch64", "-L", "/usr/aarch64-linux-gnu", str(host)], plan)
+    np.testing.assert_allclose(got, rows, rtol=1e-9, atol=1e-9)
+
+
+def test_valgrind_finds_no_error_in_the_c_host_loop(native, tmp_path):
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is not installed")
+    folder = extract(native[2]["plant"], tmp_path / "plant")
+    host = compile_host("gcc", tmp_path / "fmi2_loop", ["-ldl", "-lm", "-g"])
+    plan = tmp_path / "plan.txt"
+    plan.write_text(plant_plan(folder, folder / "binaries/linux64/UVMSPlant.so", steps=100))
+    done = subprocess.run(["valgrind", "--error-exitcode=9", "--leak-check=full", "--errors-for-leak-kinds=definite",
+                           "-q", str(host), str(plan)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "ERROR SUMMARY" not in done.stderr or "0 errors" in done.stderr
+
+
+def test_a_thousand_instantiate_free_cycles_grow_the_memory_by_less_than_a_megabyte(native, tmp_path):
+    folder = extract(native[2]["plant"], tmp_path / "plant")
+    host = compile_host("gcc", tmp_path / "fmi2_loop", ["-ldl", "-lm"])
+    peaks = []
+    for cycles in (10, 1010):
+        plan = tmp_path / f"cycles{cycles}.txt"
+        plan.write_text(plant_plan(folder, folder / "binaries/linux64/UVMSPlant.so", cycles=cycles))
+        done = subprocess.run(["/usr/bin/env", "sh", "-c", f"ulimit -v unlimited; exec {host} {plan}"],
+                              capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        peaks.append(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)  # kB, the largest child so far
+    assert peaks[1] - peaks[0] < 1024, peaks
+
+
+# ---------------------------------------------------------------------- instances side by side, threads
+def _trajectory(slave, md, steps: int = 100) -> np.ndarray:
+    out = vrs(md, "p") + vrs(md, "q") + vrs(md, "h_rigid")
+    rows = []
+    for k in range(steps):
+        slave.doStep(k * 0.01, 0.01)
+        rows.append(slave.getReal(out))
+    return np.array(rows)
+
+
+def _started(fmu, folder, name, nu):
+    slave, md, _ = instance2(fmu, folder, name)
+    slave.setupExperiment(startTime=0.0)
+    slave.setReal(vrs(md, "nu_start"), nu)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, md
+
+
+def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories_alone(native, tmp_path):
+    fmu = native[2]["plant"]
+    nus = ([0.3, 0, 0.1, 0, 0.2, 0.05], [-0.2, 0.1, 0, 0.1, 0, -0.1])
+    alone = []
+    for i, nu in enumerate(nus):
+        slave, md = _started(fmu, tmp_path / f"alone{i}", f"alone{i}", nu)
+        alone.append(_trajectory(slave, md))
+        slave.freeInstance()
+    # side by side in one library (fmpy loads the shared library once per path: the same folder)
+    pair = [_started(fmu, tmp_path / "shared", f"pair{i}", nu) for i, nu in enumerate(nus)]
+    interleaved = [[], []]
+    out = vrs(pair[0][1], "p") + vrs(pair[0][1], "q") + vrs(pair[0][1], "h_rigid")
+    for k in range(100):
+        for i, (slave, _) in enumerate(pair):
+            slave.doStep(k * 0.01, 0.01)
+            interleaved[i].append(slave.getReal(out))
+    for i in range(2):
+        np.testing.assert_array_equal(np.array(interleaved[i]), alone[i])
+    # from two threads at once (ctypes releases the GIL in each call)
+    threaded = [None, None]
+    slaves = [_started(fmu, tmp_path / "shared", f"thread{i}", nu) for i, nu in enumerate(nus)]
+
+    def work(i):
+        threaded[i] = _trajectory(*slaves[i])  # ctypes releases the GIL in each FMI call
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i in range(2):
+        np.testing.assert_array_equal(threaded[i], alone[i])
+    for slave, _ in pair + slaves:
+        slave.freeInstance()
