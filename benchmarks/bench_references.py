@@ -1,11 +1,12 @@
-"""Sampling the paper scenario's task references (issue 13): us per control step, the current
-implementation against the numpy one it replaced, side by side in one run.
+"""Sampling the paper scenario's task references: us per control step, the compiled core (issue 19,
+target <= 3 us) against the Python implementations it replaced, side by side in one run.
 
-A step samples every task's reference once, as orchestration/simulate.py does
-(``[tr.at(t) for tr in trajectories]``). The old implementation is loaded from git (``--old``, by
-default the commit before the plain-float rewrite) into a temporary module, so nothing of it stays
-in the package. Both sample the same time grid (the scenario's 40 s at 100 Hz); the rounds
-alternate old and new and the figures are medians over rounds, with their ratio.
+A step evaluates every task's reference once: with the core, one call for all tasks
+(``References.stacked``, what the closed loop takes); the earlier implementations as
+``[tr.at(t) for tr in trajectories]``. Those are loaded from git (``--old``: the numpy one of issue
+13's start; ``--floats``: the plain-float one the core replaced) into temporary modules, so nothing of
+them stays in the package. All sample the same time grid (the scenario's 40 s at 100 Hz); the rounds
+alternate and the figures are medians over rounds, with the ratios.
 
     .venv/bin/python benchmarks/bench_references.py [--scenario paper] [--rounds 7]
 """
@@ -26,6 +27,7 @@ from uvms.controller import references
 from uvms.controller.scenario import build_controller, load_scenario
 
 OLD_REV = "063e0c5466dcfb2c851afc98145604fd49ec393a"  # main before the plain-float references
+FLOATS_REV = "db13a48"  # the plain-float references, before the core
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -33,7 +35,7 @@ def old_references(rev: str = OLD_REV) -> types.ModuleType:
     """controller/references.py as of ``rev``, imported as a sibling of uvms.controller.references."""
     src = subprocess.run(["git", "show", f"{rev}:controller/references.py"], cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout
-    mod = types.ModuleType("uvms.controller._references_old")
+    mod = types.ModuleType(f"uvms.controller._references_{rev[:7]}")
     mod.__package__ = "uvms.controller"
     sys.modules[mod.__name__] = mod  # dataclasses look their module up
     exec(compile(src, f"{rev[:7]}:controller/references.py", "exec"), mod.__dict__)
@@ -59,28 +61,42 @@ def per_step_us(trajectories: list, times: np.ndarray) -> float:
     return (time.perf_counter() - t0) / len(times) * 1e6
 
 
+def stacked_us(refs: references.References, times: list[float]) -> float:
+    t0 = time.perf_counter()
+    for t in times:
+        refs.stacked(t)
+    return (time.perf_counter() - t0) / len(times) * 1e6
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="paper")
     ap.add_argument("--rounds", type=int, default=7)
-    ap.add_argument("--old", default=OLD_REV, help="git revision of the implementation compared against")
+    ap.add_argument("--old", default=OLD_REV, help="git revision of the numpy implementation")
+    ap.add_argument("--floats", default=FLOATS_REV, help="git revision of the plain-float implementation")
     args = ap.parse_args()
     scen = load_scenario(args.scenario)
     _, new = build_controller(scen)
-    old = rebuild(new, old_references(args.old))
+    core = references.References(new)
+    old, floats = rebuild(new, old_references(args.old)), rebuild(new, old_references(args.floats))
     times = [k * scen.step for k in range(int(round(scen.duration / scen.step)) + 1)]  # Python floats, as simulate
-    per_step_us(old, times[:200]), per_step_us(new, times[:200])  # warm-up
-    res = {"old": [], "new": []}
+    per_step_us(old, times[:200]), per_step_us(floats, times[:200]), stacked_us(core, times[:200])  # warm-up
+    res = {"old": [], "floats": [], "core": [], "at": []}
     for _ in range(args.rounds):
         res["old"].append(per_step_us(old, times))
-        res["new"].append(per_step_us(new, times))
-    o, n = statistics.median(res["old"]), statistics.median(res["new"])
-    ratio = statistics.median(a / b for a, b in zip(res["old"], res["new"]))
+        res["floats"].append(per_step_us(floats, times))
+        res["core"].append(stacked_us(core, times))
+        res["at"].append(per_step_us(new, times))
+    o, f, c, a = (statistics.median(res[k]) for k in ("old", "floats", "core", "at"))
+    ratio_o = statistics.median(x / y for x, y in zip(res["old"], res["core"]))
+    ratio_f = statistics.median(x / y for x, y in zip(res["floats"], res["core"]))
     kinds = ", ".join(f"{type(tr.position).__name__}{'+orientation' if tr.orientation is not None else ''}" for tr in new)
     print(f"references of {scen.name!r} ({len(new)} tasks: {kinds}), {len(times)} steps, {args.rounds} rounds")
-    print(f"  old (numpy, {args.old[:7]}): {o:7.2f} us per step")
-    print(f"  new (plain floats):     {n:7.2f} us per step")
-    print(f"  speed-up (median of the rounds' ratios): {ratio:.1f}x")
+    print(f"  numpy ({args.old[:7]}):        {o:7.2f} us per step")
+    print(f"  plain floats ({args.floats[:7]}): {f:7.2f} us per step")
+    print(f"  core, each task's at(t):  {a:7.2f} us per step (new arrays)")
+    print(f"  core, one call (stacked): {c:7.2f} us per step (target <= 3)")
+    print(f"  speed-up of the core's call (median of the rounds' ratios): {ratio_o:.1f}x numpy, {ratio_f:.1f}x plain floats")
 
 
 if __name__ == "__main__":

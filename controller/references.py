@@ -2,66 +2,38 @@
 
 Vector trajectories: ``MinJerk`` (rest-to-rest quintic segments between waypoints, Flash and Hogan
 1985), ``Quintic`` (piecewise quintic through waypoints, C2, with central-difference velocities at
-interior waypoints), ``Periodic`` (sinusoids ramped in by a min-jerk envelope), ``Hold``.
+interior waypoints), ``Periodic`` (sinusoids ramped in by a min-jerk envelope), ``Hold``, ``Sum``.
 Orientation: ``OrientationMinJerk`` (slerp with a min-jerk profile between keyframes), whose
 velocity and acceleration are world-frame angular velocity and acceleration.
 
-How they are evaluated, and why: the closed loop samples every task's reference once per control
-step (issue 13: the paper scenario's three tasks cost about 41 us per step when each sample was a
-chain of numpy calls on scalars and 2- to 7-element arrays, where numpy's per-call overhead of about
-0.3-1 us dwarfs the arithmetic). A trajectory is a handful of scalar polynomials and sinusoids, so
-each one is evaluated here in plain Python floats: the segment found by ``bisect`` on a tuple of
-times, the per-segment constants (start, duration, its square, waypoints, differences, Hermite
-velocities, the keyframes' rotation vectors) computed once in ``__post_init__``, and one numpy
-array built per returned vector. That is cheaper than a numba sampler (whose call and array boxing
-cost about as much as the arithmetic) and keeps the operations, in their order, those of the
-equations: ``MinJerk``, ``Hold``, ``Periodic`` and ``Sum`` give the same numbers to the last bit as
-the earlier numpy code (same IEEE operations, libm's pow, sin and cos); ``Quintic`` and
-``OrientationMinJerk`` used BLAS (matrix products, a BLAS norm) whose summation order and fused
-multiply-adds depend on the machine, and agree with it to a few units in the last place
-(tests/test_references_fast.py).
+The classes hold and check the parameters; the evaluation is the compiled core's
+(controller/core/references.c, one implementation for Python and every FMU, issue 19): the
+parameters go into the flat ``ints``/``reals`` buffers of docs/core.md once, and ``References``
+evaluates every task of a scenario in one call into one stacked array, as the controller takes it
+(about 1.5 us per control step for the paper's three tasks, where a sample of each task in Python
+cost 10-18 us). ``sample``/``at`` of one trajectory go through the same code. A user's own vector
+trajectory (any object with ``sample(t) -> (x, xd, xdd)``) still works in a ``Sum`` or a
+``TaskTrajectory``; those are then combined in Python.
 """
 
 from __future__ import annotations
 
-from bisect import bisect_right
-from math import cos, isfinite, nan, sin, sqrt
+import ctypes
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
+from uvms.plant import ccore
+
 from .control_law import TaskReference
+from .errors import ControllerError
 from .rotations import quat_conj, quat_log, quat_mul
 
-
-def min_jerk_profile(tau: float) -> tuple[float, float, float]:
-    """s, s', s'' of 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1] (clamped outside)."""
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    if tau >= 1.0:
-        return 1.0, 0.0, 0.0
-    t2, t3, t4, t5 = tau**2, tau**3, tau**4, tau**5  # libm's pow, once per power
-    return 10 * t3 - 15 * t4 + 6 * t5, 30 * t2 - 60 * t3 + 30 * t4, 60 * tau - 180 * t2 + 120 * t3
-
-
-def _segment(times: tuple[float, ...], t: float) -> int:
-    """Index k of the segment [t_k, t_k+1) holding t, clamped to the first and last segments."""
-    k = bisect_right(times, t) - 1
-    return 0 if k < 0 else k if k < len(times) - 2 else len(times) - 2
-
-
-def _floats_of(trajectory):
-    """The trajectory's sampler returning sequences of floats (``sample`` for foreign objects)."""
-    return getattr(trajectory, "_floats", None) or trajectory.sample
-
-
-class _Vector:
-    """A vector trajectory: ``_floats(t)`` gives x, xd, xdd as sequences of floats."""
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x_d(t), x_d_dot(t), x_d_ddot(t) as new arrays."""
-        x, xd, xdd = self._floats(t)
-        return np.array(x, float), np.array(xd, float), np.array(xdd, float)
+# node kinds and record sizes of controller/core/references.h
+HOLD, MIN_JERK, QUINTIC, PERIODIC, SUM, ORIENTATION = range(6)
+HEADER_INTS, TASK_INTS = 3, 3
+_SLOT = {ORIENTATION: lambda d: 4 + 2 * d}  # doubles of a node's output slot (others: 3 d)
 
 
 def _set(obj, **values) -> None:
@@ -69,94 +41,201 @@ def _set(obj, **values) -> None:
         object.__setattr__(obj, key, value)
 
 
+def _native(trajectory) -> bool:
+    """Whether the core evaluates ``trajectory`` (this module's classes, sums of them)."""
+    if isinstance(trajectory, Sum):
+        return all(_native(p) for p in trajectory.parts)
+    return isinstance(trajectory, (_Vector, OrientationMinJerk))
+
+
+class _Buffers:
+    """The ints and reals of a references model being written (docs/core.md, "references")."""
+
+    def __init__(self):
+        self.tasks: list[int] = []
+        self.nodes: list[list[int]] = []
+        self.children: list[int] = []
+        self.reals: list[float] = []
+        self.scratch = 0
+
+    def node(self, kind: int, d: int, count: int, reals: Sequence[float]) -> int:
+        """A new node with its parameters; its index."""
+        slot = _SLOT.get(kind, lambda d: 3 * d)(d)
+        self.nodes.append([kind, d, count, len(self.reals), len(self.children), self.scratch])
+        self.reals += [float(r) for r in reals]
+        self.scratch += slot
+        return len(self.nodes) - 1
+
+    def sum(self, parts: Sequence) -> int:
+        """A sum node, then its parts (each later in the list than the sum, as the core requires)."""
+        d = parts[0].dim
+        index = self.node(SUM, d, len(parts), ())
+        first = len(self.children)
+        self.children += [-1] * len(parts)
+        for k, part in enumerate(parts):
+            self.children[first + k] = part._emit(self)
+        return index
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        ints = [len(self.tasks) // TASK_INTS, len(self.nodes), self.scratch, *self.tasks,
+                *(i for n in self.nodes for i in n), *self.children]
+        return np.array(ints, np.int32), np.array(self.reals, np.float64)
+
+
+_CORE = {}
+
+
+def _core():
+    """The core's references functions, declared once."""
+    if not _CORE:
+        p, i, d = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+        _CORE.update(sizeof_model=ccore.declare("uvms_references_sizeof_model", [], ctypes.c_size_t),
+                     sizeof_data=ccore.declare("uvms_references_sizeof_data", [], ctypes.c_size_t),
+                     model_init=ccore.declare("uvms_references_model_init", [p, p, i, p, i]),
+                     data_size=ccore.declare("uvms_references_data_size", [p], ctypes.c_size_t),
+                     data_init=ccore.declare("uvms_references_data_init", [p, p, p], None),
+                     eval=ccore.declare("uvms_references_eval", [p, p, d, p]))
+    return _CORE
+
+
+class References:
+    """Every task's x_d, x_d_dot^aug and x_d_ddot^aug, evaluated by the core in one call.
+
+    ``stacked(t)`` is [x_d; x_d_dot^aug; x_d_ddot^aug] of all tasks (``control_law.stack_references``)
+    in one array that the next call overwrites; ``at(t)`` the tasks' ``TaskReference`` views into it."""
+
+    def __init__(self, trajectories: Sequence["TaskTrajectory"]):
+        self.trajectories = list(trajectories)
+        buffers = _Buffers()
+        for tr in self.trajectories:
+            if not tr.native:
+                raise ControllerError(f"references: {type(tr.position).__name__} is not a trajectory of "
+                                      f"uvms.controller.references (use ReferenceSet)")
+            buffers.tasks += [-1 if tr.position is None else tr.position._emit(buffers),
+                              -1 if tr.orientation is None else tr.orientation._emit(buffers), int(tr.cg_momentum)]
+        self._ints, self._reals = buffers.arrays()
+        core = _core()
+        self._model = np.zeros(core["sizeof_model"](), np.uint8)
+        self._data = np.zeros(core["sizeof_data"](), np.uint8)
+        status = core["model_init"](ccore.address(self._model), ccore.address(self._ints), self._ints.size,
+                                    ccore.address(self._reals), self._reals.size)
+        if status != 0:
+            raise ControllerError(f"references: the core refused the trajectories' parameters (status {status}): "
+                                  f"times must be finite and strictly increasing, values finite")
+        self._scratch = np.zeros(max(1, core["data_size"](ccore.address(self._model))))
+        core["data_init"](ccore.address(self._model), ccore.address(self._data), ccore.address(self._scratch))
+        sizes = [(tr.value_size, tr.rate_size) for tr in self.trajectories]
+        n_values, n_rates = sum(v for v, _ in sizes), sum(r for _, r in sizes)
+        self.out = np.zeros(n_values + 2 * n_rates)
+        x, xd, xdd = self.out[:n_values], self.out[n_values:n_values + n_rates], self.out[n_values + n_rates:]
+        self._views, v0, r0 = [], 0, 0
+        for nv, nr in sizes:
+            self._views.append(TaskReference(x[v0:v0 + nv], xd[r0:r0 + nr], xdd[r0:r0 + nr]))
+            v0, r0 = v0 + nv, r0 + nr
+        self._call = (core["eval"], ccore.address(self._model), ccore.address(self._data), ccore.address(self.out))
+
+    def stacked(self, t: float) -> np.ndarray:
+        """[x_d; x_d_dot^aug; x_d_ddot^aug] of every task at t (the same array at every call)."""
+        fn, m, d, out = self._call
+        fn(m, d, t, out)
+        return self.out
+
+    def at(self, t: float) -> list[TaskReference]:
+        """Every task's references at t, as views into ``stacked(t)`` (overwritten by the next call)."""
+        fn, m, d, out = self._call
+        fn(m, d, t, out)
+        return self._views
+
+
+class _PythonReferences:
+    """``References`` for trajectories the core cannot evaluate (a user's own vector trajectory)."""
+
+    def __init__(self, trajectories: Sequence["TaskTrajectory"]):
+        self.trajectories = list(trajectories)
+
+    def stacked(self, t: float) -> np.ndarray:
+        refs = self.at(t)
+        return np.concatenate([r.x for r in refs] + [r.xd for r in refs] + [r.xdd for r in refs])
+
+    def at(self, t: float) -> list[TaskReference]:
+        return [tr.at(t) for tr in self.trajectories]
+
+
+def reference_set(trajectories: Sequence["TaskTrajectory"]) -> References | _PythonReferences:
+    """Every task's references, in one core call when the core evaluates all of them."""
+    trajectories = list(trajectories)
+    return References(trajectories) if all(tr.native for tr in trajectories) else _PythonReferences(trajectories)
+
+
+class _Vector:
+    """A vector trajectory of ``dim`` coordinates, evaluated by the core."""
+
+    @property
+    def dim(self) -> int:
+        raise NotImplementedError
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x_d(t), x_d_dot(t), x_d_ddot(t) as new arrays."""
+        core = self.__dict__.get("_one")
+        if core is None:
+            core = References([TaskTrajectory(self)])
+            _set(self, _one=core)
+        out, d = core.stacked(t), self.dim
+        return out[:d].copy(), out[d:2 * d].copy(), out[2 * d:].copy()
+
+
+def _points(times, points, what: str) -> tuple[np.ndarray, np.ndarray]:
+    t, P = np.asarray(times, float).reshape(-1), np.asarray(points, float)
+    if P.ndim != 2 or P.shape[0] != t.size or t.size == 0:
+        raise ControllerError(f"{what}: {t.size} times for points of shape {P.shape}")
+    return t, P
+
+
 @dataclass(frozen=True)
 class Hold(_Vector):
     value: np.ndarray
 
-    def __post_init__(self):
-        _set(self, _x=tuple(np.asarray(self.value, float).tolist()), _z=(0.0,) * np.size(self.value))
+    @property
+    def dim(self) -> int:
+        return int(np.size(self.value))
 
     def sample(self, t: float):
         z = np.zeros(np.shape(self.value), np.asarray(self.value).dtype)
         return np.array(self.value), z, z.copy()
 
-    def _floats(self, t: float):
-        return self._x, self._z, self._z
-
-
-class _Waypoints(_Vector):
-    """Times and points of a piecewise trajectory: the ends as constants, the times as a tuple."""
-
-    def _prepare(self) -> list[tuple[float, float, float, list[float]]]:
-        t = tuple(float(s) for s in np.asarray(self.times, float))
-        P = np.asarray(self.points, float)
-        z = (0.0,) * P.shape[1]
-        _set(self, _t=t, _first=(tuple(P[0].tolist()), z, z), _last=(tuple(P[-1].tolist()), z, z))
-        return [(t[k], t[k + 1] - t[k], (t[k + 1] - t[k])**2) for k in range(len(t) - 1)]
+    def _emit(self, buffers: _Buffers) -> int:
+        return buffers.node(HOLD, self.dim, 0, np.asarray(self.value, float).reshape(-1))
 
 
 @dataclass(frozen=True)
-class MinJerk(_Waypoints):
+class MinJerk(_Vector):
     times: np.ndarray  # increasing, first = start
     points: np.ndarray  # (k, d)
 
-    def __post_init__(self):
-        P = np.asarray(self.points, float)
-        # per segment: t_k, T, T^2, p_k, p_k+1 - p_k
-        _set(self, _segs=[(t0, T, T2, list(zip(P[k].tolist(), (P[k + 1] - P[k]).tolist())))
-                          for k, (t0, T, T2) in enumerate(self._prepare())])
+    @property
+    def dim(self) -> int:
+        return int(np.shape(self.points)[1])
 
-    def _floats(self, t: float):
-        if t <= self._t[0]:
-            return self._first
-        if t >= self._t[-1]:
-            return self._last
-        t0, T, T2, pd = self._segs[_segment(self._t, t)]
-        s, sd, sdd = min_jerk_profile((t - t0) / T)
-        a, b = sd / T, sdd / T2
-        x, xd, xdd = [], [], []  # (loops with append: faster than comprehensions on 3.11)
-        for p, d in pd:
-            x.append(p + s * d)
-            xd.append(a * d)
-            xdd.append(b * d)
-        return x, xd, xdd
+    def _emit(self, buffers: _Buffers) -> int:
+        t, P = _points(self.times, self.points, "MinJerk")
+        return buffers.node(MIN_JERK, P.shape[1], t.size, [*t, *P.reshape(-1)])
 
 
 @dataclass(frozen=True)
-class Quintic(_Waypoints):
+class Quintic(_Vector):
     """Piecewise quintic Hermite through waypoints: zero velocity at the ends, zero acceleration at
     every waypoint, central-difference velocity at interior waypoints (C2 overall)."""
 
     times: np.ndarray
     points: np.ndarray
 
-    def __post_init__(self):
-        times, P = np.asarray(self.times, float), np.asarray(self.points, float)
-        v = np.zeros_like(P)
-        v[1:-1] = (P[2:] - P[:-2]) / (times[2:] - times[:-2])[:, None]
-        # per segment: t_k, T, T^2 and the columns (p_k, v_k T, v_k+1 T, p_k+1) of each coordinate
-        _set(self, _v=v, _segs=[(t0, T, T2, list(zip(P[k].tolist(), (v[k] * T).tolist(),
-                                                      (v[k + 1] * T).tolist(), P[k + 1].tolist())))
-                                for k, (t0, T, T2) in enumerate(self._prepare())])
+    @property
+    def dim(self) -> int:
+        return int(np.shape(self.points)[1])
 
-    def _floats(self, t: float):
-        if t <= self._t[0]:
-            return self._first
-        if t >= self._t[-1]:
-            return self._last
-        t0, T, T2, cols = self._segs[_segment(self._t, t)]
-        u = (t - t0) / T
-        u2, u3, u4, u5 = u**2, u**3, u**4, u**5
-        # quintic Hermite basis with zero end accelerations, and its first two derivatives
-        h0, h1, h2, h3 = (1 - 10 * u3 + 15 * u4 - 6 * u5, u - 6 * u3 + 8 * u4 - 3 * u5,
-                          -4 * u3 + 7 * u4 - 3 * u5, 10 * u3 - 15 * u4 + 6 * u5)
-        d0, d1, d2, d3 = (-30 * u2 + 60 * u3 - 30 * u4, 1 - 18 * u2 + 32 * u3 - 15 * u4,
-                          -12 * u2 + 28 * u3 - 15 * u4, 30 * u2 - 60 * u3 + 30 * u4)
-        a0, a1, a2, a3 = (-60 * u + 180 * u2 - 120 * u3, -36 * u + 96 * u2 - 60 * u3,
-                          -24 * u + 84 * u2 - 60 * u3, 60 * u - 180 * u2 + 120 * u3)
-        return ([h0 * p0 + h1 * v0 + h2 * v1 + h3 * p1 for p0, v0, v1, p1 in cols],
-                [(d0 * p0 + d1 * v0 + d2 * v1 + d3 * p1) / T for p0, v0, v1, p1 in cols],
-                [(a0 * p0 + a1 * v0 + a2 * v1 + a3 * p1) / T2 for p0, v0, v1, p1 in cols])
+    def _emit(self, buffers: _Buffers) -> int:
+        t, P = _points(self.times, self.points, "Quintic")
+        return buffers.node(QUINTIC, P.shape[1], t.size, [*t, *P.reshape(-1)])
 
 
 @dataclass(frozen=True)
@@ -173,39 +252,19 @@ class Periodic(_Vector):
     stop: float = np.inf
     ramp: float = 0.0
 
-    def __post_init__(self):
-        w = (2 * np.pi * np.asarray(self.frequency, float)).tolist()
-        # per coordinate: center, amplitude, omega, phase
-        _set(self, _coords=list(zip(np.asarray(self.center, float).tolist(), np.asarray(self.amplitude, float).tolist(),
-                                    w, np.asarray(self.phase, float).tolist())))
+    @property
+    def dim(self) -> int:
+        return int(np.size(self.center))
 
-    def _envelope(self, t: float) -> tuple[float, float, float]:
-        if self.ramp <= 0:
-            return 1.0, 0.0, 0.0
-        a1, d1, dd1 = min_jerk_profile((t - self.start) / self.ramp)
-        a2, d2, dd2 = min_jerk_profile((self.stop - t) / self.ramp) if isfinite(self.stop) else (1.0, 0.0, 0.0)
-        d1, dd1, d2, dd2 = d1 / self.ramp, dd1 / self.ramp**2, -d2 / self.ramp, dd2 / self.ramp**2
-        return a1 * a2, d1 * a2 + a1 * d2, dd1 * a2 + 2 * d1 * d2 + a1 * dd2
-
-    def _floats(self, t: float):
-        tt = min(max(t, self.start), self.stop)  # frozen outside [start, stop]
-        a, ad, add = self._envelope(tt)
-        moving = tt == t
-        if not moving:
-            ad = add = 0.0
-        dt, ad2 = tt - self.start, 2 * ad
-        x, xd, xdd = [], [], []
-        for c, A, w, ph in self._coords:
-            arg = w * dt + ph
-            try:
-                sn, cs = sin(arg), cos(arg)
-            except ValueError:  # t infinite (no stop): numpy's nan rather than an exception
-                sn = cs = nan
-            wt = w if moving else 0.0
-            x.append(c + a * A * sn)
-            xd.append(A * (ad * sn + a * wt * cs))
-            xdd.append(A * (add * sn + ad2 * wt * cs - a * (wt * wt) * sn))
-        return x, xd, xdd
+    def _emit(self, buffers: _Buffers) -> int:
+        d = self.dim
+        arrays = [np.asarray(a, float).reshape(-1) for a in (self.center, self.amplitude, self.frequency, self.phase)]
+        if any(a.size != d for a in arrays):
+            raise ControllerError(f"Periodic: center, amplitude, frequency and phase of {d} values each, got "
+                                  f"{[a.size for a in arrays]}")
+        center, amplitude, frequency, phase = arrays
+        omega = 2 * np.pi * frequency
+        return buffers.node(PERIODIC, d, 0, [*center, *amplitude, *omega, *phase, self.start, self.stop, self.ramp])
 
 
 @dataclass(frozen=True)
@@ -214,21 +273,24 @@ class Sum(_Vector):
 
     parts: tuple
 
-    def __post_init__(self):
-        _set(self, _samplers=tuple(_floats_of(p) for p in self.parts))
+    @property
+    def dim(self) -> int:
+        first = self.parts[0]
+        return first.dim if hasattr(first, "dim") else int(np.size(first.sample(0.0)[0]))
 
-    def _floats(self, t: float):
-        first, *rest = self._samplers
-        x, xd, xdd = first(t)
-        for sampler in rest:
-            a, b, c = sampler(t)
-            sx, sxd, sxdd = [], [], []
-            for u, ua, v, va, w, wa in zip(x, a, xd, b, xdd, c):
-                sx.append(u + ua)
-                sxd.append(v + va)
-                sxdd.append(w + wa)
-            x, xd, xdd = sx, sxd, sxdd
+    def sample(self, t: float):
+        if _native(self):
+            return super().sample(t)
+        x, xd, xdd = (np.array(a, float) for a in self.parts[0].sample(t))
+        for part in self.parts[1:]:
+            a, b, c = part.sample(t)
+            x, xd, xdd = x + a, xd + b, xdd + c
         return x, xd, xdd
+
+    def _emit(self, buffers: _Buffers) -> int:
+        if not self.parts:
+            raise ControllerError("Sum: no parts")
+        return buffers.sum(self.parts)
 
 
 @dataclass(frozen=True)
@@ -239,49 +301,21 @@ class OrientationMinJerk:
     times: np.ndarray
     quats: np.ndarray  # (k, 4)
 
-    def __post_init__(self):
-        t = tuple(float(s) for s in np.asarray(self.times, float))
-        Q = np.asarray(self.quats, float)
-        z = (0.0, 0.0, 0.0)
-        segs = []
-        for k in range(len(t) - 1):
-            phi = quat_log(quat_mul(quat_conj(Q[k]), Q[k + 1]))
-            segs.append((t[k], t[k + 1] - t[k], (t[k + 1] - t[k])**2, tuple(Q[k].tolist()), tuple(phi.tolist())))
-        _set(self, _t=t, _segs=segs, _first=(tuple(Q[0].tolist()), z, z), _last=(tuple(Q[-1].tolist()), z, z))
-
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q_d(t) and the world-frame omega_d(t), omega_d_dot(t) as new arrays."""
-        q, w, wd = self._floats(t)
-        return np.array(q, float), np.array(w, float), np.array(wd, float)
+        core = self.__dict__.get("_one")
+        if core is None:
+            core = References([TaskTrajectory(None, self)])
+            _set(self, _one=core)
+        out = core.stacked(t)
+        return out[:4].copy(), out[4:7].copy(), out[7:].copy()
 
-    def _floats(self, t: float):
-        if t <= self._t[0] or len(self._t) == 1:
-            return self._first
-        if t >= self._t[-1]:
-            return self._last
-        t0, T, T2, (qw, qx, qy, qz), (p0, p1, p2) = self._segs[_segment(self._t, t)]
-        s, sd, sdd = min_jerk_profile((t - t0) / T)
-        v0, v1, v2 = s * p0, s * p1, s * p2
-        ang = sqrt(v0 * v0 + v1 * v1 + v2 * v2)  # quat_exp(s phi)
-        if ang < 1e-12:
-            n = sqrt(1 + 0.25 * ang * ang)
-            ew, ex, ey, ez = 1.0 / n, 0.5 * v0 / n, 0.5 * v1 / n, 0.5 * v2 / n
-        else:
-            sa = sin(ang / 2)
-            ew, ex, ey, ez = cos(ang / 2), sa * v0 / ang, sa * v1 / ang, sa * v2 / ang
-        w = qw * ew - qx * ex - qy * ey - qz * ez  # q = q_k (x) exp(s phi)
-        x = qw * ex + qx * ew + qy * ez - qz * ey
-        y = qw * ey - qx * ez + qy * ew + qz * ex
-        z = qw * ez + qx * ey - qy * ex + qz * ew
-        R = ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),  # quat_to_rot(q)
-             (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-             (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
-        a, b = sd / T, sdd / T2
-        r0, r1, r2 = a * p0, a * p1, a * p2
-        c0, c1, c2 = b * p0, b * p1, b * p2
-        # constant axis: omega = R s' phi / T, omega_dot = R s'' phi / T^2
-        return ((w, x, y, z), [Ri[0] * r0 + Ri[1] * r1 + Ri[2] * r2 for Ri in R],
-                [Ri[0] * c0 + Ri[1] * c1 + Ri[2] * c2 for Ri in R])
+    def _emit(self, buffers: _Buffers) -> int:
+        t, Q = _points(self.times, self.quats, "OrientationMinJerk")
+        if Q.shape[1] != 4:
+            raise ControllerError(f"OrientationMinJerk: quaternions of 4 values, got {Q.shape[1]}")
+        phi = [quat_log(quat_mul(quat_conj(Q[k]), Q[k + 1])) for k in range(t.size - 1)]
+        return buffers.node(ORIENTATION, 3, t.size, [*t, *Q.reshape(-1), *np.reshape(phi, -1)])
 
 
 @dataclass(frozen=True)
@@ -293,21 +327,35 @@ class TaskTrajectory:
     orientation: object | None = None
     cg_momentum: bool = False
 
-    def __post_init__(self):
-        _set(self, _position=_floats_of(self.position),
-             _orientation=None if self.orientation is None else _floats_of(self.orientation), _held=None)
-        if isinstance(self.position, Hold) and self.orientation is None:  # constant: copies of one reference
-            _set(self, _held=self.at(0.0))
+    @property
+    def native(self) -> bool:
+        """Whether the core evaluates this task's references."""
+        return (self.position is None or _native(self.position)) and \
+            (self.orientation is None or isinstance(self.orientation, OrientationMinJerk))
+
+    @property
+    def value_size(self) -> int:
+        return (0 if self.position is None else self.position.dim) + (4 if self.orientation is not None else 0)
+
+    @property
+    def rate_size(self) -> int:
+        pos = 0 if self.position is None else self.position.dim
+        return pos + (3 if self.orientation is not None or self.cg_momentum else 0)
 
     def at(self, t: float) -> TaskReference:
         """The task's x_d, x_d_dot, x_d_ddot at time t, as new arrays."""
-        if self._held is not None:
-            return TaskReference(self._held.x.copy(), self._held.xd.copy(), self._held.xdd.copy())
-        x, xd, xdd = self._position(t)
-        if self._orientation is not None:
-            q, w, wd = self._orientation(t)
-            return TaskReference(np.array([*x, *q], float), np.array([*xd, *w], float), np.array([*xdd, *wd], float))
+        if self.native:
+            core = self.__dict__.get("_one")
+            if core is None:
+                core = References([self])
+                _set(self, _one=core)
+            ref = core.at(t)[0]
+            return TaskReference(ref.x.copy(), ref.xd.copy(), ref.xdd.copy())
+        x, xd, xdd = self.position.sample(t)
+        if self.orientation is not None:
+            q, w, wd = self.orientation.sample(t)
+            return TaskReference(np.concatenate([x, q]), np.concatenate([xd, w]), np.concatenate([xdd, wd]))
         if self.cg_momentum:
-            return TaskReference(np.array(x, float), np.array([*xd, 0.0, 0.0, 0.0], float),
-                                 np.array([*xdd, 0.0, 0.0, 0.0], float))
+            return TaskReference(np.array(x, float), np.concatenate([xd, np.zeros(3)]),
+                                 np.concatenate([xdd, np.zeros(3)]))
         return TaskReference(np.array(x, float), np.array(xd, float), np.array(xdd, float))

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 from pythonfmu import Fmi2Causality as C
 
+from uvms.controller.references import reference_set
 from uvms.controller.scenario import build_controller, load_scenario
 
 from .base import UvmsSlave
@@ -20,7 +21,8 @@ class ReferenceSlave(UvmsSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         scen = load_scenario(self.resource_dir / self.config.get("scenario", "scenario.toml"))
-        controller, self.trajectories = build_controller(scen)
+        controller, trajectories = build_controller(scen)
+        self.references = reference_set(trajectories)  # every task's in one core call
         self.outputs = []
         for t in controller.tasks:
             arrays = (np.zeros(t.value_size), np.zeros(t.dim), np.zeros(t.dim))
@@ -32,8 +34,7 @@ class ReferenceSlave(UvmsSlave):
         self._publish()
 
     def _publish(self) -> None:
-        for (x, xd, xdd), tr in zip(self.outputs, self.trajectories):
-            ref = tr.at(self.time)
+        for (x, xd, xdd), ref in zip(self.outputs, self.references.at(self.time)):
             x[:], xd[:], xdd[:] = ref.x, ref.xd, ref.xdd
 
     def started(self, t: float) -> None:

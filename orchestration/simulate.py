@@ -23,6 +23,7 @@ import numpy as np
 
 from uvms.controller.errors import SaturationError
 from uvms.controller.feasibility import check_feasibility
+from uvms.controller.references import reference_set
 from uvms.controller.scenario import MAX_STEPS, Scenario, build_controller  # MAX_STEPS: cosimulate's limit too
 from uvms.controller.tasks import CGMomentumTask, FramePoseTask
 from uvms.plant import Plant, build_model, cg_position
@@ -169,6 +170,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     if feasibility:
         check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
                           scen.min_singular_value, scen.source, scen.check_joint_limits)
+    references = reference_set(trajectories)
     plant_model = build_model(scen.plant_vehicle)
     plant = Plant(plant_model, current=scen.current)  # loads (or compiles) its kernels now
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
@@ -193,7 +195,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
 
     with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside numba code
         try:
-            held = update(0.0, plant.xi, plant.zeta, [tr.at(0.0) for tr in trajectories])  # initialisation
+            held = update(0.0, plant.xi, plant.zeta, references.at(0.0))  # initialisation
             setup = clock() - started
             loop0, compiled_before_loop = clock(), compile_seconds()
             for k in range(K + 1):
@@ -203,7 +205,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 x = plant.x
                 xi, zeta = x[0:7 + v.n], x[7 + v.n:]
                 c0 = clock()
-                refs = [tr.at(t) for tr in trajectories]
+                refs = references.at(t)  # every task's in one core call (views, overwritten next step)
                 c1 = clock()
                 out = held  # the controller's outputs at t_k, computed from its inputs at t_k-1
                 now = update(t, xi, zeta, refs)  # its step from t_k: errors at t_k, command for t_k+1

@@ -1,8 +1,10 @@
-"""The plain-float references (issue 13) give the numbers of the numpy implementation they replaced:
-to the last bit where that one was elementwise IEEE arithmetic with libm's pow, sin and cos
-(MinJerk, Hold, Periodic, Sum, the held orientation), and to a few units in the last place of the
-terms' magnitude where it summed with BLAS (Quintic's Hermite combination, the orientation's
-rotation of omega and its norm). The old module is loaded from git at the commit before the rewrite."""
+"""The references, now evaluated by the compiled core (controller/core/references.c, issue 19), give
+the numbers of the numpy implementation of issue 13's start (loaded from git at the commit before the
+plain-float rewrite) to 1e-12 of the magnitude of the terms: elementwise IEEE arithmetic with libm's
+sin and cos where that was elementwise (MinJerk, Hold, Periodic, Sum, the held orientation: a few ulps
+apart, where the C compiler turns pow(u, 2) into u * u), BLAS where that summed with BLAS (Quintic's
+Hermite combination, the orientation's rotation of omega and its norm). The golden data recorded
+before the move (tests/test_references_core.py) pins them tighter."""
 
 from __future__ import annotations
 
@@ -55,16 +57,13 @@ def _times(*knots: float) -> list[float]:
     return [float(t) for t in ts] + [np.float64(knots[0] + 0.3), -np.inf, np.inf]
 
 
-def _bits(a) -> np.ndarray:
-    return np.ascontiguousarray(np.asarray(a, np.float64)).view(np.uint64)
-
-
 def _assert_same(t, got, want, exact: bool, scale: float = 1.0):
     for g, w, what in zip(got, want, ("x", "xd", "xdd")):
         assert isinstance(g, np.ndarray) and g.dtype == np.float64 and g.shape == np.shape(w), (t, what)
-        if exact:  # every bit, signs of zeros included; a nan is a nan whatever its payload
+        if exact:  # 1e-12 of the magnitude, nan where nan, zeros where zeros (the rest-to-rest ends)
             nan = np.isnan(g)
-            assert np.array_equal(nan, np.isnan(w)) and np.array_equal(_bits(g)[~nan], _bits(w)[~nan]), \
+            assert np.array_equal(nan, np.isnan(w)) and np.array_equal(g[~nan] == 0, w[~nan] == 0) and \
+                np.allclose(g[~nan], w[~nan], rtol=1e-12, atol=1e-12 * max(1.0, np.abs(w[~nan]).max(initial=0))), \
                 f"t = {t!r}: {what} {g} != {w}"
         else:  # a few ulps of the magnitude of the summed terms
             assert np.allclose(g, w, rtol=0, atol=1e-15 * scale * max(1.0, np.abs(w).max())), f"t = {t!r}: {what} {g} != {w}"
@@ -112,7 +111,7 @@ def test_orientation_keyframes_sample_as_the_numpy_implementation(old):
 
 
 @pytest.mark.parametrize("scenario", ["paper", "space-robot", "uvms-heavy"])
-def test_shipped_scenarios_task_references_are_bit_identical(old, scenario):
+def test_shipped_scenarios_task_references_are_the_numpy_ones(old, scenario):
     """What the closed loop sees: every task's TaskReference on the run's grid and at the knots."""
     scen = load_scenario(scenario)
     _, trajectories = build_controller(scen)
