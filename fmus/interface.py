@@ -116,15 +116,16 @@ def controller_interface(controller) -> Interface:
         start = [1.0, 0.0, 0.0, 0.0] if name == "q" else np.zeros(size)
         it.add(name, size, "input", unit, "measured state (plant output)", signal="x", start=start,
                first=_state_offset(name, n))
-    for i, t in enumerate(controller.tasks):
+    for t, offsets in zip(controller.tasks, reference_offsets(controller.tasks)):
         ux, uv, ua = task_units(t)
-        for key, size, units, text in (("x_d", t.value_size, ux, "reference of task"),
-                                       ("xd_d", t.dim, uv, "reference velocity of task"),
-                                       ("xdd_d", t.dim, ua, "reference acceleration of task")):
+        for key, size, units, text, first in (("x_d", t.value_size, ux, "reference of task", offsets[0]),
+                                              ("xd_d", t.dim, uv, "reference velocity of task", offsets[1]),
+                                              ("xdd_d", t.dim, ua, "reference acceleration of task", offsets[2])):
             start = np.zeros(size)
             if key == "x_d" and t.kind == "frame-pose":
                 start[3] = 1.0  # a unit quaternion
-            it.add(f"{t.name}.{key}", size, "input", units, f"{text} {t.name}", signal=f"task{i}.{key}", start=start)
+            it.add(f"{t.name}.{key}", size, "input", units, f"{text} {t.name}", signal="refs", first=first,
+                   start=start)
     it.add("tau_thr", m, "output", "N", "thruster forces (eq. 37-38)")
     it.add("tau_joint", n, "output", "N.m", "joint torques")
     it.add("sat_thr", m, "output", "1", "1 where a thruster command exceeds its limits")
@@ -148,15 +149,27 @@ def controller_interface(controller) -> Interface:
 
 def reference_interface(controller, trajectories) -> Interface:
     """ReferenceGenerator (reference_fmu.ReferenceSlave): x_d, xd_d, xdd_d of every task at the
-    current time."""
+    current time, slices of the stacked [x_d; x_d_dot; x_d_ddot] of every task (signal ``refs``)."""
     it = Interface("reference", "ReferenceGenerator", "Reference trajectories of every task of a scenario")
-    for i, t in enumerate(controller.tasks):
+    offsets = reference_offsets(controller.tasks)
+    for t, (ox, ov, oa) in zip(controller.tasks, offsets):
         ux, uv, ua = task_units(t)
-        it.add(f"{t.name}.x_d", t.value_size, "output", ux, f"desired value of task {t.name}", signal=f"task{i}.x_d")
-        it.add(f"{t.name}.xd_d", t.dim, "output", uv, f"desired velocity of task {t.name}", signal=f"task{i}.xd_d")
-        it.add(f"{t.name}.xdd_d", t.dim, "output", ua, f"desired acceleration of task {t.name}",
-               signal=f"task{i}.xdd_d")
+        it.add(f"{t.name}.x_d", t.value_size, "output", ux, f"desired value of task {t.name}", signal="refs", first=ox)
+        it.add(f"{t.name}.xd_d", t.dim, "output", uv, f"desired velocity of task {t.name}", signal="refs", first=ov)
+        it.add(f"{t.name}.xdd_d", t.dim, "output", ua, f"desired acceleration of task {t.name}", signal="refs",
+               first=oa)
     return it
+
+
+def reference_offsets(tasks) -> list[tuple[int, int, int]]:
+    """Where each task's x_d, x_d_dot, x_d_ddot start in the stacked references [x_d of every task;
+    x_d_dot of every task; x_d_ddot of every task] (the core's layout, controller/core/references.h)."""
+    values, rates = sum(t.value_size for t in tasks), sum(t.dim for t in tasks)
+    out, ox, ov = [], 0, 0
+    for t in tasks:
+        out.append((ox, values + ov, values + rates + ov))
+        ox, ov = ox + t.value_size, ov + t.dim
+    return out
 
 
 def _state_offset(name: str, n: int) -> int:

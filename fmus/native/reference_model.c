@@ -1,0 +1,113 @@
+/* The reference generator FMU's model (ReferenceGenerator, docs/interface.md): the layer's model
+ * interface over the references core (controller/core/references.h). One signal, "refs", the stacked
+ * [x_d of every task; x_d_dot of every task; x_d_ddot of every task] that uvms_references_eval gives;
+ * the variable table maps each task's x_d, xd_d, xdd_d to its slice. Outputs are those of the FMU's
+ * time: of t0 at the start, of t + h after a step (reference_fmu.ReferenceSlave). */
+#include <stdlib.h>
+#include <string.h>
+
+#include "model.h"
+#include "references.h"
+
+struct model {
+    uvms_references_model rm;
+    uvms_references_data rd;
+    int *ints;
+    double *scratch;
+    double *refs;
+    double time;
+    model_signal signal;
+};
+
+static void destroy(model *m) {
+    if (!m) return;
+    free(m->ints);
+    free(m->scratch);
+    free(m->refs);
+    free(m);
+}
+
+/* The references at t into the signal. */
+static int publish(model *m, double t, model_error *err) {
+    uvms_status st = uvms_references_eval(&m->rm, &m->rd, t, m->refs);
+    if (st != UVMS_OK) return model_fail(err, "t = %g s: the references cannot be evaluated (status %d)", t, (int)st);
+    m->time = t;
+    return 0;
+}
+
+static int create(model **out, const uvms_arrays *res, model_error *err) {
+    char why[RESOURCES_ERROR_SIZE];
+    const uvms_array *ints = uvms_array_get(res, "ints", 1, (size_t)-1, why, sizeof why);
+    const uvms_array *reals = ints ? uvms_array_get(res, "reals", 0, (size_t)-1, why, sizeof why) : NULL;
+    if (!reals) return model_fail(err, "%s", why);
+    if (ints->count > 1u << 28 || reals->count > 1u << 28) return model_fail(err, "uvms_model.txt: arrays too large");
+    model *m = (model *)calloc(1, sizeof(model));
+    if (!m || !(m->ints = (int *)calloc(ints->count ? ints->count : 1, sizeof(int)))) {
+        destroy(m);
+        return model_fail(err, "out of memory");
+    }
+    /* the ints as the core takes them: in the range of int */
+    for (size_t i = 0; i < ints->count; i++) {
+        if (ints->ints[i] < -2147483647L || ints->ints[i] > 2147483647L) {
+            destroy(m);
+            return model_fail(err, "uvms_model.txt: ints[%zu] = %ld is out of range", i, ints->ints[i]);
+        }
+        m->ints[i] = (int)ints->ints[i];
+    }
+    if (uvms_references_model_init(&m->rm, m->ints, (int)ints->count, reals->doubles, (int)reals->count) != UVMS_OK) {
+        destroy(m);
+        return model_fail(err, "uvms_model.txt: the references are refused by the core (sizes, kinds, offsets, "
+                          "times or non-finite values: see docs/core.md, references)");
+    }
+    size_t size = (size_t)m->rm.n_values + 2 * (size_t)m->rm.n_rates;
+    m->scratch = (double *)calloc(uvms_references_data_size(&m->rm) + 1, sizeof(double));
+    m->refs = (double *)calloc(size + 1, sizeof(double));
+    if (!m->scratch || !m->refs) {
+        destroy(m);
+        return model_fail(err, "out of memory");
+    }
+    uvms_references_data_init(&m->rm, &m->rd, m->scratch);
+    m->signal = (model_signal){"refs", m->refs, size};
+    if (publish(m, 0.0, err)) {
+        destroy(m);
+        return 1;
+    }
+    *out = m;
+    return 0;
+}
+
+static size_t signals(const model *m, const model_signal **out) {
+    *out = &m->signal;
+    return 1;
+}
+
+static int start(model *m, double t0, model_error *err) { return publish(m, t0, err); }
+
+static int changed(model *m, size_t k, model_error *err) {
+    (void)m, (void)k, (void)err;
+    return 0; /* no inputs, no parameters */
+}
+
+static int nothing(model *m, model_error *err) {
+    (void)m, (void)err;
+    return 0;
+}
+
+static int step(model *m, double t, double h, model_error *err) { return publish(m, t + h, err); }
+
+/* The FMU state beyond the signal: the time of the outputs. */
+static size_t state_size(const model *m) {
+    (void)m;
+    return 1;
+}
+
+static void get_state(const model *m, double *out) { out[0] = m->time; }
+
+static int set_state(model *m, const double *in, model_error *err) {
+    (void)err;
+    m->time = in[0];
+    return 0;
+}
+
+const model_kind uvms_reference_kind = {"reference", create, destroy, signals, start, changed, nothing, nothing,
+                                        step, state_size, get_state, set_state, NULL};
