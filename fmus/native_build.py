@@ -275,3 +275,74 @@ def fmu_entries(it: Interface, arrays: dict[str, np.ndarray], binaries: dict[str
         folder = plat.fmi2 if version == 2 else plat.fmi3
         entries[f"binaries/{folder}/{it.model_name}{plat.suffix}"] = data
     return entries
+
+
+def check_native_fmu(path: Path, version: int) -> None:
+    """Instantiate the FMU from a fresh extraction through its Linux binary, initialise it and step it
+    once at its default inputs: a one-line error if it does not instantiate."""
+    import zipfile
+
+    from fmpy import read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    from .build import _callbacks
+
+    md = read_model_description(str(path))
+    messages: list[str] = []
+    with tempfile.TemporaryDirectory(prefix="uvms_native_check_") as tmp:
+        with zipfile.ZipFile(path) as z:
+            z.extractall(tmp)
+        cls = FMU2Slave if version == 2 else FMU3Slave
+        fmu = cls(guid=md.guid, unzipDirectory=tmp, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="build-check")
+        try:
+            if version == 2:
+                fmu.instantiate(callbacks=_callbacks(lambda c, i, s, k, m: messages.append((m or b"").decode())))
+            else:
+                fmu.instantiate(logMessage=lambda env, s, k, m: messages.append((m or b"").decode()))
+        except Exception:
+            fmu.freeLibrary()
+            raise UvmsError(f"{path.name}: the built FMU does not instantiate: "
+                            f"{messages[-1] if messages else 'no message'}") from None
+        try:  # at its default inputs, which may mean nothing to the model: its refusal is no failure
+            if version == 2:
+                fmu.setupExperiment(startTime=0.0)
+                fmu.enterInitializationMode()
+            else:
+                fmu.enterInitializationMode(startTime=0.0)
+            fmu.exitInitializationMode()
+            fmu.doStep(0.0, float(md.defaultExperiment.stepSize))
+        except FMICallException:
+            log.debug("%s: at its default inputs: %s", path.name, messages[-1] if messages else "an error")
+        finally:
+            fmu.freeInstance()
+
+
+FLAVOURS = ("native", "fmi3", "python")
+
+
+def build_flavour(scenario: str | Path, vehicle: str | Path | None, out_dir: str | Path, staging: Staging,
+                  flavour: str = "native") -> dict[str, Path]:
+    """The three FMUs of a scenario as ``uvms-cosim build`` and ``run`` make them: native FMI 2.0
+    (``native``, the default), native FMI 3.0 (``fmi3``) or pythonfmu (``python``). A kind whose
+    compiled core is not in this tree yet is built with pythonfmu (FMI 2.0), with one log line."""
+    from .build import build_fmus
+
+    if flavour not in FLAVOURS:
+        raise UvmsError(f"FMU flavour {flavour!r}: expected one of {', '.join(FLAVOURS)}")
+    kinds = ("plant", "controller", "reference")
+    if flavour == "python":
+        return build_fmus(scenario, vehicle, out_dir, staging=staging)
+    native = tuple(k for k in kinds if k in available_kinds())
+    rest = tuple(k for k in kinds if k not in native)
+    if rest and flavour == "fmi3":
+        raise UvmsError(f"build --fmi3: no compiled core for the {', '.join(rest)} FMU in this tree yet")
+    paths = build_native_fmus(scenario, vehicle, out_dir, native, staging, fmi3=flavour == "fmi3") if native else {}
+    for path in paths.values():
+        check_native_fmu(path, 3 if flavour == "fmi3" else 2)
+    if rest:
+        log.warning("build: no compiled core for the %s FMU in this tree yet: built with pythonfmu", ", ".join(rest))
+        paths.update(build_fmus(scenario, vehicle, out_dir, kinds=rest, staging=staging))
+    return {k: paths[k] for k in kinds}

@@ -235,17 +235,19 @@ def _timing_line(s: dict) -> str:
 @click.option("--keep", is_flag=True, help="Keep the folder an .ssp archive is extracted into (OUT/system).")
 @click.option("--step-timeout", type=float, metavar="S",
               help="End the run when one FMI call has not returned after S seconds (default: no limit).")
+@click.option("--python-fmus", is_flag=True, help="Scenarios: build the pythonfmu FMUs instead of the native ones.")
 @holds_output_folder("run")  # one at a time per folder; earlier results kept until a run starts
 def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorithm: str, step: float | None,
             stop: float | None, out_dir: str, real_time: bool, no_feasibility_check: bool,
-            record: tuple[str, ...], lenient: bool, keep: bool, step_timeout: float | None) -> None:
+            record: tuple[str, ...], lenient: bool, keep: bool, step_timeout: float | None,
+            python_fmus: bool) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
     from uvms.orchestration.cosimulate import RunOptions, cosimulate, is_system_file, run_system
 
     options = RunOptions(algorithm, step, stop, real_time, list(record), plant,
                          Path(controller_fmu) if controller_fmu else None, lenient, keep, not no_feasibility_check,
-                         step_timeout, _process_ends)
+                         step_timeout, _process_ends, "python" if python_fmus else "native")
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
@@ -322,28 +324,38 @@ def inspect_cmd(path: str, lenient: bool) -> None:
 @click.option("--scenario", default="paper", show_default=True, help="Scenario (shipped name or .toml).")
 @click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for the FMUs.")
+@click.option("--fmi3", is_flag=True, help="Native FMI 3.0 FMUs (native arrays, aarch64 too) instead of FMI 2.0.")
+@click.option("--python", "python_fmus", is_flag=True, help="The pythonfmu FMUs (a Python in the host) instead.")
 @click.option("--plant-fmi3", is_flag=True, help="Also build the plant as an FMI 3.0 FMU (pythonfmu3, native arrays).")
 @holds_output_folder("build")  # one at a time per folder; earlier results kept until a run starts
-def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool) -> None:
-    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
-    its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
+def build_cmd(vehicle: str | None, scenario: str, out_dir: str, fmi3: bool, python_fmus: bool, plant_fmi3: bool) -> None:
+    """Build the plant, controller and reference-generator FMUs of a scenario (native FMI 2.0 co-simulation
+    by default: C only, Linux x86_64, Windows x86_64, sources inside), and for FMI 2.0 its system as SSP
+    (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
-    from uvms.fmus.build import Staging, build_fmus
+    from uvms.fmus.build import Staging
+    from uvms.fmus.native_build import build_flavour
     from uvms.orchestration.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
+    if fmi3 and python_fmus:
+        raise click.UsageError("--fmi3 and --python exclude each other")
     scen = load_scenario(scenario, plant=vehicle)
+    flavour = "fmi3" if fmi3 else "python" if python_fmus else "native"
     with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
-        fmus = build_fmus(scenario, vehicle, out_dir, staging=staging)
-        system, connectors = default_system(scen, fmus)
-        ssd = staging.path(f"{system.name}.ssd")
-        write_ssd(ssd, system, connectors)
-        write_ssp(staging.path(f"{system.name}.ssp"), system, connectors)
+        fmus = build_flavour(scenario, vehicle, out_dir, staging, flavour)
+        ssd = None
+        if not fmi3:  # the system's start values name FMI 2.0 scalars
+            system, connectors = default_system(scen, fmus)
+            ssd = staging.path(f"{system.name}.ssd")
+            write_ssd(ssd, system, connectors)
+            write_ssp(staging.path(f"{system.name}.ssp"), system, connectors)
         staging.commit()
     for kind, path in fmus.items():
         click.echo(f"{kind:10s} {staging.final(path.name)}")
-    click.echo(f"{'system':10s} {staging.final(ssd.name)}")
-    click.echo(f"{'archive':10s} {staging.final(ssd.with_suffix('.ssp').name)}")
+    if ssd is not None:
+        click.echo(f"{'system':10s} {staging.final(ssd.name)}")
+        click.echo(f"{'archive':10s} {staging.final(ssd.with_suffix('.ssp').name)}")
     if plant_fmi3:
         from uvms.fmus.build3 import build_plant_fmu3
 

@@ -24,7 +24,8 @@ from typing import Callable
 
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
-from uvms.fmus.build import Staging, build_fmus
+from uvms.fmus.build import Staging
+from uvms.fmus.native_build import build_flavour
 from uvms.fmus.connections import interface_connections
 from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
@@ -66,6 +67,7 @@ class RunOptions:
     feasibility: bool = True
     step_timeout: float | None = None
     on_process_end: Callable[[ProcessEnds], None] | None = None
+    fmus: str = "native"  # the scenario's FMUs: native (C, FMI 2.0) or python (pythonfmu)
 
     def settings(self, step: float, stop: float) -> Settings:
         if self.step_timeout is not None and not (math.isfinite(self.step_timeout) and self.step_timeout > 0):
@@ -332,7 +334,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     # The FMUs are built beside OUT/fmus and moved into it only once every check of the run has passed,
     # so that a refused run leaves an earlier run's FMUs as they were.
     with Staging(out_dir / "fmus") as staging:
-        staged = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus", staging=staging)
+        staged = build_flavour(scenario, vehicle, out_dir / "fmus", staging, options.fmus)
         system, _ = default_system(scen, staged)
         system = swap_components(system, plant_fmu, controller_fmu, options.lenient)
         mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}
