@@ -1,4 +1,4 @@
-"""Benchmark of the plant dynamics (issues #2, #13): microseconds per call, side by side with Pinocchio.
+"""Benchmark of the plant dynamics (issues #2, #13, #19): microseconds per call, side by side with Pinocchio.
 
 Prints, measured in one run with the calls interleaved: forward dynamics with added mass (ABA, the
 public ``forward_dynamics``) of aiauv against Pinocchio's ``aba`` on the rigid URDF, M (CRBA) against
@@ -22,7 +22,9 @@ import numpy as np
 
 from uvms.plant import Plant, bias_forces, build_model, forward_dynamics, load_vehicle, mass_matrix, to_urdf
 
-TARGET_RATIO, TARGET_INTERVAL_US = 2.0, 50.0
+TARGETS = {"fd": 1.2, "M": 1.2, "bias": 1.5}  # ratios to Pinocchio's aba, crba, rnea (issue #19)
+TARGET_INTERVAL_US = 15.0  # on a machine whose Pinocchio aba takes AT_ABA_US
+AT_ABA_US = 2.9
 
 
 def minimum_us(calls: dict, repeats: int = 200, budget_s: float = 0.002) -> dict:
@@ -108,16 +110,18 @@ def main() -> None:
     t = minimum_us(calls)
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print("aiauv (n = 8, m = 9, with added mass, damping, restoring), microseconds per call from Python:")
-    rows = [("forward dynamics (ABA)", "fd", "pin_aba", f"target <= {TARGET_RATIO:g}"),
-            ("M (CRBA)", "M", "pin_crba", ""), ("bias forces (RNEA)", "bias", "pin_rnea", "")]
-    for label, ours, theirs, target in rows:
+    rows = [("forward dynamics (ABA)", "fd", "pin_aba"), ("M (CRBA)", "M", "pin_crba"),
+            ("bias forces (RNEA)", "bias", "pin_rnea")]
+    for label, ours, theirs in rows:
         line = f"  {label:34s} {t[ours]:7.2f}"
         if theirs in t:
-            line += f"   Pinocchio (rigid URDF) {t[theirs]:6.2f}   ratio {t[ours] / t[theirs]:5.2f}  {target}"
+            line += (f"   Pinocchio (rigid URDF) {t[theirs]:6.2f}   ratio {t[ours] / t[theirs]:5.2f}  "
+                     f"target <= {TARGETS[ours]:g}")
         print(line)
+    scaled = f"{TARGET_INTERVAL_US * t['pin_aba'] / AT_ABA_US:.1f}" if "pin_aba" in t else "n/a"
     print(f"  plant interval 10 ms (3 RK4 substeps) {t['interval']:7.1f}   ({t['interval'] / 12:.2f} per evaluation of "
-          f"eq. (1b)); target <= {TARGET_INTERVAL_US:g}" + (f"; {t['interval'] / t['pin_aba']:.1f} Pinocchio aba calls"
-                                                           if "pin_aba" in t else ""))
+          f"eq. (1b)); target <= {TARGET_INTERVAL_US:g} where aba takes {AT_ABA_US:g}, so <= {scaled} here"
+          + (f"; {t['interval'] / t['pin_aba']:.1f} Pinocchio aba calls" if "pin_aba" in t else ""))
     print("synthetic chains (with added mass), microseconds per call:")
     links, fd, iv = [4, 8, 16, 32, 64], [], []
     with tempfile.TemporaryDirectory() as tmp:

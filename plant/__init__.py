@@ -9,7 +9,6 @@ Stable public API::
     plant = Plant(model, current=(0.5, 0, 0)); plant.advance(0.01, tau_thr, tau_joint)
 """
 
-from . import compiled  # noqa: F401  (first: the kernels' disk cache checked before any is loaded)
 from .currents import CurrentProfile
 from .dynamics import (T_matrix, bias_forces, coriolis_forces, coriolis_matrix, damping_forces, damping_matrix,
                        forward_dynamics, input_matrix, inverse_dynamics, mass_matrix, restoring_forces)

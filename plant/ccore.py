@@ -22,6 +22,7 @@ ABI = 1  # UVMS_CORE_ABI in plant/core/uvms_core.h
 LIBRARY_ENV = "UVMS_CORE_LIBRARY"
 
 _lib: ctypes.CDLL | None = None
+_pylib: ctypes.PyDLL | None = None
 
 
 def library_path() -> Path:
@@ -53,9 +54,14 @@ def lib() -> ctypes.CDLL:
     return _lib
 
 
-def declare(name: str, argtypes: list, restype=ctypes.c_int):
-    """The core's function ``name`` with its C signature declared (ctypes then converts no more than it must)."""
-    fn = getattr(lib(), name)
+def declare(name: str, argtypes: list, restype=ctypes.c_int, gil: bool = False):
+    """The core's function ``name`` with its C signature declared (ctypes then converts no more than it must).
+    ``gil``: called with the GIL held (ctypes.PyDLL), for functions on scratch shared between threads and
+    short enough that releasing the GIL would cost more than it frees."""
+    global _pylib
+    if gil and _pylib is None:
+        _pylib = ctypes.PyDLL(lib()._name)
+    fn = getattr(_pylib if gil else lib(), name)
     fn.argtypes, fn.restype = argtypes, restype
     return fn
 

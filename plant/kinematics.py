@@ -1,4 +1,5 @@
-"""Kinematics: link and frame poses, Jacobians, the centre of gravity and the total momentum.
+"""Kinematics: link and frame poses, Jacobians, the centre of gravity and the total momentum (by the
+compiled core, ``uvms.plant.binding``).
 
 World frame: NED (z down), inertial. Frame Jacobians map zeta to [linear velocity; angular velocity]
 in world coordinates, as the task Jacobians of eq. (5)-(6) need.
@@ -8,46 +9,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from numba import njit
-
-from . import rbda
 from .model import Model
-from .spatial import _JIT, rots_to_quats, skew
 
 
 def link_poses(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World rotations R[i] (link to world) and origins o[i] of all links, base first."""
-    return _link_poses(model.packed, np.ascontiguousarray(xi, dtype=float))
-
-
-@njit(**_JIT)
-def _link_poses(buf, xi):
-    a = rbda.unpack(buf)
-    return rbda.forward_kinematics(a, rbda.joint_rotations(a, xi[7:]), xi[0:3], xi[3:7])
+    return model.core.poses(xi)
 
 
 def pose_signals(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The link origins o[i], the links' quaternions and the CG, in one compiled call (the poses the
     plant publishes after every step)."""
-    return _pose_signals(model.packed, np.ascontiguousarray(xi, dtype=float))
-
-
-@njit(**_JIT)
-def _pose_signals(buf, xi):
-    a = rbda.unpack(buf)
-    R, o = rbda.forward_kinematics(a, rbda.joint_rotations(a, xi[7:]), xi[0:3], xi[3:7])
-    return o, rots_to_quats(R), rbda.centre_of_gravity(a, R, o)
+    return model.core.poses(xi, R=False, quat=True, cg=True)
 
 
 def link_jacobians(model: Model, theta: np.ndarray) -> np.ndarray:
     """Body Jacobians J[i] (6 x (6 + n)): link i's spatial velocity in its own coordinates is J[i] zeta."""
-    return _body_jacobians(model.packed, np.ascontiguousarray(theta, dtype=float))
-
-
-@njit(**_JIT)
-def _body_jacobians(buf, theta):
-    a = rbda.unpack(buf)
-    return rbda.body_jacobians(a, rbda.joint_rotations(a, theta))
+    return model.core.jacobians(theta)[0]
 
 
 def frame_of(model: Model, name: str) -> tuple[int, np.ndarray, np.ndarray]:
@@ -76,9 +54,10 @@ def frame_jacobian(model: Model, xi: np.ndarray, name: str) -> np.ndarray:
     i, r, _ = frame_of(model, name)
     R, _ = link_poses(model, xi)
     J = link_jacobians(model, xi[7:])[i]
+    r_hat = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
     W = np.zeros((6, 6))
     W[0:3, 0:3] = R[i]
-    W[0:3, 3:6] = -R[i] @ skew(r)
+    W[0:3, 3:6] = -R[i] @ r_hat
     W[3:6, 3:6] = R[i]
     return W @ J
 
@@ -86,16 +65,10 @@ def frame_jacobian(model: Model, xi: np.ndarray, name: str) -> np.ndarray:
 def cg_position(model: Model, xi: np.ndarray, poses: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Position of the system's centre of gravity in the world frame (``poses``: link_poses(xi) if known)."""
     if poses is None:
-        return _cg_position(model.packed, np.ascontiguousarray(xi, dtype=float))
+        return model.core.centre_of_gravity(xi)
     R, o = poses
-    return rbda.centre_of_gravity(model.arrays, np.ascontiguousarray(R), np.ascontiguousarray(o))
-
-
-@njit(**_JIT)
-def _cg_position(buf, xi):
-    a = rbda.unpack(buf)
-    R, o = rbda.forward_kinematics(a, rbda.joint_rotations(a, xi[7:]), xi[0:3], xi[3:7])
-    return rbda.centre_of_gravity(a, R, o)
+    a = model.arrays
+    return np.einsum("i,ik->k", a.mass, o + np.einsum("ikl,il->ik", R, a.cg)) / a.mass.sum()
 
 
 def momentum(model: Model, xi: np.ndarray, zeta: np.ndarray, current=None) -> np.ndarray:
@@ -119,42 +92,5 @@ def momenta(model: Model, xi: np.ndarray, zeta: np.ndarray, current=None,
             with_fluid: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """(rigid_body_momentum, momentum) in one compiled call, sharing the kinematics (the plant publishes
     both after every step); without ``with_fluid`` the second is not computed (zeros)."""
-    V_c = np.zeros(3) if current is None else np.asarray(current, float).reshape(3)
-    return _momenta_about_cg(model.packed, np.ascontiguousarray(xi, dtype=float),
-                             np.ascontiguousarray(zeta, dtype=float), V_c, with_fluid)
-
-
-@njit(**_JIT)
-def _momenta_about_cg(buf, xi, zeta, V_c, with_fluid: bool):
-    a = rbda.unpack(buf)
-    n = a.parent.shape[0] - 1
-    E = rbda.joint_rotations(a, xi[7:7 + n])
-    R, o = rbda.forward_kinematics(a, E, xi[0:3], xi[3:7])
-    v, _ = rbda.link_velocities(a, E, zeta[0:6], zeta[6:])
-    hb = rbda.base_momentum_of(a, E, v, a.I_rb)  # momentum at the base origin, base coordinates
-    cg = rbda.centre_of_gravity(a, R, o)
-    d = cg - xi[0:3]
-    r = np.empty(3)  # the CG in base coordinates; the shift to the CG is h_c = Ad_cb^{-T} h_b
-    for k in range(3):
-        r[k] = R[0, 0, k] * d[0] + R[0, 1, k] * d[1] + R[0, 2, k] * d[2]
-    h_fluid = np.zeros(6)
-    if with_fluid:  # + the fluid's impulse, on the velocities relative to the water
-        zeta_r = zeta.copy()
-        for k in range(3):
-            zeta_r[k] -= R[0, 0, k] * V_c[0] + R[0, 1, k] * V_c[1] + R[0, 2, k] * V_c[2]
-        v_r, _ = rbda.link_velocities(a, E, zeta_r[0:6], zeta_r[6:])
-        h_fluid = _about_cg(R, r, hb + rbda.base_momentum_of(a, E, v_r, a.I - a.I_rb))
-    return _about_cg(R, r, hb), h_fluid
-
-
-@njit(**_JIT)
-def _about_cg(R, r, hb):
-    """A momentum at the base origin in base coordinates, about the CG (base coordinates r) in world axes."""
-    lin = hb[0:3]
-    ang = hb[3:6] - np.array([r[1] * lin[2] - r[2] * lin[1], r[2] * lin[0] - r[0] * lin[2],
-                              r[0] * lin[1] - r[1] * lin[0]])
-    h = np.empty(6)
-    for k in range(3):
-        h[k] = R[0, k, 0] * lin[0] + R[0, k, 1] * lin[1] + R[0, k, 2] * lin[2]
-        h[3 + k] = R[0, k, 0] * ang[0] + R[0, k, 1] * ang[1] + R[0, k, 2] * ang[2]
-    return h
+    V_c = None if current is None else np.asarray(current, float).reshape(3)
+    return model.core.momenta(xi, zeta, V_c, with_fluid)

@@ -1,20 +1,57 @@
-"""The multibody model: a loaded ``Vehicle`` turned into the arrays the compiled kernels take."""
+"""The multibody model: a loaded ``Vehicle`` turned into the arrays of the compiled core."""
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
+from .binding import PlantCore
 from .hydrodynamics import rigid_inertia
-from .rbda import ModelArrays, pack
 from .vehicle import Vehicle
+
+
+class ModelArrays(NamedTuple):
+    """The multibody model as plain arrays (what the compiled core's buffers are built from, docs/core.md)."""
+
+    parent: np.ndarray  # (nb,) int64, parent[0] = -1
+    E_tree: np.ndarray  # (nb, 3, 3) rotation parent axes -> joint axes at theta = 0
+    r_tree: np.ndarray  # (nb, 3) joint origin in parent coordinates
+    axis: np.ndarray  # (nb, 3) unit joint axis in child coordinates (row 0 unused)
+    I: np.ndarray  # (nb, 6, 6) generalised inertia at link origin (rigid + added mass)
+    mass: np.ndarray  # (nb,) rigid-body mass
+    cg: np.ndarray  # (nb, 3) centre of gravity in link coordinates
+    volume: np.ndarray  # (nb,) displaced volume
+    cb: np.ndarray  # (nb, 3) centre of buoyancy in link coordinates
+    D_lin: np.ndarray  # (nb, 6, 6) linear damping at r_d (link axes)
+    D_quad: np.ndarray  # (nb, 6) quadratic damping coefficients at r_d (link axes)
+    r_d: np.ndarray  # (nb, 3) point at which damping acts, link coordinates
+    thr_link: np.ndarray  # (m,) int64 link index of each thruster
+    thr_pos: np.ndarray  # (m, 3) thruster position, link coordinates
+    thr_dir: np.ndarray  # (m, 3) unit thrust direction, link coordinates
+    env: np.ndarray  # (2,) [gravity acceleration (NED, +z down), fluid density]
+    I_rb: np.ndarray  # (nb, 6, 6) the rigid-body part of I (I - I_rb is the added mass)
+
+
+_CORES: weakref.WeakValueDictionary = weakref.WeakValueDictionary()  # id(arrays) -> the PlantCore built on them
+
+
+def core_of(arrays: ModelArrays, source: str = "<model arrays>", link_names: list[str] | None = None) -> PlantCore:
+    """The compiled core's model of these arrays, built (and checked) once while a holder keeps it."""
+    core = _CORES.get(id(arrays))
+    if core is None or core.arrays is not arrays:
+        core = PlantCore(arrays, source, link_names)
+        core.arrays = arrays
+        _CORES[id(arrays)] = core
+    return core
 
 
 @dataclass(frozen=True)
 class Model:
-    """A vehicle's dynamic model. ``arrays`` feed ``uvms.plant.rbda``; the rest is for people.
+    """A vehicle's dynamic model. ``arrays`` feed the compiled core (``core``); the rest is for people.
 
     Options: ``added_mass``, ``damping`` and ``restoring`` switch those effects off (the tests of
     energy and momentum conservation, and Assumption 4's rigid controller model, use this).
@@ -27,9 +64,9 @@ class Model:
     restoring: bool
 
     @cached_property
-    def packed(self) -> tuple:
-        """``arrays`` as six arrays (``rbda.pack``): what the compiled entry points take."""
-        return pack(self.arrays)
+    def core(self) -> PlantCore:
+        """The compiled core's model and data block of ``arrays`` (built and checked on first use)."""
+        return core_of(self.arrays, self.vehicle.source, [lk.name for lk in self.vehicle.links])
 
     @property
     def n(self) -> int:
@@ -51,7 +88,9 @@ class Model:
 
 def build_model(vehicle: Vehicle, added_mass: bool = True, damping: bool = True,
                 restoring: bool = True) -> Model:
-    """Build the model arrays of a vehicle (link order = vehicle order, base first)."""
+    """Build the model arrays of a vehicle (link order = vehicle order, base first); data the compiled
+    core could not take (a zero mass, an inertia not positive definite, an index out of range) is
+    refused with the vehicle's file and the field named (``VehicleError``)."""
     links, joints, thr = vehicle.links, vehicle.joints, vehicle.thrusters
     nb = len(links)
     parent = np.full(nb, -1, dtype=np.int64)
@@ -80,4 +119,6 @@ def build_model(vehicle: Vehicle, added_mass: bool = True, damping: bool = True,
         env=np.array([vehicle.gravity if restoring else 0.0, vehicle.fluid_density]),
         I_rb=np.ascontiguousarray(I_rb),
     )
-    return Model(vehicle, arrays, added_mass, damping, restoring)
+    model = Model(vehicle, arrays, added_mass, damping, restoring)
+    model.core  # noqa: B018  (checked and built now: bad data is refused where the model is built)
+    return model

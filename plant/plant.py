@@ -3,7 +3,7 @@
 This is the object the plant FMU (#4) and the in-process simulation (#3) step. Integration is
 classical RK4 with substeps no longer than ``max_step``, so the accuracy does not depend on the
 interval the caller asks for; the quaternion is renormalised after every substep. The state is
-integrated relative to the water (``uvms.plant.dynamics.rk4_water``), in a current that is constant
+integrated relative to the water (``uvms_plant_advance`` of the compiled core), in a current that is constant
 or a ``CurrentProfile`` of time (substeps then also end where its acceleration changes). Assigning
 ``plant.current`` between intervals changes the current as a step: the vehicle keeps its velocity
 over the ground (no impulse), which is how an importer's piecewise-constant input is taken.
@@ -16,13 +16,10 @@ import math
 
 import numpy as np
 
-from numba import njit
-
 from .currents import CurrentProfile, constant_current
-from .dynamics import STILL_WATER, advance_kernel, water
+from .dynamics import water
 from .errors import StateError
 from .model import Model
-from .spatial import _JIT
 
 log = logging.getLogger(__name__)
 _F64 = np.dtype(np.float64)
@@ -43,8 +40,7 @@ class Plant:
         n = model.n
         self._x = np.zeros(13 + 2 * n)
         self._x[3] = 1.0
-        # load (or compile, the first time) the integrator now rather than in the first interval
-        _all_finite(advance_kernel(model.packed, self._x, np.zeros(model.m + n), STILL_WATER, 1e-3, 1))
+        self._core = model.core
 
     @property
     def current(self) -> np.ndarray | CurrentProfile:
@@ -57,7 +53,7 @@ class Plant:
             self._current, self._water = value, None
         else:
             self._current = constant_current(value)
-            self._water = water(self._current)
+            self._water = water(self._current) if self._current.any() else None
 
     def current_velocity(self, t: float | None = None) -> np.ndarray:
         """V_c at time t (the plant's time by default), m/s, world frame."""
@@ -126,17 +122,18 @@ class Plant:
             tau_thr = self._vector("tau_thr", tau_thr, self.model.m)
             tau_joint = self._vector("tau_joint", tau_joint, self.model.n)
         u = np.concatenate([tau_thr, tau_joint])
-        pieces = [(self.time, float(dt), self._water)] if self._water is not None else \
+        pieces = [(self.time, float(dt), self._water)] if not isinstance(self._current, CurrentProfile) else \
             self._current.pieces(self.time, self.time + float(dt))
         x_new = self._x
-        try:
-            for _, length, w in pieces:
-                substeps = max(1, math.ceil(length / self.max_step - 1e-9))
-                x_new = advance_kernel(self.model.packed, x_new, u, w, length, substeps)
-        except (np.linalg.LinAlgError, ZeroDivisionError):
-            x_new = np.full_like(self._x, np.nan)
-        if not _all_finite(x_new):
-            raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); state left unchanged")
+        for _, length, w in pieces:
+            substeps = max(1, math.ceil(length / self.max_step - 1e-9))
+            status, x_new = self._core.advance(x_new, u, w, length, substeps)
+            if status == 1:
+                raise StateError(f"t = {self.time:.6g} s: an articulated-body inertia became singular; state left "
+                                 f"unchanged")
+            if status != 0:
+                raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); state left "
+                                 f"unchanged")
         self._x = x_new
         self.time += float(dt)
         return self._x.copy()
@@ -158,9 +155,6 @@ class Plant:
         return np.ascontiguousarray(v)
 
 
-@njit(**_JIT)
+
 def _all_finite(x: np.ndarray) -> bool:
-    for v in x:
-        if not np.isfinite(v):
-            return False
-    return True
+    return bool(np.isfinite(x).all())

@@ -162,11 +162,11 @@ def evaluate(model: Model, s: dict[str, np.ndarray], k: int) -> dict[str, np.nda
 
 
 def controller_kernels(model: Model, s: dict[str, np.ndarray], k: int) -> dict[str, np.ndarray]:
-    """The outputs of the plant's numba kernels the controller calls (uvms.plant.dynamics, uvms.plant.rbda)."""
-    from uvms.plant import rbda
-    from uvms.plant.dynamics import configuration_kernel, kinematics_kernel, velocity_kernel
+    """The plant kernels the controller calls (uvms.plant.dynamics) and the algorithms themselves (the
+    ``rbda.*`` names of the numba kernels they were recorded from)."""
+    from uvms.plant.dynamics import configuration_kernel, kinematics_kernel, link_jacobians, velocity_kernel
 
-    a, n = model.arrays, model.n
+    a, n, m = model.arrays, model.n, model.m
     xi, zeta, u, zd, f_ext = s["xi"][k], s["zeta"][k], s["u"][k], s["zeta_dot"][k], s["f_ext"][k]
     theta = np.ascontiguousarray(xi[7:])
     out: dict[str, np.ndarray] = {}
@@ -175,15 +175,24 @@ def controller_kernels(model: Model, s: dict[str, np.ndarray], k: int) -> dict[s
     for name, value in zip(("R", "o", "J", "M", "p_cg"), kinematics_kernel(a, xi)):
         out[f"kinematics_kernel.{name}"] = value
     out["velocity_kernel.C"], out["velocity_kernel.D"] = velocity_kernel(a, theta, zeta)
-    E = rbda.joint_rotations(a, theta)
+    E = model.core.joint_rotations(theta)
     out["rbda.joint_rotations"] = E
-    out["rbda.joint_transforms"] = rbda.joint_transforms(a, theta)
-    out["rbda.link_jacobians.J"], out["rbda.link_jacobians.Jd"] = rbda.link_jacobians(a, E, np.ascontiguousarray(zeta[6:]))
-    out["rbda.rnea"] = rbda.rnea(a, E, zeta[0:6], np.ascontiguousarray(zeta[6:]), zd, f_ext)
-    out["rbda.crba"] = rbda.crba(a, E)
-    v, vJ = rbda.link_velocities(a, E, zeta[0:6], np.ascontiguousarray(zeta[6:]))
-    out["rbda.aba"] = rbda.aba(a, E, v, vJ, np.ascontiguousarray(u[model.m:]), f_ext).copy()
+    out["rbda.joint_transforms"] = joint_transforms(E, a.r_tree)
+    out["rbda.link_jacobians.J"], out["rbda.link_jacobians.Jd"] = link_jacobians(model, theta, zeta[6:])
+    out["rbda.rnea"] = model.core.rnea(theta, zeta, zd, f_ext)
+    out["rbda.crba"] = model.core.mass_matrix(theta)
+    out["rbda.aba"] = model.core.aba(theta, zeta, u[m:], f_ext)
     return out
+
+
+def joint_transforms(E: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """i_X_parent(i) = [[E, -E r^], [0, E]] of each joint's rotation block E and offset r."""
+    X = np.zeros((E.shape[0], 6, 6))
+    for i in range(E.shape[0]):
+        r_hat = np.array([[0.0, -r[i, 2], r[i, 1]], [r[i, 2], 0.0, -r[i, 0]], [-r[i, 1], r[i, 0], 0.0]])
+        X[i, 0:3, 0:3] = X[i, 3:6, 3:6] = E[i]
+        X[i, 0:3, 3:6] = -E[i] @ r_hat
+    return X
 
 
 # ----------------------------------------------------------------------------------------------

@@ -66,7 +66,7 @@ def test_accuracy_does_not_depend_on_the_interval_asked_for(models):
 
 def test_the_published_derived_signals_equal_the_kinematics_they_stand_for():
     """PlantSignals computes the link poses, the CG and both momenta in one compiled call each: the same
-    numbers as link_poses with rot_to_quat per link, cg_position and the two momenta computed alone
+    numbers (the quaternions to rounding) as link_poses with rot_to_quat per link, cg_position and the two momenta computed alone
     (here in a current, where the fluid's impulse is taken on the relative velocities)."""
     from uvms.plant import build_model, cg_position, link_poses, load_vehicle, momentum, rigid_body_momentum
     from uvms.plant.signals import PlantSignals
@@ -88,7 +88,8 @@ def test_the_published_derived_signals_equal_the_kinematics_they_stand_for():
         signals.refresh_momentum()
         R, o = link_poses(model, xi)
         for i, (p_link, q_link) in enumerate(signals.links.values()):
-            assert np.array_equal(p_link, o[i]) and np.array_equal(q_link, rot_to_quat(np.ascontiguousarray(R[i])))
+            assert np.array_equal(p_link, o[i])
+            assert np.allclose(q_link, rot_to_quat(np.ascontiguousarray(R[i])), rtol=0, atol=1e-15)
         assert np.allclose(signals.out["p_cg"], cg_position(model, xi), rtol=0, atol=1e-14)
         assert np.allclose(signals.out["h_rigid"], rigid_body_momentum(model, xi, zeta), rtol=0, atol=1e-12)
         assert np.allclose(signals.out["h_with_fluid"], momentum(model, xi, zeta, [0.3, -0.2, 0.1]), rtol=0, atol=1e-12)

@@ -133,6 +133,13 @@ void uvms_plant_poses(const uvms_plant_model *m, uvms_plant_data *d, const doubl
 void uvms_plant_momenta(const uvms_plant_model *m, uvms_plant_data *d, const double *xi, const double *zeta,
                         const double *V_c, double *h_rigid, double *h_fluid);
 
+/* RNEA and ABA with their kinematics (joint rotations, link velocities of zeta) done first: tau for
+ * zeta_dot, and zeta_dot for tau_joint, under link forces f_ext (nb,6; NULL: none), no current. */
+void uvms_plant_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *theta, const double *zeta,
+                     const double *zeta_dot, const double *f_ext, double *tau);
+uvms_status uvms_plant_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *theta, const double *zeta,
+                           const double *tau_joint, const double *f_ext, double *zeta_dot);
+
 /* ---- the algorithms (Featherstone, RBDA 2008), over the per-link quantities of d ------------- */
 
 /* d->E[i]: rotation block of i_X_parent(i), Rot(axis_i, theta_i)^T E_tree_i. */
@@ -152,7 +159,7 @@ void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta
 /* CRBA from d->E: M (N x N). */
 void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M);
 /* ABA from d->E, d->v, d->vJ: zeta_dot for joint torques tau_joint and link forces f_ext (NULL: none).
- * UVMS_SINGULAR when an articulated inertia is not positive definite. */
+ * UVMS_SINGULAR when an articulated inertia is not positive definite, UVMS_NONFINITE when it is not finite. */
 uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_joint, const double *f_ext,
                      double *zeta_dot);
 /* From d->E: body Jacobians J (nb,6,N), and Jd (nb,6,N) for theta_dot when Jd is not NULL. */

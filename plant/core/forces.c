@@ -1,0 +1,40 @@
+/* The external link forces of eq. (1b): restoring (weight at the CG, buoyancy at the CB under the
+ * apparent gravity), damping (linear + quadratic at the damping point, on the velocity relative to the
+ * water) and thrust (each thruster along its direction, at its position), per link at its origin. */
+#include <math.h>
+
+#include "plant.h"
+#include "spatial.h"
+
+void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_thr) {
+    for (int i = 0; i < m->nb; i++) {
+        const double *g = d->gl + 3 * i, *v = d->v + 6 * i;
+        double *f = d->f + 6 * i;
+        /* restoring: m g at the CG, -rho V g at the CB */
+        const double mw = m->mass[i], mb = -m->rho * m->volume[i];
+        double cw[3], cb[3];
+        cross3(m->cg + 3 * i, g, cw);
+        cross3(m->cb + 3 * i, g, cb);
+        const double f_r[6] = {(mw + mb) * g[0], (mw + mb) * g[1], (mw + mb) * g[2],
+                               mw * cw[0] + mb * cb[0], mw * cw[1] + mb * cb[1], mw * cw[2] + mb * cb[2]};
+        /* damping: -(D_lin + D_quad |v_d|) v_d at r_d, v_d = v + w x r_d */
+        const double *r = m->r_d + 3 * i, *Dq = m->D_quad + 6 * i;
+        double wr[3], Dv[6], fd[6], rf[3];
+        cross3(v + 3, r, wr);
+        const double vd[6] = {v[0] + wr[0], v[1] + wr[1], v[2] + wr[2], v[3], v[4], v[5]};
+        mat6v(m->D_lin + 36 * i, vd, Dv);
+        for (int k = 0; k < 6; k++) fd[k] = Dv[k] * -1.0 - Dq[k] * fabs(vd[k]) * vd[k];
+        /* moved to the link origin */
+        cross3(r, fd, rf);
+        for (int k = 0; k < 3; k++) f[k] = f_r[k] + fd[k], f[3 + k] = f_r[3 + k] + (fd[3 + k] + rf[k]);
+    }
+    if (!tau_thr) return;
+    /* thrust tau_k d_k at r_k */
+    for (int k = 0; k < m->m; k++) {
+        const double t = tau_thr[k], *dir = m->thr_dir + 3 * k;
+        double rd[3];
+        cross3(m->thr_pos + 3 * k, dir, rd);
+        double *f = d->f + 6 * m->thr_link[k];
+        for (int a = 0; a < 3; a++) f[a] += t * dir[a], f[3 + a] += t * rd[a];
+    }
+}

@@ -1,0 +1,293 @@
+/* The recursive multibody algorithms (Featherstone, Rigid Body Dynamics Algorithms, 2008) over the
+ * generalised link inertias (rigid + added mass, Schmidt-Didlaukies et al. 2018), giving eq. (1b):
+ * rnea (inverse dynamics), crba (M), aba (forward dynamics), the C and D matrices. */
+#include <math.h>
+
+#include "plant.h"
+#include "spatial.h"
+
+/* out += X^T I X for a symmetric 6x6 I = [[A, B], [B^T, C]] and X = (E, r), by blocks: with A' = E^T A E,
+ * B' = E^T B E, C' = E^T C E and W = B' - A' r^, X^T I X = [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
+static void xinertia_t_add(double *out, const double *E, const double *r, const double *I, double *work) {
+    double *AE = work, *BE = work + 9, *CE = work + 18, *A1 = work + 27, *B1 = work + 36, *C1 = work + 45;
+    /* A E, B E, C E */
+    for (int k = 0; k < 3; k++)
+        for (int b = 0; b < 3; b++) {
+            const double e0 = E[b], e1 = E[3 + b], e2 = E[6 + b];
+            AE[3 * k + b] = I[6 * k] * e0 + I[6 * k + 1] * e1 + I[6 * k + 2] * e2;
+            BE[3 * k + b] = I[6 * k + 3] * e0 + I[6 * k + 4] * e1 + I[6 * k + 5] * e2;
+            CE[3 * k + b] = I[6 * (3 + k) + 3] * e0 + I[6 * (3 + k) + 4] * e1 + I[6 * (3 + k) + 5] * e2;
+        }
+    /* A', B', C' (A', C' upper triangles) */
+    for (int a = 0; a < 3; a++) {
+        const double e0 = E[a], e1 = E[3 + a], e2 = E[6 + a];
+        for (int b = 0; b < 3; b++) {
+            B1[3 * a + b] = e0 * BE[b] + e1 * BE[3 + b] + e2 * BE[6 + b];
+            if (b >= a) {
+                A1[3 * a + b] = e0 * AE[b] + e1 * AE[3 + b] + e2 * AE[6 + b];
+                C1[3 * a + b] = e0 * CE[b] + e1 * CE[3 + b] + e2 * CE[6 + b];
+            }
+        }
+    }
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < a; b++) A1[3 * a + b] = A1[3 * b + a];
+    /* W = B' - A' r^ (kept in AE), the off-diagonal blocks and A' */
+    const double rx = r[0], ry = r[1], rz = r[2];
+    double *Wm = AE;
+    for (int a = 0; a < 3; a++) {
+        const double a0 = A1[3 * a], a1 = A1[3 * a + 1], a2 = A1[3 * a + 2];
+        const double W0 = B1[3 * a] - (a1 * rz - a2 * ry);
+        const double W1 = B1[3 * a + 1] - (a2 * rx - a0 * rz);
+        const double W2 = B1[3 * a + 2] - (a0 * ry - a1 * rx);
+        Wm[3 * a] = W0, Wm[3 * a + 1] = W1, Wm[3 * a + 2] = W2;
+        out[6 * a + 3] += W0;
+        out[6 * a + 4] += W1;
+        out[6 * a + 5] += W2;
+        out[6 * 3 + a] += W0;
+        out[6 * 4 + a] += W1;
+        out[6 * 5 + a] += W2;
+        for (int b = 0; b < 3; b++) out[6 * a + b] += A1[3 * a + b];
+    }
+    /* C' + r^ W - B'^T r^ (symmetric) */
+    for (int b = 0; b < 3; b++) {
+        const double w0 = Wm[b], w1 = Wm[3 + b], w2 = Wm[6 + b];
+        const double rw[3] = {ry * w2 - rz * w1, rz * w0 - rx * w2, rx * w1 - ry * w0};
+        for (int a = 0; a <= b; a++) {
+            const double b0 = B1[a], b1 = B1[3 + a], b2 = B1[6 + a];
+            const double bxr = b == 0 ? b1 * rz - b2 * ry : (b == 1 ? b2 * rx - b0 * rz : b0 * ry - b1 * rx);
+            const double v = C1[3 * a + b] + rw[a] - bxr;
+            out[6 * (3 + a) + 3 + b] += v;
+            if (a != b) out[6 * (3 + b) + 3 + a] += v;
+        }
+    }
+}
+
+/* Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky into L (6x6); x may be b. */
+static uvms_status spd_solve6(const double *A, const double *b, double *L, double *x) {
+    /* A = L L^T */
+    for (int j = 0; j < 6; j++) {
+        double s = A[6 * j + j];
+        for (int k = 0; k < j; k++) s -= L[6 * j + k] * L[6 * j + k];
+        if (!isfinite(s)) return UVMS_NONFINITE;
+        if (!(s > 0.0)) return UVMS_SINGULAR;
+        L[6 * j + j] = sqrt(s);
+        for (int i = j + 1; i < 6; i++) {
+            s = A[6 * i + j];
+            for (int k = 0; k < j; k++) s -= L[6 * i + k] * L[6 * j + k];
+            L[6 * i + j] = s / L[6 * j + j];
+        }
+    }
+    /* L y = b, then L^T x = y */
+    for (int i = 0; i < 6; i++) {
+        double s = b[i];
+        for (int k = 0; k < i; k++) s -= L[6 * i + k] * x[k];
+        x[i] = s / L[6 * i + i];
+    }
+    for (int i = 5; i >= 0; i--) {
+        double s = x[i];
+        for (int k = i + 1; k < 6; k++) s -= L[6 * k + i] * x[k];
+        x[i] = s / L[6 * i + i];
+    }
+    return UVMS_OK;
+}
+
+void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta_dot, const double *f_ext,
+               double *tau) {
+    const int nb = m->nb;
+    double *a = d->a, *f = d->fr;
+    /* pass 1, base to tips: a_i = X_i a_p + S_i qdd_i + v_i x vJ_i; f_i = I a_i + v_i x* I v_i - f_ext_i */
+    for (int k = 0; k < 6; k++) a[k] = zeta_dot[k];
+    for (int i = 0; i < nb; i++) {
+        double *ai = a + 6 * i, *fi = f + 6 * i;
+        const double *vi = d->v + 6 * i;
+        if (i > 0) {
+            double t[6], cv[6];
+            xmotion(d->E + 9 * i, m->r_tree + 3 * i, a + 6 * m->parent[i], t);
+            crm6(vi, d->vJ + 6 * i, cv);
+            const double qdd = zeta_dot[5 + i];
+            for (int k = 0; k < 6; k++) ai[k] = t[k] + cv[k];
+            for (int k = 0; k < 3; k++) ai[3 + k] = ai[3 + k] + m->axis[3 * i + k] * qdd;
+        }
+        double Ia[6], Iv[6], vIv[6];
+        mat6v(m->I + 36 * i, ai, Ia);
+        mat6v(m->I + 36 * i, vi, Iv);
+        crf6(vi, Iv, vIv);
+        for (int k = 0; k < 6; k++) fi[k] = (Ia[k] + vIv[k]) - (f_ext ? f_ext[6 * i + k] : 0.0);
+    }
+    /* pass 2, tips to base: tau_i = S_i^T f_i, f_p += X_i^T f_i */
+    for (int i = nb - 1; i > 0; i--) {
+        const double *fi = f + 6 * i, *s = m->axis + 3 * i;
+        double t[6];
+        tau[5 + i] = s[0] * fi[3] + s[1] * fi[4] + s[2] * fi[5];
+        xforce_t(d->E + 9 * i, m->r_tree + 3 * i, fi, t);
+        double *fp = f + 6 * m->parent[i];
+        for (int k = 0; k < 6; k++) fp[k] += t[k];
+    }
+    for (int k = 0; k < 6; k++) tau[k] = f[k];
+}
+
+void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
+    const int nb = m->nb, N = 6 + m->n;
+    double *IC = d->IA;
+    /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i */
+    for (int k = 0; k < 36 * nb; k++) IC[k] = m->I[k];
+    for (int i = nb - 1; i > 0; i--)
+        xinertia_t_add(IC + 36 * m->parent[i], d->E + 9 * i, m->r_tree + 3 * i, IC + 36 * i, d->work);
+    /* M_b = I^c_0 */
+    for (int k = 0; k < N * N; k++) M[k] = 0.0;
+    for (int r = 0; r < 6; r++)
+        for (int c = 0; c < 6; c++) M[r * N + c] = IC[6 * r + c];
+    /* F = I^c_i S_i carried up the path: M_ij = S_j^T F, M_bm column = F in base coordinates */
+    for (int i = 1; i < nb; i++) {
+        const double *s = m->axis + 3 * i, *Ic = IC + 36 * i;
+        double F[6], G[6];
+        for (int k = 0; k < 6; k++) F[k] = Ic[6 * k + 3] * s[0] + Ic[6 * k + 4] * s[1] + Ic[6 * k + 5] * s[2];
+        M[(5 + i) * N + 5 + i] = s[0] * F[3] + s[1] * F[4] + s[2] * F[5];
+        int j = i;
+        while (j > 0) {
+            xforce_t(d->E + 9 * j, m->r_tree + 3 * j, F, G);
+            for (int k = 0; k < 6; k++) F[k] = G[k];
+            j = m->parent[j];
+            if (j > 0) {
+                const double *sj = m->axis + 3 * j;
+                M[(5 + i) * N + 5 + j] = sj[0] * F[3] + sj[1] * F[4] + sj[2] * F[5];
+                M[(5 + j) * N + 5 + i] = M[(5 + i) * N + 5 + j];
+            }
+        }
+        for (int k = 0; k < 6; k++) M[k * N + 5 + i] = F[k], M[(5 + i) * N + k] = F[k];
+    }
+}
+
+uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_joint, const double *f_ext,
+                     double *zeta_dot) {
+    const int nb = m->nb;
+    double *c = d->c, *IA = d->IA, *pA = d->pA, *U = d->U, *D = d->Dd, *u = d->uu, *a = d->a, *Ia = d->Ia;
+    /* pass 1: c_i = v_i x vJ_i, pA_i = v_i x* I_i v_i - f_ext_i, IA_i = I_i */
+    for (int i = 0; i < nb; i++) {
+        const double *vi = d->v + 6 * i;
+        double Iv[6];
+        crm6(vi, d->vJ + 6 * i, c + 6 * i);
+        mat6v(m->I + 36 * i, vi, Iv);
+        crf6(vi, Iv, pA + 6 * i);
+        if (f_ext)
+            for (int k = 0; k < 6; k++) pA[6 * i + k] -= f_ext[6 * i + k];
+    }
+    for (int k = 0; k < 36 * nb; k++) IA[k] = m->I[k];
+    /* pass 2, tips to base: U_i = IA_i S_i, D_i = S_i^T U_i, u_i = tau_i - S_i^T pA_i, articulated inertias */
+    for (int i = nb - 1; i > 0; i--) {
+        const double *s = m->axis + 3 * i, *IAi = IA + 36 * i, *pAi = pA + 6 * i;
+        double *Ui = U + 6 * i;
+        for (int k = 0; k < 6; k++) Ui[k] = IAi[6 * k + 3] * s[0] + IAi[6 * k + 4] * s[1] + IAi[6 * k + 5] * s[2];
+        D[i] = s[0] * Ui[3] + s[1] * Ui[4] + s[2] * Ui[5];
+        u[i] = tau_joint[i - 1] - (s[0] * pAi[3] + s[1] * pAi[4] + s[2] * pAi[5]);
+        if (!isfinite(D[i])) return UVMS_NONFINITE;
+        if (!(D[i] > 0.0)) return UVMS_SINGULAR;
+        const double inv_d = 1.0 / D[i];
+        /* Ia = IA_i - U_i U_i^T / D_i */
+        for (int r = 0; r < 6; r++) {
+            const double Ur = Ui[r] * inv_d;
+            for (int k = 0; k < 6; k++) Ia[6 * r + k] = IAi[6 * r + k] - Ur * Ui[k];
+        }
+        /* pa = pA_i + Ia c_i + U_i u_i / D_i; IA_p += X_i^T Ia X_i, pA_p += X_i^T pa */
+        double Ic[6], pa[6], t[6];
+        mat6v(Ia, c + 6 * i, Ic);
+        const double ud = u[i] * inv_d;
+        for (int k = 0; k < 6; k++) pa[k] = (pAi[k] + Ic[k]) + Ui[k] * ud;
+        const int p = m->parent[i];
+        xinertia_t_add(IA + 36 * p, d->E + 9 * i, m->r_tree + 3 * i, Ia, d->work);
+        xforce_t(d->E + 9 * i, m->r_tree + 3 * i, pa, t);
+        for (int k = 0; k < 6; k++) pA[6 * p + k] += t[k];
+    }
+    /* pass 3, base to tips: IA_0 a_0 = -pA_0 */
+    for (int k = 0; k < 6; k++) pA[k] = -pA[k];
+    const uvms_status st = spd_solve6(IA, pA, Ia, a);
+    if (st != UVMS_OK) return st;
+    for (int k = 0; k < 6; k++) zeta_dot[k] = a[k];
+    /* qdd_i = (u_i - U_i^T a'_i) / D_i, a'_i = X_i a_p + c_i, a_i = a'_i + S_i qdd_i */
+    for (int i = 1; i < nb; i++) {
+        double ai[6];
+        const double *Ui = U + 6 * i, *ci = c + 6 * i;
+        xmotion(d->E + 9 * i, m->r_tree + 3 * i, a + 6 * m->parent[i], ai);
+        for (int k = 0; k < 6; k++) ai[k] += ci[k];
+        const double qdd = (u[i] - (Ui[0] * ai[0] + Ui[1] * ai[1] + Ui[2] * ai[2] + Ui[3] * ai[3] + Ui[4] * ai[4] +
+                                    Ui[5] * ai[5])) / D[i];
+        double *an = a + 6 * i;
+        for (int k = 0; k < 3; k++) an[k] = ai[k], an[3 + k] = ai[3 + k] + m->axis[3 * i + k] * qdd;
+        zeta_dot[5 + i] = qdd;
+    }
+    return UVMS_OK;
+}
+
+void uvms_coriolis_matrix(const uvms_plant_model *m, uvms_plant_data *d, const double *J, const double *Jd,
+                          const double *zeta, double *C) {
+    const int nb = m->nb, N = 6 + m->n, S = 6 * N;
+    double *W = d->W;
+    for (int k = 0; k < N * N; k++) C[k] = 0.0;
+    for (int i = 0; i < nb; i++) {
+        const double *Ji = J + i * S, *Jdi = Jd + i * S, *Ii = m->I + 36 * i;
+        double v[6], h[6], Fb[36];
+        /* v_i = J_i zeta, h = I_i v_i, Fb = fbar(h) = [[0, -f^], [-f^, -n^]] */
+        for (int r = 0; r < 6; r++) {
+            double s = 0.0;
+            for (int c = 0; c < N; c++) s += Ji[r * N + c] * zeta[c];
+            v[r] = s;
+        }
+        mat6v(Ii, v, h);
+        for (int k = 0; k < 36; k++) Fb[k] = 0.0;
+        Fb[4] = h[2], Fb[5] = -h[1], Fb[9] = -h[2], Fb[11] = h[0], Fb[15] = h[1], Fb[16] = -h[0];
+        Fb[19] = h[2], Fb[20] = -h[1], Fb[24] = -h[2], Fb[26] = h[0], Fb[30] = h[1], Fb[31] = -h[0];
+        Fb[22] = h[5], Fb[23] = -h[4], Fb[27] = -h[5], Fb[29] = h[3], Fb[33] = h[4], Fb[34] = -h[3];
+        /* W = I_i Jd_i + fbar(I_i v_i) J_i */
+        for (int r = 0; r < 6; r++)
+            for (int c = 0; c < N; c++) {
+                double acc = 0.0;
+                for (int k = 0; k < 6; k++) acc += Ii[6 * r + k] * Jdi[k * N + c] + Fb[6 * r + k] * Ji[k * N + c];
+                W[r * N + c] = acc;
+            }
+        /* C += J_i^T W */
+        for (int r = 0; r < N; r++)
+            for (int c = 0; c < N; c++) {
+                double acc = 0.0;
+                for (int k = 0; k < 6; k++) acc += Ji[k * N + r] * W[k * N + c];
+                C[r * N + c] += acc;
+            }
+    }
+}
+
+void uvms_damping_matrix(const uvms_plant_model *m, uvms_plant_data *d, const double *J, const double *zeta,
+                         double *D) {
+    const int nb = m->nb, N = 6 + m->n, S = 6 * N;
+    double *TJ = d->W, *DTJ = d->W2;
+    for (int k = 0; k < N * N; k++) D[k] = 0.0;
+    for (int i = 0; i < nb; i++) {
+        const double *Ji = J + i * S, *r = m->r_d + 3 * i, *Dl = m->D_lin + 36 * i, *Dq = m->D_quad + 6 * i;
+        double vd[6];
+        /* T_d J_i: the damping point's velocity rows v + w x r_d */
+        for (int c = 0; c < N; c++) {
+            const double w0 = Ji[3 * N + c], w1 = Ji[4 * N + c], w2 = Ji[5 * N + c];
+            TJ[c] = Ji[c] + w1 * r[2] - w2 * r[1];
+            TJ[N + c] = Ji[N + c] + w2 * r[0] - w0 * r[2];
+            TJ[2 * N + c] = Ji[2 * N + c] + w0 * r[1] - w1 * r[0];
+            TJ[3 * N + c] = w0, TJ[4 * N + c] = w1, TJ[5 * N + c] = w2;
+        }
+        for (int k = 0; k < 6; k++) {
+            double s = 0.0;
+            for (int c = 0; c < N; c++) s += TJ[k * N + c] * zeta[c];
+            vd[k] = s;
+        }
+        /* (D_lin + diag(D_quad |v_d|)) T_d J_i */
+        for (int k = 0; k < 6; k++)
+            for (int c = 0; c < N; c++) {
+                double acc = Dq[k] * fabs(vd[k]) * TJ[k * N + c];
+                for (int l = 0; l < 6; l++) acc += Dl[6 * k + l] * TJ[l * N + c];
+                DTJ[k * N + c] = acc;
+            }
+        /* D += (T_d J_i)^T (...) */
+        for (int a = 0; a < N; a++)
+            for (int c = 0; c < N; c++) {
+                double acc = 0.0;
+                for (int k = 0; k < 6; k++) acc += TJ[k * N + a] * DTJ[k * N + c];
+                D[a * N + c] += acc;
+            }
+    }
+}
