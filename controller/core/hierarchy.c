@@ -1,0 +1,117 @@
+/* The dynamically consistent task hierarchy (Section 3): eqs. (8)-(15) and their rates.
+ *
+ * Unrolled, eq. (9) reads N_i^T = I - sum_{j<i} J_bar_j^{M+} J_bar_j, so eq. (8) is J_bar_i = J_i - L_i J_bar_{<i}
+ * with L_i = J_i [J_bar_1^{M+} ... J_bar_{i-1}^{M+}]: J_q^aug = L J_bar with L unit lower block-triangular,
+ * G = J_bar (J_q^aug)^-1 = L^-1 (14), and, J_bar M^-1 J_bar^T = M_bar^-1 being block-diagonal (13), the block
+ * LDL^T factorisation Phi = J_q^aug M^-1 J_q^aug^T = L M_bar^-1 L^T. Its rate gives those of G and J_bar:
+ * Psi = G Phi_dot G^T = X M_bar^-1 + (M_bar^-1)_dot + M_bar^-1 X^T with X = L^-1 L_dot strictly lower
+ * block-triangular, so X is the strictly lower block part of Psi times M_bar, G_dot = -X G and
+ * J_bar_dot = G J_q^aug_dot - X J_bar. No N x N projector is formed. */
+#include <string.h>
+
+#include "kernels.h"
+
+size_t uvms_prioritize_work(int N) { return 12 * (size_t)N * N; }
+
+uvms_status uvms_prioritize(int N, int q, const int *offset, const double *M, const double *M_dot,
+                            const double *J_aug, const double *J_aug_dot, double *J_bar, double *J_bar_dot,
+                            double *J_bar_inv, double *M_bar, double *G, double *G_dot, double *work) {
+    size_t NN = (size_t)N * N;
+    double *M_inv = work, *P = M_inv + NN, *Q = P + NN, *L = Q + NN, *Y = L + NN, *YQ = Y + NN, *Psi = YQ + NN,
+           *X = Psi + NN, *A = X + NN, *Phi_i = A + NN, *spd = Phi_i + NN; /* spd: 2 N^2 */
+    uvms_status st = uvms_spd_inverse(N, M, M_inv, spd);
+    if (st != UVMS_OK) return st;
+    memset(L, 0, NN * sizeof(double));
+    for (int k = 0; k < N; k++) L[(size_t)k * N + k] = 1.0;
+    memset(M_bar, 0, NN * sizeof(double));
+    /* task by task: P holds the rows (J_bar_j^{M+})^T of J_bar^-T (12), Q = M^-1 J_bar^T */
+    for (int i = 0; i < q; i++) {
+        int a = offset[i], m_i = offset[i + 1] - a;
+        double *Jb = J_bar + (size_t)a * N, *Li = L + (size_t)a * N;
+        const double *J_i = J_aug + (size_t)a * N;
+        if (i == 0) {
+            /* N_1 = I */
+            memcpy(Jb, J_i, (size_t)m_i * N * sizeof(double));
+        } else {
+            /* eq. (8) with the projector (9): L_i = J_i P_{<i}^T, J_bar_i = J_i - L_i J_bar_{<i} */
+            for (int r = 0; r < m_i; r++)
+                for (int c = 0; c < a; c++) {
+                    double s = 0.0;
+                    for (int k = 0; k < N; k++) s += J_i[(size_t)r * N + k] * P[(size_t)c * N + k];
+                    Li[(size_t)r * N + c] = s;
+                }
+            ctrl_matmul(m_i, a, N, Li, N, J_bar, N, Jb, N);
+            for (size_t k = 0; k < (size_t)m_i * N; k++) Jb[k] = J_i[k] - Jb[k];
+        }
+        /* A = M^-1 J_bar_i^T (N x m_i), block i of eq. (13): M_bar_i = (J_bar_i A)^-1 */
+        for (int r = 0; r < N; r++)
+            for (int c = 0; c < m_i; c++) {
+                double s = 0.0;
+                for (int k = 0; k < N; k++) s += M_inv[(size_t)r * N + k] * Jb[(size_t)c * N + k];
+                A[(size_t)r * m_i + c] = s;
+            }
+        ctrl_matmul(m_i, N, m_i, Jb, N, A, m_i, Phi_i, m_i);
+        st = uvms_spd_inverse(m_i, Phi_i, X, spd);
+        if (st != UVMS_OK) return st;
+        for (int r = 0; r < m_i; r++) memcpy(M_bar + (size_t)(a + r) * N + a, X + (size_t)r * m_i, m_i * sizeof(double));
+        /* J_bar_i^{M+} = A M_bar_i (eq. 12), stored transposed in P; A into the columns of Q */
+        for (int r = 0; r < m_i; r++)
+            for (int c = 0; c < N; c++) {
+                double s = 0.0;
+                for (int k = 0; k < m_i; k++) s += A[(size_t)c * m_i + k] * X[(size_t)k * m_i + r];
+                P[(size_t)(a + r) * N + c] = s;
+            }
+        for (int r = 0; r < N; r++) memcpy(Q + (size_t)r * N + a, A + (size_t)r * m_i, m_i * sizeof(double));
+    }
+    /* eq. (14): G = L^-1; J_bar^-1 = P^T (12) */
+    uvms_unit_lower_inverse(N, L, G);
+    for (int r = 0; r < N; r++)
+        for (int c = 0; c < N; c++) J_bar_inv[(size_t)r * N + c] = P[(size_t)c * N + r];
+    /* Psi = G Phi_dot G^T = Y Q + (Y Q)^T - Q^T M_dot Q with Y = G J_aug_dot */
+    ctrl_matmul(N, N, N, G, N, J_aug_dot, N, Y, N);
+    ctrl_matmul(N, N, N, Y, N, Q, N, YQ, N);
+    ctrl_matmul(N, N, N, M_dot, N, Q, N, X, N);
+    ctrl_matmul_tn(N, N, N, Q, N, X, N, Psi, N);
+    for (int r = 0; r < N; r++)
+        for (int c = 0; c < N; c++) Psi[(size_t)r * N + c] = YQ[(size_t)r * N + c] + YQ[(size_t)c * N + r] - Psi[(size_t)r * N + c];
+    /* the strictly lower blocks of Psi */
+    for (int i = 0; i < q; i++)
+        for (int r = offset[i]; r < offset[i + 1]; r++) memset(Psi + (size_t)r * N + offset[i], 0, (size_t)(N - offset[i]) * sizeof(double));
+    /* X = Psi M_bar, G_dot = -X G, J_bar_dot = Y - X J_bar */
+    ctrl_matmul(N, N, N, Psi, N, M_bar, N, X, N);
+    ctrl_matmul(N, N, N, X, N, G, N, G_dot, N);
+    for (size_t k = 0; k < NN; k++) G_dot[k] = -G_dot[k];
+    ctrl_matmul(N, N, N, X, N, J_bar, N, J_bar_dot, N);
+    for (size_t k = 0; k < NN; k++) J_bar_dot[k] = Y[k] - J_bar_dot[k];
+    return UVMS_OK;
+}
+
+/* mu = J_bar^-T (C - M J_bar^-1 J_bar_dot) J_bar^-1 and delta = J_bar^-T D J_bar^-1 (eq. 13) */
+static void task_space_coriolis_damping(const uvms_controller_model *m, uvms_controller_data *d, double *work) {
+    int N = m->N;
+    size_t NN = (size_t)N * N;
+    double *A = work, *B = A + NN;
+    ctrl_matmul(N, N, N, d->M, N, d->J_bar_inv, N, A, N);
+    ctrl_matmul(N, N, N, A, N, d->J_bar_dot, N, B, N);
+    for (size_t k = 0; k < NN; k++) B[k] = d->C[k] - B[k];
+    ctrl_matmul_tn(N, N, N, d->J_bar_inv, N, B, N, A, N);
+    ctrl_matmul(N, N, N, A, N, d->J_bar_inv, N, d->mu, N);
+    ctrl_matmul_tn(N, N, N, d->J_bar_inv, N, d->D, N, A, N);
+    ctrl_matmul(N, N, N, A, N, d->J_bar_inv, N, d->delta, N);
+}
+
+uvms_status uvms_controller_hierarchy(const uvms_controller_model *m, uvms_controller_data *d) {
+    int N = m->N;
+    if (m->rows != N) return UVMS_BAD_INPUT; /* Assumption 2 */
+    uvms_status st = uvms_controller_motion_terms(m, d);
+    if (st == UVMS_OK) st = uvms_controller_task_stack(m, d); /* eq. (7) and its rate */
+    if (st == UVMS_OK)
+        st = uvms_prioritize(N, m->q, m->offset, d->M, d->M_dot, d->J_aug, d->J_aug_dot, d->J_bar, d->J_bar_dot,
+                             d->J_bar_inv, d->M_bar, d->G, d->G_dot, d->work);
+    if (st != UVMS_OK) return st;
+    task_space_coriolis_damping(m, d, d->work);
+    /* v = J_bar zeta (eq. 11), x_dot = J_aug zeta (eq. 7) */
+    ctrl_matvec(N, N, d->J_bar, N, d->zeta, d->v);
+    ctrl_matvec(N, N, d->J_aug, N, d->zeta, d->x_dot);
+    return UVMS_OK;
+}

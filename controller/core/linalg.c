@@ -1,0 +1,88 @@
+/* Dense kernels of the hierarchy: products, and the two inverses it needs, of symmetric positive-definite
+ * matrices (M and the task inertias' inverses, eq. 13) and of a unit lower-triangular one (eq. 14-15). */
+#include <math.h>
+
+#include "kernels.h"
+
+void ctrl_matmul(int r, int k, int c, const double *A, int lda, const double *B, int ldb, double *out, int ldo) {
+    /* row i of out accumulates A[i, l] times row l of B */
+    for (int i = 0; i < r; i++) {
+        double *o = out + (size_t)i * ldo;
+        for (int j = 0; j < c; j++) o[j] = 0.0;
+        for (int l = 0; l < k; l++) {
+            double a = A[(size_t)i * lda + l];
+            const double *b = B + (size_t)l * ldb;
+            for (int j = 0; j < c; j++) o[j] += a * b[j];
+        }
+    }
+}
+
+void ctrl_matmul_tn(int r, int k, int c, const double *A, int lda, const double *B, int ldb, double *out, int ldo) {
+    /* out = sum over l of (row l of A)^T (row l of B) */
+    for (int i = 0; i < r; i++)
+        for (int j = 0; j < c; j++) out[(size_t)i * ldo + j] = 0.0;
+    for (int l = 0; l < k; l++) {
+        const double *a = A + (size_t)l * lda, *b = B + (size_t)l * ldb;
+        for (int i = 0; i < r; i++) {
+            double ai = a[i];
+            double *o = out + (size_t)i * ldo;
+            for (int j = 0; j < c; j++) o[j] += ai * b[j];
+        }
+    }
+}
+
+void ctrl_matvec(int r, int c, const double *A, int lda, const double *x, double *out) {
+    for (int i = 0; i < r; i++) {
+        double s = 0.0;
+        for (int j = 0; j < c; j++) s += A[(size_t)i * lda + j] * x[j];
+        out[i] = s;
+    }
+}
+
+void ctrl_cross3(const double *a, const double *b, double *out) {
+    double x = a[1] * b[2] - a[2] * b[1], y = a[2] * b[0] - a[0] * b[2], z = a[0] * b[1] - a[1] * b[0];
+    out[0] = x, out[1] = y, out[2] = z;
+}
+
+uvms_status uvms_spd_inverse(int n, const double *A, double *A_inv, double *work) {
+    double *L = work, *L_inv = work + (size_t)n * n;
+    /* Cholesky factor A = L L^T */
+    for (int j = 0; j < n; j++) {
+        double s = A[(size_t)j * n + j];
+        for (int k = 0; k < j; k++) s -= L[(size_t)j * n + k] * L[(size_t)j * n + k];
+        if (!(s > 0.0) || !isfinite(s)) return UVMS_SINGULAR;
+        L[(size_t)j * n + j] = sqrt(s);
+        for (int i = j + 1; i < n; i++) {
+            double t = A[(size_t)i * n + j];
+            for (int k = 0; k < j; k++) t -= L[(size_t)i * n + k] * L[(size_t)j * n + k];
+            L[(size_t)i * n + j] = t / L[(size_t)j * n + j];
+        }
+        for (int i = 0; i < j; i++) L[(size_t)i * n + j] = 0.0;
+    }
+    /* columns of L^-1 by forward substitution */
+    for (int c = 0; c < n; c++) {
+        for (int i = 0; i < c; i++) L_inv[(size_t)i * n + c] = 0.0;
+        L_inv[(size_t)c * n + c] = 1.0 / L[(size_t)c * n + c];
+        for (int i = c + 1; i < n; i++) {
+            double s = 0.0;
+            for (int k = c; k < i; k++) s -= L[(size_t)i * n + k] * L_inv[(size_t)k * n + c];
+            L_inv[(size_t)i * n + c] = s / L[(size_t)i * n + i];
+        }
+    }
+    /* A^-1 = L^-T L^-1 */
+    ctrl_matmul_tn(n, n, n, L_inv, n, L_inv, n, A_inv, n);
+    return UVMS_OK;
+}
+
+void uvms_unit_lower_inverse(int n, const double *L, double *L_inv) {
+    /* columns of L^-1 by forward substitution, ones on the diagonal */
+    for (int c = 0; c < n; c++) {
+        for (int i = 0; i < c; i++) L_inv[(size_t)i * n + c] = 0.0;
+        L_inv[(size_t)c * n + c] = 1.0;
+        for (int i = c + 1; i < n; i++) {
+            double s = 0.0;
+            for (int k = c; k < i; k++) s -= L[(size_t)i * n + k] * L_inv[(size_t)k * n + c];
+            L_inv[(size_t)i * n + c] = s;
+        }
+    }
+}
