@@ -11,9 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
-
-from .linalg import spd_inverse
+from . import ccontroller
 
 
 def block_pinv(A: np.ndarray, rows1: int, cols1: int) -> np.ndarray:
@@ -28,31 +26,9 @@ def block_pinv(A: np.ndarray, rows1: int, cols1: int) -> np.ndarray:
 
 
 def allocate(B: np.ndarray, tau: np.ndarray, m: int) -> np.ndarray:
-    """u = B^{double dagger} tau for tau = J_bar^T F (eq. 37-38), exploiting A22 = I_n."""
-    return _allocate(np.ascontiguousarray(B, dtype=float), np.ascontiguousarray(tau, dtype=float), m)
-
-
-@njit(cache=True)
-def _allocate(B, tau, m):
-    """B_thr has full row rank (Assumption 1), so B_thr^+ = B_thr^T (B_thr B_thr^T)^-1; A22 = I_n."""
-    B_thr, B_theta = np.ascontiguousarray(B[0:6, 0:m]), np.ascontiguousarray(B[6:, 0:m])
-    u = np.empty(B.shape[1])
-    u[0:m] = B_thr.T @ (spd_inverse(B_thr @ B_thr.T) @ tau[0:6])  # tau_thr
-    u[m:] = tau[6:] - B_theta @ u[0:m]  # tau_joint
-    return u
-
-
-@njit(cache=True, inline="always")
-def allocation_kernel(J_bar, g, B, F, settings):
-    """u = B^{double dagger} (g + J_bar^T F) (eqs. 37-38: J_bar^-T g need not be transformed), the
-    saturation flags of u against [lower, upper], and u clipped to them if ``clip`` (``settings``:
-    ``controller.UpdateSettings``)."""
-    lower, upper = settings.lower, settings.upper
-    u = _allocate(B, g + J_bar.T @ F, B.shape[1] - (B.shape[0] - 6))
-    flags = (u < lower) | (u > upper)
-    if settings.clip:
-        u = np.minimum(np.maximum(u, lower), upper)
-    return u, flags
+    """u = B^{double dagger} tau for tau = J_bar^T F (eq. 37-38), exploiting A22 = I_n: B_thr has full row
+    rank (Assumption 1), so B_thr^+ = B_thr^T (B_thr B_thr^T)^-1 (the compiled core's uvms_allocate)."""
+    return ccontroller.allocate(B, tau, m)
 
 
 @dataclass(frozen=True)

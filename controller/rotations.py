@@ -1,27 +1,28 @@
 """Unit quaternions (scalar first, body to world) for orientation tasks and references.
 
-Compiled with numba: the controller calls them at every update."""
+The controller's update uses their C versions (``controller/core/rotations.c``); these are the same
+formulas for Python callers (references, scenarios, tests), in plain floating point.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from numba import njit
 
 from uvms.plant.spatial import rot_to_quat  # noqa: F401  (re-exported: the plant publishes link attitudes too)
 
 
-@njit(cache=True)
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a (x) b."""
-    aw, ax, ay, az = a[0], a[1], a[2], a[3]
-    bw, bx, by, bz = b[0], b[1], b[2], b[3]
+    aw, ax, ay, az = float(a[0]), float(a[1]), float(a[2]), float(a[3])
+    bw, bx, by, bz = float(b[0]), float(b[1]), float(b[2]), float(b[3])
     return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
-@njit(cache=True)
 def quat_conj(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
+    return np.array([q[0], -q[1], -q[2], -q[3]], dtype=float)
 
 
 def quat_from_rpy(rpy) -> np.ndarray:
@@ -33,30 +34,26 @@ def quat_from_rpy(rpy) -> np.ndarray:
     return quat_mul(qz, quat_mul(qy, qx))
 
 
-@njit(cache=True)
 def quat_exp(v: np.ndarray) -> np.ndarray:
     """Quaternion of the rotation vector v (angle |v| about v/|v|)."""
-    a = np.linalg.norm(v)
+    v = np.asarray(v, dtype=float)
+    a = math.sqrt(float(v @ v))
     if a < 1e-12:
-        return np.array([1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]]) / np.sqrt(1 + 0.25 * a * a)
-    out = np.empty(4)
-    out[0] = np.cos(a / 2)
-    out[1:] = np.sin(a / 2) * v / a
-    return out
+        return np.array([1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]]) / math.sqrt(1 + 0.25 * a * a)
+    return np.r_[math.cos(a / 2), math.sin(a / 2) * v / a]
 
 
-@njit(cache=True)
 def quat_log(q: np.ndarray) -> np.ndarray:
     """Rotation vector of a unit quaternion (shortest rotation)."""
+    q = np.asarray(q, dtype=float)
     if q[0] < 0:
         q = -q
-    s = np.linalg.norm(q[1:])
+    s = math.sqrt(float(q[1:] @ q[1:]))
     if s < 1e-12:
         return 2.0 * q[1:]
-    return 2.0 * np.arctan2(s, q[0]) * q[1:] / s
+    return 2.0 * math.atan2(s, q[0]) * q[1:] / s
 
 
-@njit(cache=True)
 def orientation_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
     """World-frame orientation error 2 sgn(e_w) e_vec of e = q (x) q_d^-1; its rate is ~ omega - omega_d."""
     e = quat_mul(q, quat_conj(q_d))

@@ -1,8 +1,8 @@
 """Tasks x_i = f_i(xi) with Jacobians J_i (eq. 5-6): x_i_dot = J_i zeta.
 
 A task gives its value, its Jacobian and its error against a reference, from the shared
-``ConfigurationTerms``; the compiled functions behind them (``task_kinematics``) also give the time
-derivative J_i_dot, and the controller runs them over the whole stack in one call. Velocities of
+``ConfigurationTerms``; the compiled functions behind them (``controller/core/task_kinematics.c``)
+also give the time derivative J_i_dot, and the controller runs them over the whole stack in one call. Velocities of
 orientation tasks are angular velocities in the world frame, and their errors are quaternion-based
 (``rotations.orientation_error``).
 
@@ -19,9 +19,10 @@ import numpy as np
 from uvms.plant import Model
 from uvms.plant.kinematics import frame_of
 
+from . import ccontroller
 from . import task_kinematics as tk
 from .task_kinematics import TaskArrays
-from .motion_terms import motion_terms
+from .rotations import orientation_error
 from .terms import ConfigurationTerms
 
 @dataclass
@@ -52,8 +53,26 @@ class Task:
         ``task_arrays`` stacks for the compiled hierarchy."""
         raise NotImplementedError
 
+    def _compiled(self, s: ConfigurationTerms) -> tuple[np.ndarray, np.ndarray]:
+        """x_i and J_i of the compiled task kinematics at the terms s (a one-task core per model)."""
+        core = _core_of(self, s.model)
+        core.xi[:], core.R[:], core.o[:], core.J[:], core.M[:], core.p_cg[:] = s.xi, s.R, s.o, s.J, s.M, s.p_cg
+        for a in (core.zeta, core.Jd, core.M_dot, core.p_cg_dot):
+            a[:] = 0.0
+        core.call("task_stack", f"task {self.name!r}")
+        return core.x.copy(), core.J_aug.copy()
+
 
 _NO_JOINTS = np.zeros(0, dtype=np.int64)
+
+
+def _core_of(task: Task, model: Model) -> ccontroller.CoreController:
+    """The compiled core of the one-task stack [task] on ``model``, built once per task and model."""
+    cores = task.__dict__.setdefault("_cores", {})
+    entry = cores.get(id(model))
+    if entry is None or entry[0] is not model:
+        entry = cores[id(model)] = (model, ccontroller.CoreController(model, task_arrays([task])))
+    return entry[1]
 
 
 @dataclass
@@ -68,7 +87,7 @@ class CGMomentumTask(Task):
 
     def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
         """J_1 = X Ad_cb^{-T} [M_b M_bm] (eq. 18), X = blkdiag(I_3 / m_tot, I_3) (eq. 23)."""
-        return tk.cg_momentum_jacobian(s.R[0], s.o[0], s.p_cg, s.M, s.model.total_mass)
+        return self._compiled(s)[1]
 
     def spec(self):
         return tk.CG_MOMENTUM, 0, np.zeros(3), np.eye(3), _NO_JOINTS
@@ -94,16 +113,17 @@ class FramePoseTask(Task):
         self._Rf = np.ascontiguousarray(self._Rf, dtype=float)
 
     def value(self, s: ConfigurationTerms) -> np.ndarray:
-        return tk.frame_pose_value(s.R[self._link], s.o[self._link], self._r, self._Rf)
+        return self._compiled(s)[0]
 
     def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        return tk.frame_jacobian(s.R[self._link], s.J[self._link], self._r)
+        return self._compiled(s)[1]
 
     def spec(self):
         return tk.FRAME_POSE, self._link, self._r, self._Rf, _NO_JOINTS
 
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
-        return tk.pose_error(np.asarray(x, float), np.asarray(x_d, float))
+        x, x_d = np.asarray(x, float), np.asarray(x_d, float)
+        return np.r_[x[0:3] - x_d[0:3], orientation_error(x[3:7], x_d[3:7])]
 
     def labels(self) -> list[str]:
         return ["x", "y", "z", "rx", "ry", "rz"]
@@ -125,7 +145,7 @@ class FramePositionTask(Task):
         return s.o[self._link] + s.R[self._link] @ self._r
 
     def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        return tk.frame_jacobian(s.R[self._link], s.J[self._link], self._r)[0:3]
+        return self._compiled(s)[1]
 
     def spec(self):
         return tk.FRAME_POSITION, self._link, self._r, np.eye(3), _NO_JOINTS
@@ -146,16 +166,18 @@ class LinkPointingTask(Task):
         self._link, _, _ = frame_of(self.model, self.frame)
 
     def value(self, s: ConfigurationTerms) -> np.ndarray:
-        return tk.pointing_value(s.R[self._link])
+        return self._compiled(s)[0]
 
     def jacobian(self, s: ConfigurationTerms) -> np.ndarray:
-        return tk.pointing_jacobian(s.R[self._link], s.J[self._link])
+        return self._compiled(s)[1]
 
     def spec(self):
         return tk.LINK_POINTING, self._link, np.zeros(3), np.eye(3), _NO_JOINTS
 
     def error(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
-        return tk.pointing_error(np.asarray(x, float), np.asarray(x_d, float))
+        e = np.asarray(x, float) - np.asarray(x_d, float)  # the yaw difference wrapped to [-pi, pi)
+        e[1] = (e[1] + np.pi) % (2 * np.pi) - np.pi
+        return e
 
     def labels(self) -> list[str]:
         return ["pitch", "yaw"]
@@ -205,8 +227,11 @@ def task_arrays(tasks: list[Task]) -> TaskArrays:
 
 def jacobian_rate(task: Task, model: Model, xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     """J_i_dot: the time derivative of task i's Jacobian along xi_dot = T(xi) zeta (exact)."""
-    zeta = np.ascontiguousarray(zeta, dtype=float)
-    return tk.task_jacobians(task_arrays([task]), 0, motion_terms(model, xi, zeta), zeta)[1]
+    core = _core_of(task, model)
+    core.set_state(np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float))
+    core.call("motion_terms", f"task {task.name!r}")
+    core.call("task_stack", f"task {task.name!r}")
+    return core.J_aug_dot.copy()
 
 
 def jacobian_dot_zeta(task: Task, model: Model, xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:

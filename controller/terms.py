@@ -5,11 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from uvms.plant import Model
-from uvms.plant.dynamics import configuration_kernel, kinematics_kernel
-from uvms.plant.spatial import quat_rate_matrix, quat_to_rot
+
+from . import ccontroller
 
 
 @dataclass(frozen=True)
@@ -33,11 +32,14 @@ class ConfigurationTerms:
 
 
 def configuration_terms(model: Model, xi: np.ndarray, with_inputs: bool = True) -> ConfigurationTerms:
-    """The terms at xi; ``with_inputs=False`` skips g and B (for the directional derivatives)."""
-    xi = np.ascontiguousarray(xi, dtype=float)
-    if with_inputs:
-        return ConfigurationTerms(model, xi, *configuration_kernel(model.arrays, xi))
-    return ConfigurationTerms(model, xi, *kinematics_kernel(model.arrays, xi))
+    """The terms at xi (the compiled motion terms at zeta = 0); ``with_inputs=False`` leaves g and B out."""
+    xi = np.array(xi, dtype=float)
+    core = ccontroller.terms_core(model)
+    core.set_state(xi)
+    core.call("motion_terms", "configuration terms")
+    extra = (core.g.copy(), core.B.copy()) if with_inputs else ()
+    return ConfigurationTerms(model, xi, core.R.copy(), core.o.copy(), core.J.copy(), core.M.copy(), core.p_cg.copy(),
+                              *extra)
 
 
 def retract(model: Model, xi: np.ndarray, zeta: np.ndarray, s: float) -> np.ndarray:
@@ -46,15 +48,4 @@ def retract(model: Model, xi: np.ndarray, zeta: np.ndarray, s: float) -> np.ndar
     Used for directional derivatives: the quaternion stays unit, and (f(retract(s)) - f(retract(-s)))/2s
     is the derivative of f along the motion, with an O(s^2) error.
     """
-    return _retract(np.ascontiguousarray(xi, dtype=float), np.ascontiguousarray(zeta, dtype=float), float(s))
-
-
-@njit(cache=True)
-def _retract(xi, zeta, s):
-    out = xi.copy()
-    q = np.ascontiguousarray(xi[3:7])
-    out[0:3] += s * (quat_to_rot(q) @ zeta[0:3])
-    qn = q + s * (quat_rate_matrix(q) @ zeta[3:6])
-    out[3:7] = qn / np.sqrt(qn @ qn)
-    out[7:] += s * zeta[6:]
-    return out
+    return ccontroller.retract(xi, zeta, s)

@@ -110,8 +110,9 @@ def build_case(name: str, tmp: Path) -> TaskPriorityController:
         if name == "branched":
             tasks = [CGMomentumTask("cg"), FramePositionTask("a", frame="a2", model=model),
                      LinkPointingTask("b", frame="b2", model=model), JointAnglesTask("j", joints=(4,), model=model)]
-        else:  # branched-pose-first
-            tasks = [FramePoseTask("base", frame="base", model=model), FramePoseTask("a", frame="a2", model=model)]
+        else:  # branched-pose-first: the base's pose, then each arm's tip
+            tasks = [FramePoseTask("base", frame="base", model=model), FramePositionTask("a", frame="a2", model=model),
+                     FramePositionTask("b", frame="b2", model=model)]
     elif name == "every-kind":
         model = build_model(load_vehicle("aiauv"))  # with added mass
         tail = model.vehicle.links[0].name
@@ -139,7 +140,7 @@ def _state(ctrl, rng):
     v = model.vehicle
     lo = np.array([j.limits[0] for j in v.joints])
     hi = np.array([j.limits[1] for j in v.joints])
-    width = min(1.2, 8.0 / max(model.n, 1))
+    width = 1.2 if model.n <= 10 else 0.6 if model.n <= 20 else 8.0 / model.n
     for _ in range(1000):
         q = rng.normal(size=4)
         theta = rng.uniform(np.maximum(lo, -width), np.minimum(hi, width))

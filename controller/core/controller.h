@@ -117,7 +117,7 @@ size_t uvms_prioritize_work(int N);
 uvms_status uvms_prioritize(int N, int q, const int *offset, const double *M, const double *M_dot,
                             const double *J_aug, const double *J_aug_dot, double *J_bar, double *J_bar_dot,
                             double *J_bar_inv, double *M_bar, double *G, double *G_dot, double *work);
-/* u = B^{double dagger} tau (eqs. 37-38) for the N x (m + N - 6) B of eq. (3) (work: 6 x 6 + 6 x 6 + 6). */
+/* u = B^{double dagger} tau (eqs. 37-38) for the N x (m + N - 6) B of eq. (3) (work: 4 x 36). */
 uvms_status uvms_allocate(int N, int m, const double *B, const double *tau, double *u, double *work);
 /* The configuration at parameter s along xi_dot = T(xi) zeta (eq. 1a), the quaternion kept unit. */
 void uvms_retract(int n, const double *xi, const double *zeta, double s, double *out);
