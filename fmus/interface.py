@@ -126,24 +126,29 @@ def controller_interface(controller) -> Interface:
                 start[3] = 1.0  # a unit quaternion
             it.add(f"{t.name}.{key}", size, "input", units, f"{text} {t.name}", signal="refs", first=first,
                    start=start)
-    it.add("tau_thr", m, "output", "N", "thruster forces (eq. 37-38)")
-    it.add("tau_joint", n, "output", "N.m", "joint torques")
-    it.add("sat_thr", m, "output", "1", "1 where a thruster command exceeds its limits")
-    it.add("sat_joint", n, "output", "1", "1 where a joint torque exceeds its limit")
+    it.add("tau_thr", m, "output", "N", "thruster forces (eq. 37-38)", signal="tau")
+    it.add("tau_joint", n, "output", "N.m", "joint torques", signal="tau", first=m)
+    it.add("sat_thr", m, "output", "1", "1 where a thruster command exceeds its limits", signal="sat")
+    it.add("sat_joint", n, "output", "1", "1 where a joint torque exceeds its limit", signal="sat", first=m)
+    rows, values = controller.task_arrays.offset, controller.task_arrays.value_offset
     for i, t in enumerate(controller.tasks):
         ux, uv, _ = task_units(t)
         eu = error_units(t)
-        it.add(f"{t.name}.x", t.value_size, "output", ux, f"value of task {t.name}", signal=f"task{i}.x")
-        it.add(f"{t.name}.error", len(eu), "output", eu, f"error of task {t.name}", signal=f"task{i}.error")
-        it.add(f"{t.name}.s", t.dim, "output", uv, f"sliding variable s of task {t.name} (eq. 33)",
-               signal=f"task{i}.s")
+        it.add(f"{t.name}.x", t.value_size, "output", ux, f"value of task {t.name}", signal="task_x",
+               first=int(values[i]))
+        it.add(f"{t.name}.error", len(eu), "output", eu, f"error of task {t.name}", signal="x_tilde",
+               first=int(rows[i]))
+        it.add(f"{t.name}.s", t.dim, "output", uv, f"sliding variable s of task {t.name} (eq. 33)", signal="s",
+               first=int(rows[i]))
     for i, (t, g) in enumerate(zip(controller.tasks, controller.gains)):
         for key in ("Lambda", "K", "D", "D_h"):
             value = getattr(g, key)
             if value is not None:
+                # the diagonals of the stacked gains; D_h is D's on the momentum rows (remark after eq. 35)
                 diag = np.diag(value)
                 it.add(f"{t.name}.{key}", diag.shape[0], "parameter", "1", f"gain {key} of task {t.name} (diagonal)",
-                       signal=f"task{i}.{key}", start=diag)
+                       signal="D_diag" if key == "D_h" else f"{key}_diag",
+                       first=int(rows[i]) + (3 if key == "D_h" else 0), start=diag)
     return it
 
 

@@ -68,8 +68,9 @@ class Platform:
 
 PLATFORMS = {
     "linux64": Platform("gcc", "linux64", "x86_64-linux", ".so", ("-fPIC",), ("-lm",)),
+    # MinGW: C99 printf (%zu), and libgcc and winpthread (clock_gettime) linked in: KERNEL32 and msvcrt only
     "win64": Platform("x86_64-w64-mingw32-gcc", "win64", "x86_64-windows", ".dll",
-                      ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1"), ()),
+                      ("-static", "-D__USE_MINGW_ANSI_STDIO=1"), ("-lpthread",)),
     "aarch64": Platform("aarch64-linux-gnu-gcc", None, "aarch64-linux", ".so", ("-fPIC",), ("-lm",)),
 }
 
@@ -157,8 +158,8 @@ def model_text(kind: str, arrays: dict[str, np.ndarray]) -> str:
     for name, values in arrays.items():
         values = np.asarray(values).reshape(-1)
         is_int = np.issubdtype(values.dtype, np.integer)
-        if not is_int and not np.isfinite(values).all():
-            raise UvmsError(f"build: {kind} model array {name}: non-finite values")
+        if not is_int and np.isnan(values).any():
+            raise UvmsError(f"build: {kind} model array {name}: NaN values")
         body = " ".join(str(int(v)) for v in values) if is_int else " ".join(f"{float(v):.17g}" for v in values)
         parts.append(f"{'int' if is_int else 'double'} {name} {values.size}\n{body}\n")
     parts.append("end\n")
@@ -183,10 +184,9 @@ def reference_arrays(trajectories) -> dict[str, np.ndarray]:
 
 
 def controller_arrays(controller) -> dict[str, np.ndarray]:
-    """The controller core's buffers (docs/core.md, controller)."""
-    from uvms.controller import binding
-
-    return {name: np.asarray(a) for name, a in binding.core_arrays(controller).items()}
+    """The controller core's buffers (docs/core.md, controller), gains and limits set."""
+    core = controller._core
+    return {"ints": np.asarray(core.ints, np.int64), "reals": np.asarray(core.reals, float)}
 
 
 # ---------------------------------------------------------------------- the FMUs

@@ -1,0 +1,210 @@
+/* The controller FMU's model (TaskPriorityController, docs/interface.md): the layer's model interface over
+ * the controller core (controller/core/controller.h): the hierarchy (8)-(15), the law (25)-(35) and the
+ * allocation (36)-(38) in one uvms_controller_update.
+ * Inputs: the measured state x = [xi; zeta] and the stacked references [x_d; x_d_dot; x_d_ddot];
+ * outputs: u = [tau_thr; tau_joint], the saturation flags, each task's value, error and sliding variable;
+ * parameters: the diagonals of the stacked gains Lambda, K, D (written into the core's model buffer, read
+ * by the next update). Timing as controller_fmu.ControllerSlave: while initialising the outputs follow the
+ * inputs; a step computes from the inputs at t what is published at t + h. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "controller.h"
+#include "model.h"
+
+enum { S_X, S_REFS, S_TAU, S_SAT, S_TASK_X, S_X_TILDE, S_S, S_LAMBDA, S_K, S_D, N_SIGNALS };
+
+static const char *const NAMES[N_SIGNALS] = {"x", "refs", "tau", "sat", "task_x", "x_tilde", "s",
+                                             "Lambda_diag", "K_diag", "D_diag"};
+
+struct model {
+    uvms_controller_model cm;
+    uvms_controller_data cd;
+    int *ints;
+    double *reals;       /* the core's model buffer: a copy, its gains rewritten by the parameters */
+    double *data;        /* the core's data block */
+    double *values;      /* every signal's storage */
+    double *Lambda, *K, *D; /* the stacked gains inside reals (rows x rows each) */
+    unsigned char *gain_rows[3]; /* rows whose diagonal element is an FMU parameter (must be > 0) */
+    int dirty;           /* inputs or gains changed since the last update */
+    model_signal signals[N_SIGNALS];
+};
+
+static void destroy(model *m) {
+    if (!m) return;
+    free(m->ints);
+    free(m->reals);
+    free(m->data);
+    free(m->values);
+    free(m->gain_rows[0]);
+    free(m);
+}
+
+/* The parameter diagonals into the stacked gains, each checked positive where it is a parameter. */
+static int apply_gains(model *m, model_error *err) {
+    static const char *const KEY[3] = {"Lambda", "K", "D"};
+    const int R = m->cm.rows;
+    double *mats[3] = {m->Lambda, m->K, m->D};
+    for (int g = 0; g < 3; g++) {
+        const double *diag = m->signals[S_LAMBDA + g].values;
+        for (int r = 0; r < R; r++) {
+            if (!m->gain_rows[g][r]) continue;
+            if (!(diag[r] > 0)) return model_fail(err, "gain %s: must be positive (got %g in row %d of the stack)", KEY[g],
+                                                  diag[r], r + 1);
+        }
+    }
+    for (int g = 0; g < 3; g++)
+        for (int r = 0; r < R; r++)
+            if (m->gain_rows[g][r]) mats[g][r * R + r] = m->signals[S_LAMBDA + g].values[r];
+    m->dirty = 1;
+    return 0;
+}
+
+/* One update from the inputs; the outputs copied out. */
+static uvms_status update(model *m) {
+    const int n = m->cm.n, N = m->cm.N, R = m->cm.rows;
+    memcpy(m->cd.xi, m->signals[S_X].values, (size_t)(7 + n) * sizeof(double));
+    memcpy(m->cd.zeta, m->signals[S_X].values + 7 + n, (size_t)N * sizeof(double));
+    memcpy(m->cd.refs, m->signals[S_REFS].values, m->signals[S_REFS].size * sizeof(double));
+    uvms_status st = uvms_controller_update(&m->cm, &m->cd);
+    if (st != UVMS_OK) return st;
+    memcpy(m->signals[S_TAU].values, m->cd.u, (size_t)m->cm.n_u * sizeof(double));
+    memcpy(m->signals[S_SAT].values, m->cd.saturated, (size_t)m->cm.n_u * sizeof(double));
+    memcpy(m->signals[S_TASK_X].values, m->cd.x, (size_t)m->cm.values * sizeof(double));
+    memcpy(m->signals[S_X_TILDE].values, m->cd.x_tilde, (size_t)R * sizeof(double));
+    memcpy(m->signals[S_S].values, m->cd.s, (size_t)R * sizeof(double));
+    m->dirty = 0;
+    return UVMS_OK;
+}
+
+static const char *why(uvms_status st) {
+    return st == UVMS_SINGULAR ? "a singular task stack (M or a task inertia not positive definite, a pointing "
+                                 "task's axis vertical, or B_thr without full row rank)"
+           : st == UVMS_NONFINITE ? "a non-finite input" : "a stack whose rows are not N";
+}
+
+static int create(model **out, const uvms_arrays *res, model_error *err) {
+    char text[RESOURCES_ERROR_SIZE];
+    const uvms_array *ints = uvms_array_get(res, "ints", 1, (size_t)-1, text, sizeof text);
+    const uvms_array *reals = ints ? uvms_array_get(res, "reals", 0, (size_t)-1, text, sizeof text) : NULL;
+    if (!reals) return model_fail(err, "%s", text);
+    if (ints->count > 1u << 28 || reals->count > 1u << 28) return model_fail(err, "uvms_model.txt: arrays too large");
+    model *m = (model *)calloc(1, sizeof(model));
+    if (!m) return model_fail(err, "out of memory");
+    m->ints = (int *)calloc(ints->count + 1, sizeof(int));
+    m->reals = (double *)calloc(reals->count + 1, sizeof(double));
+    if (!m->ints || !m->reals) goto oom;
+    /* the ints as the core takes them: in the range of int */
+    for (size_t i = 0; i < ints->count; i++) {
+        if (ints->ints[i] < -2147483647L || ints->ints[i] > 2147483647L) {
+            destroy(m);
+            return model_fail(err, "uvms_model.txt: ints[%zu] = %ld is out of range", i, ints->ints[i]);
+        }
+        m->ints[i] = (int)ints->ints[i];
+    }
+    memcpy(m->reals, reals->doubles, reals->count * sizeof(double));
+    if (uvms_controller_model_init(&m->cm, m->ints, (int)ints->count, m->reals, (int)reals->count) != UVMS_OK) {
+        destroy(m);
+        return model_fail(err, "uvms_model.txt: the controller model is refused by the core (sizes, indices or "
+                          "task dimensions: see docs/core.md, controller)");
+    }
+    if (m->cm.rows != m->cm.N) {
+        int rows = m->cm.rows, dof = m->cm.N;
+        destroy(m);
+        return model_fail(err, "uvms_model.txt: the task stack has %d rows, the vehicle %d degrees of freedom "
+                          "(Assumption 2)", rows, dof);
+    }
+    m->data = (double *)calloc(uvms_controller_data_size(&m->cm) + 1, sizeof(double));
+    if (!m->data) goto oom;
+    uvms_controller_data_init(&m->cm, &m->cd, m->data);
+    m->Lambda = (double *)m->cm.Lambda;
+    m->K = (double *)m->cm.K;
+    m->D = (double *)m->cm.D;
+    /* the signals in one block */
+    const size_t n = (size_t)m->cm.n, nu = (size_t)m->cm.n_u, R = (size_t)m->cm.rows, V = (size_t)m->cm.values;
+    const size_t sizes[N_SIGNALS] = {13 + 2 * n, V + 2 * R, nu, nu, V, R, R, R, R, R};
+    size_t total = 0;
+    for (int k = 0; k < N_SIGNALS; k++) total += sizes[k];
+    m->values = (double *)calloc(total, sizeof(double));
+    m->gain_rows[0] = (unsigned char *)calloc(3 * R + 1, 1);
+    if (!m->values || !m->gain_rows[0]) goto oom;
+    m->gain_rows[1] = m->gain_rows[0] + R;
+    m->gain_rows[2] = m->gain_rows[0] + 2 * R;
+    double *at = m->values;
+    for (int k = 0; k < N_SIGNALS; k++) {
+        m->signals[k] = (model_signal){NAMES[k], at, sizes[k]};
+        at += sizes[k];
+    }
+    m->signals[S_X].values[3] = 1.0; /* a unit quaternion until the state is set */
+    /* which gain diagonals are parameters: all rows, but the CG/momentum task's Lambda and K act on
+     * p_cg only (the remark after eq. 35), so rows 3..5 of those stay 0 */
+    for (size_t r = 0; r < R; r++) {
+        int momentum_row = m->cm.momentum_first && r >= 3 && r < 6;
+        m->gain_rows[0][r] = m->gain_rows[1][r] = (unsigned char)!momentum_row;
+        m->gain_rows[2][r] = 1;
+        m->signals[S_LAMBDA].values[r] = m->Lambda[r * R + r];
+        m->signals[S_K].values[r] = m->K[r * R + r];
+        m->signals[S_D].values[r] = m->D[r * R + r];
+    }
+    m->dirty = 1;
+    *out = m;
+    return 0;
+oom:
+    destroy(m);
+    return model_fail(err, "out of memory building the controller model");
+}
+
+static size_t signals(const model *m, const model_signal **out) {
+    *out = m->signals;
+    return N_SIGNALS;
+}
+
+static int start(model *m, double t0, model_error *err) {
+    (void)m, (void)t0, (void)err;
+    return 0;
+}
+
+static int changed(model *m, size_t k, model_error *err) {
+    if (k >= S_LAMBDA) return apply_gains(m, err);
+    m->dirty = 1; /* an input: the outputs follow while initialising */
+    return 0;
+}
+
+/* Value propagation while initialising; a state the default inputs make singular leaves the outputs as
+ * they are (they follow once the real inputs are set: a state still singular when initialisation ends
+ * is an error then), as controller_fmu._refresh does. */
+static int calculate(model *m, model_error *err) {
+    (void)err;
+    if (m->dirty) update(m);
+    return 0;
+}
+
+static int initialized(model *m, model_error *err) {
+    if (!m->dirty) return 0;
+    uvms_status st = update(m);
+    return st == UVMS_OK ? 0 : model_fail(err, "leaving initialisation: %s", why(st));
+}
+
+static int step(model *m, double t, double h, model_error *err) {
+    (void)h;
+    uvms_status st = update(m); /* from the inputs at t; published at t + h */
+    return st == UVMS_OK ? 0 : model_fail(err, "at t = %g s: %s", t, why(st));
+}
+
+/* The FMU state beyond the signals: the dirty flag (the gains are signals: put back into the stack). */
+static size_t state_size(const model *m) {
+    (void)m;
+    return 1;
+}
+
+static void get_state(const model *m, double *out) { out[0] = m->dirty; }
+
+static int set_state(model *m, const double *in, model_error *err) {
+    if (apply_gains(m, err)) return 1;
+    m->dirty = in[0] != 0.0;
+    return 0;
+}
+
+const model_kind uvms_controller_kind = {"controller", create, destroy, signals, start, changed, calculate,
+                                         initialized, step, state_size, get_state, set_state, NULL};
