@@ -3,6 +3,8 @@
  * [x_d of every task; x_d_dot of every task; x_d_ddot of every task] that uvms_references_eval gives;
  * the variable table maps each task's x_d, xd_d, xdd_d to its slice. Outputs are those of the FMU's
  * time: of t0 at the start, of t + h after a step (reference_fmu.ReferenceSlave). */
+#include <float.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -93,7 +95,13 @@ static int nothing(model *m, model_error *err) {
     return 0;
 }
 
-static int step(model *m, double t, double h, model_error *err) { return publish(m, t + h, err); }
+/* At t + h, on the grid k h when t + h is one of its points but for rounding: the times the master and
+ * ``simulate`` take (the grid by multiplication, never accumulated), bit for bit. */
+static int step(model *m, double t, double h, model_error *err) {
+    double next = t + h, k = nearbyint(next / h);
+    if (fabs(k * h - next) <= 4 * DBL_EPSILON * fabs(next)) next = k * h;
+    return publish(m, next, err);
+}
 
 /* The FMU state beyond the signal: the time of the outputs. */
 static size_t state_size(const model *m) {
