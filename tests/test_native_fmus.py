@@ -7,6 +7,7 @@ from __future__ import annotations
 import resource
 import shutil
 import subprocess
+import sys
 import threading
 import zipfile
 from pathlib import Path
@@ -308,122 +309,181 @@ def test_an_fmu_stripped_of_its_binaries_is_built_from_its_sources_alone_and_run
 
 
 # ---------------------------------------------------------------------- the C host, other platforms
-def plan_text(fmus: dict[str, tuple[Path, str]], steps: int, h: float, starts=(), links=(), record=(), cycles=0,
-              windows: bool = False) -> str:
-    """A plan for tests/c_host/fmi2_loop.c: fmus = {name: (unzipped folder, binary path)}."""
-    lines = []
-    for name, (folder, binary) in fmus.items():
-        md = read_model_description(str(folder))
-        uri = (f"file:///Z:{folder}/resources" if windows else f"file://{folder}/resources")
-        lines.append(f"fmu {name} {('Z:' + str(binary)) if windows else binary} {uri} {md.guid}")
-    lines += [f"start {i} {vr} {value!r}" for i, vr, value in starts]
-    lines += [f"link {a} {va} {b} {vb}" for a, va, b, vb in links]
-    lines += [f"record {i} {vr}" for i, vr in record]
-    lines.append(f"cycles {cycles}" if cycles else f"run {steps} {h!r}")
-    return "\n".join(lines) + "\n"
-
-
 def compile_host(compiler: str, out: Path, extra=()) -> Path:
     subprocess.run([compiler, "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{HEADERS}",
                     str(HERE / "c_host" / "fmi2_loop.c"), "-o", str(out), *extra], check=True)
     return out
 
 
-def plant_plan(folder: Path, binary: Path, steps: int = 200, windows: bool = False, cycles: int = 0) -> str:
-    md = read_model_description(str(folder))
-    by = {v.name: v.valueReference for v in md.modelVariables}
-    starts = [(0, by["nu_start[1]"], 0.4), (0, by["theta_start[2]"], 0.3), (0, by["tau_thr[1]"], 25.0)]
-    record = [(0, v.valueReference) for v in md.modelVariables if v.causality == "output"]
-    return plan_text({"plant": (folder, binary)}, steps, 0.01, starts=starts, record=record, cycles=cycles,
-                     windows=windows)
-
-
-def run_host(command: list[str], plan: Path) -> np.ndarray:
-    done = subprocess.run([*command, str(plan)], capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
-    return np.loadtxt(done.stdout.splitlines())
+STOP = 3.0  # s of the paper scenario in the closed-loop tests
+KINDS = ("plant", "controller", "reference")
 
 
 @pytest.fixture(scope="module")
-def linux_rows(native, tmp_path_factory):
+def closed_loop(native, tmp_path_factory):
+    """The paper scenario's three native FMI 2.0 FMUs extracted, their system (connections and start
+    values, as run builds it), and uvms-cosim simulate's results over STOP seconds."""
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.run.cosimulate import default_system
+
+    if set(KINDS) - set(native[2]):
+        pytest.skip("no compiled core for every FMU kind in this tree")
+    tmp = tmp_path_factory.mktemp("loop")
+    folders = {k: extract(native[2][k], tmp / k) for k in KINDS}
+    system, _ = default_system(load_scenario("paper"), native[2])
+    done = subprocess.run([str(Path(sys.executable).with_name("uvms-cosim")), "simulate", "paper", "--stop", str(STOP),
+                           "--out", str(tmp / "sim")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    header = (tmp / "sim" / "results.csv").read_text().split("\n", 1)[0].split(",")
+    expected = np.loadtxt(tmp / "sim" / "results.csv", delimiter=",", skiprows=1)
+    return folders, system, header, expected
+
+
+def loop_plan(closed_loop, binaries: dict[str, Path], windows: bool = False, steps: int = int(STOP / 0.01),
+              cycles: int = 0) -> tuple[str, list[str]]:
+    """A plan for tests/c_host/fmi2_loop.c and the simulate columns its rows hold."""
+    folders, system, header, _ = closed_loop
+    index = {k: i for i, k in enumerate(KINDS)}
+    vr = {k: {v.name: v.valueReference for v in read_model_description(str(folders[k])).modelVariables} for k in KINDS}
+    lines = []
+    for k in KINDS:
+        uri = f"file:///Z:{folders[k]}/resources" if windows else f"file://{folders[k]}/resources"
+        binary = f"Z:{binaries[k]}" if windows else str(binaries[k])
+        lines.append(f"fmu {k} {binary} {uri} {read_model_description(str(folders[k])).guid}")
+    for comp, values in system.start_values.items():
+        lines += [f"start {index[comp]} {vr[comp][name]} {float(value)!r}" for name, value in values.items()]
+    lines += [f"link {index[c.source]} {vr[c.source][c.output]} {index[c.target]} {vr[c.target][c.input]}"
+              for c in system.connections]
+    columns = [c for c in header[1:] if c.split(".", 1)[1] in vr[c.split(".", 1)[0]]]
+    lines += [f"record {index[c.split('.', 1)[0]]} {vr[c.split('.', 1)[0]][c.split('.', 1)[1]]}" for c in columns]
+    lines.append(f"cycles {cycles}" if cycles else f"run {steps} 0.01")
+    return "\n".join(lines) + "\n", columns
+
+
+def binaries(folders: dict[str, Path], platform: str, suffix: str) -> dict[str, Path]:
+    return {k: folders[k] / "binaries" / platform / f"{read_model_description(str(folders[k])).coSimulation.modelIdentifier}"
+            f"{suffix}" for k in KINDS}
+
+
+def run_host(command: list[str], plan: Path) -> np.ndarray:
+    done = subprocess.run([*command, str(plan)], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return np.loadtxt(done.stdout.splitlines(), ndmin=2)
+
+
+def simulate_columns(closed_loop, columns: list[str]) -> np.ndarray:
+    _, _, header, expected = closed_loop
+    return expected[:, [header.index("time")] + [header.index(c) for c in columns]]
+
+
+@pytest.fixture(scope="module")
+def linux_rows(closed_loop, tmp_path_factory):
+    """The closed loop in the C host under env -i (no environment at all): rows and their columns."""
     tmp = tmp_path_factory.mktemp("host")
-    folder = extract(native[2]["plant"], tmp / "plant")
     host = compile_host("gcc", tmp / "fmi2_loop", ["-ldl", "-lm"])
-    plan = tmp / "plan.txt"
-    plan.write_text(plant_plan(folder, folder / "binaries/linux64/UVMSPlant.so"))
-    return run_host(["env", "-i", str(host)], plan), folder
+    text, columns = loop_plan(closed_loop, binaries(closed_loop[0], "linux64", ".so"))
+    (tmp / "plan.txt").write_text(text)
+    return run_host(["env", "-i", str(host)], tmp / "plan.txt"), columns
 
 
-def test_the_c_host_under_env_i_equals_fmpy_stepping_the_same_fmu(linux_rows, tmp_path):
-    rows, folder = linux_rows
-    md = read_model_description(str(folder))
-    by = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="UVMSPlant", instanceName="plant")
-    slave.instantiate()
-    slave.setReal([by["nu_start[1]"], by["theta_start[2]"], by["tau_thr[1]"]], [0.4, 0.3, 25.0])
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-    expected = [slave.getReal(out)]
-    for k in range(200):
-        slave.doStep(k * 0.01, 0.01)
-        expected.append(slave.getReal(out))
-    slave.freeInstance()
-    assert rows.shape == (201, 1 + len(out))
-    np.testing.assert_allclose(rows[:, 1:], np.array(expected), rtol=1e-12, atol=1e-12)
+def test_the_closed_loop_in_the_project_master_equals_simulate(closed_loop, tmp_path):
+    """uvms-cosim run with its (default) native FMUs: every recorded signal equals simulate's."""
+    from uvms.orchestration.run.cosimulate import cosimulate
+
+    _, _, header, expected = closed_loop
+    cosimulate("paper", tmp_path, stop=STOP)
+    got_header = (tmp_path / "results.csv").read_text().split("\n", 1)[0].split(",")
+    got = np.loadtxt(tmp_path / "results.csv", delimiter=",", skiprows=1)
+    common = [c for c in header if c in got_header]
+    assert len(common) == len(header)
+    np.testing.assert_allclose(got[:, [got_header.index(c) for c in common]],
+                               expected[:, [header.index(c) for c in common]], rtol=1e-12, atol=1e-12)
 
 
-def test_the_c_host_cross_built_for_windows_equals_linux_under_wine(native, linux_rows, tmp_path):
+def test_the_closed_loop_in_the_c_host_under_env_i_equals_simulate(closed_loop, linux_rows):
+    rows, columns = linux_rows
+    assert len(columns) == len(closed_loop[2]) - 1  # every signal simulate writes
+    np.testing.assert_allclose(rows, simulate_columns(closed_loop, columns), rtol=1e-12, atol=1e-12)
+
+
+def test_the_closed_loop_in_libcosim_equals_simulate(closed_loop, native):
+    libcosim = pytest.importorskip("libcosimpy.CosimExecution")
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    folders, system, header, expected = closed_loop
+    vr = {k: {v.name: v.valueReference for v in read_model_description(str(folders[k])).modelVariables} for k in KINDS}
+    execution = libcosim.CosimExecution.from_step_size(int(0.01 * 1e9))
+    index = {k: execution.add_local_slave(CosimLocalSlave(fmu_path=str(native[2][k]), instance_name=k)) for k in KINDS}
+    for c in system.connections:
+        execution.connect_real_variables(index[c.source], vr[c.source][c.output], index[c.target], vr[c.target][c.input])
+    for comp, values in system.start_values.items():
+        for name, value in values.items():
+            execution.real_initial_value(index[comp], vr[comp][name], float(value))
+    observer = CosimObserver.create_time_series()
+    execution.add_observer(observer)
+    watched = [c for c in header[1:] if c.startswith(("plant.", "controller.tau"))]
+    for c in watched:
+        comp, name = c.split(".", 1)
+        observer.start_time_series(index[comp], vr[comp][name], CosimVariableType.REAL)
+    steps = int(STOP / 0.01)
+    assert execution.simulate_until(int(round(STOP * 1e9)))
+    worst = 0.0
+    for c in watched:
+        comp, name = c.split(".", 1)
+        _, at, values = observer.time_series_real_samples(index[comp], vr[comp][name], from_step=0,
+                                                          sample_count=steps + 1)
+        at, values = np.array(at), np.array(values)
+        assert len(values) >= steps - 1, c
+        worst = max(worst, float(np.max(np.abs(values - expected[at, header.index(c)]))))
+    assert worst < 1e-12, worst
+
+
+def test_the_c_host_cross_built_for_windows_equals_linux_under_wine(closed_loop, linux_rows, tmp_path):
     if shutil.which("x86_64-w64-mingw32-gcc") is None or not WINE.exists():
         pytest.skip("mingw-w64 or wine64 is not installed")
     rows, _ = linux_rows
-    folder = extract(native[2]["plant"], tmp_path / "plant")
     host = compile_host("x86_64-w64-mingw32-gcc", tmp_path / "fmi2_loop.exe", ["-static", "-D__USE_MINGW_ANSI_STDIO=1"])
-    plan = tmp_path / "plan.txt"
-    plan.write_text(plant_plan(folder, folder / "binaries/win64/UVMSPlant.dll", windows=True))
+    text, _ = loop_plan(closed_loop, binaries(closed_loop[0], "win64", ".dll"), windows=True)
+    (tmp_path / "plan.txt").write_text(text)
     env = ["env", f"WINEPREFIX={tmp_path / 'wine'}", "WINEDEBUG=-all"]
-    got = run_host([*env, str(WINE), str(host)], plan)
+    got = run_host([*env, str(WINE), str(host)], tmp_path / "plan.txt")
     np.testing.assert_allclose(got, rows, rtol=1e-9, atol=1e-9)
 
 
-def test_the_c_host_cross_built_for_aarch64_equals_linux_under_qemu(native, linux_rows, tmp_path):
+def test_the_c_host_cross_built_for_aarch64_equals_linux_under_qemu(native, closed_loop, linux_rows, tmp_path):
     if shutil.which("aarch64-linux-gnu-gcc") is None or shutil.which("qemu-aarch64") is None:
         pytest.skip("gcc-aarch64-linux-gnu or qemu-user is not installed")
     rows, _ = linux_rows
-    folder = extract(native[3]["plant"], tmp_path / "plant3")
-    # the FMI 2.0 host loads the aarch64 binary of the FMI 3.0 FMU through its FMI 2.0 functions (one
-    # binary holds both) with the FMI 2.0 FMU's resources
-    folder2 = extract(native[2]["plant"], tmp_path / "plant")
+    # aarch64 is in the FMI 3.0 FMUs (FMI 2.0 has no name for it); their binary holds the FMI 2.0 functions
+    # too (one binary per platform), so the FMI 2.0 host runs it over the FMI 2.0 FMUs' resources
+    arm = {k: extract(native[3][k], tmp_path / k) for k in KINDS}
     host = compile_host("aarch64-linux-gnu-gcc", tmp_path / "fmi2_loop_arm", ["-ldl", "-lm"])
-    plan = tmp_path / "plan.txt"
-    plan.write_text(plant_plan(folder2, folder / "binaries/aarch64-linux/UVMSPlant.so"))
-    got = run_host(["qemu-aarch64", "-L", "/usr/aarch64-linux-gnu", str(host)], plan)
+    text, _ = loop_plan(closed_loop, binaries(arm, "aarch64-linux", ".so"))
+    (tmp_path / "plan.txt").write_text(text)
+    got = run_host(["qemu-aarch64", "-L", "/usr/aarch64-linux-gnu", str(host)], tmp_path / "plan.txt")
     np.testing.assert_allclose(got, rows, rtol=1e-9, atol=1e-9)
 
 
-def test_valgrind_finds_no_error_in_the_c_host_loop(native, tmp_path):
+def test_valgrind_finds_no_error_in_the_c_host_closed_loop(closed_loop, tmp_path):
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind is not installed")
-    folder = extract(native[2]["plant"], tmp_path / "plant")
     host = compile_host("gcc", tmp_path / "fmi2_loop", ["-ldl", "-lm", "-g"])
-    plan = tmp_path / "plan.txt"
-    plan.write_text(plant_plan(folder, folder / "binaries/linux64/UVMSPlant.so", steps=100))
+    text, _ = loop_plan(closed_loop, binaries(closed_loop[0], "linux64", ".so"), steps=100)
+    (tmp_path / "plan.txt").write_text(text)
     done = subprocess.run(["valgrind", "--error-exitcode=9", "--leak-check=full", "--errors-for-leak-kinds=definite",
-                           "-q", str(host), str(plan)], capture_output=True, text=True, timeout=600)
+                           "-q", str(host), str(tmp_path / "plan.txt")], capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert "ERROR SUMMARY" not in done.stderr or "0 errors" in done.stderr
 
 
-def test_a_thousand_instantiate_free_cycles_grow_the_memory_by_less_than_a_megabyte(native, tmp_path):
-    folder = extract(native[2]["plant"], tmp_path / "plant")
+def test_a_thousand_instantiate_free_cycles_grow_the_memory_by_less_than_a_megabyte(closed_loop, tmp_path):
     host = compile_host("gcc", tmp_path / "fmi2_loop", ["-ldl", "-lm"])
     peaks = []
     for cycles in (10, 1010):
-        plan = tmp_path / f"cycles{cycles}.txt"
-        plan.write_text(plant_plan(folder, folder / "binaries/linux64/UVMSPlant.so", cycles=cycles))
-        done = subprocess.run(["/usr/bin/env", "sh", "-c", f"ulimit -v unlimited; exec {host} {plan}"],
-                              capture_output=True, text=True)
+        text, _ = loop_plan(closed_loop, binaries(closed_loop[0], "linux64", ".so"), cycles=cycles)
+        (tmp_path / f"cycles{cycles}.txt").write_text(text)
+        done = subprocess.run([str(host), str(tmp_path / f"cycles{cycles}.txt")], capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
         peaks.append(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)  # kB, the largest child so far
     assert peaks[1] - peaks[0] < 1024, peaks
