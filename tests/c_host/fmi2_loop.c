@@ -10,9 +10,16 @@
  *   record FMU VR                          a column of the rows
  *   run STEPS H                            the time grid t_k = k H, k = 0..STEPS
  *   cycles N                               instead of running: N instantiate/free cycles of every FMU
+ *   bench N                                instead of printing rows: N more steps timed (Linux only), and
+ *                                          N exchanges alone; prints microseconds of the first
+ *                                          fmi2Instantiate, per step and per exchange (benchmarks/)
  * Rows go to stdout with 17 significant digits; messages to stderr. */
+#ifndef _WIN32
+#define _POSIX_C_SOURCE 199309L
+#endif
 #include <math.h>
 #include <stdarg.h>
+#include <time.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -50,6 +57,15 @@ typedef struct {
 
 typedef struct { int from, from_vr, to, to_vr; double value; } link;
 
+/* The links' exchanges batched: one fmi2GetReal per source and one fmi2SetReal per target FMU. */
+typedef struct {
+    fmi2ValueReference vr[4096];
+    double values[4096];
+    int link[4096];
+    size_t n;
+} batch;
+static batch GET[8], SET[8];
+
 static fmu F[MAX_FMUS];
 static int n_fmus;
 static link L[MAX_ITEMS];
@@ -67,6 +83,17 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     vfprintf(stderr, message, args);
     fprintf(stderr, "\n");
     va_end(args);
+}
+
+/* Wall-clock seconds (the bench directive; 0 where there is no POSIX clock). */
+static double now(void) {
+#if defined(CLOCK_MONOTONIC) && !defined(_WIN32)
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+#else
+    return 0.0;
+#endif
 }
 
 static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
@@ -94,25 +121,39 @@ static void instantiate(fmu *f) {
     if (!f->c) { fprintf(stderr, "%s: fmi2Instantiate failed\n", f->name); exit(3); }
 }
 
+/* The batches of every FMU, from the links (once, after the plan is read). */
+static void make_batches(void) {
+    for (int i = 0; i < n_links; i++) {
+        batch *g = &GET[L[i].from], *t = &SET[L[i].to];
+        g->vr[g->n] = (fmi2ValueReference)L[i].from_vr;
+        g->link[g->n++] = i;
+        t->vr[t->n] = (fmi2ValueReference)L[i].to_vr;
+        t->link[t->n++] = i;
+    }
+}
+
 /* Every link's value from its source's output; returns whether any changed (1e-12 relative). */
 static int get_outputs(void) {
     int changed = 0;
-    for (int i = 0; i < n_links; i++) {
-        double v;
-        fmi2ValueReference vr = (fmi2ValueReference)L[i].from_vr;
-        CHECK(F[L[i].from].get(F[L[i].from].c, &vr, 1, &v), "fmi2GetReal");
-        if (fabs(v - L[i].value) > 1e-12 * fmax(1.0, fabs(v))) changed = 1;
-        L[i].value = v;
+    for (int k = 0; k < n_fmus; k++) {
+        batch *g = &GET[k];
+        if (!g->n) continue;
+        CHECK(F[k].get(F[k].c, g->vr, g->n, g->values), "fmi2GetReal");
+        for (size_t j = 0; j < g->n; j++) {
+            link *l = &L[g->link[j]];
+            double v = g->values[j];
+            if (!(fabs(v - l->value) <= 1e-12 * fmax(1.0, fabs(v)))) changed = 1;
+            l->value = v;
+        }
     }
     return changed;
 }
 
 static void set_inputs(int k) {
-    for (int i = 0; i < n_links; i++) {
-        if (L[i].to != k) continue;
-        fmi2ValueReference vr = (fmi2ValueReference)L[i].to_vr;
-        CHECK(F[k].set(F[k].c, &vr, 1, &L[i].value), "fmi2SetReal");
-    }
+    batch *t = &SET[k];
+    if (!t->n) return;
+    for (size_t j = 0; j < t->n; j++) t->values[j] = L[t->link[j]].value;
+    CHECK(F[k].set(F[k].c, t->vr, t->n, t->values), "fmi2SetReal");
 }
 
 static void row(double t) {
@@ -131,7 +172,7 @@ int main(int argc, char **argv) {
     FILE *plan = fopen(argv[1], "r");
     if (!plan) { fprintf(stderr, "cannot open %s\n", argv[1]); return 2; }
     char word[32], binary[4096];
-    long steps = 0, cycles = 0;
+    long steps = 0, cycles = 0, bench = 0;
     double h = 0;
     /* the plan */
     while (fscanf(plan, "%31s", word) == 1) {
@@ -151,6 +192,8 @@ int main(int argc, char **argv) {
             n_rec++;
         } else if (!strcmp(word, "run")) {
             if (fscanf(plan, "%ld %lf", &steps, &h) != 2) return 2;
+        } else if (!strcmp(word, "bench")) {
+            if (fscanf(plan, "%ld", &bench) != 1) return 2;
         } else if (!strcmp(word, "cycles")) {
             if (fscanf(plan, "%ld", &cycles) != 1) return 2;
         } else {
@@ -159,6 +202,8 @@ int main(int argc, char **argv) {
         }
     }
     fclose(plan);
+    if (n_links > 4096) return 2;
+    make_batches();
     /* instantiate/free cycles (memory growth) */
     for (long c = 0; c < cycles; c++)
         for (int k = 0; k < n_fmus; k++) {
@@ -167,7 +212,9 @@ int main(int argc, char **argv) {
         }
     if (cycles) return 0;
     /* start values, initialisation with value propagation to a fixed point */
+    double t_inst = now();
     for (int k = 0; k < n_fmus; k++) instantiate(&F[k]);
+    t_inst = now() - t_inst;
     for (int i = 0; i < n_starts; i++) {
         fmi2ValueReference vr = (fmi2ValueReference)start_vr[i];
         CHECK(F[start_fmu[i]].set(F[start_fmu[i]].c, &vr, 1, &start_value[i]), "fmi2SetReal (start)");
@@ -184,15 +231,28 @@ int main(int argc, char **argv) {
     for (int k = 0; k < n_fmus; k++) CHECK(F[k].exit_init(F[k].c), "fmi2ExitInitializationMode");
     get_outputs();
     /* the loop: Jacobi, outputs of t_k in, one step each */
-    for (long k = 0; k <= steps; k++) {
+    double t_loop = now();
+    for (long k = 0; k <= steps + bench; k++) {
         double t = k * h;
-        row(t);
-        if (k == steps) break;
+        if (bench && k == steps) t_loop = now();
+        if (!bench) row(t);
+        if (k == steps + bench) break;
         for (int i = 0; i < n_fmus; i++) {
             set_inputs(i);
             CHECK(F[i].do_step(F[i].c, t, h, fmi2True), "fmi2DoStep");
         }
         get_outputs();
+    }
+    if (bench) { /* microseconds: first instantiation (all FMUs), a step, an exchange alone */
+        t_loop = now() - t_loop;
+        double t_x = now();
+        for (long k = 0; k < bench; k++) {
+            for (int i = 0; i < n_fmus; i++) set_inputs(i);
+            get_outputs();
+        }
+        t_x = now() - t_x;
+        printf("instantiate_us %.3f\nstep_us %.4f\nexchange_us %.4f\n", 1e6 * t_inst, 1e6 * t_loop / bench,
+               1e6 * t_x / bench);
     }
     for (int k = 0; k < n_fmus; k++) {
         CHECK(F[k].terminate(F[k].c), "fmi2Terminate");
