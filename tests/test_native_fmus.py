@@ -82,21 +82,32 @@ def test_fmpy_validates_every_native_fmu_of_both_versions_with_no_problem(native
             assert ("sources/buildDescription.xml" in names) == (version == 3)
 
 
-def test_the_native_plant_has_the_pythonfmu_plants_variables_units_and_causalities(native):
-    """The interface definition matches the pythonfmu adapter (names identical: systems keep working)."""
-    md = read_model_description(str(native[2]["plant"]))
-    ours = {v.name: (v.causality, v.variability, v.unit) for v in md.modelVariables}
-    model = build_model(load_vehicle("aiauv"))
-    expected = {"tau_thr": model.m, "tau_joint": model.n, "p": 3, "q": 4, "theta": model.n, "nu": 6,
-                "theta_dot": model.n, "p_cg": 3, "h_rigid": 6, "h_with_fluid": 6, "p_start": 3, "q_start": 4,
-                "theta_start": model.n, "nu_start": 6, "theta_dot_start": model.n, "current": 3,
-                "integrator_max_step": 1}
-    for link in model.vehicle.links:
-        expected[f"links.{link.name}.p"], expected[f"links.{link.name}.q"] = 3, 4
-    assert sorted(ours) == sorted(f"{k}[{i + 1}]" for k, size in expected.items() for i in range(size))
-    assert ours["tau_thr[1]"] == ("input", "continuous", "N")
-    assert ours["nu[4]"][2] == "rad/s" and ours["h_rigid[4]"][2] == "kg.m2/s"
-    assert ours["p_start[1]"][:2] == ("parameter", "fixed")
+@pytest.mark.parametrize("scenario, vehicle", [("paper", None), ("space-robot", None), ("uvms-heavy", None)])
+def test_the_interface_definition_matches_the_pythonfmu_adapters_variable_for_variable(scenario, vehicle, tmp_path):
+    """Names, value references, causality, variability and units of the native FMI 2.0 FMUs are those the
+    pythonfmu adapters register (systems wired by name or by reference run either flavour)."""
+    import json
+
+    from uvms.controller.scenario import load_scenario
+    from uvms.fmus.build import _resolved_inputs
+    from uvms.fmus.controller_fmu import ControllerSlave
+    from uvms.fmus.native_build import interfaces
+    from uvms.fmus.plant_fmu import PlantSlave
+    from uvms.fmus.reference_fmu import ReferenceSlave
+
+    scen = load_scenario(scenario, plant=vehicle)
+    _resolved_inputs(scen, tmp_path)
+    (tmp_path / "uvms_fmu.json").write_text(json.dumps({"vehicle": "plant.toml", "scenario": "scenario.toml"}))
+    specs = interfaces(scen, KINDS)
+    for kind, cls in (("plant", PlantSlave), ("controller", ControllerSlave), ("reference", ReferenceSlave)):
+        slave = cls(instance_name="names", resources=str(tmp_path))
+        theirs = [(v.name, v.value_reference, v.causality.name, v.variability.name, slave.units[v.name])
+                  for v in slave.vars.values()]
+        it = specs[kind][0]
+        ours = [(f"{v.name}[{k + 1}]", None, v.causality, v.variability, v.units[k]) for v in it.variables
+                for k in range(v.size)]
+        ours = [(n, vr, c, var, u) for vr, (n, _, c, var, u) in enumerate(ours)]
+        assert ours == theirs, kind
 
 
 # ---------------------------------------------------------------------- the plant against the library
