@@ -186,7 +186,8 @@ def reference_arrays(trajectories) -> dict[str, np.ndarray]:
 def controller_arrays(controller) -> dict[str, np.ndarray]:
     """The controller core's buffers (docs/core.md, controller), gains and limits set."""
     core = controller._core
-    return {"ints": np.asarray(core.ints, np.int64), "reals": np.asarray(core.reals, float)}
+    return {"ints": np.asarray(core.ints, np.int64), "reals": np.asarray(core.reals, float),
+            "stop_on_saturation": np.array([int(controller.stop_on_saturation)], np.int64)}
 
 
 # ---------------------------------------------------------------------- the FMUs

@@ -552,3 +552,26 @@ def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories
         np.testing.assert_array_equal(threaded[i], alone[i])
     for slave, _ in pair + slaves:
         slave.freeInstance()
+
+
+@pytest.mark.parametrize("scenario", ["paper", "space-robot", "uvms-heavy"])
+def test_native_and_pythonfmu_fmus_give_the_same_run(scenario, tmp_path):
+    """uvms-cosim run with either flavour: every recorded signal equal to 1e-12."""
+    from uvms.common.errors import UvmsError
+    from uvms.orchestration.run.cosimulate import cosimulate
+
+    if set(KINDS) - set(available_kinds()):
+        pytest.skip("no compiled core for every FMU kind in this tree")
+    results = {}
+    for flavour in ("native", "python"):
+        try:
+            cosimulate(scenario, tmp_path / flavour, stop=1.0, fmus=flavour)
+        except UvmsError as exc:
+            if flavour == "python" and "compiled core" in str(exc):
+                pytest.skip(f"the pythonfmu FMUs do not carry the compiled core yet: {exc}")
+            raise
+        text = (tmp_path / flavour / "results.csv").read_text()
+        results[flavour] = (text.split("\n", 1)[0].split(","), np.loadtxt(text.splitlines()[1:], delimiter=","))
+    (hn, n), (hp, p) = results["native"], results["python"]
+    assert hn == hp
+    np.testing.assert_allclose(n, p, rtol=1e-12, atol=1e-12)

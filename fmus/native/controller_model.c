@@ -28,6 +28,7 @@ struct model {
     double *Lambda, *K, *D; /* the stacked gains inside reals (rows x rows each) */
     unsigned char *gain_rows[3]; /* rows whose diagonal element is an FMU parameter (must be > 0) */
     int dirty;           /* inputs or gains changed since the last update */
+    int stop_on_saturation; /* a saturating command is an error (the scenario's stop_on_saturation) */
     model_signal signals[N_SIGNALS];
 };
 
@@ -61,27 +62,35 @@ static int apply_gains(model *m, model_error *err) {
     return 0;
 }
 
-/* One update from the inputs; the outputs copied out. */
-static uvms_status update(model *m) {
-    const int n = m->cm.n, N = m->cm.N, R = m->cm.rows;
+static const char *why(uvms_status st) {
+    return st == UVMS_SINGULAR ? "a singular task stack (M or a task inertia not positive definite, a pointing "
+                                 "task's axis vertical, or B_thr without full row rank)"
+           : st == UVMS_NONFINITE ? "a non-finite input" : "a stack whose rows are not N";
+}
+
+/* One update from the inputs; the outputs copied out unless it fails (or, with stop_on_saturation, a
+ * command saturates: controller.TaskPriorityController._refuse). */
+static int update(model *m, model_error *err) {
+    const int n = m->cm.n, N = m->cm.N, R = m->cm.rows, nt = m->cm.m;
     memcpy(m->cd.xi, m->signals[S_X].values, (size_t)(7 + n) * sizeof(double));
     memcpy(m->cd.zeta, m->signals[S_X].values + 7 + n, (size_t)N * sizeof(double));
     memcpy(m->cd.refs, m->signals[S_REFS].values, m->signals[S_REFS].size * sizeof(double));
     uvms_status st = uvms_controller_update(&m->cm, &m->cd);
-    if (st != UVMS_OK) return st;
+    if (st != UVMS_OK) return model_fail(err, "%s", why(st));
+    for (int i = 0; m->stop_on_saturation && i < m->cm.n_u; i++) {
+        if (m->cd.saturated[i] == 0.0) continue;
+        const char *unit = i < nt ? "N" : "N m";
+        return model_fail(err, "%s[%d] saturated: command %.4g %s beyond [%.4g, %.4g] %s (stop_on_saturation)",
+                          i < nt ? "tau_thr" : "tau_joint", i < nt ? i + 1 : i - nt + 1, m->cd.u[i], unit,
+                          m->cm.lower[i], m->cm.upper[i], unit);
+    }
     memcpy(m->signals[S_TAU].values, m->cd.u, (size_t)m->cm.n_u * sizeof(double));
     memcpy(m->signals[S_SAT].values, m->cd.saturated, (size_t)m->cm.n_u * sizeof(double));
     memcpy(m->signals[S_TASK_X].values, m->cd.x, (size_t)m->cm.values * sizeof(double));
     memcpy(m->signals[S_X_TILDE].values, m->cd.x_tilde, (size_t)R * sizeof(double));
     memcpy(m->signals[S_S].values, m->cd.s, (size_t)R * sizeof(double));
     m->dirty = 0;
-    return UVMS_OK;
-}
-
-static const char *why(uvms_status st) {
-    return st == UVMS_SINGULAR ? "a singular task stack (M or a task inertia not positive definite, a pointing "
-                                 "task's axis vertical, or B_thr without full row rank)"
-           : st == UVMS_NONFINITE ? "a non-finite input" : "a stack whose rows are not N";
+    return 0;
 }
 
 static int create(model **out, const uvms_arrays *res, model_error *err) {
@@ -104,6 +113,9 @@ static int create(model **out, const uvms_arrays *res, model_error *err) {
         m->ints[i] = (int)ints->ints[i];
     }
     memcpy(m->reals, reals->doubles, reals->count * sizeof(double));
+    for (size_t i = 0; i < res->count; i++) /* optional: absent is 0 */
+        if (!strcmp(res->arrays[i].name, "stop_on_saturation") && res->arrays[i].is_int && res->arrays[i].count == 1)
+            m->stop_on_saturation = res->arrays[i].ints[0] != 0;
     if (uvms_controller_model_init(&m->cm, m->ints, (int)ints->count, m->reals, (int)reals->count) != UVMS_OK) {
         destroy(m);
         return model_fail(err, "uvms_model.txt: the controller model is refused by the core (sizes, indices or "
@@ -175,21 +187,23 @@ static int changed(model *m, size_t k, model_error *err) {
  * they are (they follow once the real inputs are set: a state still singular when initialisation ends
  * is an error then), as controller_fmu._refresh does. */
 static int calculate(model *m, model_error *err) {
+    model_error ignored;
     (void)err;
-    if (m->dirty) update(m);
+    if (m->dirty) update(m, &ignored);
     return 0;
 }
 
 static int initialized(model *m, model_error *err) {
-    if (!m->dirty) return 0;
-    uvms_status st = update(m);
-    return st == UVMS_OK ? 0 : model_fail(err, "leaving initialisation: %s", why(st));
+    if (!m->dirty || !update(m, err)) return 0;
+    model_error what = *err;
+    return model_fail(err, "leaving initialisation: %s", what.text);
 }
 
 static int step(model *m, double t, double h, model_error *err) {
     (void)h;
-    uvms_status st = update(m); /* from the inputs at t; published at t + h */
-    return st == UVMS_OK ? 0 : model_fail(err, "at t = %g s: %s", t, why(st));
+    if (!update(m, err)) return 0; /* from the inputs at t; published at t + h */
+    model_error what = *err;
+    return model_fail(err, "at t = %g s: %s", t, what.text);
 }
 
 /* The FMU state beyond the signals: the dirty flag (the gains are signals: put back into the stack). */

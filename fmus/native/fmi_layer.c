@@ -235,7 +235,7 @@ int layer_do_step(instance *s, const char *call, double t, double h) {
     if (!(isfinite(h) && h > 0))
         return layer_fail(s, "%s: %s at t = %g s: the communication step must be positive (got %g)", s->name, call, t, h);
     model_error err = {{0}};
-    if (s->kind->step(s->m, t, h, &err)) return model_failed(s, call, &err);
+    if (s->kind->step(s->m, t, h, &err)) return layer_fail(s, "%s: %s", s->name, err.text); /* "at t = ..." */
     s->time = t + h;
     return LAYER_OK;
 }

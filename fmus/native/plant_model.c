@@ -172,7 +172,7 @@ static int step(model *m, double t, double h, model_error *err) {
     for (int k = 0; st == UVMS_OK && k < 13 + 2 * n; k++)
         if (!isfinite(m->x_new[k])) st = UVMS_NONFINITE;
     if (st != UVMS_OK)
-        return model_fail(err, "t = %g s: the integration %s; state left unchanged", t,
+        return model_fail(err, "at t = %g s: the integration %s; state left unchanged", t,
                           st == UVMS_SINGULAR ? "met a singular articulated inertia" : "diverged (non-finite state)");
     memcpy(m->x, m->x_new, (size_t)(13 + 2 * n) * sizeof(double));
     publish(m);

@@ -32,7 +32,7 @@ static void destroy(model *m) {
 /* The references at t into the signal. */
 static int publish(model *m, double t, model_error *err) {
     uvms_status st = uvms_references_eval(&m->rm, &m->rd, t, m->refs);
-    if (st != UVMS_OK) return model_fail(err, "t = %g s: the references cannot be evaluated (status %d)", t, (int)st);
+    if (st != UVMS_OK) return model_fail(err, "at t = %g s: the references cannot be evaluated (status %d)", t, (int)st);
     m->time = t;
     return 0;
 }
