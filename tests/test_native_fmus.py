@@ -501,45 +501,59 @@ def test_a_thousand_instantiate_free_cycles_grow_the_memory_by_less_than_a_megab
 
 
 # ---------------------------------------------------------------------- instances side by side, threads
-def _trajectory(slave, md, steps: int = 100) -> np.ndarray:
-    out = vrs(md, "p") + vrs(md, "q") + vrs(md, "h_rigid")
+# Each kind's two set-ups: start values before initialisation (name prefix -> values) and the start time.
+SETUPS = {
+    "plant": [({"nu_start": [0.3, 0, 0.1, 0, 0.2, 0.05]}, 0.0), ({"nu_start": [-0.2, 0.1, 0, 0.1, 0, -0.1]}, 0.0)],
+    "controller": [({"theta": [0.2] * 8, "nu": [0.1, 0, 0, 0, 0, 0.05]}, 0.0),
+                   ({"theta": [-0.1] * 8, "theta_dot": [0.05] * 8}, 0.0)],
+    "reference": [({}, 0.0), ({}, 3.0)],  # no inputs: other times
+}
+
+
+def _started(fmu, folder, name, setup):
+    values, t0 = setup
+    slave, md, _ = instance2(fmu, folder, name)
+    for prefix, v in values.items():
+        slave.setReal(vrs(md, prefix), v)
+    slave.setupExperiment(startTime=t0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, md, t0
+
+
+def _trajectory(slave, md, t0, steps: int = 60) -> np.ndarray:
+    out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
     rows = []
     for k in range(steps):
-        slave.doStep(k * 0.01, 0.01)
+        slave.doStep(t0 + k * 0.01, 0.01)
         rows.append(slave.getReal(out))
     return np.array(rows)
 
 
-def _started(fmu, folder, name, nu):
-    slave, md, _ = instance2(fmu, folder, name)
-    slave.setupExperiment(startTime=0.0)
-    slave.setReal(vrs(md, "nu_start"), nu)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    return slave, md
-
-
-def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories_alone(native, tmp_path):
-    fmu = native[2]["plant"]
-    nus = ([0.3, 0, 0.1, 0, 0.2, 0.05], [-0.2, 0.1, 0, 0.1, 0, -0.1])
+@pytest.mark.parametrize("kind", KINDS)
+def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories_alone(native, kind, tmp_path):
+    if kind not in native[2]:
+        pytest.skip(f"no compiled core for the {kind} FMU in this tree")
+    fmu, setups = native[2][kind], SETUPS[kind]
     alone = []
-    for i, nu in enumerate(nus):
-        slave, md = _started(fmu, tmp_path / f"alone{i}", f"alone{i}", nu)
-        alone.append(_trajectory(slave, md))
+    for i, setup in enumerate(setups):
+        slave, md, t0 = _started(fmu, tmp_path / f"alone{i}", f"alone{i}", setup)
+        alone.append(_trajectory(slave, md, t0))
         slave.freeInstance()
-    # side by side in one library (fmpy loads the shared library once per path: the same folder)
-    pair = [_started(fmu, tmp_path / "shared", f"pair{i}", nu) for i, nu in enumerate(nus)]
+    assert not np.array_equal(alone[0], alone[1])  # two different trajectories
+    # side by side in one library (fmpy loads the shared library once per path: the same folder), in turn
+    pair = [_started(fmu, tmp_path / "shared", f"pair{i}", setup) for i, setup in enumerate(setups)]
+    out = [v.valueReference for v in pair[0][1].modelVariables if v.causality == "output"]
     interleaved = [[], []]
-    out = vrs(pair[0][1], "p") + vrs(pair[0][1], "q") + vrs(pair[0][1], "h_rigid")
-    for k in range(100):
-        for i, (slave, _) in enumerate(pair):
-            slave.doStep(k * 0.01, 0.01)
+    for k in range(60):
+        for i, (slave, _, t0) in enumerate(pair):
+            slave.doStep(t0 + k * 0.01, 0.01)
             interleaved[i].append(slave.getReal(out))
     for i in range(2):
         np.testing.assert_array_equal(np.array(interleaved[i]), alone[i])
-    # from two threads at once (ctypes releases the GIL in each call)
+    # from two threads at once
     threaded = [None, None]
-    slaves = [_started(fmu, tmp_path / "shared", f"thread{i}", nu) for i, nu in enumerate(nus)]
+    slaves = [_started(fmu, tmp_path / "shared", f"thread{i}", setup) for i, setup in enumerate(setups)]
 
     def work(i):
         threaded[i] = _trajectory(*slaves[i])  # ctypes releases the GIL in each FMI call
@@ -550,7 +564,7 @@ def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories
         t.join()
     for i in range(2):
         np.testing.assert_array_equal(threaded[i], alone[i])
-    for slave, _ in pair + slaves:
+    for slave, _, _ in pair + slaves:
         slave.freeInstance()
 
 
