@@ -571,7 +571,6 @@ def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories
 @pytest.mark.parametrize("scenario", ["paper", "space-robot", "uvms-heavy"])
 def test_native_and_pythonfmu_fmus_give_the_same_run(scenario, tmp_path):
     """uvms-cosim run with either flavour: every recorded signal equal to 1e-12."""
-    from uvms.common.errors import UvmsError
     from uvms.orchestration.run.cosimulate import cosimulate
 
     if set(KINDS) - set(available_kinds()):
@@ -580,7 +579,7 @@ def test_native_and_pythonfmu_fmus_give_the_same_run(scenario, tmp_path):
     for flavour in ("native", "python"):
         try:
             cosimulate(scenario, tmp_path / flavour, stop=1.0, fmus=flavour)
-        except UvmsError as exc:
+        except Exception as exc:  # (the carried code's own UvmsError class, raised inside the build's check)
             if flavour == "python" and "compiled core" in str(exc):
                 pytest.skip(f"the pythonfmu FMUs do not carry the compiled core yet: {exc}")
             raise
