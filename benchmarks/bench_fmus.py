@@ -7,13 +7,17 @@ step is measured in process (Plant.advance, TaskPriorityController.update, the r
 in the same run; the difference is the FMI overhead per step (also as the median of the rounds'
 differences: each round's two loops ran back to back under about the same load of the machine). Also the time a host takes to load,
 instantiate and initialise the three FMUs from fresh extraction folders in a fresh process (numpy and
-numba imported by the host before), once the FMUs' code cache is warm on this machine (a second load).
+numba imported by the host before), once the FMUs' code cache is warm on this machine (a second load),
+and the first ``fmi2Instantiate`` of each FMU on a machine that never saw it (issue 19, target <= 1 s):
+a fresh process whose home, caches and code cache are new empty folders, the FMU extracted into a
+new folder, only fmpy (and so numpy) imported by the host before.
 Run: ``.venv/bin/python benchmarks/bench_fmus.py`` (builds the FMUs into a temporary folder).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -118,6 +122,33 @@ print(json.dumps(time.perf_counter() - t0))
 '''
 
 
+_FIRST = r'''
+import json, sys, tempfile, time, zipfile
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+k, p = sys.argv[1], sys.argv[2]
+folder = tempfile.mkdtemp(prefix="uvms-first-")
+with zipfile.ZipFile(p) as z:
+    z.extractall(folder)
+md = read_model_description(p)
+f = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=k)
+t0 = time.perf_counter()
+f.instantiate()
+print(json.dumps(time.perf_counter() - t0))
+'''
+
+
+def first_instantiate(name: str, path) -> float:
+    """Seconds of the first fmi2Instantiate of the FMU ``path`` in a fresh process of a fresh 'machine':
+    HOME, the XDG cache, the FMU code cache and numba's cache (while numba is used) new and empty."""
+    with tempfile.TemporaryDirectory(prefix="uvms-fresh-") as home:
+        env = {**os.environ, "HOME": home, "XDG_CACHE_HOME": f"{home}/cache", "UVMS_COSIM_CACHE": f"{home}/code",
+               "NUMBA_CACHE_DIR": f"{home}/numba"}
+        done = subprocess.run([sys.executable, "-c", _FIRST, name, str(path)], capture_output=True, text=True,
+                              env=env, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
+
+
 def load_time(paths) -> float:
     """Seconds to extract, load, instantiate and initialise the three FMUs in a fresh process."""
     done = subprocess.run([sys.executable, "-c", _LOAD, json.dumps({k: str(p) for k, p in paths.items()})],
@@ -135,6 +166,7 @@ def main(rounds: int = 9) -> None:
             inproc.append(in_process_loop(scen))
             fmi.append(fmi_loop(paths, scen.theta0))
         loads = sorted(load_time(paths) for _ in range(3))
+        firsts = {k: first_instantiate(k, p) for k, p in paths.items()}
     f, m = float(np.median(fmi)), float(np.median(inproc))
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print(f"paper scenario, {STEPS} communication steps of {H} s, median of {rounds} alternating rounds, "
@@ -148,6 +180,8 @@ def main(rounds: int = 9) -> None:
     print(f"  ratio FMI / in process          {f / m:8.2f}")
     print(f"loading, instantiating and initialising the three FMUs in a fresh process, code cache warm: "
           f"{loads[1]:.2f} s (median of 3: {', '.join(f'{x:.2f}' for x in loads)})")
+    print("first fmi2Instantiate of each FMU on a fresh machine (empty home and caches; target <= 1 s): " +
+          ", ".join(f"{k} {v:.2f} s" for k, v in firsts.items()))
 
 
 if __name__ == "__main__":

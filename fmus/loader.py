@@ -47,6 +47,8 @@ from pathlib import Path
 # these too: a host's own uvms is recognised as the same code by the same rule)
 SUBPACKAGES = ("plant", "controller", "fmus")
 DATA_SUFFIXES = (".py", ".toml", ".json")
+# the compiled core as pip builds it for this platform (plant/_core*.so, loaded by uvms.plant.ccore)
+CORE_LIBRARIES = tuple(f"_core{suffix}" for suffix in importlib.machinery.EXTENSION_SUFFIXES)
 # modules of uvms.fmus an FMU runs (the others build FMUs or wire systems, and need the build tools)
 FMUS_RUNTIME = ("__init__", "base", "loader", "plant_fmu", "plant_fmu3", "controller_fmu", "reference_fmu")
 FORMAT = b"uvms-carried-code 1\n"  # part of the name: a change of layout gives a new package name
@@ -73,6 +75,9 @@ def code_files(roots: dict[str, Path]) -> dict[str, Path]:
         root = Path(roots[sub])
         for path in sorted(root.rglob("*")):
             rel = path.relative_to(root)
+            if sub == "plant" and len(rel.parts) == 1 and rel.name in CORE_LIBRARIES:  # the compiled core
+                found[f"{sub}/{rel.as_posix()}"] = path
+                continue
             if not path.is_file() or path.suffix not in DATA_SUFFIXES or any(
                     p.startswith((".", "__pycache__")) for p in rel.parts):
                 continue

@@ -1,103 +1,63 @@
-"""The FMI calls of a Jacobi step in one compiled call: for every component its fmiSetReal of the
-inputs and its fmiDoStep, then for every component its fmiGetReal of the outputs -- the calls
-``master.jacobi`` makes one by one through ctypes, in the same order with the same arguments, made
-from numba-compiled code through the functions' addresses (a ctypes call costs about 4 000
-instructions, this one a few dozen). The moves between the components' buffers, the checks of the
-outputs and every message stay in Python (orchestration.cosim.wiring, fmi).
+"""The FMI calls of a Jacobi step in one call into the compiled core: for every component its
+fmiSetReal of the inputs and its fmiDoStep, then for every component its fmiGetReal of the outputs --
+the calls ``master.jacobi`` makes one by one through ctypes, in the same order with the same
+arguments, made from C (orchestration/cosim/core/jacobi.c) through the functions' addresses (a ctypes
+call costs about 4 000 instructions, each of these a few dozen). The moves between the components'
+buffers, the checks of the outputs and every message stay in Python (orchestration.cosim.wiring, fmi).
 
 Used when every component is FMI 1.0 or 2.0, steps every base step, and moves only doubles (one get
 and one set of Reals each, no sums); ``Batch.of`` says None otherwise and the master steps in Python.
 
-The compiled call releases the GIL (the FMUs' own code takes it back if it needs it, as under
-ctypes), so that the watchdog thread (orchestration.cosim.guard) runs while an FMU computes; before
-each FMI call it writes which call it is making into ``where`` (read by the watchdog and the exit
-hook), and a status outside the FMI enumeration (negative, say) fails like an error.
+The call releases the GIL (ctypes does, for a CDLL; the FMUs' own code takes it back if it needs it,
+as under ctypes), so that the watchdog thread (orchestration.cosim.guard) runs while an FMU computes;
+before each FMI call the C writes which call it is making into ``where`` (read by the watchdog and
+the exit hook), and a status outside the FMI enumeration (negative, say) fails like an error.
 """
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+
+from uvms.plant import ccore
 
 from .fmi import Component
 from .guard import HERE
 from .wiring import Wiring
 
-# the columns of a batch table, one row per component (0: no such call)
-SET, HANDLE, SET_VR, SET_N, SET_BUF, STEP, GET, GET_VR, GET_N, GET_BUF = range(10)
+# the columns of a batch table, one row per component (0: no such call), as in core/jacobi.h
+SET, HANDLE, SET_VR, SET_N, SET_BUF, STEP, GET, GET_VR, GET_N, GET_BUF, FMI1 = range(11)
+COLUMNS = 11
 CALL, STATUS = range(2)  # ``where``: the call being made (4 row + which: 0 set, 1 step, 2 get), a failed status
 
-
-@intrinsic
-def _call_values(typingctx, function, handle, vr, n, buffer):
-    """``int f(void* component, const unsigned vr[], size_t n, double values[])`` at the address
-    ``function`` (fmi2GetReal, fmi2SetReal, fmiGetReal, fmiSetReal), every argument an int64."""
-    def codegen(context, builder, signature, args):
-        function, handle, vr, n, buffer = args
-        pointer = ir.IntType(8).as_pointer()
-        prototype = ir.FunctionType(ir.IntType(32), [pointer, pointer, ir.IntType(64), pointer])
-        callee = builder.inttoptr(function, prototype.as_pointer())
-        return builder.call(callee, [builder.inttoptr(handle, pointer), builder.inttoptr(vr, pointer), n,
-                                     builder.inttoptr(buffer, pointer)])
-    return types.int32(types.int64, types.int64, types.int64, types.int64, types.int64), codegen
+_calls = None
 
 
-@intrinsic
-def _call_step(typingctx, function, handle, t, h):
-    """``int doStep(void* component, double t, double h, int flag)`` at ``function`` with flag 1
-    (fmi2DoStep's noSetFMUStatePriorToCurrentPoint, fmiDoStep's newStep: a char, passed widened)."""
-    def codegen(context, builder, signature, args):
-        function, handle, t, h = args
-        pointer = ir.IntType(8).as_pointer()
-        prototype = ir.FunctionType(ir.IntType(32), [pointer, ir.DoubleType(), ir.DoubleType(), ir.IntType(32)])
-        callee = builder.inttoptr(function, prototype.as_pointer())
-        return builder.call(callee, [builder.inttoptr(handle, pointer), t, h, ir.Constant(ir.IntType(32), 1)])
-    return types.int32(types.int64, types.int64, types.float64, types.float64), codegen
-
-
-@njit(cache=True, nogil=True)
-def jacobi_calls(table, t, h, where):  # pragma: no cover (compiled)
+def jacobi_calls(table: np.ndarray, t: float, h: float, where: np.ndarray) -> int:
     """Set and step every component, then get every component's outputs; -1 if every status was
     OK or Warning (0 or 1), else the call that returned another (4 row + which: 0 set, 1 step,
     2 get; its status in ``where[STATUS]``), the calls after it not made."""
-    for i in range(table.shape[0]):
-        if table[i, SET] != 0:
-            where[CALL] = 4 * i + 0
-            status = _call_values(table[i, SET], table[i, HANDLE], table[i, SET_VR], table[i, SET_N], table[i, SET_BUF])
-            if status != 0 and status != 1:
-                where[STATUS] = status
-                return 4 * i + 0
-        where[CALL] = 4 * i + 1
-        status = _call_step(table[i, STEP], table[i, HANDLE], t, h)
-        if status != 0 and status != 1:
-            where[STATUS] = status
-            return 4 * i + 1
-    for i in range(table.shape[0]):
-        if table[i, GET] != 0:
-            where[CALL] = 4 * i + 2
-            status = _call_values(table[i, GET], table[i, HANDLE], table[i, GET_VR], table[i, GET_N], table[i, GET_BUF])
-            if status != 0 and status != 1:
-                where[STATUS] = status
-                return 4 * i + 2
-    return -1
+    global _calls
+    if _calls is None:
+        _calls = ccore.declare("uvms_jacobi_calls", [ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double,
+                                                     ctypes.c_void_p])
+    return _calls(ccore.address(table), table.shape[0], t, h, ccore.address(where))
 
 
 @dataclass(eq=False)
 class Batch:
     """A Jacobi step of a system whose components qualify: the moves of every component's inputs,
-    one compiled call for the FMI calls, the checks of every component's outputs."""
+    one call of the core for the FMI calls, the checks of every component's outputs."""
 
     components: list[Component]
     table: np.ndarray
     moves: list[Callable[[float], None]]
     checks: list[Callable[[float], None]]
     blocks: list[tuple]  # (input block, output block) per component, for the messages of a failure
-    where: np.ndarray = None  # the call being made and a failed status (written by the compiled call)
+    where: np.ndarray = None  # the call being made and a failed status (written by the core's call)
     k: int = 0  # the base step in progress, and the base step
     h: float = 0.0
 
@@ -110,16 +70,15 @@ class Batch:
                     len(ins) > 1 or len(outs) > 1 or wiring.sums[name][1] or \
                     any(b.c_call is None for b in ins + outs):
                 return None
-            row = np.zeros(10, dtype=np.int64)
-            row[HANDLE], row[STEP] = comp.handle_address, comp.step_address
+            row = np.zeros(COLUMNS, dtype=np.int64)
+            row[HANDLE], row[STEP], row[FMI1] = comp.handle_address, comp.step_address, comp.version == "1.0"
             if ins:  # (get, set, value references, count, buffer): the addresses of a block's C call
                 _, row[SET], row[SET_VR], row[SET_N], row[SET_BUF] = ins[0].c_call
             if outs:
                 row[GET], _, row[GET_VR], row[GET_N], row[GET_BUF] = outs[0].c_call
             rows.append(row)
             blocks.append((ins[0] if ins else None, outs[0] if outs else None))
-        jacobi_calls(np.zeros((0, 10), dtype=np.int64), 0.0, 0.0, np.zeros(2, dtype=np.int64))  # compiled now
-        return cls(list(components.values()), np.array(rows, dtype=np.int64).reshape(len(rows), 10),
+        return cls(list(components.values()), np.array(rows, dtype=np.int64).reshape(len(rows), COLUMNS),
                    [m for n in components for m in wiring.moves[n]], [wiring.checks[n] for n in components], blocks,
                    np.zeros(2, dtype=np.int64))
 
@@ -156,7 +115,7 @@ class Batch:
         return int(self.where[CALL])
 
     def locate(self) -> tuple[str, str, float]:
-        """(component, FMI function, communication point) of the call the compiled step is making."""
+        """(component, FMI function, communication point) of the call the core's step is making."""
         call = int(self.where[CALL])
         which, comp = call % 4, self.components[call // 4]
         block_in, block_out = self.blocks[call // 4]
