@@ -45,7 +45,7 @@ from pathlib import Path
 
 # What an FMU carries of the uvms package, and the name the carried copy gets (uvms.fmus.carry uses
 # these too: a host's own uvms is recognised as the same code by the same rule)
-SUBPACKAGES = ("plant", "controller", "fmus")
+SUBPACKAGES = ("common", "plant", "controller", "fmus")
 DATA_SUFFIXES = (".py", ".toml", ".json")
 # the compiled core as pip builds it for this platform (plant/_core*.so, loaded by uvms.plant.ccore)
 CORE_LIBRARIES = tuple(f"_core{suffix}" for suffix in importlib.machinery.EXTENSION_SUFFIXES)

@@ -1,8 +1,7 @@
-"""The ``uvms-cosim`` command line. Only this module prints; the library logs."""
+"""The ``uvms-cosim`` commands of vehicles and runs, the group they belong to, and ``main``: a user error
+becomes one line and an exit status, never a traceback."""
 
 from __future__ import annotations
-
-from uvms.orchestration import entry as _entry  # first: run as the program (-m), it takes signals from here on
 
 import errno
 import json
@@ -19,12 +18,18 @@ import numpy as np
 from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, input_matrix, load_vehicle,
                         mass_matrix, momentum, shipped_vehicles, to_urdf)
 from uvms.plant.documents import shown_name
-from uvms.plant.vehicle import check_actuation
-from uvms.orchestration.cosim.master import Interrupted
-from uvms.orchestration.outputs import holds_output_folder
+from uvms.plant.actuation import check_actuation
+from uvms.common import signals as _signals  # the process's signal handler (orchestration.entry)
+from uvms.common.signals import Interrupted
+from uvms.orchestration.run.folder import holds_output_folder
+
+from .progress import Notice, Progress
+from .summaries import metrics_lines, timing_line
+from .vocabulary import renamed, spelling
 
 
 @click.group()
+@click.version_option(package_name="uvms-cosim", prog_name="uvms-cosim", message="%(prog)s %(version)s")
 @click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
 def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
@@ -33,7 +38,7 @@ def cli(verbose: int) -> None:
     compiled = logging.getLogger("uvms.plant.compiled")  # "compiling the dynamics kernels, once, ..."
     compiled.setLevel(logging.INFO)
     compiled.propagate = False
-    compiled.handlers = [_Notice(verbose > 0)]
+    compiled.handlers = [Notice(verbose > 0)]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
@@ -104,7 +109,8 @@ def vehicle_urdf(name: str, output: str | None) -> None:
 
 @cli.command("open-loop")
 @click.argument("name", default="aiauv")
-@click.option("--duration", default=10.0, show_default=True, type=float, help="Simulated time [s].")
+@click.option("--stop", "duration", type=float, help="Stop time (simulated) [s]  [default: 10].")
+@renamed("--duration", "--stop", "duration", type=float)
 @click.option("--step", default=0.01, show_default=True, type=float, help="Output interval [s].")
 @click.option("--thrust", "thrusts", multiple=True, metavar="NAME=N",
               help="Constant thrust of a thruster (repeatable); default: 20 N on each thruster named "
@@ -119,13 +125,10 @@ def open_loop(name: str, duration: float, step: float, thrusts: tuple[str, ...],
     servos (a PD law tuned per joint to 1 Hz, critically damped, on the joint's free-floating inertia at theta = 0,
     as a real joint module's position loop would) unless --free-joints.
     """
-    if not (np.isfinite(duration) and duration > 0):
-        raise UvmsError(f"--duration: must be positive (got {duration})")
-    if not (np.isfinite(step) and 0 < step <= duration):
-        raise UvmsError(f"--step: must be positive and at most the duration (got {step})")
-    from uvms.orchestration.simulate import MAX_STEPS
-    if duration / step > MAX_STEPS:  # the limit of run and simulate
-        raise UvmsError(f"--duration/--step: {duration / step:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
+    from uvms.orchestration.run.options import check_times
+
+    duration = 10.0 if duration is None else duration
+    check_times(step, duration, stop_option=spelling("duration", "--stop"))
     v = load_vehicle(name)
     tau = np.zeros(v.m)
     names = [t.name for t in v.thrusters]
@@ -189,31 +192,18 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
                  no_feasibility_check: bool) -> None:
     """Controller and plant stepped in one process at a fixed control step (inputs held)."""
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.simulate import simulate
+    from uvms.orchestration.run.simulate import simulate
 
     scen = load_scenario(scenario, plant=plant)
-    with _progress(stop if stop is not None else scen.duration) as progress:
+    with Progress(stop if stop is not None else scen.duration) as progress:
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
                           feasibility=not no_feasibility_check)
     s = result.summary
     click.echo(f"{scen.name}: plant {s['plant']}, controller model {s['controller_model']}, "
                f"{s['stop_s']:g} s at {s['step_s']:g} s steps -> {out_dir}/results.csv, summary.json")
-    if s["cg_error_after"] is None:
-        click.echo(f"  (the run ends before the convergence time {s['convergence_time_s']:g} s: no error metrics)")
-    else:
-        click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
-        click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
-    click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} N^2 m^2 s, "
-               f"saturation_count {s['saturation_count']}")
-    click.echo(_timing_line(s))
-
-
-def _timing_line(s: dict) -> str:
-    """Wall time and the loop's real-time factor, with setting up (and compiling, if any) beside them."""
-    compiled = f", of which compiling {s['compile_time_s']:.1f} s" if s.get("compile_time_s", 0) >= 0.05 else ""
-    built = f"; building and checking before it {s['build_time_s']:.2f} s" if "build_time_s" in s else ""
-    return (f"  wall time {s['wall_time_s']:.2f} s (setup {s['setup_time_s']:.2f} s{built}{compiled}), "
-            f"real-time factor {s['real_time_factor']:.1f} (stepping loop)")
+    for line in metrics_lines(s):
+        click.echo(line)
+    click.echo(timing_line(s))
 
 
 @cli.command("run")
@@ -241,7 +231,7 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
             record: tuple[str, ...], lenient: bool, keep: bool, step_timeout: float | None) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
-    from uvms.orchestration.cosimulate import RunOptions, cosimulate, is_system_file, run_system
+    from uvms.orchestration.run.cosimulate import RunOptions, cosimulate, is_system_file, run_system
 
     options = RunOptions(algorithm, step, stop, real_time, list(record), plant,
                          Path(controller_fmu) if controller_fmu else None, lenient, keep, not no_feasibility_check,
@@ -249,24 +239,20 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
-        with _progress(stop or 0.0) as progress:
+        with Progress(stop or 0.0) as progress:
             s = run_system(Path(system), Path(out_dir), options, progress)
         click.echo(f"{s['system']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
     else:
-        with _progress(stop or 0.0) as progress:
+        with Progress(stop or 0.0) as progress:
             s = cosimulate(system, Path(out_dir), options, progress)
         click.echo(f"{s['scenario']}: {s['algorithm']}, {s['stop_s']:g} s at {s['step_s']:g} s steps -> "
                    f"{out_dir}/results.csv, summary.json")
-        if s["cg_error_after"] is not None:
-            click.echo(f"  cg_error_after {s['cg_error_after']:.4g} m (after {s['convergence_time_s']:g} s)")
-        if all(v is not None for v in s["task_error_max"].values()):
-            click.echo("  task_error_max " + ", ".join(f"{k} {v:.3g}" for k, v in s["task_error_max"].items()))
-        click.echo(f"  thruster_energy {s['thruster_energy']:.4g} N^2 s, joint_energy {s['joint_energy']:.4g} "
-                   f"N^2 m^2 s, saturation_count {s['saturation_count']}")
+        for line in metrics_lines(s):
+            click.echo(line)
     if s.get("terminated_by"):
         click.echo(f"  ended early: {s['ended']}")
-    click.echo(_timing_line(s))
+    click.echo(timing_line(s))
 
 
 @cli.command("plot", short_help="Figs. 3-5 of a run as PNG (any run: the outputs of a system run).")
@@ -287,21 +273,28 @@ def plot_cmd(folder: str) -> None:
 @click.argument("fmu", type=click.Path(dir_okay=False))
 @click.option("--lenient", is_flag=True, help="Model-description problems as warnings, as run --lenient loads it.")
 def validate_cmd(fmu: str, lenient: bool) -> None:
-    """fmpy's validation of an FMU plus the interface contract of docs/interface.md (for UVMSPlant-like
-    plants: the state outputs and the inputs with their sizes and units), and whether run accepts it."""
-    from uvms.orchestration.contract import check_fmu
+    """fmpy's validation of an FMU, the interface contract of docs/interface.md that it claims (plant,
+    controller-allocator or reference generator, recognised from its variables; none: FMI compliance
+    only), and whether run accepts it. The last line is the verdict, and the exit status says the same."""
+    from uvms.orchestration.run.contract import CONTRACTS, validate
     from uvms.orchestration.cosim.fmi import acceptance
 
-    problems = check_fmu(Path(fmu), lenient=lenient)
+    contract, problems = validate(Path(fmu), lenient=lenient)
     refusal = acceptance(Path(fmu), lenient)
+    click.echo(f"{fmu}: " + (f"claims the contract of {CONTRACTS[contract]} (docs/interface.md)" if contract else
+                             "claims no contract of docs/interface.md (no tau_thr, no <task>.x_d): "
+                             "FMI compliance only"))
     for p in problems:
         click.echo(p)
     run = "run --lenient" if lenient else "run"
-    click.echo(f"{run}: accepts this FMU" if refusal is None else f"{run}: refuses this FMU: {refusal}")
-    if problems:
-        raise UvmsError(f"{fmu}: {len(problems)} problem(s), the first: {problems[0]}")
     if refusal is not None:
+        click.echo(f"{run}: refuses this FMU: {refusal}")
         raise UvmsError(f"{fmu}: {run} refuses it: {refusal}")
+    if problems:
+        what = f"the {contract} contract" if contract else "FMI compliance"
+        raise UvmsError(f"{fmu}: {len(problems)} problem(s) of {what}, the first: {problems[0]} "
+                        f"({run} would load it, but not as a valid {contract or 'FMU'})")
+    click.echo(f"{run}: accepts this FMU")
     click.echo(f"ok: {fmu}")
 
 
@@ -311,27 +304,30 @@ def validate_cmd(fmu: str, lenient: bool) -> None:
 def inspect_cmd(path: str, lenient: bool) -> None:
     """Variables of an FMU, or the components (FMI version, generator, FMU, parameter bindings),
     connections and base step of a system file, as run reads them."""
-    from uvms.orchestration.cosimulate import inspect_fmu, inspect_system, is_system_file
+    from uvms.orchestration.run.cosimulate import inspect_fmu, inspect_system, is_system_file
 
     for line in (inspect_system if is_system_file(path) else inspect_fmu)(Path(path), lenient):
         click.echo(line)
 
 
 @cli.command("build")
-@click.option("--vehicle", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
-@click.option("--scenario", default="paper", show_default=True, help="Scenario (shipped name or .toml).")
+@click.argument("scenario", required=False, metavar="[SCENARIO]")
+@click.option("--plant", "vehicle", help="Plant vehicle (shipped name or .toml), replacing the scenario's.")
+@renamed("--vehicle", "--plant", "vehicle")
+@renamed("--scenario", "SCENARIO (positional)", "scenario")
 @click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for the FMUs.")
 @click.option("--plant-fmi3", is_flag=True, help="Also build the plant as an FMI 3.0 FMU (pythonfmu3, native arrays).")
 @holds_output_folder("build")  # one at a time per folder; earlier results kept until a run starts
-def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool) -> None:
-    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of a scenario, and
-    its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
+def build_cmd(vehicle: str | None, scenario: str | None, out_dir: str, plant_fmi3: bool) -> None:
+    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of SCENARIO
+    (default: paper), and its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
     from uvms.fmus.build import Staging, build_fmus
-    from uvms.orchestration.cosimulate import default_system
+    from uvms.orchestration.run.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
+    scenario = scenario or "paper"
     scen = load_scenario(scenario, plant=vehicle)
     with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
         fmus = build_fmus(scenario, vehicle, out_dir, staging=staging)
@@ -352,53 +348,12 @@ def build_cmd(vehicle: str | None, scenario: str, out_dir: str, plant_fmi3: bool
         click.echo(f"{'plant3':10s} {path}")
 
 
-class _Notice(logging.Handler):
-    """The compile notice as a plain line on stderr, like the progress bar on a terminal only (or with -v),
-    so that a script reading stderr still gets one line per error."""
-
-    def __init__(self, always: bool):
-        super().__init__()
-        self.always = always
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if self.always or sys.stderr.isatty():
-            click.echo(record.getMessage(), err=True)
-
-
 def _process_ends(exc: Exception) -> None:
     """The one line of a run that ends where it is (orchestration.cosim.guard: a call that does not
     return, an FMU that ends the process); the guard then ends the process with the run's status."""
     click.echo(f"error: {exc}", err=True)
     sys.stdout.flush()
     sys.stderr.flush()
-
-
-class _progress:
-    """A progress bar (simulated time, real-time factor) for runs longer than a couple of seconds,
-    on a terminal only."""
-
-    def __init__(self, total: float):
-        self.total, self.bar, self.t0 = total, None, time.perf_counter()
-
-    def __enter__(self):
-        if sys.stderr.isatty():
-            from tqdm import tqdm
-            self.bar = tqdm(total=self.total, unit="s", unit_scale=False, file=sys.stderr, delay=2.0,
-                            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}{postfix}]")
-        return self
-
-    def __call__(self, t: float, total: float) -> None:
-        if self.bar is not None and total and self.bar.total != total:
-            self.bar.total = total
-        if self.bar is not None and (t - self.bar.n >= 0.1 or t >= total):
-            wall = time.perf_counter() - self.t0
-            self.bar.update(t - self.bar.n)
-            self.bar.set_postfix_str(f"RTF {t / wall:.1f}" if wall > 0 else "", refresh=False)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.close()
-        return False
 
 
 def _write(path: Path, text: str) -> None:
@@ -408,14 +363,18 @@ def _write(path: Path, text: str) -> None:
         raise UvmsError(f"{shown_name(path)}: cannot be written ({exc.strerror})") from None
 
 
-from .cli_studies import compare, sweep  # noqa: E402  (issue #6; they use _progress above)
+from .studies import compare, sweep  # noqa: E402  (issue #6)
 
 cli.add_command(sweep)
 cli.add_command(compare)
 
-from .cli_figures import animate, draw, figure1, workspace  # noqa: E402  (issue #15)
+from .figures import animate, draw, figure1, workspace  # noqa: E402  (issue #15)
 
 vehicle.add_command(draw)
+
+from .scenarios import scenario  # noqa: E402
+
+cli.add_command(scenario)
 for _command in (figure1, workspace, animate):
     cli.add_command(_command)
 
@@ -423,15 +382,15 @@ for _command in (figure1, workspace, animate):
 def main(argv: list[str] | None = None) -> int:
     """Entry point: user errors become one line on stderr and exit status 2, never a traceback; a
     signal (SIGINT, SIGTERM, SIGHUP) at any moment, one line and 128 + the signal (orchestration.entry)."""
-    previous = _entry.install()  # (already, from the console entry point: here for callers in a process of theirs)
-    _entry.HANDLER.received.clear()
-    _entry.HANDLER.mode = "raising"
+    previous = _signals.install()  # (already, from the console entry point: here for callers in a process of theirs)
+    _signals.HANDLER.received.clear()
+    _signals.HANDLER.mode = "raising"
     try:
         status, line = _command(list(sys.argv[1:] if argv is None else argv))
     finally:
-        _entry.HANDLER.mode = "noting"
-        _entry.restore(previous)
-    signalled = _entry.HANDLER.line("while the run was being set up")
+        _signals.HANDLER.mode = "noting"
+        _signals.restore(previous)
+    signalled = _signals.HANDLER.line("while the run was being set up")
     if signalled is not None and status != signalled[0]:  # a signal came, whatever else happened meanwhile
         status, line = signalled
     if line:
@@ -514,17 +473,13 @@ def _end(status: int) -> None:
     (128 + signal) also without them: a KeyboardInterrupt that crossed an import made while the run
     was set up leaves the interpreter's "unhandled KeyboardInterrupt" mark, and its teardown would
     then kill the process with SIGINT instead of exiting with this status."""
-    status = _entry.exit_status(status)  # issue #14: a signal after the command still makes the status
+    status = _signals.exit_status(status)  # issue #14: a signal after the command still makes the status
     if status > 128 or pythonfmu_binaries_loaded():
         sys.stdout.flush()
         sys.stderr.flush()
         logging.shutdown()
         os._exit(status)
     sys.exit(status)
-
-
-if __name__ == "__main__":
-    _end(main())
 
 
 def entry_point() -> None:
