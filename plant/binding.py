@@ -131,7 +131,11 @@ _SIGNATURES = {
     "uvms_plant_rnea": ([_P] * 7, None),
     "uvms_plant_aba": ([_P] * 7, c_int),
     "uvms_joint_rotations": ([_P] * 3, None),
+    "uvms_plant_call": ([c_int, _P], c_int),
 }
+# the op codes of uvms_plant_call (plant.h)
+CALL_ADVANCE, CALL_FORWARD_DYNAMICS, CALL_INVERSE_DYNAMICS, CALL_MASS_MATRIX, CALL_CONFIGURATION = 0, 1, 2, 3, 4
+CALL_VELOCITY_TERMS, CALL_POSES, CALL_MOMENTA = 5, 6, 7
 _fn: dict = {}
 
 
@@ -183,6 +187,35 @@ class PlantCore:
         self._f_ext = B(self.nb, 6)
         self._E = np.ctypeslib.as_array(self._data.E, shape=(self.nb, 3, 3))  # d->E, a view
         self._advance = _f("uvms_plant_advance")
+        self._step, self._zeros_N = B(2), B(N)
+        self._call, self._vectors, self._prepared = _f("uvms_plant_call"), [], {}
+        m_p, d_p = self.m_ptr, self.d_ptr
+        xi, zeta, u, zd, th, w = self._xi.p, self._zeta.p, self._u.p, self._zeta_dot.p, self._theta.p, self._water.p
+        vN, NN, NN2, R, o, J, v3 = self._vN.p, self._NN.p, self._NN2.p, self._R.p, self._o.p, self._J.p, self._v3.p
+        P = self._prepare
+        self._c_fd = {False: P(CALL_FORWARD_DYNAMICS, m_p, d_p, xi, zeta, u, None, vN),
+                      True: P(CALL_FORWARD_DYNAMICS, m_p, d_p, xi, zeta, u, w, vN)}
+        self._c_id = {False: P(CALL_INVERSE_DYNAMICS, m_p, d_p, xi, zeta, zd, None, None, vN),
+                      True: P(CALL_INVERSE_DYNAMICS, m_p, d_p, xi, zeta, zd, None, w, vN)}
+        self._c_bias = {False: P(CALL_INVERSE_DYNAMICS, m_p, d_p, xi, zeta, self._zeros_N.p, None, None, vN),
+                        True: P(CALL_INVERSE_DYNAMICS, m_p, d_p, xi, zeta, self._zeros_N.p, None, w, vN)}
+        self._c_mass = P(CALL_MASS_MATRIX, m_p, d_p, th, NN)
+        self._c_config = {True: P(CALL_CONFIGURATION, m_p, d_p, xi, R, o, J, NN, v3, vN, self._B.p),
+                          False: P(CALL_CONFIGURATION, m_p, d_p, xi, R, o, J, NN, v3, None, None)}
+        self._c_velocity = {(True, True): P(CALL_VELOCITY_TERMS, m_p, d_p, th, zeta, NN, NN2),
+                            (True, False): P(CALL_VELOCITY_TERMS, m_p, d_p, th, zeta, NN, None),
+                            (False, True): P(CALL_VELOCITY_TERMS, m_p, d_p, th, zeta, None, NN2)}
+        self._c_poses = {"Ro": P(CALL_POSES, m_p, d_p, xi, R, o, None, None),
+                         "signals": P(CALL_POSES, m_p, d_p, xi, None, o, self._quat.p, v3),
+                         "cg": P(CALL_POSES, m_p, d_p, xi, None, None, None, v3)}
+        self._c_momenta = {(vc, fl): P(CALL_MOMENTA, m_p, d_p, xi, zeta, v3 if vc else None, self._v6.p,
+                                       self._v6b.p if fl else None) for vc in (False, True) for fl in (False, True)}
+
+    def _prepare(self, op: int, *pointers) -> tuple[int, int]:
+        """(op, address of the argument vector) for ``uvms_plant_call``; the vector is kept alive here."""
+        vector = (c_void_p * len(pointers))(*pointers)
+        self._vectors.append(vector)
+        return op, ctypes.addressof(vector)
 
     # -- staging -------------------------------------------------------------------------------
     def _set(self, buf: _Buffer, value, name: str) -> int:
@@ -193,9 +226,24 @@ class PlantCore:
         return buf.p
 
     def _state(self, xi, zeta=None) -> tuple[int, int]:
-        p_xi = self._set(self._xi, np.asarray(xi, float).reshape(-1)[: 7 + self.n], "xi")
-        p_zeta = self._set(self._zeta, zeta, "zeta") if zeta is not None else self._zeta.p
-        return p_xi, p_zeta
+        self._stage(xi, zeta, None)
+        return self._xi.p, self._zeta.p
+
+    def _stage(self, xi, zeta, water) -> bool:
+        """xi, zeta (None: kept) and water (None: still) into the staging arrays; whether there is water."""
+        try:
+            if len(xi) > 7 + self.n:  # a longer vector (the whole state): its configuration, as the kernels took it
+                xi = xi[: 7 + self.n]
+            self._xi.a[...] = xi
+            if zeta is not None:
+                self._zeta.a[...] = zeta
+            if water is None:
+                return False
+            self._water.a[...] = np.asarray(water, float).reshape(6)
+            return True
+        except (TypeError, ValueError):
+            raise StateError(f"expected xi ({7 + self.n}), zeta ({6 + self.n}) and water (2 x 3) (got shapes "
+                             f"{np.shape(xi)}, {np.shape(zeta)}, {np.shape(water)})") from None
 
     def _theta_p(self, theta) -> int:
         if self.n == 0:
@@ -216,18 +264,45 @@ class PlantCore:
                                self._x_out.p)
         return status, self._x_out.a.copy()
 
+    # The plant's interval (Plant.advance), in as few Python operations as possible: the inputs are set
+    # into the staging arrays, the state is advanced from x (or, x None, from the last result: the next
+    # piece of a current profile) into ``_x_out``, and ``state_out`` copies it.
+    def set_inputs(self, tau_thr: np.ndarray, tau_joint: np.ndarray) -> None:
+        u = self._u.a
+        u[: self.m] = tau_thr
+        u[self.m:] = tau_joint
+
+    def advance_state(self, x: np.ndarray | None, water_p: int | None, dt: float, substeps: int) -> int:
+        """The status of ``uvms_plant_advance`` from x; water_p: the address of [V_c; a_c], or None."""
+        self._x.a[...] = x if x is not None else self._x_out.a
+        step = self._step.a
+        step[0], step[1] = dt, substeps
+        call = self._prepared.get(water_p)
+        if call is None:
+            call = self._prepared[water_p] = self._prepare(CALL_ADVANCE, self.m_ptr, self.d_ptr, self._x.p, self._u.p,
+                                                           water_p, self._x_out.p, self._step.p)
+        return self._call(*call)
+
+    def state_out(self) -> np.ndarray:
+        return self._x_out.a.copy()
+
     def forward_dynamics(self, xi, zeta, u, water=None) -> np.ndarray:
-        p_xi, p_zeta = self._state(xi, zeta)
-        status = _f("uvms_plant_forward_dynamics")(self.m_ptr, self.d_ptr, p_xi, p_zeta, self._set(self._u, u, "u"),
-                                                   self._water_p(water), self._vN.p)
+        current = self._stage(xi, zeta, water)
+        self._set(self._u, u, "u")
+        status = self._call(*self._c_fd[current])
         if status == UVMS_SINGULAR:
             raise ZeroDivisionError("forward dynamics: an articulated-body inertia is singular")
         return self._vN.a.copy() if status == UVMS_OK else np.full(self._vN.a.size, np.nan)
 
     def inverse_dynamics(self, xi, zeta, zeta_dot, water=None) -> np.ndarray:
-        p_xi, p_zeta = self._state(xi, zeta)
-        _f("uvms_plant_inverse_dynamics")(self.m_ptr, self.d_ptr, p_xi, p_zeta, self._set(self._zeta_dot, zeta_dot, "zeta_dot"),
-                                          None, self._water_p(water), self._vN.p)
+        current = self._stage(xi, zeta, water)
+        self._set(self._zeta_dot, zeta_dot, "zeta_dot")
+        self._call(*self._c_id[current])
+        return self._vN.a.copy()
+
+    def bias_forces(self, xi, zeta, water=None) -> np.ndarray:
+        """inverse_dynamics at zero acceleration: C zeta + D zeta + g (in the water's frame)."""
+        self._call(*self._c_bias[self._stage(xi, zeta, water)])
         return self._vN.a.copy()
 
     def link_force_terms(self, xi, zeta, water, damping: bool, restoring: bool) -> np.ndarray:
@@ -242,19 +317,22 @@ class PlantCore:
         return self._vN.a.copy()
 
     def mass_matrix(self, theta) -> np.ndarray:
-        _f("uvms_plant_mass_matrix")(self.m_ptr, self.d_ptr, self._theta_p(theta), self._NN.p)
+        if self.n:
+            self._set(self._theta, theta, "theta")
+        self._call(*self._c_mass)
         return self._NN.a.copy()
 
     def velocity_terms(self, theta, zeta, C: bool = True, D: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        _f("uvms_plant_velocity_terms")(self.m_ptr, self.d_ptr, self._theta_p(theta), self._set(self._zeta, zeta, "zeta"),
-                                        self._NN.p if C else None, self._NN2.p if D else None)
+        if self.n:
+            self._set(self._theta, theta, "theta")
+        self._set(self._zeta, zeta, "zeta")
+        self._call(*self._c_velocity[C, D])
         return (self._NN.a.copy() if C else None), (self._NN2.a.copy() if D else None)
 
     def configuration(self, xi, full: bool = True) -> tuple:
         """R, o, J, M, p_cg, and (``full``) g, B at xi."""
-        p_xi, _ = self._state(xi)
-        _f("uvms_plant_configuration")(self.m_ptr, self.d_ptr, p_xi, self._R.p, self._o.p, self._J.p, self._NN.p,
-                                       self._v3.p, self._vN.p if full else None, self._B.p if full else None)
+        self._stage(xi, None, None)
+        self._call(*self._c_config[full])
         out = (self._R.a.copy(), self._o.a.copy(), self._J.a.copy(), self._NN.a.copy(), self._v3.a.copy())
         return out + (self._vN.a.copy(), self._B.a.copy()) if full else out
 
@@ -271,24 +349,25 @@ class PlantCore:
                                    self._Jd.p if theta_dot is not None else None)
         return self._J.a.copy(), (self._Jd.a.copy() if theta_dot is not None else None)
 
-    def poses(self, xi, R: bool = True, quat: bool = False, cg: bool = False) -> tuple:
-        """(R, o[, quats][, cg]) at xi."""
-        p_xi, _ = self._state(xi)
-        _f("uvms_plant_poses")(self.m_ptr, self.d_ptr, p_xi, self._R.p, self._o.p, self._quat.p if quat else None,
-                               self._v3.p if cg else None)
-        out = ((self._R.a.copy(),) if R else ()) + (self._o.a.copy(),)
-        return out + ((self._quat.a.copy(),) if quat else ()) + ((self._v3.a.copy(),) if cg else ())
+    def poses(self, xi, signals: bool = False) -> tuple:
+        """(R, o) at xi, or with ``signals`` (o, the links' quaternions, the CG)."""
+        self._stage(xi, None, None)
+        if signals:  # the plant's published poses: o, the quaternions and the CG
+            self._call(*self._c_poses["signals"])
+            return self._o.a.copy(), self._quat.a.copy(), self._v3.a.copy()
+        self._call(*self._c_poses["Ro"])
+        return self._R.a.copy(), self._o.a.copy()
 
     def centre_of_gravity(self, xi) -> np.ndarray:
-        p_xi, _ = self._state(xi)
-        _f("uvms_plant_poses")(self.m_ptr, self.d_ptr, p_xi, None, None, None, self._v3.p)
+        self._stage(xi, None, None)
+        self._call(*self._c_poses["cg"])
         return self._v3.a.copy()
 
     def momenta(self, xi, zeta, V_c=None, with_fluid: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        p_xi, p_zeta = self._state(xi, zeta)
-        p_vc = self._set(self._v3, V_c, "current") if V_c is not None else None
-        _f("uvms_plant_momenta")(self.m_ptr, self.d_ptr, p_xi, p_zeta, p_vc, self._v6.p,
-                                 self._v6b.p if with_fluid else None)
+        self._stage(xi, zeta, None)
+        if V_c is not None:
+            self._set(self._v3, V_c, "current")
+        self._call(*self._c_momenta[V_c is not None, bool(with_fluid)])
         return self._v6.a.copy(), (self._v6b.a.copy() if with_fluid else np.zeros(6))
 
     def joint_rotations(self, theta) -> np.ndarray:

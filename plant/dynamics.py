@@ -41,7 +41,9 @@ def water(current=None, acceleration=None) -> np.ndarray:
 
 
 def _water_or_none(current, acceleration):
-    return None if current is None and acceleration is None else water(current, acceleration)
+    if current is None and acceleration is None:
+        return None
+    return water(current, acceleration)
 
 
 def rk4_interval(model: Model, x: np.ndarray, tau_thr: np.ndarray, tau_joint: np.ndarray, current=None,
@@ -114,7 +116,7 @@ def restoring_forces(model: Model, xi: np.ndarray, current_acceleration=None) ->
 def bias_forces(model: Model, xi: np.ndarray, zeta: np.ndarray, current=None, current_acceleration=None) -> np.ndarray:
     """C zeta + D zeta + g of eq. (1b), so that M zeta_dot + bias = B u; in a current, the terms of the
     water's frame (see the module docstring)."""
-    return model.core.inverse_dynamics(xi, zeta, np.zeros(6 + model.n), _water_or_none(current, current_acceleration))
+    return model.core.bias_forces(xi, zeta, _water_or_none(current, current_acceleration))
 
 
 def input_matrix(model: Model, theta: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ def link_poses(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def pose_signals(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The link origins o[i], the links' quaternions and the CG, in one compiled call (the poses the
     plant publishes after every step)."""
-    return model.core.poses(xi, R=False, quat=True, cg=True)
+    return model.core.poses(xi, signals=True)
 
 
 def link_jacobians(model: Model, theta: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from .ccore import address
 from .currents import CurrentProfile, constant_current
 from .dynamics import water
 from .errors import StateError
@@ -34,13 +35,15 @@ class Plant:
         if not (math.isfinite(max_step) and max_step > 0):
             raise StateError(f"max_step: must be a positive finite number of seconds (got {max_step!r})")
         self.model = model
+        self._core = model.core
+        self._water_array = np.zeros(6)
+        self._water_address = address(self._water_array)
         self.max_step = float(max_step)
         self.current = current
         self.time = 0.0
         n = model.n
         self._x = np.zeros(13 + 2 * n)
         self._x[3] = 1.0
-        self._core = model.core
 
     @property
     def current(self) -> np.ndarray | CurrentProfile:
@@ -53,7 +56,12 @@ class Plant:
             self._current, self._water = value, None
         else:
             self._current = constant_current(value)
-            self._water = water(self._current) if self._current.any() else None
+            self._water = self._set_water(water(self._current)) if self._current.any() else None
+
+    def _set_water(self, w: np.ndarray) -> int:
+        """The address of this plant's copy of the water [V_c; a_c] (2 x 3) the core reads."""
+        self._water_array[:] = np.asarray(w, float).reshape(6)
+        return self._water_address
 
     def current_velocity(self, t: float | None = None) -> np.ndarray:
         """V_c at time t (the plant's time by default), m/s, world frame."""
@@ -121,20 +129,20 @@ class Plant:
         if not checked:
             tau_thr = self._vector("tau_thr", tau_thr, self.model.m)
             tau_joint = self._vector("tau_joint", tau_joint, self.model.n)
-        u = np.concatenate([tau_thr, tau_joint])
-        pieces = [(self.time, float(dt), self._water)] if not isinstance(self._current, CurrentProfile) else \
-            self._current.pieces(self.time, self.time + float(dt))
-        x_new = self._x
-        for _, length, w in pieces:
-            substeps = max(1, math.ceil(length / self.max_step - 1e-9))
-            status, x_new = self._core.advance(x_new, u, w, length, substeps)
-            if status == 1:
-                raise StateError(f"t = {self.time:.6g} s: an articulated-body inertia became singular; state left "
-                                 f"unchanged")
-            if status != 0:
-                raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); state left "
-                                 f"unchanged")
-        self._x = x_new
+        core = self._core
+        core.set_inputs(tau_thr, tau_joint)
+        if self._water is not None or not isinstance(self._current, CurrentProfile):
+            status = core.advance_state(self._x, self._water, dt, max(1, math.ceil(dt / self.max_step - 1e-9)))
+        else:
+            status = 0
+            for k, (_, length, w) in enumerate(self._current.pieces(self.time, self.time + float(dt))):
+                status = status or core.advance_state(self._x if k == 0 else None, self._set_water(w), length,
+                                                      max(1, math.ceil(length / self.max_step - 1e-9)))
+        if status == 1:
+            raise StateError(f"t = {self.time:.6g} s: an articulated-body inertia became singular; state left unchanged")
+        if status != 0:
+            raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); state left unchanged")
+        self._x = core.state_out()
         self.time += float(dt)
         return self._x.copy()
 

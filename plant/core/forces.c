@@ -23,9 +23,11 @@ void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, const doubl
         cross3(v + 3, r, wr);
         const double vd[6] = {v[0] + wr[0], v[1] + wr[1], v[2] + wr[2], v[3], v[4], v[5]};
         mat6v(m->D_lin + 36 * i, vd, Dv);
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) fd[k] = Dv[k] * -1.0 - Dq[k] * fabs(vd[k]) * vd[k];
         /* moved to the link origin */
         cross3(r, fd, rf);
+        UVMS_UNROLL
         for (int k = 0; k < 3; k++) f[k] = f_r[k] + fd[k], f[3 + k] = f_r[3 + k] + (fd[3 + k] + rf[k]);
     }
     if (!tau_thr) return;
@@ -35,6 +37,7 @@ void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, const doubl
         double rd[3];
         cross3(m->thr_pos + 3 * k, dir, rd);
         double *f = d->f + 6 * m->thr_link[k];
+        UVMS_UNROLL
         for (int a = 0; a < 3; a++) f[a] += t * dir[a], f[3 + a] += t * rd[a];
     }
 }

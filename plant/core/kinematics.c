@@ -8,6 +8,7 @@
 void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const double *theta) {
     /* E_0 = 1 */
     double *E = d->E;
+    UVMS_UNROLL
     for (int a = 0; a < 9; a++) E[a] = (a % 4 == 0) ? 1.0 : 0.0;
     /* E_i = Rot(axis_i, theta_i)^T E_tree_i (Rodrigues) */
     for (int i = 1; i < m->nb; i++) {
@@ -18,7 +19,9 @@ void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const d
                                 {t * x * y + s * z, c + t * y * y, t * y * z - s * x},
                                 {t * x * z - s * y, t * y * z + s * x, c + t * z * z}};
         double *Ei = E + 9 * i;
+        UVMS_UNROLL
         for (int a = 0; a < 3; a++)
+            UVMS_UNROLL
             for (int b = 0; b < 3; b++) Ei[3 * a + b] = R[0][a] * Et[b] + R[1][a] * Et[3 + b] + R[2][a] * Et[6 + b];
     }
 }
@@ -33,7 +36,9 @@ void uvms_forward_kinematics(const uvms_plant_model *m, const uvms_plant_data *d
         const int j = m->parent[i];
         const double *Rj = R + 9 * j, *Ei = d->E + 9 * i, *r = m->r_tree + 3 * i;
         double *Ri = R + 9 * i;
+        UVMS_UNROLL
         for (int a = 0; a < 3; a++) {
+            UVMS_UNROLL
             for (int b = 0; b < 3; b++)
                 Ri[3 * a + b] = Rj[3 * a] * Ei[3 * b] + Rj[3 * a + 1] * Ei[3 * b + 1] + Rj[3 * a + 2] * Ei[3 * b + 2];
             o[3 * i + a] = o[3 * j + a] + Rj[3 * a] * r[0] + Rj[3 * a + 1] * r[1] + Rj[3 * a + 2] * r[2];
@@ -43,12 +48,15 @@ void uvms_forward_kinematics(const uvms_plant_model *m, const uvms_plant_data *d
 
 void uvms_link_velocities(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta) {
     /* v_0 = nu */
+    UVMS_UNROLL
     for (int k = 0; k < 6; k++) d->v[k] = zeta[k], d->vJ[k] = 0.0;
     /* v_i = i_X_p v_p + S_i theta_dot_i, vJ_i = [0; axis_i theta_dot_i] */
     for (int i = 1; i < m->nb; i++) {
         double *vJ = d->vJ + 6 * i, *v = d->v + 6 * i;
+        UVMS_UNROLL
         for (int k = 0; k < 3; k++) vJ[k] = 0.0, vJ[3 + k] = m->axis[3 * i + k] * zeta[5 + i];
         xmotion(d->E + 9 * i, m->r_tree + 3 * i, d->v + 6 * m->parent[i], v);
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) v[k] += vJ[k];
     }
 }
@@ -64,6 +72,7 @@ void uvms_apparent_gravity(const uvms_plant_model *m, uvms_plant_data *d, const 
     /* g_i = E_i g_p */
     for (int i = 1; i < m->nb; i++) {
         const double *E = d->E + 9 * i, *gp = gl + 3 * m->parent[i];
+        UVMS_UNROLL
         for (int a = 0; a < 3; a++) gl[3 * i + a] = E[3 * a] * gp[0] + E[3 * a + 1] * gp[1] + E[3 * a + 2] * gp[2];
     }
 }
@@ -73,16 +82,20 @@ void uvms_link_jacobians(const uvms_plant_model *m, const uvms_plant_data *d, co
     const int nb = m->nb, N = 6 + m->n, S = 6 * N;
     /* J_0 = [1 0], J_i = i_X_p J_p + S_i e_i (columns past 5 + i are zero: tree order) */
     for (int k = 0; k < nb * S; k++) J[k] = 0.0;
+    UVMS_UNROLL
     for (int k = 0; k < 6; k++) J[k * N + k] = 1.0;
     for (int i = 1; i < nb; i++) {
         const int p = m->parent[i];
         const double *E = d->E + 9 * i, *r = m->r_tree + 3 * i;
         for (int c = 0; c < 5 + i; c++) {
             double col[6], out[6];
+            UVMS_UNROLL
             for (int k = 0; k < 6; k++) col[k] = J[p * S + k * N + c];
             xmotion(E, r, col, out);
+            UVMS_UNROLL
             for (int k = 0; k < 6; k++) J[i * S + k * N + c] = out[k];
         }
+        UVMS_UNROLL
         for (int k = 0; k < 3; k++) J[i * S + (3 + k) * N + 5 + i] += m->axis[3 * i + k];
     }
     if (!Jd) return;
@@ -95,8 +108,10 @@ void uvms_link_jacobians(const uvms_plant_model *m, const uvms_plant_data *d, co
         const double w0 = m->axis[3 * i] * td, w1 = m->axis[3 * i + 1] * td, w2 = m->axis[3 * i + 2] * td;
         for (int c = 0; c < 5 + i; c++) {
             double col[6], out[6];
+            UVMS_UNROLL
             for (int k = 0; k < 6; k++) col[k] = Jd[p * S + k * N + c];
             xmotion(E, r, col, out);
+            UVMS_UNROLL
             for (int b = 0; b < 6; b += 3) {
                 const double x0 = J[i * S + b * N + c], x1 = J[i * S + (b + 1) * N + c], x2 = J[i * S + (b + 2) * N + c];
                 Jd[i * S + b * N + c] = out[b] - (w1 * x2 - w2 * x1);
@@ -112,9 +127,11 @@ void uvms_centre_of_gravity(const uvms_plant_model *m, const double *R, const do
     double total = 0.0, s[3] = {0.0, 0.0, 0.0};
     for (int i = 0; i < m->nb; i++) {
         const double mi = m->mass[i], *c = m->cg + 3 * i, *Ri = R + 9 * i;
+        UVMS_UNROLL
         for (int r = 0; r < 3; r++) s[r] += mi * (o[3 * i + r] + Ri[3 * r] * c[0] + Ri[3 * r + 1] * c[1] + Ri[3 * r + 2] * c[2]);
         total += mi;
     }
+    UVMS_UNROLL
     for (int r = 0; r < 3; r++) cg[r] = s[r] / total;
 }
 

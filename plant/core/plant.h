@@ -140,6 +140,23 @@ void uvms_plant_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double
 uvms_status uvms_plant_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *theta, const double *zeta,
                            const double *tau_joint, const double *f_ext, double *zeta_dot);
 
+/* ---- for bindings: one call, two arguments ----------------------------------------------------- */
+
+enum {
+    UVMS_PLANT_CALL_ADVANCE = 0,           /* a = {m, d, x_in, u, water, x_out, {dt, substeps}} */
+    UVMS_PLANT_CALL_FORWARD_DYNAMICS = 1,  /* a = {m, d, xi, zeta, u, water, zeta_dot} */
+    UVMS_PLANT_CALL_INVERSE_DYNAMICS = 2,  /* a = {m, d, xi, zeta, zeta_dot, tau_thr, water, tau} */
+    UVMS_PLANT_CALL_MASS_MATRIX = 3,       /* a = {m, d, theta, M} */
+    UVMS_PLANT_CALL_CONFIGURATION = 4,     /* a = {m, d, xi, R, o, J, M, p_cg, g, B} */
+    UVMS_PLANT_CALL_VELOCITY_TERMS = 5,    /* a = {m, d, theta, zeta, C, D} */
+    UVMS_PLANT_CALL_POSES = 6,             /* a = {m, d, xi, R, o, quat, cg} */
+    UVMS_PLANT_CALL_MOMENTA = 7            /* a = {m, d, xi, zeta, V_c, h_rigid, h_fluid} */
+};
+/* Run evaluation op on the argument vector a (the arguments of the function named, in order; NULL
+ * where that function allows it); returns its status (UVMS_OK for the void ones), UVMS_BAD_INPUT for
+ * an unknown op. What a binding calls: a ctypes call costs per argument converted. */
+int uvms_plant_call(int op, void *const *a);
+
 /* ---- the algorithms (Featherstone, RBDA 2008), over the per-link quantities of d ------------- */
 
 /* d->E[i]: rotation block of i_X_parent(i), Rot(axis_i, theta_i)^T E_tree_i. */

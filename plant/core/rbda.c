@@ -2,16 +2,20 @@
  * generalised link inertias (rigid + added mass, Schmidt-Didlaukies et al. 2018), giving eq. (1b):
  * rnea (inverse dynamics), crba (M), aba (forward dynamics), the C and D matrices. */
 #include <math.h>
+#include <string.h>
 
 #include "plant.h"
 #include "spatial.h"
 
 /* out += X^T I X for a symmetric 6x6 I = [[A, B], [B^T, C]] and X = (E, r), by blocks: with A' = E^T A E,
  * B' = E^T B E, C' = E^T C E and W = B' - A' r^, X^T I X = [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
-static void xinertia_t_add(double *out, const double *E, const double *r, const double *I, double *work) {
-    double *AE = work, *BE = work + 9, *CE = work + 18, *A1 = work + 27, *B1 = work + 36, *C1 = work + 45;
+static inline void xinertia_t_add(double *restrict out, const double *restrict E, const double *restrict r,
+                                  const double *restrict I) {
+    double AE[9], BE[9], CE[9], A1[9], B1[9], C1[9];
     /* A E, B E, C E */
+    UVMS_UNROLL
     for (int k = 0; k < 3; k++)
+        UVMS_UNROLL
         for (int b = 0; b < 3; b++) {
             const double e0 = E[b], e1 = E[3 + b], e2 = E[6 + b];
             AE[3 * k + b] = I[6 * k] * e0 + I[6 * k + 1] * e1 + I[6 * k + 2] * e2;
@@ -19,8 +23,10 @@ static void xinertia_t_add(double *out, const double *E, const double *r, const 
             CE[3 * k + b] = I[6 * (3 + k) + 3] * e0 + I[6 * (3 + k) + 4] * e1 + I[6 * (3 + k) + 5] * e2;
         }
     /* A', B', C' (A', C' upper triangles) */
+    UVMS_UNROLL
     for (int a = 0; a < 3; a++) {
         const double e0 = E[a], e1 = E[3 + a], e2 = E[6 + a];
+        UVMS_UNROLL
         for (int b = 0; b < 3; b++) {
             B1[3 * a + b] = e0 * BE[b] + e1 * BE[3 + b] + e2 * BE[6 + b];
             if (b >= a) {
@@ -29,11 +35,13 @@ static void xinertia_t_add(double *out, const double *E, const double *r, const 
             }
         }
     }
+    UVMS_UNROLL
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < a; b++) A1[3 * a + b] = A1[3 * b + a];
     /* W = B' - A' r^ (kept in AE), the off-diagonal blocks and A' */
     const double rx = r[0], ry = r[1], rz = r[2];
     double *Wm = AE;
+    UVMS_UNROLL
     for (int a = 0; a < 3; a++) {
         const double a0 = A1[3 * a], a1 = A1[3 * a + 1], a2 = A1[3 * a + 2];
         const double W0 = B1[3 * a] - (a1 * rz - a2 * ry);
@@ -46,9 +54,11 @@ static void xinertia_t_add(double *out, const double *E, const double *r, const 
         out[6 * 3 + a] += W0;
         out[6 * 4 + a] += W1;
         out[6 * 5 + a] += W2;
+        UVMS_UNROLL
         for (int b = 0; b < 3; b++) out[6 * a + b] += A1[3 * a + b];
     }
     /* C' + r^ W - B'^T r^ (symmetric) */
+    UVMS_UNROLL
     for (int b = 0; b < 3; b++) {
         const double w0 = Wm[b], w1 = Wm[3 + b], w2 = Wm[6 + b];
         const double rw[3] = {ry * w2 - rz * w1, rz * w0 - rx * w2, rx * w1 - ry * w0};
@@ -62,15 +72,18 @@ static void xinertia_t_add(double *out, const double *E, const double *r, const 
     }
 }
 
-/* Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky into L (6x6); x may be b. */
-static uvms_status spd_solve6(const double *A, const double *b, double *L, double *x) {
+/* Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky into L (6x6). */
+static uvms_status spd_solve6(const double *restrict A, const double *restrict b, double *restrict L,
+                              double *restrict x) {
     /* A = L L^T */
+    UVMS_UNROLL
     for (int j = 0; j < 6; j++) {
         double s = A[6 * j + j];
         for (int k = 0; k < j; k++) s -= L[6 * j + k] * L[6 * j + k];
         if (!isfinite(s)) return UVMS_NONFINITE;
         if (!(s > 0.0)) return UVMS_SINGULAR;
         L[6 * j + j] = sqrt(s);
+        UVMS_UNROLL
         for (int i = j + 1; i < 6; i++) {
             s = A[6 * i + j];
             for (int k = 0; k < j; k++) s -= L[6 * i + k] * L[6 * j + k];
@@ -78,6 +91,7 @@ static uvms_status spd_solve6(const double *A, const double *b, double *L, doubl
         }
     }
     /* L y = b, then L^T x = y */
+    UVMS_UNROLL
     for (int i = 0; i < 6; i++) {
         double s = b[i];
         for (int k = 0; k < i; k++) s -= L[6 * i + k] * x[k];
@@ -85,6 +99,7 @@ static uvms_status spd_solve6(const double *A, const double *b, double *L, doubl
     }
     for (int i = 5; i >= 0; i--) {
         double s = x[i];
+        UVMS_UNROLL
         for (int k = i + 1; k < 6; k++) s -= L[6 * k + i] * x[k];
         x[i] = s / L[6 * i + i];
     }
@@ -96,6 +111,7 @@ void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta
     const int nb = m->nb;
     double *a = d->a, *f = d->fr;
     /* pass 1, base to tips: a_i = X_i a_p + S_i qdd_i + v_i x vJ_i; f_i = I a_i + v_i x* I v_i - f_ext_i */
+    UVMS_UNROLL
     for (int k = 0; k < 6; k++) a[k] = zeta_dot[k];
     for (int i = 0; i < nb; i++) {
         double *ai = a + 6 * i, *fi = f + 6 * i;
@@ -105,13 +121,16 @@ void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta
             xmotion(d->E + 9 * i, m->r_tree + 3 * i, a + 6 * m->parent[i], t);
             crm6(vi, d->vJ + 6 * i, cv);
             const double qdd = zeta_dot[5 + i];
+            UVMS_UNROLL
             for (int k = 0; k < 6; k++) ai[k] = t[k] + cv[k];
+            UVMS_UNROLL
             for (int k = 0; k < 3; k++) ai[3 + k] = ai[3 + k] + m->axis[3 * i + k] * qdd;
         }
         double Ia[6], Iv[6], vIv[6];
         mat6v(m->I + 36 * i, ai, Ia);
         mat6v(m->I + 36 * i, vi, Iv);
         crf6(vi, Iv, vIv);
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) fi[k] = (Ia[k] + vIv[k]) - (f_ext ? f_ext[6 * i + k] : 0.0);
     }
     /* pass 2, tips to base: tau_i = S_i^T f_i, f_p += X_i^T f_i */
@@ -121,8 +140,10 @@ void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta
         tau[5 + i] = s[0] * fi[3] + s[1] * fi[4] + s[2] * fi[5];
         xforce_t(d->E + 9 * i, m->r_tree + 3 * i, fi, t);
         double *fp = f + 6 * m->parent[i];
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) fp[k] += t[k];
     }
+    UVMS_UNROLL
     for (int k = 0; k < 6; k++) tau[k] = f[k];
 }
 
@@ -130,22 +151,26 @@ void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
     const int nb = m->nb, N = 6 + m->n;
     double *IC = d->IA;
     /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i */
-    for (int k = 0; k < 36 * nb; k++) IC[k] = m->I[k];
+    memcpy(IC, m->I, sizeof(double) * 36 * (size_t)nb);
     for (int i = nb - 1; i > 0; i--)
-        xinertia_t_add(IC + 36 * m->parent[i], d->E + 9 * i, m->r_tree + 3 * i, IC + 36 * i, d->work);
+        xinertia_t_add(IC + 36 * m->parent[i], d->E + 9 * i, m->r_tree + 3 * i, IC + 36 * i);
     /* M_b = I^c_0 */
     for (int k = 0; k < N * N; k++) M[k] = 0.0;
+    UVMS_UNROLL
     for (int r = 0; r < 6; r++)
+        UVMS_UNROLL
         for (int c = 0; c < 6; c++) M[r * N + c] = IC[6 * r + c];
     /* F = I^c_i S_i carried up the path: M_ij = S_j^T F, M_bm column = F in base coordinates */
     for (int i = 1; i < nb; i++) {
         const double *s = m->axis + 3 * i, *Ic = IC + 36 * i;
         double F[6], G[6];
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) F[k] = Ic[6 * k + 3] * s[0] + Ic[6 * k + 4] * s[1] + Ic[6 * k + 5] * s[2];
         M[(5 + i) * N + 5 + i] = s[0] * F[3] + s[1] * F[4] + s[2] * F[5];
         int j = i;
         while (j > 0) {
             xforce_t(d->E + 9 * j, m->r_tree + 3 * j, F, G);
+            UVMS_UNROLL
             for (int k = 0; k < 6; k++) F[k] = G[k];
             j = m->parent[j];
             if (j > 0) {
@@ -154,6 +179,7 @@ void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
                 M[(5 + j) * N + 5 + i] = M[(5 + i) * N + 5 + j];
             }
         }
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) M[k * N + 5 + i] = F[k], M[(5 + i) * N + k] = F[k];
     }
 }
@@ -161,58 +187,77 @@ void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
 uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_joint, const double *f_ext,
                      double *zeta_dot) {
     const int nb = m->nb;
-    double *c = d->c, *IA = d->IA, *pA = d->pA, *U = d->U, *D = d->Dd, *u = d->uu, *a = d->a, *Ia = d->Ia;
+    double *restrict c = d->c, *restrict IA = d->IA, *restrict pA = d->pA, *restrict U = d->U, *restrict D = d->Dd;
+    double *restrict u = d->uu, *restrict a = d->a;
+    const double *restrict I = m->I, *restrict v = d->v, *restrict vJ = d->vJ, *restrict axis = m->axis;
+    const double *restrict E = d->E, *restrict r_tree = m->r_tree;
+    const int *restrict parent = m->parent;
     /* pass 1: c_i = v_i x vJ_i, pA_i = v_i x* I_i v_i - f_ext_i, IA_i = I_i */
+    memcpy(IA, I, sizeof(double) * 36 * (size_t)nb);
     for (int i = 0; i < nb; i++) {
-        const double *vi = d->v + 6 * i;
         double Iv[6];
-        crm6(vi, d->vJ + 6 * i, c + 6 * i);
-        mat6v(m->I + 36 * i, vi, Iv);
-        crf6(vi, Iv, pA + 6 * i);
+        crm6(v + 6 * i, vJ + 6 * i, c + 6 * i);
+        mat6v(I + 36 * i, v + 6 * i, Iv);
+        crf6(v + 6 * i, Iv, pA + 6 * i);
         if (f_ext)
+            UVMS_UNROLL
             for (int k = 0; k < 6; k++) pA[6 * i + k] -= f_ext[6 * i + k];
     }
-    for (int k = 0; k < 36 * nb; k++) IA[k] = m->I[k];
     /* pass 2, tips to base: U_i = IA_i S_i, D_i = S_i^T U_i, u_i = tau_i - S_i^T pA_i, articulated inertias */
     for (int i = nb - 1; i > 0; i--) {
-        const double *s = m->axis + 3 * i, *IAi = IA + 36 * i, *pAi = pA + 6 * i;
-        double *Ui = U + 6 * i;
-        for (int k = 0; k < 6; k++) Ui[k] = IAi[6 * k + 3] * s[0] + IAi[6 * k + 4] * s[1] + IAi[6 * k + 5] * s[2];
-        D[i] = s[0] * Ui[3] + s[1] * Ui[4] + s[2] * Ui[5];
-        u[i] = tau_joint[i - 1] - (s[0] * pAi[3] + s[1] * pAi[4] + s[2] * pAi[5]);
-        if (!isfinite(D[i])) return UVMS_NONFINITE;
-        if (!(D[i] > 0.0)) return UVMS_SINGULAR;
-        const double inv_d = 1.0 / D[i];
-        /* Ia = IA_i - U_i U_i^T / D_i */
-        for (int r = 0; r < 6; r++) {
-            const double Ur = Ui[r] * inv_d;
-            for (int k = 0; k < 6; k++) Ia[6 * r + k] = IAi[6 * r + k] - Ur * Ui[k];
+        const double s0 = axis[3 * i], s1 = axis[3 * i + 1], s2 = axis[3 * i + 2];
+        const double *restrict IAi = IA + 36 * i, *restrict pAi = pA + 6 * i, *restrict ci = c + 6 * i;
+        double *restrict Ui = U + 6 * i;
+        UVMS_UNROLL
+        for (int k = 0; k < 6; k++) Ui[k] = IAi[6 * k + 3] * s0 + IAi[6 * k + 4] * s1 + IAi[6 * k + 5] * s2;
+        const double Di = s0 * Ui[3] + s1 * Ui[4] + s2 * Ui[5];
+        D[i] = Di;
+        u[i] = tau_joint[i - 1] - (s0 * pAi[3] + s1 * pAi[4] + s2 * pAi[5]);
+        if (!isfinite(Di)) return UVMS_NONFINITE;
+        if (!(Di > 0.0)) return UVMS_SINGULAR;
+        const double inv_d = 1.0 / Di, ud = u[i] * inv_d;
+        /* Ia = IA_i - U_i U_i^T / D_i (symmetric), pa = pA_i + Ia c_i + U_i u_i / D_i */
+        double Ia[36], pa[6], t[6];
+        UVMS_UNROLL
+        for (int q = 0; q < 6; q++) {
+            const double Uq = Ui[q] * inv_d;
+            UVMS_UNROLL
+            for (int k = q; k < 6; k++) Ia[6 * q + k] = IAi[6 * q + k] - Uq * Ui[k];
+            for (int k = 0; k < q; k++) Ia[6 * q + k] = Ia[6 * k + q];
         }
-        /* pa = pA_i + Ia c_i + U_i u_i / D_i; IA_p += X_i^T Ia X_i, pA_p += X_i^T pa */
-        double Ic[6], pa[6], t[6];
-        mat6v(Ia, c + 6 * i, Ic);
-        const double ud = u[i] * inv_d;
-        for (int k = 0; k < 6; k++) pa[k] = (pAi[k] + Ic[k]) + Ui[k] * ud;
-        const int p = m->parent[i];
-        xinertia_t_add(IA + 36 * p, d->E + 9 * i, m->r_tree + 3 * i, Ia, d->work);
-        xforce_t(d->E + 9 * i, m->r_tree + 3 * i, pa, t);
+        UVMS_UNROLL
+        for (int q = 0; q < 6; q++) {
+            const double *restrict row = Ia + 6 * q;
+            pa[q] = (pAi[q] + (row[0] * ci[0] + row[1] * ci[1] + row[2] * ci[2] + row[3] * ci[3] + row[4] * ci[4] +
+                               row[5] * ci[5])) + Ui[q] * ud;
+        }
+        /* IA_p += X_i^T Ia X_i, pA_p += X_i^T pa */
+        const int p = parent[i];
+        xinertia_t_add(IA + 36 * p, E + 9 * i, r_tree + 3 * i, Ia);
+        xforce_t(E + 9 * i, r_tree + 3 * i, pa, t);
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) pA[6 * p + k] += t[k];
     }
     /* pass 3, base to tips: IA_0 a_0 = -pA_0 */
-    for (int k = 0; k < 6; k++) pA[k] = -pA[k];
-    const uvms_status st = spd_solve6(IA, pA, Ia, a);
+    double b0[6];
+    UVMS_UNROLL
+    for (int k = 0; k < 6; k++) b0[k] = -pA[k];
+    const uvms_status st = spd_solve6(IA, b0, d->Ia, a);
     if (st != UVMS_OK) return st;
+    UVMS_UNROLL
     for (int k = 0; k < 6; k++) zeta_dot[k] = a[k];
     /* qdd_i = (u_i - U_i^T a'_i) / D_i, a'_i = X_i a_p + c_i, a_i = a'_i + S_i qdd_i */
     for (int i = 1; i < nb; i++) {
         double ai[6];
-        const double *Ui = U + 6 * i, *ci = c + 6 * i;
-        xmotion(d->E + 9 * i, m->r_tree + 3 * i, a + 6 * m->parent[i], ai);
+        const double *restrict Ui = U + 6 * i, *restrict ci = c + 6 * i;
+        xmotion(E + 9 * i, r_tree + 3 * i, a + 6 * parent[i], ai);
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) ai[k] += ci[k];
         const double qdd = (u[i] - (Ui[0] * ai[0] + Ui[1] * ai[1] + Ui[2] * ai[2] + Ui[3] * ai[3] + Ui[4] * ai[4] +
                                     Ui[5] * ai[5])) / D[i];
-        double *an = a + 6 * i;
-        for (int k = 0; k < 3; k++) an[k] = ai[k], an[3 + k] = ai[3 + k] + m->axis[3 * i + k] * qdd;
+        double *restrict an = a + 6 * i;
+        UVMS_UNROLL
+        for (int k = 0; k < 3; k++) an[k] = ai[k], an[3 + k] = ai[3 + k] + axis[3 * i + k] * qdd;
         zeta_dot[5 + i] = qdd;
     }
     return UVMS_OK;
@@ -227,20 +272,24 @@ void uvms_coriolis_matrix(const uvms_plant_model *m, uvms_plant_data *d, const d
         const double *Ji = J + i * S, *Jdi = Jd + i * S, *Ii = m->I + 36 * i;
         double v[6], h[6], Fb[36];
         /* v_i = J_i zeta, h = I_i v_i, Fb = fbar(h) = [[0, -f^], [-f^, -n^]] */
+        UVMS_UNROLL
         for (int r = 0; r < 6; r++) {
             double s = 0.0;
             for (int c = 0; c < N; c++) s += Ji[r * N + c] * zeta[c];
             v[r] = s;
         }
         mat6v(Ii, v, h);
+        UVMS_UNROLL
         for (int k = 0; k < 36; k++) Fb[k] = 0.0;
         Fb[4] = h[2], Fb[5] = -h[1], Fb[9] = -h[2], Fb[11] = h[0], Fb[15] = h[1], Fb[16] = -h[0];
         Fb[19] = h[2], Fb[20] = -h[1], Fb[24] = -h[2], Fb[26] = h[0], Fb[30] = h[1], Fb[31] = -h[0];
         Fb[22] = h[5], Fb[23] = -h[4], Fb[27] = -h[5], Fb[29] = h[3], Fb[33] = h[4], Fb[34] = -h[3];
         /* W = I_i Jd_i + fbar(I_i v_i) J_i */
+        UVMS_UNROLL
         for (int r = 0; r < 6; r++)
             for (int c = 0; c < N; c++) {
                 double acc = 0.0;
+                UVMS_UNROLL
                 for (int k = 0; k < 6; k++) acc += Ii[6 * r + k] * Jdi[k * N + c] + Fb[6 * r + k] * Ji[k * N + c];
                 W[r * N + c] = acc;
             }
@@ -248,6 +297,7 @@ void uvms_coriolis_matrix(const uvms_plant_model *m, uvms_plant_data *d, const d
         for (int r = 0; r < N; r++)
             for (int c = 0; c < N; c++) {
                 double acc = 0.0;
+                UVMS_UNROLL
                 for (int k = 0; k < 6; k++) acc += Ji[k * N + r] * W[k * N + c];
                 C[r * N + c] += acc;
             }
@@ -270,15 +320,18 @@ void uvms_damping_matrix(const uvms_plant_model *m, uvms_plant_data *d, const do
             TJ[2 * N + c] = Ji[2 * N + c] + w0 * r[1] - w1 * r[0];
             TJ[3 * N + c] = w0, TJ[4 * N + c] = w1, TJ[5 * N + c] = w2;
         }
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++) {
             double s = 0.0;
             for (int c = 0; c < N; c++) s += TJ[k * N + c] * zeta[c];
             vd[k] = s;
         }
         /* (D_lin + diag(D_quad |v_d|)) T_d J_i */
+        UVMS_UNROLL
         for (int k = 0; k < 6; k++)
             for (int c = 0; c < N; c++) {
                 double acc = Dq[k] * fabs(vd[k]) * TJ[k * N + c];
+                UVMS_UNROLL
                 for (int l = 0; l < 6; l++) acc += Dl[6 * k + l] * TJ[l * N + c];
                 DTJ[k * N + c] = acc;
             }
@@ -286,6 +339,7 @@ void uvms_damping_matrix(const uvms_plant_model *m, uvms_plant_data *d, const do
         for (int a = 0; a < N; a++)
             for (int c = 0; c < N; c++) {
                 double acc = 0.0;
+                UVMS_UNROLL
                 for (int k = 0; k < 6; k++) acc += TJ[k * N + a] * DTJ[k * N + c];
                 D[a * N + c] += acc;
             }

@@ -5,6 +5,13 @@
 
 #include <math.h>
 
+/* fully unroll the fixed 3- and 6-loops of the recursions (GCC and clang; -O2 alone keeps them rolled) */
+#if defined(__GNUC__) || defined(__clang__)
+#define UVMS_UNROLL _Pragma("GCC unroll 36")
+#else
+#define UVMS_UNROLL
+#endif
+
 /* out = m x u, the motion cross product [w x u_v + v x u_w; w x u_w]. */
 static inline void crm6(const double *m, const double *u, double *out) {
     const double vx = m[0], vy = m[1], vz = m[2], wx = m[3], wy = m[4], wz = m[5];
@@ -31,6 +38,7 @@ static inline void crf6(const double *m, const double *f, double *out) {
 
 /* out = A m for a 6x6 row-major A. */
 static inline void mat6v(const double *A, const double *m, double *out) {
+    UVMS_UNROLL
     for (int r = 0; r < 6; r++) {
         const double *a = A + 6 * r;
         out[r] = a[0] * m[0] + a[1] * m[1] + a[2] * m[2] + a[3] * m[3] + a[4] * m[4] + a[5] * m[5];
@@ -89,6 +97,7 @@ static inline void quat_to_rot(const double *q, double *R) {
 
 /* The rotation R_0 of the state's quaternion and the current in base coordinates c = R_0^T V_c. */
 static inline void current_in_base(const double *R0, const double *V_c, double *c) {
+    UVMS_UNROLL
     for (int k = 0; k < 3; k++) c[k] = R0[k] * V_c[0] + R0[3 + k] * V_c[1] + R0[6 + k] * V_c[2];
 }
 
