@@ -5,13 +5,15 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from .binding import PlantCore
 from .hydrodynamics import rigid_inertia
-from .vehicle import Vehicle
+
+if TYPE_CHECKING:  # (a type only: the vehicle loader builds models to check Assumption 1)
+    from .vehicle import Vehicle
 
 
 class ModelArrays(NamedTuple):
