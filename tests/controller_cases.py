@@ -57,11 +57,13 @@ def snake(n: int) -> str:
 
 
 def branched() -> str:
-    """A base with two arms of three links each, their joint axes tilted and their joint frames rotated."""
+    """A base with two arms of three links each, their joint axes tilted and their joint frames rotated,
+    and a frame at each arm's tip."""
     parts = ['format = "uvms-vehicle"\nversion = 1\nname = "branched"\n', _link("base", 1.0)]
     for arm, y in (("a", 0.1), ("b", -0.1)):
         for k in range(3):
             parts.append(_link(f"{arm}{k}", 0.3))
+        parts.append(f'[[links.frames]]\nname = "{arm}_tip"\nposition = [0.3, 0.02, -0.01]\nrpy = [0.1, 0.2, 0.3]\n')
         for k in range(3):
             axis = np.array([0.3, 1.0, 0.2 * (k - 1)]) if (k + (arm == "b")) % 2 else np.array([0.1, -0.25, 1.0])
             axis /= np.linalg.norm(axis)
@@ -111,8 +113,8 @@ def build_case(name: str, tmp: Path) -> TaskPriorityController:
             tasks = [CGMomentumTask("cg"), FramePositionTask("a", frame="a2", model=model),
                      LinkPointingTask("b", frame="b2", model=model), JointAnglesTask("j", joints=(4,), model=model)]
         else:  # branched-pose-first: the base's pose, then each arm's tip
-            tasks = [FramePoseTask("base", frame="base", model=model), FramePositionTask("a", frame="a2", model=model),
-                     FramePositionTask("b", frame="b2", model=model)]
+            tasks = [FramePoseTask("base", frame="base", model=model), FramePositionTask("a", frame="a_tip", model=model),
+                     FramePositionTask("b", frame="b_tip", model=model)]
     elif name == "every-kind":
         model = build_model(load_vehicle("aiauv"))  # with added mass
         tail = model.vehicle.links[0].name

@@ -84,10 +84,11 @@ static void frame_jacobians(int N, const double *R, const double *J_link, const 
     cross_columns_add(N, omega, J + 3 * N, J_dot + 3 * N);
 }
 
-/* A = grad(pitch, yaw)(d) (-d^) and its rate for the unit vector d moving at d_dot (rho = |(d_x, d_y)| > 0) */
+/* A = grad(pitch, yaw)(d) (-d^) and its rate for the unit vector d moving at d_dot (rho = |(d_x, d_y)|:
+ * UVMS_SINGULAR below 1e-12, the x axis vertical and its yaw undefined) */
 static uvms_status pointing_rows(const double *d, const double *d_dot, double *A, double *A_dot) {
     double rho = sqrt(d[0] * d[0] + d[1] * d[1]);
-    if (!(rho > 0.0)) return UVMS_SINGULAR; /* the x axis vertical: yaw undefined */
+    if (!(rho > 1e-12)) return UVMS_SINGULAR;
     double rho_dot = (d[0] * d_dot[0] + d[1] * d_dot[1]) / rho, g[6], g_dot[6];
     g[0] = d[2] * d[0] / rho, g[1] = d[2] * d[1] / rho, g[2] = -rho;
     g[3] = -d[1] / (rho * rho), g[4] = d[0] / (rho * rho), g[5] = 0.0;
