@@ -10,8 +10,6 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
-	@# the numba kernels compiled once here (or loaded from the cache), not in the first run
-	$(BIN)/python -c 'from uvms.orchestration.run.simulate import warm_up; print(f"numba kernels ready (compiled in {warm_up():.0f} s)")'
 	touch $@
 
 main: setup
@@ -25,7 +23,6 @@ test: setup
 # The speed targets of issue #13 side by side in one run: the plant against Pinocchio, the closed loop
 # in process, the controller update, the co-simulation against simulate.
 bench: setup
-	$(BIN)/python -c 'from uvms.orchestration.run.simulate import warm_up; warm_up()'  # after an edit: compile first
 	$(BIN)/python benchmarks/bench_dynamics.py
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_controller.py

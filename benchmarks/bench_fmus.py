@@ -6,11 +6,10 @@ preallocated buffers (fmpy's raw FMI functions, as a lean master calls them). Th
 step is measured in process (Plant.advance, TaskPriorityController.update, the reference sample),
 in the same run; the difference is the FMI overhead per step (also as the median of the rounds'
 differences: each round's two loops ran back to back under about the same load of the machine). Also the time a host takes to load,
-instantiate and initialise the three FMUs from fresh extraction folders in a fresh process (numpy and
-numba imported by the host before), once the FMUs' code cache is warm on this machine (a second load),
-and the first ``fmi2Instantiate`` of each FMU on a machine that never saw it (issue 19, target <= 1 s):
-a fresh process whose home, caches and code cache are new empty folders, the FMU extracted into a
-new folder, only fmpy (and so numpy) imported by the host before.
+instantiate and initialise the three FMUs from fresh extraction folders in a fresh process (numpy
+imported by the host before), and the first ``fmi2Instantiate`` of each FMU on a machine that never
+saw it (issue 19, target <= 1 s): a fresh process whose home and caches are new empty folders, the
+FMU extracted into a new folder, only fmpy (and so numpy) imported by the host before.
 Run: ``.venv/bin/python benchmarks/bench_fmus.py`` (builds the FMUs into a temporary folder).
 """
 
@@ -28,6 +27,7 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
 
+from uvms.controller.references import reference_set
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.fmus.build import build_fmus
 from uvms.orchestration.run.interface import interface_connections
@@ -88,13 +88,14 @@ def fmi_loop(paths, theta0) -> float:
 
 def in_process_loop(scen) -> float:
     controller, trajectories = build_controller(scen)
+    references = reference_set(trajectories)
     plant = Plant(build_model(scen.plant_vehicle))
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
-    held = controller.update(plant.xi, plant.zeta, [tr.at(0.0) for tr in trajectories])
+    held = controller.update(plant.xi, plant.zeta, references.at(0.0))
     t0 = time.perf_counter()
     for step in range(STEPS):
         t = step * H
-        refs = [tr.at(t) for tr in trajectories]
+        refs = references.at(t)
         now = controller.update(plant.xi, plant.zeta, refs)
         plant.advance(H, held.tau_thr, held.tau_joint)
         held = now
@@ -103,7 +104,7 @@ def in_process_loop(scen) -> float:
 
 _LOAD = r'''
 import json, sys, tempfile, time, zipfile
-import numba, numpy  # the host's own imports, not counted
+import numpy  # the host's own imports, not counted
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 paths = json.loads(sys.argv[1])
@@ -140,10 +141,9 @@ print(json.dumps(time.perf_counter() - t0))
 
 def first_instantiate(name: str, path) -> float:
     """Seconds of the first fmi2Instantiate of the FMU ``path`` in a fresh process of a fresh 'machine':
-    HOME, the XDG cache, the FMU code cache and numba's cache (while numba is used) new and empty."""
+    HOME and the XDG cache new and empty."""
     with tempfile.TemporaryDirectory(prefix="uvms-fresh-") as home:
-        env = {**os.environ, "HOME": home, "XDG_CACHE_HOME": f"{home}/cache", "UVMS_COSIM_CACHE": f"{home}/code",
-               "NUMBA_CACHE_DIR": f"{home}/numba"}
+        env = {**os.environ, "HOME": home, "XDG_CACHE_HOME": f"{home}/cache"}
         done = subprocess.run([sys.executable, "-c", _FIRST, name, str(path)], capture_output=True, text=True,
                               env=env, check=True)
     return float(done.stdout.strip().splitlines()[-1])
@@ -178,7 +178,7 @@ def main(rounds: int = 9) -> None:
           f"{', '.join(f'{d:.0f}' for d in per_round)})")
     print(f"  FMI overhead, median of the rounds' differences {float(np.median(per_round)):5.1f}")
     print(f"  ratio FMI / in process          {f / m:8.2f}")
-    print(f"loading, instantiating and initialising the three FMUs in a fresh process, code cache warm: "
+    print(f"loading, instantiating and initialising the three FMUs in a fresh process: "
           f"{loads[1]:.2f} s (median of 3: {', '.join(f'{x:.2f}' for x in loads)})")
     print("first fmi2Instantiate of each FMU on a fresh machine (empty home and caches; target <= 1 s): " +
           ", ".join(f"{k} {v:.2f} s" for k, v in firsts.items()))

@@ -17,12 +17,14 @@ import tempfile
 from pathlib import Path
 
 from bench_dynamics import minimum_us
+from uvms.controller.control_law import TaskReference
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.orchestration.cosim.results import ResultsWriter
-from uvms.orchestration.run.simulate import result_columns, result_row, simulate, warm_up
+from uvms.controller.references import reference_set
+from uvms.orchestration.run.simulate import result_columns, result_row, simulate
 from uvms.plant import Plant, build_model, cg_position
 
-TARGET_RTF = 50.0
+TARGET_RTF = 150.0  # issue 19
 
 
 def main() -> None:
@@ -30,7 +32,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
     scen = load_scenario("paper")
-    warm_up()  # the kernels loaded (compiled, after an edit)
+    simulate(scen, None, stop=0.1, feasibility=False)  # the libraries loaded
     with tempfile.TemporaryDirectory() as tmp:
         runs = [simulate(scen, Path(tmp) / f"run{k}", feasibility=False).summary for k in range(args.repeats)]
     bare = max((simulate(scen, None, feasibility=False).summary for _ in range(args.repeats)),
@@ -39,6 +41,7 @@ def main() -> None:
     step = best["step_time_us"]
     total = best["loop_time_s"] / (best["stop_s"] / best["step_s"]) * 1e6
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
+    print(f"simulate paper RTF {best['real_time_factor']:.1f} (target >= {TARGET_RTF:g})")
     print(f"simulate paper: {best['stop_s']:g} s at {best['step_s']:g} s, every signal recorded, best of {len(runs)}:")
     print(f"  real-time factor {best['real_time_factor']:6.1f} over the stepping loop ({best['loop_time_s']:.2f} s; "
           f"setting up {best['setup_time_s']:.2f} s beside it); target >= {TARGET_RTF:g}")
@@ -61,16 +64,17 @@ def main() -> None:
 def components(scen, tmp: Path) -> dict:
     """Each part of a step on its own, at the state of the closed loop at 12 s, microseconds."""
     controller, trajectories = build_controller(scen)
+    references = reference_set(trajectories)
     model = build_model(scen.plant_vehicle)
     plant = Plant(model, current=scen.current)
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
     h = scen.step
     for k in range(int(round(12.0 / h))):
-        out = controller.update(plant.xi, plant.zeta, [tr.at(k * h) for tr in trajectories])
+        out = controller.update(plant.xi, plant.zeta, references.at(k * h))
         plant.advance(h, out.tau_thr, out.tau_joint)
     t, x = 12.0, plant.x
     xi, zeta = x[0:7 + model.n], x[7 + model.n:]
-    refs = [tr.at(t) for tr in trajectories]
+    refs = [TaskReference(r.x.copy(), r.xd.copy(), r.xdd.copy()) for r in references.at(t)]
     writer = ResultsWriter(tmp, result_columns(scen, controller.tasks))
     now = controller.update(xi, zeta, refs)
     p_cg = cg_position(model, xi)
@@ -79,7 +83,7 @@ def components(scen, tmp: Path) -> dict:
         plant.restore(x, t)
         plant.advance(h, out.tau_thr, out.tau_joint)
     parts = minimum_us({"controller": lambda: controller.update(xi, zeta, refs), "plant": interval,
-                        "references": lambda: [tr.at(t) for tr in trajectories],
+                        "references": lambda: references.at(t),
                         "results": lambda: writer.write(t, result_row(x, p_cg, refs, now)),
                         "cg": lambda: cg_position(model, xi)}, repeats=100)
     writer.finish({"complete": False, "reason": "benchmark"})

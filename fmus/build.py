@@ -14,8 +14,7 @@ of the adapter, with a unique name: all Python FMUs of a process share one inter
     entries in a fixed order with fixed dates.
 Builds are atomic: the FMUs are written beside their final place (a hidden staging folder in the
 output folder), checked (each one read back and instantiated through its own binary, then stepped
-once at its default inputs, which also compiles the carried code's kernels into the code cache), and
-only then moved into place, all together; an interrupted or failed build leaves the previous files
+once at its default inputs), and only then moved into place, all together; an interrupted or failed build leaves the previous files
 as they were.
 """
 
@@ -53,7 +52,7 @@ from uvms.plant.vehicle import _read_toml
 
 from .base import CONFIG_FILE
 from .carry import CarriedCode, collect
-from .loader import OWN_CODE_ENV, cache_root
+from .loader import OWN_CODE_ENV
 
 log = logging.getLogger(__name__)
 
@@ -274,9 +273,19 @@ def _runtime_record() -> str:
     return f"LIBPYTHON={libpython}\nPYTHONHOME={sys.base_prefix}\nSITE_PACKAGES={recorded_site_packages()}\n"
 
 
+def build_cache() -> Path:
+    """This machine's cache of FMU binaries compiled by builds: ``$UVMS_COSIM_CACHE``, else
+    ``$XDG_CACHE_HOME/uvms-cosim``, else ``~/.cache/uvms-cosim``."""
+    explicit = os.environ.get("UVMS_COSIM_CACHE")
+    if explicit:
+        return Path(explicit)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path(os.path.expanduser("~")) / ".cache") / "uvms-cosim"
+
+
 def compile_binary(work: Path) -> Path:
     """The FMI binary (fmus/binary/fmi2_python.c), compiled for this platform (once per version of the
-    source, compiler and headers: kept in the code cache)."""
+    source, compiler and headers: kept in this machine's build cache, ``build_cache``)."""
     headers = Path(fmpy.__file__).parent / "c-code"
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
@@ -287,7 +296,7 @@ def compile_binary(work: Path) -> Path:
     key = hashlib.sha256("\0".join([os.path.realpath(compiler), *flags]).encode())
     for path in (BINARY_SOURCE, *sorted(headers.glob("fmi2*.h"))):
         key.update(path.read_bytes())
-    kept = cache_root() / "binary" / f"fmi2_python-{key.hexdigest()[:16]}.so"
+    kept = build_cache() / "binary" / f"fmi2_python-{key.hexdigest()[:16]}.so"
     if kept.is_file():
         return kept
     out = work / "fmi2_python.so"
@@ -352,7 +361,7 @@ def _reproducible_description(entries: dict[str, bytes], token: str = "guid") ->
 def check_fmu_runs(path: Path, step: float) -> None:
     """Instantiate the FMU in this process, through its own binary, from a fresh extraction (a one-line
     error if it cannot be), then initialise and step it once at its default inputs (which also
-    compiles its kernels into the code cache, so that the first load by a host does not)."""
+    runs the carried code as a host will)."""
     from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
@@ -399,7 +408,7 @@ def check_fmu_runs(path: Path, step: float) -> None:
 @contextlib.contextmanager
 def _own_code():
     """The carried code, not this process's own uvms lent to the FMUs (see uvms.fmus.loader): a build
-    then also compiles the carried code's kernels into the code cache."""
+    checks what a host will run."""
     before = os.environ.get(OWN_CODE_ENV)
     os.environ[OWN_CODE_ENV] = "1"
     try:

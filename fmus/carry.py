@@ -2,13 +2,14 @@
 
 An FMU must not borrow its model from the checkout it was built in (editing or deleting the
 checkout would change or break it). Each FMU therefore carries the subpackages its model needs
-(``uvms.plant``, ``uvms.controller`` and the run-time modules of ``uvms.fmus``) in
+(``uvms.plant``, ``uvms.controller`` and the run-time modules of ``uvms.fmus``), with the compiled
+core built for this platform (``plant/_core*.so``: nothing is compiled at run time), in
 ``resources/code/<package>``, and ``uvms.fmus.loader`` imports them from there at run time.
 
 The carried package is named ``uvms_<content hash>``: all FMUs of a process share one interpreter,
 and the host may have its own ``uvms`` imported (this project's CLI does) or FMUs built from other
 versions loaded; under its own name, each version of the code is imported once, apart from the
-others, and two FMUs of the same code share it (and its compiled kernels). The rename is textual:
+others, and two FMUs of the same code share it (and its compiled core). The rename is textual:
 every ``uvms.<subpackage>`` in the carried sources (imports, ``importlib.resources`` anchors)
 becomes ``<package>.<subpackage>``; the build refuses code whose imports reach outside what is
 carried. The third-party packages the carried code imports become the FMU's runtime requirements,
@@ -44,7 +45,7 @@ class CarriedCode:
 
     @property
     def manifest(self) -> dict[str, str]:
-        """Path inside the package -> sha256 of its content, as the loader checks the code cache."""
+        """Path inside the package -> sha256 of its content, as the loader checks the extracted code."""
         return {name: hashlib.sha256(data).hexdigest() for name, data in sorted(self.files.items())}
 
     def write(self, folder: Path) -> Path:

@@ -9,18 +9,11 @@ only a Python with the runtime packages listed in ``resources/uvms_fmu.json``. `
   2. checks each listed package (installed, version in range, importable) and raises one line
      naming the first one that is not, with the command that installs it;
   3. in a process that has imported a ``uvms`` whose code is the code the FMU carries, file for file
-     (this project's own tools), uses that (unless ``UVMS_COSIM_OWN_CODE`` is set); else puts the
-     carried code in this machine's code cache (``$UVMS_COSIM_CACHE``, else
-     ``$XDG_CACHE_HOME/uvms-cosim``, else ``~/.cache/uvms-cosim``), in a folder named after its
-     content, written beside and renamed into place, and imports it from there. Hosts extract
-     FMUs into fresh temporary folders, and numba caches compiled kernels next to their source:
-     from the code cache, a second load on the same machine finds the kernels compiled by the
-     first (or by the build), whatever folder the host extracted the FMU into.
-Each tuple subclass (NamedTuple) of the carried code gets a type name of its own (``ModelArrays`` becomes
-``ModelArrays_<package>``): numba's dispatcher tells the types of arguments apart by type name, so
-that the ``ModelArrays`` of the host's own ``uvms`` (or of another FMU's code) would otherwise send
-every kernel call of the second copy down numba's slow path (Python-level typing, some 300 Python
-calls per kernel call).
+     (this project's own tools), uses that (unless ``UVMS_COSIM_OWN_CODE`` is set); else checks the
+     carried code against the FMU's manifest and imports it from where the host extracted the FMU.
+     The code carries the compiled core for the platform it was built on (``plant/_core*.so``, loaded
+     by ``uvms.plant.ccore`` beside itself, or from ``UVMS_CORE_LIBRARY``), so nothing is compiled
+     at run time and nothing is kept between loads.
 This module uses the standard library only: it runs before anything else of the FMU's is importable.
 It is copied into each FMU as ``resources/<package>_loader.py``.
 """
@@ -29,18 +22,13 @@ from __future__ import annotations
 
 import hashlib
 import importlib
-import importlib.abc
 import importlib.machinery
 import importlib.metadata
 import importlib.util
 import json
-import logging
 import os
 import re
-import shutil
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 # What an FMU carries of the uvms package, and the name the carried copy gets (uvms.fmus.carry uses
@@ -57,10 +45,7 @@ HOST = "uvms"  # the package's own name, as a host has it
 CONFIG = "uvms_fmu.json"
 RUNTIME = "uvms_python.txt"
 SITE_ENV = "UVMS_COSIM_SITE_PACKAGES"
-CACHE_ENV = "UVMS_COSIM_CACHE"
 OWN_CODE_ENV = "UVMS_COSIM_OWN_CODE"  # set: the carried code runs even where the host runs the same code
-COMPLETE = "COMPLETE"  # written last into a code-cache entry; its date: the entry's last use
-UNUSED_DAYS = 60  # code-cache entries not used for so long are removed when a new one is made
 
 
 class FMURuntimeError(Exception):
@@ -114,8 +99,7 @@ def prepare(resources: str | Path) -> str:
 
 def _host_runs_the_same_code(package: str) -> bool:
     """Whether the host process has imported a uvms whose code is, file for file, the code this FMU
-    carries: then that code is used (it is the same), rather than a second copy whose compiled
-    kernels would all be loaded again."""
+    carries: then that code is used (it is the same), rather than a second copy of every module."""
     if f"{HOST}.plant" not in sys.modules:  # (spelt so: the carried copy renames every uvms-dot-name)
         return False
     try:
@@ -212,22 +196,13 @@ def check_runtime(config: dict, model: str = "FMU") -> None:
                                   f"{requirement}; install it with: {_install_command(requirement)}")
         try:
             importlib.import_module(module)
-        except Exception as exc:  # a broken install, or one that refuses this environment (numba: numpy too new)
+        except Exception as exc:  # a broken install, or one that refuses this environment (a package built against another numpy)
             text = " ".join(str(exc).split())
             raise FMURuntimeError(f"{model}: the Python package {name} {installed} cannot be imported ({text}); "
                                   f"reinstall it with: {_install_command(requirement)}") from None
 
 
 # -- the carried code --------------------------------------------------------------------------
-def cache_root() -> Path:
-    """This machine's code cache for FMUs (see the module docstring)."""
-    explicit = os.environ.get(CACHE_ENV)
-    if explicit:
-        return Path(explicit)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path(os.path.expanduser("~")) / ".cache") / "uvms-cosim"
-
-
 def _digest(folder: Path, files: dict[str, str]) -> bool:
     """Whether ``folder`` holds exactly the listed files with the listed sha256 digests."""
     try:
@@ -237,40 +212,12 @@ def _digest(folder: Path, files: dict[str, str]) -> bool:
 
 
 def _install(source: Path, package: str, files: dict[str, str]) -> None:
-    """Put the carried package into the code cache (once per machine) and make it importable from there."""
-    try:
-        target = cache_root() / "code" / package
-        if not ((target / COMPLETE).is_file() and _digest(target / package, files)):
-            target.parent.mkdir(parents=True, exist_ok=True)
-            staging = Path(tempfile.mkdtemp(prefix=f".{package}-", dir=target.parent))
-            try:
-                shutil.copytree(source, staging / package)
-                if not _digest(staging / package, files):
-                    raise FMURuntimeError(f"the FMU's carried code ({source}) does not match its manifest")
-                (staging / COMPLETE).write_text(package + "\n")
-                if target.exists():  # damaged or incomplete: replaced
-                    shutil.rmtree(target, ignore_errors=True)
-                try:
-                    os.rename(staging, target)
-                except OSError:  # another process put the same code there first
-                    if not (target / COMPLETE).is_file():
-                        raise
-            finally:
-                shutil.rmtree(staging, ignore_errors=True)
-            _remove_unused(target.parent, keep=target)
-        else:
-            os.utime(target / COMPLETE)  # in use
-        folder = str(target)
-    except FMURuntimeError:
-        raise
-    except OSError as exc:  # no writable cache: the code runs from the extracted FMU (compiled at every load)
-        logging.getLogger(__name__).warning("%s: no writable code cache (%s): the compiled kernels are not kept "
-                                            "for the next load", package, exc)
-        folder = str(source.parent)
+    """Make the carried package importable from the extracted FMU, once checked against its manifest."""
+    if not _digest(source, files):
+        raise FMURuntimeError(f"the FMU's carried code ({source}) does not match its manifest")
+    folder = str(source.parent)
     if folder not in sys.path:
         sys.path.insert(0, folder)
-    if not any(isinstance(f, _CarriedFinder) and f.package == package for f in sys.meta_path):
-        sys.meta_path.insert(0, _CarriedFinder(package))
     importlib.invalidate_caches()
 
 
@@ -286,42 +233,3 @@ def _lend_host_code(package: str, files: dict[str, str]) -> None:
             sys.modules[f"{package}.{rest}"] = importlib.import_module(f"{HOST}.{rest}")
         except ImportError:  # a module this FMU does not use needs a package this host lacks
             continue
-
-
-def _remove_unused(root: Path, keep: Path) -> None:
-    """Code-cache entries (other versions of the code) no FMU loaded for UNUSED_DAYS days."""
-    limit = time.time() - UNUSED_DAYS * 86400
-    for entry in root.glob("uvms_*"):
-        try:
-            if entry != keep and (entry / COMPLETE).stat().st_mtime < limit:
-                shutil.rmtree(entry, ignore_errors=True)
-        except OSError:
-            continue
-
-
-class _CarriedFinder(importlib.abc.MetaPathFinder):
-    """Finds the carried package's modules as the path finder does, loaded by ``_CarriedLoader``."""
-
-    def __init__(self, package: str):
-        self.package = package
-
-    def find_spec(self, name, path=None, target=None):
-        if name != self.package and not name.startswith(self.package + "."):
-            return None
-        spec = importlib.machinery.PathFinder.find_spec(name, path)
-        if spec is None or not isinstance(spec.loader, importlib.machinery.SourceFileLoader):
-            return spec
-        return importlib.util.spec_from_file_location(name, spec.origin, loader=_CarriedLoader(name, spec.origin),
-                                                      submodule_search_locations=spec.submodule_search_locations)
-
-
-class _CarriedLoader(importlib.machinery.SourceFileLoader):
-    """A source module of the carried package, whose tuple subclasses then get type names of their own."""
-
-    def exec_module(self, module) -> None:
-        super().exec_module(module)
-        package = module.__name__.split(".")[0]
-        for value in list(vars(module).values()):
-            if isinstance(value, type) and issubclass(value, tuple) and value.__module__ == module.__name__ \
-                    and not value.__name__.endswith(package):
-                value.__name__ = f"{value.__name__}_{package}"  # the qualified name (pickling) is kept

@@ -1,5 +1,5 @@
 """The ``uvms-cosim`` entry point, light enough to take SIGINT, SIGTERM and SIGHUP before anything
-heavy is imported (click, numpy, numba, the plant: about 2 s on a loaded machine), so that a signal
+heavy is imported (click, numpy, pyarrow, the plant: about 2 s on a loaded machine), so that a signal
 at any moment of the process's life ends it with one line on stderr and exit status 128 + the
 signal (SIGHUP is handled as SIGTERM is):
 

@@ -80,7 +80,7 @@ def test_repeated_runs_are_bit_identical(tmp_path):
     assert a == b and len(a) > 100_000
     assert pq.read_table(tmp_path / "a" / "results.parquet").equals(pq.read_table(tmp_path / "b" / "results.parquet"))
     sa, sb = (json.loads((tmp_path / n / "summary.json").read_text()) for n in "ab")
-    timing = {"wall_time_s", "real_time_factor", "setup_time_s", "loop_time_s", "compile_time_s", "build_time_s"}
+    timing = {"wall_time_s", "real_time_factor", "setup_time_s", "loop_time_s", "build_time_s"}
     assert {k: v for k, v in sa.items() if k not in timing} == {k: v for k, v in sb.items() if k not in timing}
 
 

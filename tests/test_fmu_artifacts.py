@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import site
@@ -86,7 +87,7 @@ from fmpy import simulate_fmu
 result = simulate_fmu(sys.argv[1], stop_time=0.5, output_interval=0.01,
                       start_values={"tau_thr[1]": 20.0, "tau_thr[2]": 20.0, "theta_start[3]": 0.3},
                       output=["p[1]", "p[3]", "theta[3]", "nu[6]"])
-carried = [m.__file__ for n, m in sys.modules.items() if n.endswith(".plant.rbda") and n.startswith("uvms_")]
+carried = [m.__file__ for n, m in sys.modules.items() if n.endswith(".plant.ccore") and n.startswith("uvms_")]
 print(json.dumps({"values": [float(result[n][-1]) for n in ("p[1]", "p[3]", "theta[3]", "nu[6]")],
                   "time": float(result["time"][-1]), "carried": carried, "uvms": "uvms" in sys.modules}))
 '''
@@ -115,7 +116,7 @@ for label, path in (("same", sys.argv[1]), ("other", sys.argv[2])):
     out[label] = [float(result[n][-1]) for n in ("p[1]", "p[3]", "theta[3]", "nu[6]")]
 adapters = {n.split(".")[0]: m for n, m in sys.modules.items() if n.startswith("uvms_") and n.endswith(".fmus.plant_fmu")}
 out["shared"] = [p for p, m in adapters.items() if m is sys.modules["uvms.fmus.plant_fmu"]]
-out["own"] = [[p, sys.modules[p + ".plant.rbda"].ModelArrays.__name__] for p, m in adapters.items()
+out["own"] = [[p, sys.modules[p + ".plant.ccore"].library_path().name] for p, m in adapters.items()
               if m is not sys.modules.get("uvms.fmus.plant_fmu")]
 print(json.dumps(out))
 '''
@@ -141,8 +142,7 @@ def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_s
     done = _host_without_uvms(["-c", _RELOCATED_HOST, str(moved)])
     assert done.returncode == 0, done.stderr[-3000:]
     out = json.loads(done.stdout.strip().splitlines()[-1])
-    assert not out["uvms"] and out["carried"] and "/code/uvms_" in out["carried"][0]
-    assert str(tmp_path) not in out["carried"][0]  # imported from the code cache, not the extraction
+    assert not out["uvms"] and out["carried"] and "/resources/code/uvms_" in out["carried"][0]  # the extraction
     plant = Plant(build_model(load_vehicle("aiauv")))
     plant.set_state(theta=[0, 0, 0.3, 0, 0, 0, 0, 0])
     tau = np.zeros(9)
@@ -160,7 +160,7 @@ def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_s
     beside = json.loads(done.stdout.strip().splitlines()[-1])
     assert len(beside["shared"]) == 1 and len(beside["own"]) == 1, beside
     package = beside["own"][0][0]
-    assert package != beside["shared"][0] and beside["own"][0][1] == f"ModelArrays_{package}"
+    assert package != beside["shared"][0] and beside["own"][0][1].startswith("_core")  # its carried core
     for label in ("same", "other"):
         assert np.allclose(beside[label], expected, rtol=0, atol=1e-12), label
 
@@ -180,27 +180,32 @@ except Exception:
 
 
 def test_a_missing_or_incompatible_runtime_package_is_one_error_line_with_the_install_command(fmus, tmp_path):
-    without = tmp_path / "without-numba"
+    with zipfile.ZipFile(fmus["plant"]) as z:
+        requires = json.loads(z.read("resources/uvms_fmu.json"))["requires"]
+    requirement = next(r for r in requires if not r.startswith("numpy"))  # (fmpy, the host, needs numpy)
+    name = re.match(r"[A-Za-z0-9_.\-]+", requirement).group()
+    module = name.replace("-", "_")
+    without = tmp_path / f"without-{name}"
     without.mkdir()
-    for entry in Path(SITE).iterdir():  # this venv's packages, numba (and its llvmlite) left out
-        if not entry.name.startswith(("numba", "llvmlite")):
+    for entry in Path(SITE).iterdir():  # this venv's packages, the requirement left out
+        if entry.name != module and not entry.name.lower().startswith(module.lower() + "-"):
             (without / entry.name).symlink_to(entry)
     env = {"UVMS_COSIM_SITE_PACKAGES": str(without)}
     done = _host_without_uvms(["-c", _INSTANTIATE, str(fmus["plant"])], env=env, pythonpath=str(without))
     errors = [line for line in done.stdout.splitlines() if line.startswith("[ERROR]")]
     assert done.stdout.rstrip().endswith("REFUSED") and len(errors) == 1, done.stdout + done.stderr
-    assert "UVMSPlant: the Python package numba is missing" in errors[0]
-    assert "-m pip install 'numba>=0.59'" in errors[0]
-    fake = tmp_path / "old-numba"  # an incompatible numba first on the path
-    (fake / "numba").mkdir(parents=True)
-    (fake / "numba" / "__init__.py").write_text("")
-    (fake / "numba-0.10.0.dist-info").mkdir()
-    (fake / "numba-0.10.0.dist-info" / "METADATA").write_text("Metadata-Version: 2.1\nName: numba\nVersion: 0.10.0\n")
+    assert f"UVMSPlant: the Python package {name} is missing" in errors[0]
+    assert f"-m pip install '{requirement}'" in errors[0]
+    fake = tmp_path / f"old-{name}"  # an incompatible version first on the path
+    (fake / module).mkdir(parents=True)
+    (fake / module / "__init__.py").write_text("")
+    (fake / f"{module}-0.0.1.dist-info").mkdir()
+    (fake / f"{module}-0.0.1.dist-info" / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.0.1\n")
     done = _host_without_uvms(["-c", _INSTANTIATE, str(fmus["plant"])],
                               env={"UVMS_COSIM_SITE_PACKAGES": f"{fake}{os.pathsep}{SITE}"},
                               pythonpath=f"{fake}{os.pathsep}{SITE}")
     errors = [line for line in done.stdout.splitlines() if line.startswith("[ERROR]")]
-    assert len(errors) == 1 and "numba 0.10.0 is installed, the FMU needs numba>=0.59" in errors[0], done.stdout
+    assert len(errors) == 1 and f"{name} 0.0.1 is installed, the FMU needs {requirement}" in errors[0], done.stdout
 
 
 def test_two_builds_of_the_same_inputs_are_identical_and_other_inputs_change_the_guid(fmus, tmp_path):

@@ -278,7 +278,7 @@ static void exception_line(char *out, size_t n) {
     PyObject *type = NULL, *value = NULL, *tb = NULL;
     py.ErrFetch(&type, &value, &tb);
     py.ErrNormalize(&type, &value, &tb);
-    /* the interrupt itself, or one a library turned into another error (numba's dispatcher makes a
+    /* the interrupt itself, or one a library turned into another error (a JIT dispatcher may make a
      * KeyboardInterrupt raised under it a SystemError, the interrupt its __context__) */
     PyObject *cause = value;
     int interrupted = 0;

@@ -23,7 +23,7 @@ from uvms.common import signals as _signals  # the process's signal handler (orc
 from uvms.common.signals import Interrupted
 from uvms.orchestration.run.folder import holds_output_folder
 
-from .progress import Notice, Progress
+from .progress import Progress
 from .summaries import metrics_lines, timing_line
 from .vocabulary import renamed, spelling
 
@@ -35,10 +35,6 @@ def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
-    compiled = logging.getLogger("uvms.plant.compiled")  # "compiling the dynamics kernels, once, ..."
-    compiled.setLevel(logging.INFO)
-    compiled.propagate = False
-    compiled.handlers = [Notice(verbose > 0)]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)

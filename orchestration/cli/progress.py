@@ -1,27 +1,13 @@
 """What the CLI shows on stderr while a command works: the bar of a run (simulated time, real-time
-factor), of a study (points), of a picture (frames), and the compile notice. On a terminal only
-(or with -v, the notice), so that a script reading stderr still gets one line per error."""
+factor), of a study (points), of a picture (frames). On a terminal only, so that a script reading
+stderr still gets one line per error."""
 
 from __future__ import annotations
 
-import logging
 import sys
 import time
 
 import click
-
-
-class Notice(logging.Handler):
-    """The compile notice as a plain line on stderr, like the progress bar on a terminal only (or with -v),
-    so that a script reading stderr still gets one line per error."""
-
-    def __init__(self, always: bool):
-        super().__init__()
-        self.always = always
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if self.always or sys.stderr.isatty():
-            click.echo(record.getMessage(), err=True)
 
 
 class Progress:

@@ -36,9 +36,8 @@ def metrics_lines(s: dict) -> list[str]:
 
 
 def timing_line(s: dict) -> str:
-    """Wall time and the loop's real-time factor, with building, setting up (and compiling) beside them."""
-    compiled = f", of which compiling {s['compile_time_s']:.1f} s" if s.get("compile_time_s", 0) >= 0.05 else ""
+    """Wall time and the loop's real-time factor, with building and setting up beside them."""
     built = f"building and checking {s['build_time_s']:.2f} s, " if "build_time_s" in s else ""
     rtf = s.get("real_time_factor")
-    return (f"  wall time {s['wall_time_s']:.2f} s ({built}setup {s['setup_time_s']:.2f} s{compiled}), "
+    return (f"  wall time {s['wall_time_s']:.2f} s ({built}setup {s['setup_time_s']:.2f} s), "
             f"real-time factor {'n/a' if rtf is None else f'{rtf:.1f}'} (stepping loop)")

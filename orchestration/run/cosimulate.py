@@ -26,7 +26,6 @@ from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.fmus.build import Staging, build_fmus
 from .interface import interface_connections
-from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
 from ..cosim.archives import read_model_description
@@ -269,10 +268,10 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         if on_end is not None:
             on_end(exc)
 
-    wall0, compiled0 = time.perf_counter(), compile_seconds()
+    wall0 = time.perf_counter()
     try:
         outcome = run(system, settings, record, on_row=on_row, on_end=ending)
-        summary = _summary(system, settings, info, outcome, time.perf_counter() - wall0, compile_seconds() - compiled0)
+        summary = _summary(system, settings, info, outcome, time.perf_counter() - wall0)
         if metrics is not None:
             writer.close()
             summary.update(metrics(out_dir / "results.csv"))
@@ -283,16 +282,13 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     return summary
 
 
-def _summary(system: SystemDescription, settings: Settings, info: dict, outcome, wall: float,
-             compiling: float) -> dict:
-    """summary.json of a finished run (the metrics of a scenario run aside); ``compiling``: the seconds
-    of kernel compilation the run paid (reported beside the loop's real-time factor, not in it)."""
+def _summary(system: SystemDescription, settings: Settings, info: dict, outcome, wall: float) -> dict:
+    """summary.json of a finished run (the metrics of a scenario run aside)."""
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
                "stop_s": outcome.end_time, "rows": outcome.rows,
                "wall_time_s": info.get("build_time_s", 0.0) + wall,  # with the build, before this
                "real_time_factor": outcome.end_time / outcome.loop_s if outcome.loop_s > 0 else None,  # the loop
-               "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s,
-               "compile_time_s": info.get("compile_time_s", 0.0) + compiling}  # with what the build compiled
+               "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s}
     if system.step_sizes:
         summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:
@@ -306,7 +302,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     """Build the scenario's FMUs and co-simulate them. ``options.plant``: another plant vehicle
     (shipped name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md.
     Keyword arguments set fields of ``options``."""
-    began, compiled_at_start = time.perf_counter(), compile_seconds()
+    began = time.perf_counter()
     options = _options(options, kwargs)
     plant = options.plant
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
@@ -348,8 +344,8 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     def metrics(csv: Path) -> dict:
         return metrics_of_results(csv, task_specs(scen), scen.convergence_time, h,
                                   [a.name for a in v.thrusters] + [j.name for j in v.joints])
-    # before the run: loading the scenario, the feasibility check and the build (where a first run compiles)
-    info.update(build_time_s=time.perf_counter() - began, compile_time_s=compile_seconds() - compiled_at_start)
+    # before the run: loading the scenario, the feasibility check and the build
+    info.update(build_time_s=time.perf_counter() - began)
     return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),
                 on_end=options.on_process_end)
 

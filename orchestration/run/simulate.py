@@ -13,7 +13,6 @@ that the co-simulation of issue #5 is checked against.
 from __future__ import annotations
 
 import logging
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +25,6 @@ from uvms.controller.references import reference_set
 from uvms.controller.scenario import Scenario, build_controller
 from uvms.controller.tasks import CGMomentumTask
 from uvms.plant import Plant, build_model, cg_position
-from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
 from uvms.common.signals import Interrupted, deferred_signals
@@ -76,11 +74,11 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
              stop: float | None = None, progress=None, feasibility: bool = True) -> SimulationResult:
     """Run a scenario closed loop; write DIR/results.csv and DIR/summary.json when out_dir is given.
 
-    summary.json's real-time factor counts the stepping loop; setting up (loading, the feasibility
-    check, compiling the kernels the first time) is reported beside it, and the loop's time is split
+    summary.json's real-time factor counts the stepping loop; building and setting up (loading, the
+    feasibility check) are reported beside it, and the loop's time is split
     between the controller, the plant, the references, the results and the rest (``step_time_us``)."""
     clock = time.perf_counter
-    started, compiled0 = clock(), compile_seconds()
+    started = clock()
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     check_times(h, t_end)
@@ -114,11 +112,11 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         except SaturationError as exc:
             raise UvmsError(f"{scen.source}: t = {t:g} s: {exc}") from None
 
-    with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside numba code
+    with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside the core
         try:
             held = update(0.0, plant.xi, plant.zeta, references.at(0.0))  # initialisation
             setup = clock() - started - built
-            loop0, compiled_before_loop = clock(), compile_seconds()
+            loop0 = clock()
             for k in range(K + 1):
                 t = k * h  # the time grid by multiplication, never accumulated
                 if pending:
@@ -151,8 +149,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 held = now
                 if progress is not None:
                     progress(t + h, t_end)
-            # a kernel compiled inside the loop (the first run after an edit) counts as compiling, not stepping
-            loop = clock() - loop0 - (compile_seconds() - compiled_before_loop)
+            loop = clock() - loop0
             if pending:  # a signal after the loop's last look: the run is done, but was asked to stop
                 raise Interrupted.at(pending[0], f"at t = {K * h:g} s, after the last step")
         except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
@@ -169,39 +166,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                **record.result(),
                "wall_time_s": clock() - started, "real_time_factor": K * h / loop if loop > 0 else None,
                "build_time_s": built, "setup_time_s": setup, "loop_time_s": loop,
-               "compile_time_s": compile_seconds() - compiled0,
                "step_time_us": per_step,
                "controller_update_us": {key: v / steps * 1e6 for key, v in timings.items()}}
     if writer is not None:
         writer.finish(summary)
     return SimulationResult(summary, Path(out_dir) if out_dir is not None else None)
-
-
-def warm_up() -> float:
-    """Load or compile every kernel a run uses (``make setup`` calls this once after installing), by a
-    short in-process run of the shipped paper scenario; returns the seconds spent compiling."""
-    from uvms.controller.scenario import load_scenario
-    from uvms.plant import (bias_forces, coriolis_matrix, damping_forces, forward_dynamics, inverse_dynamics,
-                            link_jacobians, load_vehicle, mass_matrix, momentum, restoring_forces, rigid_body_momentum)
-    from uvms.plant.kinematics import link_poses
-    from uvms.plant.signals import PlantSignals
-    from uvms.plant.spatial import rots_to_quats
-
-    before = compile_seconds()
-    level = log.level
-    log.setLevel(logging.ERROR)  # a 0.05 s run has no error metrics: no need to say so here
-    try:
-        with tempfile.TemporaryDirectory(prefix="uvms-warm-up-") as tmp:  # the results path too
-            simulate(load_scenario("paper"), out_dir=tmp, stop=0.05, feasibility=True)
-    finally:
-        log.setLevel(level)
-    model = build_model(load_vehicle("aiauv"))  # what the plant FMU computes beside the state
-    xi, zeta = np.r_[np.zeros(3), 1.0, np.zeros(3 + model.n)], np.zeros(6 + model.n)
-    momentum(model, xi, zeta, np.zeros(3)), rigid_body_momentum(model, xi, zeta)
-    rots_to_quats(np.ascontiguousarray(link_poses(model, xi)[0]))
-    PlantSignals(model)  # its derived outputs' kernels (pose_signals, momenta)
-    u = np.zeros(model.m + model.n)  # and the rest of the plant's public API
-    forward_dynamics(model, xi, zeta, u), inverse_dynamics(model, xi, zeta, zeta), bias_forces(model, xi, zeta)
-    mass_matrix(model, xi[7:]), coriolis_matrix(model, xi[7:], zeta), link_jacobians(model, xi[7:])
-    damping_forces(model, xi, zeta), restoring_forces(model, xi)
-    return compile_seconds() - before
