@@ -28,7 +28,7 @@ sys.path.insert(0, resources)
 base = set(sys.modules)
 model = __import__(module)
 slave = getattr(model, name)(instance_name="probe", resources=resources, visible=False)
-slave.setup_experiment(0.0)
+slave.setup_experiment(0.0, None, None)
 slave.enter_initialization_mode()
 slave.exit_initialization_mode()
 for k in range(3):
@@ -43,7 +43,9 @@ def _name(requirement: str) -> str:
 
 
 def _with_dependencies(names: set[str]) -> set[str]:
-    """The distributions and, transitively, what they require (their runtime requirements, no extras)."""
+    """The distributions and, transitively, what they require, their extras included: a package's
+    optional dependency (jsonschema's format checkers) is imported when present, and the package
+    works without it."""
     todo, seen = list(names), set()
     while todo:
         name = todo.pop()
@@ -54,7 +56,7 @@ def _with_dependencies(names: set[str]) -> set[str]:
             requires = metadata.requires(name) or []
         except metadata.PackageNotFoundError:
             continue
-        todo += [_name(r) for r in requires if "extra ==" not in r]
+        todo += [_name(r) for r in requires]
     return seen
 
 
@@ -80,5 +82,6 @@ def test_an_fmu_declares_exactly_the_packages_its_model_imports(fmus, kind, tmp_
     distributions = metadata.packages_distributions()
     third = {_name(distributions[m][0]) for m in imported
              if m not in sys.stdlib_module_names and m in distributions and _name(distributions[m][0]) != "pythonfmu"}
-    assert third - _with_dependencies(declared) == set(), f"{kind}: imported, not declared: {third - declared}"
+    undeclared = third - _with_dependencies(declared)
+    assert undeclared == set(), f"{kind}: imported, neither declared nor a dependency of a declared package: {undeclared}"
     assert declared - third == set(), f"{kind}: declared, not imported: {declared - third}"
