@@ -285,10 +285,14 @@ def test_simulate_writes_through_the_same_flushing_writer(tmp_path):
         if abs(t - 0.01) < 1e-9:
             seen["header"] = lines[0].startswith("time,plant.p[1],")
             time.sleep(0.6)  # a slow step: the next row is written more than FLUSH_S after the header
-        if abs(t - 0.03) < 1e-9:
+        if abs(t - 0.03) < 1e-9:  # the writer thread formats and writes them: on disk within a moment
+            deadline = time.monotonic() + 1.0
+            while len(lines) - 1 < 2 and time.monotonic() < deadline:
+                time.sleep(0.01)
+                lines = (tmp_path / "results.csv").read_text().splitlines()
             seen["rows"] = len(lines) - 1
     simulate(load_scenario("paper"), tmp_path, stop=0.05, progress=progress, feasibility=False)
-    assert seen == {"header": True, "rows": 2}  # rows t = 0 and 0.01, flushed as the second came
+    assert seen == {"header": True, "rows": 2}  # rows t = 0 and 0.01, handed over as the second came
 
 
 @pytest.mark.parametrize("call,algorithm,at", [("fmi2DoStep", "jacobi", 0.5), ("fmi2GetReal", "jacobi", 0.5),

@@ -25,7 +25,9 @@ import io
 import json
 import logging
 import math
+import threading
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -46,8 +48,11 @@ class ResultsWriter:
 
     Rows of doubles go into one preallocated block, written to the CSV by Arrow's CSV writer (C++:
     the shortest digits that read back exactly, two to three times faster than Python's repr) when
-    ``flush_s`` seconds have passed since the last flush, and to Parquet when a row group is full;
-    rows of other types are formatted one by one (0/1, quoted strings, hexadecimal binaries)."""
+    ``flush_s`` seconds have passed since the last flush, and to Parquet when a row group is full.
+    The formatting and writing run on a writer thread (Arrow releases the GIL), one job at a time
+    in order, so that a run's loop pays only for copying its rows into the block (formatting 150
+    doubles as text costs several times a 10 ms step's dynamics); ``flush`` and ``close`` wait for it.
+    Rows of other types are formatted one by one (0/1, quoted strings, hexadecimal binaries)."""
 
     def __init__(self, out_dir: str | Path, columns: list[str], flush_s: float = FLUSH_S, group_rows: int = 10_000,
                  kinds: list | None = None):
@@ -88,7 +93,10 @@ class ResultsWriter:
         self._group = [] if self.typed else np.zeros((group_rows, 1 + len(columns)))  # resident from the start
         self._group_rows = group_rows
         self._filled = 0
-        self._in_csv = 0  # rows of the block already in the CSV
+        self._in_csv = 0  # rows of the block already handed to the CSV
+        self._thread = ThreadPoolExecutor(1, thread_name_prefix="uvms-results")  # the CSV and Parquet writes, in order
+        self._pending: list[Future] = []
+        self._lock = threading.Lock()  # the file and the Parquet writer: the thread's, or close's once it is done
 
     def write(self, t: float, values) -> None:
         try:
@@ -103,8 +111,12 @@ class ResultsWriter:
             self._filled += 1
             self.rows += 1
             self.last_time = float(t)
-            if time.monotonic() >= self._next_flush:
-                self.flush()
+            if time.monotonic() >= self._next_flush:  # handed to the thread, which writes and flushes them
+                if self.typed:
+                    self._submit(self._file.flush)
+                else:
+                    self._write_csv()
+                self._next_flush = time.monotonic() + self._flush_s
             if self._filled == self._group_rows:
                 self._write_csv()
                 self._write_group()
@@ -114,30 +126,54 @@ class ResultsWriter:
     def flush(self) -> None:
         """Hand every row written so far to the operating system (results.csv)."""
         self._write_csv()
-        self._file.flush()
+        self._submit(self._file.flush)
+        self._wait()
         self._next_flush = time.monotonic() + self._flush_s
 
+    def _submit(self, job) -> None:
+        """``job`` on the writer thread, after the jobs before it; a failed earlier job raises here."""
+        while self._pending and self._pending[0].done():
+            self._pending.pop(0).result()
+        self._pending.append(self._thread.submit(self._locked, job))
+
+    def _locked(self, job) -> None:
+        with self._lock:
+            job()
+
+    def _wait(self) -> None:
+        """Every job done (the first error raised)."""
+        while self._pending:
+            self._pending.pop(0).result()
+
     def _write_csv(self) -> None:
-        """The block's rows not yet in the CSV (rows of doubles)."""
+        """The block's rows not yet in the CSV (rows of doubles), handed to the writer thread (a copy: the
+        block fills on)."""
         if self.typed or self._in_csv == self._filled:
             return
-        block = self._group[self._in_csv:self._filled]
-        table = self._pa.Table.from_arrays([self._pa.array(block[:, j]) for j in range(block.shape[1])],
-                                           names=[f"c{j}" for j in range(block.shape[1])])
-        self._csv.write_csv(table, self._file, self._csv_options)
+        block = self._group[self._in_csv:self._filled].copy()
+        pa, csv_module, file, options = self._pa, self._csv, self._file, self._csv_options
+
+        def write() -> None:
+            table = pa.Table.from_arrays([pa.array(block[:, j]) for j in range(block.shape[1])],
+                                         names=[f"c{j}" for j in range(block.shape[1])])
+            csv_module.write_csv(table, file, options)
+            file.flush()
+        self._submit(write)
         self._in_csv = self._filled
 
     def _write_group(self) -> None:
         if not self._filled:
             return
-        pa = self._pa
+        pa, parquet, schema = self._pa, self._parquet, self._schema
         if self.typed:
             arrays = [pa.array([row[j] for row in self._group], type=f.type) for j, f in enumerate(self._schema)]
             self._group.clear()
-        else:
+            self._submit(lambda: parquet.write_table(pa.Table.from_arrays(arrays, schema=schema)))
+        else:  # the full block goes to the thread; the rows go on in a new one
             block = self._group[:self._filled]
-            arrays = [pa.array(block[:, j]) for j in range(block.shape[1])]
-        self._parquet.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+            self._group = np.zeros_like(self._group)
+            self._submit(lambda: parquet.write_table(pa.Table.from_arrays(
+                [pa.array(block[:, j]) for j in range(block.shape[1])], schema=schema)))
         self._filled = self._in_csv = 0
 
     def close(self) -> None:
@@ -146,11 +182,14 @@ class ResultsWriter:
             if not self._file.closed:
                 try:
                     self._write_csv()
-                    self._file.flush()
-                finally:
-                    self._file.close()
                     self._write_group()
-                    self._parquet.close()
+                    self._submit(self._file.flush)
+                finally:
+                    self._thread.shutdown(wait=True)
+                    with self._lock:
+                        self._file.close()
+                        self._parquet.close()
+                    self._wait()
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
 
