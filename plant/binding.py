@@ -188,6 +188,10 @@ class PlantCore:
         self._E = np.ctypeslib.as_array(self._data.E, shape=(self.nb, 3, 3))  # d->E, a view
         self._advance = _f("uvms_plant_advance")
         self._step, self._zeros_N = B(2), B(N)
+        # the staging arrays the hot calls write, as plain attributes
+        self._nxi, self._xi_a, self._zeta_a, self._u_a = 7 + self.n, self._xi.a, self._zeta.a, self._u.a
+        self._theta_a, self._water23, self._vN_a, self._NN_a = self._theta.a, self._water.a.reshape(2, 3), \
+            self._vN.a, self._NN.a
         self._call, self._vectors, self._prepared = _f("uvms_plant_call"), [], {}
         m_p, d_p = self.m_ptr, self.d_ptr
         xi, zeta, u, zd, th, w = self._xi.p, self._zeta.p, self._u.p, self._zeta_dot.p, self._theta.p, self._water.p
@@ -232,14 +236,14 @@ class PlantCore:
     def _stage(self, xi, zeta, water) -> bool:
         """xi, zeta (None: kept) and water (None: still) into the staging arrays; whether there is water."""
         try:
-            if len(xi) > 7 + self.n:  # a longer vector (the whole state): its configuration, as the kernels took it
-                xi = xi[: 7 + self.n]
-            self._xi.a[...] = xi
+            if len(xi) > self._nxi:  # a longer vector (the whole state): its configuration, as the kernels took it
+                xi = xi[: self._nxi]
+            self._xi_a[...] = xi
             if zeta is not None:
-                self._zeta.a[...] = zeta
+                self._zeta_a[...] = zeta
             if water is None:
                 return False
-            self._water.a[...] = np.asarray(water, float).reshape(6)
+            self._water23[...] = water
             return True
         except (TypeError, ValueError):
             raise StateError(f"expected xi ({7 + self.n}), zeta ({6 + self.n}) and water (2 x 3) (got shapes "
@@ -268,9 +272,9 @@ class PlantCore:
     # into the staging arrays, the state is advanced from x (or, x None, from the last result: the next
     # piece of a current profile) into ``_x_out``, and ``state_out`` copies it.
     def set_inputs(self, tau_thr: np.ndarray, tau_joint: np.ndarray) -> None:
-        u = self._u.a
-        u[: self.m] = tau_thr
-        u[self.m:] = tau_joint
+        u, m = self._u_a, self.m
+        u[:m] = tau_thr
+        u[m:] = tau_joint
 
     def advance_state(self, x: np.ndarray | None, water_p: int | None, dt: float, substeps: int) -> int:
         """The status of ``uvms_plant_advance`` from x; water_p: the address of [V_c; a_c], or None."""
@@ -289,10 +293,13 @@ class PlantCore:
     def forward_dynamics(self, xi, zeta, u, water=None) -> np.ndarray:
         current = self._stage(xi, zeta, water)
         self._set(self._u, u, "u")
-        status = self._call(*self._c_fd[current])
+        op, args = self._c_fd[current]
+        status = self._call(op, args)
+        if status == UVMS_OK:
+            return self._vN_a.copy()
         if status == UVMS_SINGULAR:
             raise ZeroDivisionError("forward dynamics: an articulated-body inertia is singular")
-        return self._vN.a.copy() if status == UVMS_OK else np.full(self._vN.a.size, np.nan)
+        return np.full(self._vN_a.size, np.nan)
 
     def inverse_dynamics(self, xi, zeta, zeta_dot, water=None) -> np.ndarray:
         current = self._stage(xi, zeta, water)
@@ -302,8 +309,9 @@ class PlantCore:
 
     def bias_forces(self, xi, zeta, water=None) -> np.ndarray:
         """inverse_dynamics at zero acceleration: C zeta + D zeta + g (in the water's frame)."""
-        self._call(*self._c_bias[self._stage(xi, zeta, water)])
-        return self._vN.a.copy()
+        op, args = self._c_bias[self._stage(xi, zeta, water)]
+        self._call(op, args)
+        return self._vN_a.copy()
 
     def link_force_terms(self, xi, zeta, water, damping: bool, restoring: bool) -> np.ndarray:
         p_xi, p_zeta = self._state(xi, zeta)
@@ -319,8 +327,9 @@ class PlantCore:
     def mass_matrix(self, theta) -> np.ndarray:
         if self.n:
             self._set(self._theta, theta, "theta")
-        self._call(*self._c_mass)
-        return self._NN.a.copy()
+        op, args = self._c_mass
+        self._call(op, args)
+        return self._NN_a.copy()
 
     def velocity_terms(self, theta, zeta, C: bool = True, D: bool = True) -> tuple[np.ndarray, np.ndarray]:
         if self.n:

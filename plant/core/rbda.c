@@ -119,7 +119,7 @@ void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta
         if (i > 0) {
             double t[6], cv[6];
             xmotion(d->E + 9 * i, m->r_tree + 3 * i, a + 6 * m->parent[i], t);
-            crm6(vi, d->vJ + 6 * i, cv);
+            crm6_joint(vi, d->vJ + 6 * i, cv);
             const double qdd = zeta_dot[5 + i];
             UVMS_UNROLL
             for (int k = 0; k < 6; k++) ai[k] = t[k] + cv[k];
@@ -196,7 +196,7 @@ uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double
     memcpy(IA, I, sizeof(double) * 36 * (size_t)nb);
     for (int i = 0; i < nb; i++) {
         double Iv[6];
-        crm6(v + 6 * i, vJ + 6 * i, c + 6 * i);
+        crm6_joint(v + 6 * i, vJ + 6 * i, c + 6 * i);
         mat6v(I + 36 * i, v + 6 * i, Iv);
         crf6(v + 6 * i, Iv, pA + 6 * i);
         if (f_ext)
@@ -216,14 +216,13 @@ uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double
         if (!isfinite(Di)) return UVMS_NONFINITE;
         if (!(Di > 0.0)) return UVMS_SINGULAR;
         const double inv_d = 1.0 / Di, ud = u[i] * inv_d;
-        /* Ia = IA_i - U_i U_i^T / D_i (symmetric), pa = pA_i + Ia c_i + U_i u_i / D_i */
+        /* Ia = IA_i - U_i U_i^T / D_i, pa = pA_i + Ia c_i + U_i u_i / D_i */
         double Ia[36], pa[6], t[6];
         UVMS_UNROLL
         for (int q = 0; q < 6; q++) {
             const double Uq = Ui[q] * inv_d;
             UVMS_UNROLL
-            for (int k = q; k < 6; k++) Ia[6 * q + k] = IAi[6 * q + k] - Uq * Ui[k];
-            for (int k = 0; k < q; k++) Ia[6 * q + k] = Ia[6 * k + q];
+            for (int k = 0; k < 6; k++) Ia[6 * q + k] = IAi[6 * q + k] - Uq * Ui[k];
         }
         UVMS_UNROLL
         for (int q = 0; q < 6; q++) {

@@ -24,6 +24,18 @@ static inline void crm6(const double *m, const double *u, double *out) {
     out[5] = wx * by - wy * bx;
 }
 
+/* out = m x vJ for a joint velocity vJ = [0; b] (revolute): [v x b; w x b]. */
+static inline void crm6_joint(const double *m, const double *vJ, double *out) {
+    const double vx = m[0], vy = m[1], vz = m[2], wx = m[3], wy = m[4], wz = m[5];
+    const double bx = vJ[3], by = vJ[4], bz = vJ[5];
+    out[0] = vy * bz - vz * by;
+    out[1] = vz * bx - vx * bz;
+    out[2] = vx * by - vy * bx;
+    out[3] = wy * bz - wz * by;
+    out[4] = wz * bx - wx * bz;
+    out[5] = wx * by - wy * bx;
+}
+
 /* out = m x* f, the force cross product [w x f; v x f + w x n]. */
 static inline void crf6(const double *m, const double *f, double *out) {
     const double vx = m[0], vy = m[1], vz = m[2], wx = m[3], wy = m[4], wz = m[5];
