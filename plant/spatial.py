@@ -1,4 +1,5 @@
-"""Spatial (6D) vector algebra, compiled with numba.
+"""Spatial (6D) vector algebra, compiled with numba (transitional, issue #19: the plant runs on the C
+core's plant/core/spatial.h; these stay while the controller's numba kernels call them).
 
 Notation (stated once for the whole project)
 --------------------------------------------
@@ -20,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from . import compiled  # noqa: F401  (the numba kernels' disk cache checked before any is loaded)
 
 _JIT = dict(cache=True, nogil=True, fastmath={"contract"})  # fused multiply-add; no other fast-math licence
 _INLINE = dict(_JIT, inline="always")  # the small helpers of the recursions: inlined into them (numba IR)
