@@ -3,7 +3,9 @@
 Prints microseconds per update split into hierarchy (eqs. 8-15 with J_bar_dot and G_dot), control law
 (25-35) and allocation (36-38): the median over ``--repeats`` calls at each of 20 states along a
 closed-loop run of the paper scenario, then the median, min and max over the states; wall-clock and
-CPU time of the thread, the latter less sensitive to other load on a shared machine.
+CPU time of the thread, the latter less sensitive to other load on a shared machine. Beside them, in
+the same run, Pinocchio's ``aba`` for the aiauv (rigid URDF), and the update scaled to a machine on
+which that ``aba`` takes 2.9 us (issue #19's reference machine), against the target of 25 us there.
 
 ``--against REV`` also times the controller of another git revision (its ``controller/`` folder,
 extracted under ``results/bench/``, with the current plant), alternating the two state by state in the
@@ -35,6 +37,34 @@ from uvms.plant import Plant, build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("hierarchy", "law", "allocation")  # the stages; this tree also reports "overhead" (marshalling)
+REFERENCE_ABA_US = 2.9  # Pinocchio aba for the aiauv on issue #19's reference machine
+TARGET_US = 25.0  # the controller update there
+
+
+def pinocchio_aba_us(repeats: int = 50, number: int = 500) -> float | None:
+    """Pinocchio's aba for the aiauv (rigid URDF, free flyer) from Python: the minimum over ``repeats``
+    batches, microseconds per call; None without Pinocchio."""
+    try:
+        import pinocchio as pin
+    except ImportError:
+        return None
+    import tempfile
+    from uvms.plant import load_vehicle
+    from uvms.plant.urdf import to_urdf
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "aiauv.urdf"
+        path.write_text(to_urdf(load_vehicle("aiauv-rigid")))
+        pm = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    pd, rng = pm.createData(), np.random.default_rng(0)
+    q = np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, rng.uniform(-0.5, 0.5, pm.nq - 7)]
+    v, tau = 0.3 * rng.normal(size=pm.nv), rng.normal(size=pm.nv)
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            pin.aba(pm, pd, q, v, tau)
+        best = min(best, (time.perf_counter() - t0) / number)
+    return best * 1e6
 
 
 def controller_at(rev: str):
@@ -112,7 +142,7 @@ def run_updates(rev: str | None, count: int) -> None:
 
 def instructions_per_update(rev: str | None, count: int = 1000) -> float:
     """Instructions per update under callgrind: a run with ``count`` updates less one without them."""
-    env = dict(os.environ, NUMBA_CPU_NAME="generic")  # valgrind runs no AVX-512; also the cache key
+    env = dict(os.environ, NUMBA_CPU_NAME="generic")  # an older, numba controller (--against): no AVX-512 in valgrind
     worker = [sys.executable, __file__] + (["--against", rev] if rev else []) + ["--updates"]
     subprocess.run(worker + ["10"], env=env, check=True)  # compile (or load) the generic kernels first
     counts = []
@@ -160,7 +190,14 @@ def main() -> None:
         print("ratio this tree / " + runs[1][0] + ": " +
               ", ".join(f"{key} {a[key] / b[key]:.3f}" for key in KEYS + ("total", "cpu")) +
               " (the stages of this tree exclude the marshalling, reported apart as overhead)")
-    print("  target: total <= 75")
+    aba = pinocchio_aba_us()
+    ours = medians["this tree"]["total"]
+    if aba is None:
+        print(f"  Pinocchio not installed: no aba time to scale by; target total <= {TARGET_US:g} where aba takes "
+              f"{REFERENCE_ABA_US} us")
+    else:
+        print(f"Pinocchio aba (aiauv, rigid URDF) in this run: {aba:.2f} us; update / aba = {ours / aba:.2f}; "
+              f"scaled to aba = {REFERENCE_ABA_US} us: {ours * REFERENCE_ABA_US / aba:.1f} us (target <= {TARGET_US:g})")
 
 
 if __name__ == "__main__":
