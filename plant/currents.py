@@ -4,7 +4,7 @@ A uniform current is the water moving as one body in translation, with velocity 
 frame (NED, m/s). The plant's damping and added mass act on the motion relative to it, and when it
 accelerates, its acceleration a_c acts like an extra gravity on weight and buoyancy (the water's
 frame is not inertial; the Froude-Krylov force of the pressure gradient that accelerates the water
-acts on the displaced volume): see ``uvms.plant.rbda``. A neutrally buoyant body whose centre of
+acts on the displaced volume): see ``uvms.plant.dynamics``. A neutrally buoyant body whose centre of
 gravity is its centre of buoyancy therefore drifts with an accelerating current, as a fluid particle
 would.
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from .errors import StateError
 from .model import Model, ModelArrays, core_of
+from .spatial import quat_rate_matrix, quat_to_rot
 
 STILL_WATER = np.zeros((2, 3))  # never written
 
@@ -62,20 +63,13 @@ def rk4_interval(model: Model, x: np.ndarray, tau_thr: np.ndarray, tau_joint: np
 # Public API: the terms of eq. (1b) at a state
 
 
-def _quat_to_rot(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 def T_matrix(model: Model, xi: np.ndarray) -> np.ndarray:
     """T(xi) of eq. (1a): xi_dot = T(xi) zeta, (7 + n) x (6 + n)."""
     n = model.n
-    w, x, y, z = np.asarray(xi, float)[3:7]
+    q = np.asarray(xi, float)[3:7]
     T = np.zeros((7 + n, 6 + n))
-    T[0:3, 0:3] = _quat_to_rot(np.array([w, x, y, z]))
-    T[3:7, 3:6] = 0.5 * np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])  # q_dot = 1/2 q (x) [0; w]
+    T[0:3, 0:3] = quat_to_rot(q)
+    T[3:7, 3:6] = quat_rate_matrix(q)  # q_dot = 1/2 q (x) [0; w]
     T[7:, 6:] = np.eye(n)
     return T
 

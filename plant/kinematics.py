@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .model import Model
+from .spatial import skew
 
 
 def link_poses(model: Model, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -54,10 +55,9 @@ def frame_jacobian(model: Model, xi: np.ndarray, name: str) -> np.ndarray:
     i, r, _ = frame_of(model, name)
     R, _ = link_poses(model, xi)
     J = link_jacobians(model, xi[7:])[i]
-    r_hat = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
     W = np.zeros((6, 6))
     W[0:3, 0:3] = R[i]
-    W[0:3, 3:6] = -R[i] @ r_hat
+    W[0:3, 3:6] = -R[i] @ skew(r)
     W[3:6, 3:6] = R[i]
     return W @ J
 
