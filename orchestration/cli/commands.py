@@ -39,6 +39,9 @@ def cli(verbose: int) -> None:
     compiled.setLevel(logging.INFO)
     compiled.propagate = False
     compiled.handlers = [Notice(verbose > 0)]
+    folder = logging.getLogger("uvms.orchestration.run.folder")  # "OUT: left 2 entries that no run writes: ..."
+    folder.propagate = False
+    folder.handlers = [Notice(True, prefix="note: ")]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)

@@ -12,16 +12,17 @@ import click
 
 
 class Notice(logging.Handler):
-    """The compile notice as a plain line on stderr, like the progress bar on a terminal only (or with -v),
-    so that a script reading stderr still gets one line per error."""
+    """A notice of the library as a plain line on stderr: the compile notice like the progress bar on a
+    terminal only (or with -v), so that a script reading stderr still gets one line per error; what a
+    run left in its folder always."""
 
-    def __init__(self, always: bool):
+    def __init__(self, always: bool, prefix: str = ""):
         super().__init__()
-        self.always = always
+        self.always, self.prefix = always, prefix
 
     def emit(self, record: logging.LogRecord) -> None:
         if self.always or sys.stderr.isatty():
-            click.echo(record.getMessage(), err=True)
+            click.echo(self.prefix + record.getMessage(), err=True)
 
 
 class Progress:

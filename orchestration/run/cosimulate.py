@@ -38,6 +38,7 @@ from ..cosim.osp import read_osp
 from ..cosim.results import FLUSH_S, ResultsWriter
 from .metrics import metrics_of_results, task_specs
 from .summary import incomplete as incomplete_summary, scenario_info
+from .folder import replace_earlier_run
 from .options import check_times
 from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from ..cosim.system import SystemDescription
@@ -225,6 +226,8 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
         settings = options.settings(step, stop)
         check_times(settings.step, settings.stop)
         started = True  # the earlier results are replaced from here on
+        replace_earlier_run(out_dir, keep=[path, *system.components.values(),
+                                           *([system.extracted] if system.extracted is not None else [])])
         return _run(system, record, out_dir, settings, {"system": system.name, "system_file": str(path)},
                     progress, kinds=kinds(mds, record), on_end=_removing(system, out_dir, options))
     finally:
@@ -340,6 +343,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
         # a given FMU is used as it is and never built over, even when it lies in OUT/fmus under the name
         # the build gives the scenario's own
         staging.names = [n for n in staging.names if not any(_same_file(f, staging.final(n)) for f in given)]
+        replace_earlier_run(out_dir, keep=[*given, staging.folder])  # every check passed: the run starts
         staging.commit()
     system = replace(system, components={k: staging.final(p.name) if Path(p).parent == staging.folder else p
                                          for k, p in system.components.items()})

@@ -1,4 +1,5 @@
-"""Output folders of ``run``, ``simulate``, ``build`` and ``sweep``: one command at a time per folder.
+"""Output folders of ``run``, ``simulate``, ``build`` and ``sweep``: one command at a time per folder,
+and one run per folder.
 
 Two runs writing into one folder would interleave their rows (and NUL bytes, as each truncates the
 other's file); so each command holds an exclusive lock on ``OUT/.lock`` (``flock``, released by the
@@ -6,6 +7,11 @@ kernel however the process ends) from before it checks its inputs until it ends,
 command on that folder is refused in one line naming the first. Nothing else in the folder is
 touched until a run starts: a command refused while its inputs are checked leaves an earlier
 result as it was, and a folder it had to create is removed again.
+
+A run that starts in a folder holding an earlier run replaces all of it (``replace_earlier_run``):
+the results, the summary, the FMUs, the extracted system, the figures of ``plot`` and the animation
+of ``animate``, so that no file of the earlier run is left beside those of the new one. What a user
+put there that no run writes is left alone, and the run says so (a warning the CLI prints).
 """
 
 from __future__ import annotations
@@ -13,15 +19,75 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import fnmatch
 import functools
+import logging
 import os
+import shutil
 from pathlib import Path
 from typing import Iterator
 
-from uvms.plant.documents import shown_name
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
+from uvms.common.text import shown_name
+
+log = logging.getLogger(__name__)
 
 LOCK = ".lock"
+# what runs (and plot and animate, on a run's folder) write into it: an earlier run's, replaced by a new run
+RUN_FILES = ("results.csv", "results.parquet", "summary.json", "fmus", "fig3_tasks.png", "fig4_actuators.png",
+             "fig5_errors.png", "outputs_*.png", "body_sequence.png", "motion.mp4", "motion.gif", "viewer.html",
+             "frame.png")
+EXTRACTED = "system"  # an .ssp extracted by run --keep: a run's only when it carries the extraction mark
+
+
+def _a_run_writes(path: Path) -> bool:
+    from uvms.orchestration.cosim.ssp import EXTRACTED_MARK
+
+    if path.name == EXTRACTED:
+        return (path / EXTRACTED_MARK).is_file()
+    return any(fnmatch.fnmatchcase(path.name, pattern) for pattern in RUN_FILES)
+
+
+def replace_earlier_run(out_dir: str | Path, keep=()) -> list[str]:
+    """Remove what an earlier run left in ``out_dir`` (``RUN_FILES``, and an extracted system), except
+    the paths ``keep`` (FMUs or a system file given to this run, a staging folder) and hidden entries
+    (the lock, staging); returns the names of the entries no run writes, which stay (and are logged)."""
+    out = Path(out_dir)
+    kept = {Path(k).resolve() for k in keep}
+    if not out.is_dir():
+        return []
+    others = []
+    for entry in sorted(out.iterdir()):
+        if entry.name.startswith("."):
+            continue
+        if not _a_run_writes(entry):
+            others.append(entry.name)
+            continue
+        try:
+            _remove(entry, kept)
+        except OSError as exc:
+            raise UvmsError(f"{shown_name(entry)}: the earlier run's file cannot be removed ({exc.strerror})") from None
+    if others:
+        shown = ", ".join(shown_name(n) for n in others[:5]) + (f" and {len(others) - 5} more" if len(others) > 5 else "")
+        log.warning("%s: left %d entr%s that no run writes: %s", shown_name(out), len(others),
+                    "y" if len(others) == 1 else "ies", shown)
+    return others
+
+
+def _remove(path: Path, kept: set[Path]) -> None:
+    """Remove ``path`` but for the kept paths in it (a folder holding one loses its other entries)."""
+    here = path.resolve() if not path.is_symlink() else path.parent.resolve() / path.name
+    if here in kept:
+        return
+    if path.is_dir() and not path.is_symlink():
+        if any(here in k.parents for k in kept):
+            for child in path.iterdir():
+                if not child.name.startswith("."):
+                    _remove(child, kept)
+            return
+        shutil.rmtree(path)
+    else:
+        path.unlink(missing_ok=True)
 
 
 def name_problem(path: str | Path) -> str | None:

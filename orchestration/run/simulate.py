@@ -31,6 +31,7 @@ from uvms.plant.errors import UvmsError
 from uvms.common.signals import Interrupted, deferred_signals
 
 from ..cosim.results import ResultsWriter, vector_columns
+from .folder import replace_earlier_run
 from .metrics import Metrics, task_specs
 from .options import check_times
 from .summary import incomplete, scenario_info
@@ -93,6 +94,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     plant = Plant(plant_model, current=scen.current)  # loads (or compiles) its kernels now
     plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
     columns = result_columns(scen, tasks)
+    if out_dir is not None:
+        replace_earlier_run(out_dir)  # the checks passed: the run starts, and replaces the folder's earlier one
     writer = ResultsWriter(out_dir, columns) if out_dir is not None else None
     K = int(round(t_end / h))
     v = scen.plant_vehicle
