@@ -13,6 +13,7 @@ import threading
 from contextlib import contextmanager
 from typing import Iterator
 
+from . import phases
 from .errors import UvmsError
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # each stops a run between steps
@@ -92,9 +93,12 @@ class Handler:
     def __init__(self):
         self.received: list[int] = []
         self.mode = "starting"
+        self.phase: str | None = None  # what the command was doing when the first signal came (phases)
 
     def __call__(self, signum: int, frame) -> None:
         self.received.append(signum)
+        if len(self.received) == 1:
+            self.phase = phases.current(None)
         if self.mode == "starting":
             say(f"error: {interruption(signum, 'while the command was starting')}")
             os._exit(128 + signum)
@@ -102,11 +106,12 @@ class Handler:
             raise KeyboardInterrupt(signal.Signals(signum).name)
 
     def line(self, when: str) -> tuple[int, str] | None:
-        """(exit status, one line) of the first signal received, if any."""
+        """(exit status, one line) of the first signal received, if any: "while" the phase the command
+        was in then, or ``when`` outside any phase."""
         if not self.received:
             return None
         signum = self.received[0]
-        return 128 + signum, f"error: {interruption(signum, when)}"
+        return 128 + signum, f"error: {interruption(signum, f'while {self.phase}' if self.phase else when)}"
 
 
 HANDLER = Handler()

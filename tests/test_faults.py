@@ -126,8 +126,12 @@ def test_a_signal_while_a_run_starts_or_is_set_up_is_one_line_too(tmp_path, sig,
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 128 + sig and err.count("\n") == 1 and "Traceback" not in err, err
-    what = "while the command was starting" if moment == "starting" else "while the run was being set up"
-    assert err == f"error: interrupted (signal {sig.name} {what})\n", err
+    if moment == "starting":
+        assert err == f"error: interrupted (signal {sig.name} while the command was starting)\n", err
+    else:  # issue #21: the line names the phase the run was in
+        phases = ("loading the scenario", "checking Assumption 3 (the feasibility pre-simulation)", "building the FMUs",
+                  "the run was being set up")
+        assert err in [f"error: interrupted (signal {sig.name} while {p})\n" for p in phases], err
     assert not (out / "summary.json").exists() or not json.loads((out / "summary.json").read_text())["complete"]
 
 

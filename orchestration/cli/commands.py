@@ -20,10 +20,11 @@ from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, 
 from uvms.plant.documents import shown_name
 from uvms.plant.actuation import check_actuation
 from uvms.common import signals as _signals  # the process's signal handler (orchestration.entry)
-from uvms.common.signals import Interrupted
+from uvms.common.phases import phase
+from uvms.common.signals import Interrupted, interruption
 from uvms.orchestration.run.folder import holds_output_folder
 
-from .progress import Notice, Progress
+from .progress import STATUS, Notice, Progress
 from .summaries import metrics_lines, timing_line
 from .vocabulary import renamed, spelling
 
@@ -39,6 +40,7 @@ def cli(verbose: int) -> None:
     compiled.setLevel(logging.INFO)
     compiled.propagate = False
     compiled.handlers = [Notice(verbose > 0)]
+    STATUS.install(verbose > 0)  # a line per phase of a command (building, loading, checking ...)
     folder = logging.getLogger("uvms.orchestration.run.folder")  # "OUT: left 2 entries that no run writes: ..."
     folder.propagate = False
     folder.handlers = [Notice(True, prefix="note: ")]
@@ -197,7 +199,8 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
     from uvms.controller.scenario import load_scenario
     from uvms.orchestration.run.simulate import simulate
 
-    scen = load_scenario(scenario, plant=plant)
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=plant)
     with Progress(stop if stop is not None else scen.duration) as progress:
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
                           feasibility=not no_feasibility_check)
@@ -331,8 +334,9 @@ def build_cmd(vehicle: str | None, scenario: str | None, out_dir: str, plant_fmi
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
     scenario = scenario or "paper"
-    scen = load_scenario(scenario, plant=vehicle)
-    with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=vehicle)
+    with Staging(Path(out_dir)) as staging, phase("building the FMUs"):  # all written beside, then moved together
         fmus = build_fmus(scenario, vehicle, out_dir, staging=staging)
         system, connectors = default_system(scen, fmus)
         ssd = staging.path(f"{system.name}.ssd")
@@ -387,6 +391,7 @@ def main(argv: list[str] | None = None) -> int:
     signal (SIGINT, SIGTERM, SIGHUP) at any moment, one line and 128 + the signal (orchestration.entry)."""
     previous = _signals.install()  # (already, from the console entry point: here for callers in a process of theirs)
     _signals.HANDLER.received.clear()
+    _signals.HANDLER.phase = None
     _signals.HANDLER.mode = "raising"
     try:
         status, line = _command(list(sys.argv[1:] if argv is None else argv))
@@ -412,8 +417,9 @@ def _command(args: list[str]) -> tuple[int, str | None]:
             cli.invoke(ctx)
     except click.exceptions.Exit as exc:  # --help and the like
         return exc.exit_code, None
-    except KeyboardInterrupt:  # before a run's loop (building, checking, loading): the signal's line (main)
-        return 128 + signal.SIGINT, "error: interrupted (signal SIGINT while the run was being set up)"
+    except KeyboardInterrupt as exc:  # outside a run's loop (building, checking, loading): the signal's line (main)
+        where = f"while {exc.phase}" if getattr(exc, "phase", None) else "while the run was being set up"
+        return 128 + signal.SIGINT, f"error: {interruption(signal.SIGINT, where)}"
     except Interrupted as exc:  # a run stopped by a signal: its results are marked incomplete
         return 128 + exc.signal, f"error: {exc}"
     except click.exceptions.Abort:

@@ -13,6 +13,8 @@ from pathlib import Path
 import click
 import numpy as np
 
+from uvms.common.phases import announce, phase
+
 from .progress import Bar
 from .vocabulary import renamed, spelling
 
@@ -107,7 +109,8 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
     from uvms.plant.workspace import compute_workspace, cross_check
     from ..figures.workspace import check_scenario, draw_workspace, volume_text
 
-    model = build_model(load_vehicle(name))
+    with phase("loading the vehicle"):
+        model = build_model(load_vehicle(name))
     scen = None
     if scenario is not None:
         from uvms.controller.scenario import load_scenario
@@ -116,12 +119,14 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
         if model.vehicle.name not in names:
             raise UvmsError(f"--scenario {scenario}: it is for {' and '.join(sorted(names))}, not {model.vehicle.name}")
     t0 = time.perf_counter()
-    with Bar("joint") as bar:
+    with phase("computing the workspace"), Bar("joint") as bar:
         ws = compute_workspace(model, resolution=resolution, frame=frame, progress=bar)
-    check = cross_check(model, ws, samples) if samples else None
+    with phase(f"cross-checking it on {samples} sampled configurations"):
+        check = cross_check(model, ws, samples) if samples else None
     ref = check_scenario(ws, scen) if scen is not None else None
     out = Path(out_dir or f"results/workspace/{model.vehicle.name}")
-    paths = draw_workspace(model, ws, out, None if scen is None else scen.theta0, ref, check)
+    with phase("drawing the sections"):
+        paths = draw_workspace(model, ws, out, None if scen is None else scen.theta0, ref, check)
     for line in volume_text(ws):
         click.echo(line)
     if check is not None:
@@ -159,18 +164,21 @@ def animate(folder: str, vehicle: str | None, fps: float, speed: float, fmt: str
     from ..figures.runs import read_run, run_vehicle
     from ..figures.viewer import write_viewer
 
-    run = read_run(folder)
+    with phase("reading the run"):
+        run = read_run(folder)
     if run.incomplete_note:
         click.echo(f"{folder}: {run.incomplete_note}; drawing what is there")
-    model = run_vehicle(run, vehicle)
-    motion = motion_of(run, model, fps=fps, speed=speed)
+    with phase("computing the motion (the links' poses at each frame)"):
+        model = run_vehicle(run, vehicle)
+        motion = motion_of(run, model, fps=fps, speed=speed)
     if still is not None:
         click.echo(str(render_still(motion, still, Path(output or Path(folder) / "frame.png"))))
         return
     t0 = time.perf_counter()
-    with Bar("frame") as bar:
+    with phase(f"rendering {len(motion.t)} frames"), Bar("frame") as bar:
         path = render(motion, folder, fps=fps, fmt=fmt, progress=bar)
     click.echo(f"{path}  ({len(motion.t)} frames, {motion.t[-1] - motion.t[0]:g} s simulated, "
                f"rendered in {time.perf_counter() - t0:.1f} s)")
     if not no_viewer:
+        announce("writing the viewer")
         click.echo(str(write_viewer(motion_of(run, model, fps=10.0, speed=1.0), folder)))

@@ -26,23 +26,30 @@ class Notice(logging.Handler):
 
 
 class Progress:
-    """A progress bar (simulated time, real-time factor) for runs longer than a couple of seconds,
-    on a terminal only."""
+    """A progress bar of a run (simulated time, real-time factor) on a terminal only. It starts with the
+    run's loop (its first report), so its elapsed time, speed and ETA are the loop's, not the setup's."""
 
     def __init__(self, total: float):
         self.total, self.bar, self.t0 = total, None, time.perf_counter()
 
     def __enter__(self):
-        if sys.stderr.isatty():
-            from tqdm import tqdm
-            self.bar = tqdm(total=self.total, unit="s", unit_scale=False, file=sys.stderr, delay=2.0,
-                            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}{postfix}]")
         return self
 
+    def _start(self, total: float) -> None:
+        from tqdm import tqdm
+
+        self.t0 = time.perf_counter()
+        self.bar = tqdm(total=total or self.total, unit="s", unit_scale=False, file=sys.stderr, delay=0.5,
+                        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}{postfix}]")
+
     def __call__(self, t: float, total: float) -> None:
-        if self.bar is not None and total and self.bar.total != total:
+        if self.bar is None:
+            if not sys.stderr.isatty():
+                return
+            self._start(total)
+        if total and self.bar.total != total:
             self.bar.total = total
-        if self.bar is not None and (t - self.bar.n >= 0.1 or t >= total):
+        if t - self.bar.n >= 0.1 or t >= total:
             wall = time.perf_counter() - self.t0
             self.bar.update(t - self.bar.n)
             self.bar.set_postfix_str(f"RTF {t / wall:.1f}" if wall > 0 else "", refresh=False)
@@ -93,3 +100,27 @@ class Bar:
         if self.bar is not None:
             self.bar.close()
         return False
+
+
+class Status:
+    """A line on stderr for each phase a command enters (uvms.common.phases: "building the FMUs ..."),
+    on a terminal only (or with -v): no step of a command is silent for long."""
+
+    def __init__(self):
+        self.always = False
+        self.installed = False
+
+    def install(self, always: bool) -> None:
+        from uvms.common import phases
+
+        self.always = always
+        if not self.installed:
+            phases.listen(self)
+            self.installed = True
+
+    def __call__(self, what: str) -> None:
+        if self.always or sys.stderr.isatty():
+            click.echo(f"{what} ...", err=True)
+
+
+STATUS = Status()

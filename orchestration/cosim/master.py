@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from uvms.common.phases import announce, phase
 from uvms.common.signals import SIGNALS, Interrupted, Pending, deferred_signals  # noqa: F401  (importers)
 
 from .batch import Batch
@@ -237,14 +238,16 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
     if unknown:
         raise CosimError(f"start values for {unknown[0]!r}: not a component")
     try:
-        for comp in components.values():
-            comp.load()
-        for comp in components.values():  # before initialisation (initial="approx" too)
-            comp.set_start_values(system.start_values.get(comp.name, {}))
-        links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
-        wiring = Wiring(components, links, record)
-        plan = Plan.of(components, wiring, order(components, links), compiled=policy is jacobi)
-        initialize(components, wiring, links, settings)
+        with phase("loading and initialising the FMUs"):
+            for comp in components.values():
+                comp.load()
+            for comp in components.values():  # before initialisation (initial="approx" too)
+                comp.set_start_values(system.start_values.get(comp.name, {}))
+            links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
+            wiring = Wiring(components, links, record)
+            plan = Plan.of(components, wiring, order(components, links), compiled=policy is jacobi)
+            initialize(components, wiring, links, settings)
+        announce("stepping")
         may_end = [c for c in components.values() if c.version == "3.0"]  # terminateSimulation after a step
         wall0 = time.perf_counter()
         setup = wall0 - start

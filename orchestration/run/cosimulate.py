@@ -24,6 +24,7 @@ from typing import Callable
 
 from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import build_controller, load_scenario
+from uvms.common.phases import phase
 from uvms.fmus.build import Staging, build_fmus
 from .interface import interface_connections
 from uvms.plant.compiled import compile_seconds
@@ -39,7 +40,7 @@ from ..cosim.results import FLUSH_S, ResultsWriter
 from .metrics import metrics_of_results, task_specs
 from .summary import incomplete as incomplete_summary, scenario_info
 from .folder import replace_earlier_run
-from .options import check_times
+from .options import FEASIBILITY, check_times
 from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from ..cosim.system import SystemDescription
 from ..cosim.wiring import expand_arrays
@@ -210,7 +211,8 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
     """Co-simulate the components of a system file, recording every output (or those the options'
     globs select). Keyword arguments set fields of ``options``."""
     options = _options(options, kwargs)
-    system = read_system(path, out_dir)
+    with phase("reading the system"):
+        system = read_system(path, out_dir)
     started = False
     try:
         plant = Path(options.plant) if options.plant is not None else None
@@ -276,10 +278,11 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
     try:
         outcome = run(system, settings, record, on_row=on_row, on_end=ending)
         summary = _summary(system, settings, info, outcome, time.perf_counter() - wall0, compile_seconds() - compiled0)
-        if metrics is not None:
-            writer.close()
-            summary.update(metrics(out_dir / "results.csv"))
-        writer.finish(summary)
+        with phase("writing the results and the summary"):
+            if metrics is not None:
+                writer.close()
+                summary.update(metrics(out_dir / "results.csv"))
+            writer.finish(summary)
     except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
         incomplete(exc)
         raise
@@ -314,20 +317,23 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     plant = options.plant
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
     vehicle = None if plant_fmu is not None else plant
-    scen = load_scenario(scenario, plant=vehicle)
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=vehicle)
     h = scen.step if options.step is None else float(options.step)
     t_end = scen.duration if options.stop is None else float(options.stop)
     check_times(h, t_end)
     if options.feasibility:  # Assumption 3 checked before anything is built, as simulate does
-        controller, trajectories = build_controller(scen)
-        check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
-                          scen.min_singular_value, scen.source, scen.check_joint_limits)
+        with phase(FEASIBILITY):
+            controller, trajectories = build_controller(scen)
+            check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
+                              scen.min_singular_value, scen.source, scen.check_joint_limits)
     controller_fmu = options.controller_fmu
     given = [Path(f) for f in (plant_fmu, controller_fmu) if f is not None]
     # The FMUs are built beside OUT/fmus and moved into it only once every check of the run has passed,
     # so that a refused run leaves an earlier run's FMUs as they were.
     with Staging(out_dir / "fmus") as staging:
-        staged = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus", staging=staging)
+        with phase("building the FMUs"):
+            staged = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus", staging=staging)
         system, _ = default_system(scen, staged)
         system = swap_components(system, plant_fmu, controller_fmu, options.lenient)
         mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}

@@ -8,6 +8,8 @@ import math
 from uvms.common.errors import UvmsError
 from uvms.controller.scenario import MAX_STEPS  # (a scenario's duration has the same limit)
 
+FEASIBILITY = "checking Assumption 3 (the feasibility pre-simulation)"  # the phase (uvms.common.phases)
+
 
 def steps_of(h: float, t_end: float) -> int:
     """The number of steps K of a run checked by ``check_times``: t_K = K h = t_end."""

@@ -28,12 +28,13 @@ from uvms.plant import Plant, build_model, cg_position
 from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
+from uvms.common.phases import phase
 from uvms.common.signals import Interrupted, deferred_signals
 
 from ..cosim.results import ResultsWriter, vector_columns
 from .folder import replace_earlier_run
 from .metrics import Metrics, task_specs
-from .options import check_times
+from .options import FEASIBILITY, check_times
 from .summary import incomplete, scenario_info
 
 log = logging.getLogger(__name__)
@@ -84,15 +85,18 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     check_times(h, t_end)
-    controller, trajectories = build_controller(scen)
+    with phase("making the controller"):
+        controller, trajectories = build_controller(scen)
     tasks = controller.tasks
     if feasibility:
-        check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
-                          scen.min_singular_value, scen.source, scen.check_joint_limits)
+        with phase(FEASIBILITY):
+            check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
+                              scen.min_singular_value, scen.source, scen.check_joint_limits)
     built = clock() - started  # before the components are set up: the controller made, Assumption 3 checked
-    plant_model = build_model(scen.plant_vehicle)
-    plant = Plant(plant_model, current=scen.current)  # loads (or compiles) its kernels now
-    plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
+    with phase("setting up the plant (its compiled kernels)"):
+        plant_model = build_model(scen.plant_vehicle)
+        plant = Plant(plant_model, current=scen.current)  # loads (or compiles) its kernels now
+        plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
     columns = result_columns(scen, tasks)
     if out_dir is not None:
         replace_earlier_run(out_dir)  # the checks passed: the run starts, and replaces the folder's earlier one
@@ -115,7 +119,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         except SaturationError as exc:
             raise UvmsError(f"{scen.source}: t = {t:g} s: {exc}") from None
 
-    with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside numba code
+    with deferred_signals() as pending, phase("stepping"):  # Ctrl-C and SIGTERM taken between steps
         try:
             held = update(0.0, plant.xi, plant.zeta, [tr.at(0.0) for tr in trajectories])  # initialisation
             setup = clock() - started - built
@@ -174,7 +178,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                "step_time_us": per_step,
                "controller_update_us": {key: v / steps * 1e6 for key, v in timings.items()}}
     if writer is not None:
-        writer.finish(summary)
+        with phase("writing the summary"):
+            writer.finish(summary)
     return SimulationResult(summary, Path(out_dir) if out_dir is not None else None)
 
 

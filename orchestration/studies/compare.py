@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
+from uvms.common.phases import phase
 
 from .sweep import run_sweep, sweep_from_dict
 
@@ -152,7 +153,8 @@ def compare(scenario: str | Path = "paper", out_dir: str | Path = "results/compa
     out = Path(out_dir)
     if not added_mass_scales or min(added_mass_scales) < 0:
         raise UvmsError(f"--added-mass: needs non-negative scales (got {list(added_mass_scales)})")
-    stacks = _stacks(scenario, out / "scenarios", hold_joints)
+    with phase("writing the two stacks' scenarios and checking their feasibility (Assumption 3)"):
+        stacks = _stacks(scenario, out / "scenarios", hold_joints)
     doc = {"format": "uvms-sweep", "version": 1, "name": "compare", "keep_timeseries": True,
            "description": "proposed hierarchy against base pose first, over the plant's added-mass scale",
            "parameters": [{"name": "stack", "target": "scenario", "values": [str(p.resolve()) for p in stacks.values()]},

@@ -43,6 +43,7 @@ import numpy as np
 import tomli_w
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from uvms.common.phases import announce, phase
 from uvms.orchestration.run.folder import exclusive_folder
 from uvms.plant.documents import check_document, names_a_file, read_toml
 from uvms.plant.errors import UvmsError
@@ -725,7 +726,9 @@ def _submit_and_collect(spec, points, tasks, out, table, order, keep, workers, s
                         progress):
     from dask.distributed import as_completed
 
-    client, cluster = _client(workers, scheduler)
+    with phase(f"starting the sweep's workers ({'scheduler ' + scheduler if scheduler else 'a local Dask cluster'})"):
+        client, cluster = _client(workers, scheduler)
+    announce(f"running {len(points)} points")
     log.info("%s: %d points on %s (dashboard %s)", spec.source, len(points), scheduler or "a local cluster",
              client.dashboard_link)
     by_key = {}
