@@ -11,7 +11,7 @@ from uvms.orchestration.cli import main
 from uvms.orchestration.cosim.ssp import EXTRACTED_MARK
 from uvms.orchestration.run.folder import replace_earlier_run
 
-EARLIER = ("results.csv", "results.parquet", "summary.json", "fig3_tasks.png", "fig4_actuators.png",
+EARLIER = ("results.csv", "results.parquet", "summary.json", "fig3_tasks.png", "fig4_actuators.png", "figures.md",
            "outputs_12.png", "body_sequence.png", "motion.gif", "motion.mp4", "viewer.html", "frame.png")
 
 

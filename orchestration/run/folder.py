@@ -35,7 +35,7 @@ log = logging.getLogger(__name__)
 LOCK = ".lock"
 # what runs (and plot and animate, on a run's folder) write into it: an earlier run's, replaced by a new run
 RUN_FILES = ("results.csv", "results.parquet", "summary.json", "fmus", "fig3_tasks.png", "fig4_actuators.png",
-             "fig5_errors.png", "outputs_*.png", "body_sequence.png", "motion.mp4", "motion.gif", "viewer.html",
+             "fig5_errors.png", "outputs_*.png", "body_sequence.png", "figures.md", "motion.mp4", "motion.gif", "viewer.html",
              "frame.png")
 EXTRACTED = "system"  # an .ssp extracted by run --keep: a run's only when it carries the extraction mark
 
