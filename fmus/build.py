@@ -47,6 +47,7 @@ import fmpy
 import tomli_w
 from pythonfmu.builder import FmuBuilder
 
+from uvms.common.signals import SIGNALS
 from uvms.controller.scenario import Scenario, load_scenario
 from uvms.plant.errors import UvmsError
 from uvms.plant.vehicle import _read_toml
@@ -113,7 +114,7 @@ def recorded_site_packages() -> str:
     return os.pathsep.join(p for p in site.getsitepackages() if Path(p).exists())
 
 
-_HELD = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # held while the staged files are moved into place
+_HELD = SIGNALS  # held while the staged files are moved into place
 
 
 class Staging:

@@ -43,7 +43,7 @@ def test_ctrl_c_names_the_phase_it_came_in(tmp_path, capsys, monkeypatch):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sim, "check_feasibility", interrupted)
+    monkeypatch.setattr(sim, "check_assumption_3", interrupted)
     assert main(["simulate", "paper", "--stop", "1", "--out", str(tmp_path)]) == 130
     assert capsys.readouterr().err == f"error: interrupted (signal SIGINT while {FEASIBILITY})\n"
 

@@ -22,8 +22,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
-from uvms.controller.feasibility import check_feasibility
-from uvms.controller.scenario import build_controller, load_scenario
+from uvms.controller.scenario import load_scenario
 from uvms.common.phases import phase
 from uvms.fmus.build import Staging, build_fmus
 from .interface import interface_connections
@@ -40,7 +39,7 @@ from ..cosim.results import FLUSH_S, ResultsWriter
 from .metrics import metrics_of_results, task_specs
 from .summary import incomplete as incomplete_summary, scenario_info
 from .folder import replace_earlier_run
-from .options import FEASIBILITY, check_times
+from .options import FEASIBILITY, check_assumption_3, check_times
 from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from ..cosim.system import SystemDescription
 from ..cosim.wiring import expand_arrays
@@ -324,9 +323,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     check_times(h, t_end)
     if options.feasibility:  # Assumption 3 checked before anything is built, as simulate does
         with phase(FEASIBILITY):
-            controller, trajectories = build_controller(scen)
-            check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
-                              scen.min_singular_value, scen.source, scen.check_joint_limits)
+            check_assumption_3(scen, t_end, max(h, 0.02))
     controller_fmu = options.controller_fmu
     given = [Path(f) for f in (plant_fmu, controller_fmu) if f is not None]
     # The FMUs are built beside OUT/fmus and moved into it only once every check of the run has passed,

@@ -11,6 +11,19 @@ from uvms.controller.scenario import MAX_STEPS  # (a scenario's duration has the
 FEASIBILITY = "checking Assumption 3 (the feasibility pre-simulation)"  # the phase (uvms.common.phases)
 
 
+def check_assumption_3(scen, t_end: float, sample_step: float, controller=None, trajectories=None):
+    """Assumption 3 along the scenario's references up to ``t_end`` (the feasibility pre-simulation,
+    sampled every ``sample_step``; usually max(step, 0.02)), on the controller's model; its report, or
+    a one-line UvmsError naming the task and the time where the hierarchy becomes singular."""
+    from uvms.controller.feasibility import check_feasibility
+    from uvms.controller.scenario import build_controller
+
+    if controller is None:
+        controller, trajectories = build_controller(scen)
+    return check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, sample_step,
+                             scen.min_singular_value, scen.source, scen.check_joint_limits)
+
+
 def steps_of(h: float, t_end: float) -> int:
     """The number of steps K of a run checked by ``check_times``: t_K = K h = t_end."""
     return int(round(t_end / h))

@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from uvms.controller.errors import SaturationError
-from uvms.controller.feasibility import check_feasibility
 from uvms.controller.scenario import Scenario, build_controller
 from uvms.controller.tasks import CGMomentumTask
 from uvms.plant import Plant, build_model, cg_position
@@ -34,7 +33,7 @@ from uvms.common.signals import Interrupted, deferred_signals
 from ..cosim.results import ResultsWriter, vector_columns
 from .folder import replace_earlier_run
 from .metrics import Metrics, task_specs
-from .options import FEASIBILITY, check_times
+from .options import FEASIBILITY, check_assumption_3, check_times
 from .summary import incomplete, scenario_info
 
 log = logging.getLogger(__name__)
@@ -90,8 +89,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     tasks = controller.tasks
     if feasibility:
         with phase(FEASIBILITY):
-            check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
-                              scen.min_singular_value, scen.source, scen.check_joint_limits)
+            check_assumption_3(scen, t_end, max(h, 0.02), controller, trajectories)
     built = clock() - started  # before the components are set up: the controller made, Assumption 3 checked
     with phase("setting up the plant (its compiled kernels)"):
         plant_model = build_model(scen.plant_vehicle)

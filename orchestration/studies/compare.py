@@ -134,15 +134,11 @@ def _base_gains(scen, cg_gains: dict) -> dict:
 
 def _feasibility(path: Path, step: float | None = None) -> float:
     """The smallest row-normalised sigma_min along the references (Assumption 3); UvmsError if infeasible."""
-    from uvms.controller.feasibility import check_feasibility
-    from uvms.controller.scenario import build_controller, load_scenario
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.run.options import check_assumption_3
 
     scen = load_scenario(path)
-    controller, trajectories = build_controller(scen)
-    report = check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, scen.duration,
-                               step or max(scen.step, 0.02), scen.min_singular_value, scen.source,
-                               scen.check_joint_limits)
-    return report.min_singular_value
+    return check_assumption_3(scen, scen.duration, step or max(scen.step, 0.02)).min_singular_value
 
 
 def compare(scenario: str | Path = "paper", out_dir: str | Path = "results/compare",
