@@ -20,10 +20,11 @@ from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, 
 from uvms.plant.documents import shown_name
 from uvms.plant.actuation import check_actuation
 from uvms.common import signals as _signals  # the process's signal handler (orchestration.entry)
-from uvms.common.signals import Interrupted
+from uvms.common.phases import phase
+from uvms.common.signals import Interrupted, interruption
 from uvms.orchestration.run.folder import holds_output_folder
 
-from .progress import Progress
+from .progress import STATUS, Notice, Progress
 from .summaries import metrics_lines, timing_line
 from .vocabulary import renamed, spelling
 
@@ -35,6 +36,10 @@ def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
+    STATUS.install(verbose > 0)  # a line per phase of a command (building, loading, checking ...)
+    folder = logging.getLogger("uvms.orchestration.run.folder")  # "OUT: left 2 entries that no run writes: ..."
+    folder.propagate = False
+    folder.handlers = [Notice(True, prefix="note: ")]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
@@ -190,7 +195,8 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
     from uvms.controller.scenario import load_scenario
     from uvms.orchestration.run.simulate import simulate
 
-    scen = load_scenario(scenario, plant=plant)
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=plant)
     with Progress(stop if stop is not None else scen.duration) as progress:
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
                           feasibility=not no_feasibility_check)
@@ -333,9 +339,10 @@ def build_cmd(vehicle: str | None, scenario: str | None, out_dir: str, fmi3: boo
     scenario = scenario or "paper"
     if fmi3 and python_fmus:
         raise click.UsageError("--fmi3 and --python exclude each other")
-    scen = load_scenario(scenario, plant=vehicle)
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=vehicle)
     flavour = "fmi3" if fmi3 else "python" if python_fmus else "native"
-    with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
+    with Staging(Path(out_dir)) as staging, phase("building the FMUs"):  # all written beside, then moved together
         fmus = build_flavour(scenario, vehicle, out_dir, staging, flavour)
         ssd = None
         if not fmi3:  # the system's start values name FMI 2.0 scalars
@@ -393,6 +400,7 @@ def main(argv: list[str] | None = None) -> int:
     signal (SIGINT, SIGTERM, SIGHUP) at any moment, one line and 128 + the signal (orchestration.entry)."""
     previous = _signals.install()  # (already, from the console entry point: here for callers in a process of theirs)
     _signals.HANDLER.received.clear()
+    _signals.HANDLER.phase = None
     _signals.HANDLER.mode = "raising"
     try:
         status, line = _command(list(sys.argv[1:] if argv is None else argv))
@@ -418,8 +426,9 @@ def _command(args: list[str]) -> tuple[int, str | None]:
             cli.invoke(ctx)
     except click.exceptions.Exit as exc:  # --help and the like
         return exc.exit_code, None
-    except KeyboardInterrupt:  # before a run's loop (building, checking, loading): the signal's line (main)
-        return 128 + signal.SIGINT, "error: interrupted (signal SIGINT while the run was being set up)"
+    except KeyboardInterrupt as exc:  # outside a run's loop (building, checking, loading): the signal's line (main)
+        where = f"while {exc.phase}" if getattr(exc, "phase", None) else "while the run was being set up"
+        return 128 + signal.SIGINT, f"error: {interruption(signal.SIGINT, where)}"
     except Interrupted as exc:  # a run stopped by a signal: its results are marked incomplete
         return 128 + exc.signal, f"error: {exc}"
     except click.exceptions.Abort:

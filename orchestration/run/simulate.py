@@ -20,18 +20,19 @@ from pathlib import Path
 import numpy as np
 
 from uvms.controller.errors import SaturationError
-from uvms.controller.feasibility import check_feasibility
 from uvms.controller.references import reference_set
 from uvms.controller.scenario import Scenario, build_controller
 from uvms.controller.tasks import CGMomentumTask
 from uvms.plant import Plant, build_model, cg_position
 from uvms.plant.errors import UvmsError
 
+from uvms.common.phases import phase
 from uvms.common.signals import Interrupted, deferred_signals
 
 from ..cosim.results import ResultsWriter, vector_columns
+from .folder import replace_earlier_run
 from .metrics import Metrics, task_specs
-from .options import check_times
+from .options import FEASIBILITY, check_assumption_3, check_times
 from .summary import incomplete, scenario_info
 
 log = logging.getLogger(__name__)
@@ -82,17 +83,21 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     check_times(h, t_end)
-    controller, trajectories = build_controller(scen)
+    with phase("making the controller"):
+        controller, trajectories = build_controller(scen)
     tasks = controller.tasks
     if feasibility:
-        check_feasibility(controller.model, tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
-                          scen.min_singular_value, scen.source, scen.check_joint_limits)
+        with phase(FEASIBILITY):
+            check_assumption_3(scen, t_end, max(h, 0.02), controller, trajectories)
     built = clock() - started  # before the components are set up: the controller made, Assumption 3 checked
     references = reference_set(trajectories)
-    plant_model = build_model(scen.plant_vehicle)
-    plant = Plant(plant_model, current=scen.current)  # loads (or compiles) its kernels now
-    plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
+    with phase("setting up the plant"):
+        plant_model = build_model(scen.plant_vehicle)
+        plant = Plant(plant_model, current=scen.current)
+        plant.set_state(p=scen.p0, q=scen.q0, theta=scen.theta0)
     columns = result_columns(scen, tasks)
+    if out_dir is not None:
+        replace_earlier_run(out_dir)  # the checks passed: the run starts, and replaces the folder's earlier one
     writer = ResultsWriter(out_dir, columns) if out_dir is not None else None
     K = int(round(t_end / h))
     v = scen.plant_vehicle
@@ -112,7 +117,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
         except SaturationError as exc:
             raise UvmsError(f"{scen.source}: t = {t:g} s: {exc}") from None
 
-    with deferred_signals() as pending:  # Ctrl-C and SIGTERM taken between steps, never inside the core
+    with deferred_signals() as pending, phase("stepping"):  # Ctrl-C and SIGTERM taken between steps
         try:
             held = update(0.0, plant.xi, plant.zeta, references.at(0.0))  # initialisation
             setup = clock() - started - built
@@ -169,5 +174,6 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                "step_time_us": per_step,
                "controller_update_us": {key: v / steps * 1e6 for key, v in timings.items()}}
     if writer is not None:
-        writer.finish(summary)
+        with phase("writing the summary"):
+            writer.finish(summary)
     return SimulationResult(summary, Path(out_dir) if out_dir is not None else None)
