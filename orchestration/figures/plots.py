@@ -256,8 +256,10 @@ def body_sequence_figure(run: Run) -> Figure | None:
     fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.5))
     for k in np.linspace(0, len(run.rows) - 1, 6).astype(int):
         pts = np.array([[run.column(f"plant.links.{n}.p[{i}]")[k] for i in (1, 2, 3)] for n in names])
-        top.plot(pts[:, 0], pts[:, 1], "o-", markersize=3, label=f"t = {run.time[k]:.1f} s")
-        side.plot(pts[:, 0], pts[:, 2], "o-", markersize=3)
+        line, = top.plot(pts[:, 0], pts[:, 1], "o-", markersize=3, label=f"t = {run.time[k]:.1f} s")
+        side.plot(pts[:, 0], pts[:, 2], "o-", markersize=3, color=line.get_color())
+        for ax, j in ((top, 1), (side, 2)):  # the base link's origin: the chain's first end
+            ax.plot(pts[0, 0], pts[0, j], "s", markersize=7, color=line.get_color())
     top.set_title("top view (seen from above)", fontsize=10)
     side.set_title("side view (seen from starboard)", fontsize=10)
     top.set_ylabel("y east [m]")
@@ -268,6 +270,6 @@ def body_sequence_figure(run: Run) -> Figure | None:
         ax.set_xlabel("x north [m]")
         ax.grid(True, linewidth=0.3, alpha=0.5)
     top.legend(fontsize=LEGEND_PT)
-    _end(fig, run, "the body's link origins (dots, joined tail to head) at six instants")
+    _end(fig, run, "the body's link origins at six instants (square: the base link's)")
     fig.tight_layout()
     return fig
