@@ -22,8 +22,9 @@ from uvms.plant import UvmsError  # noqa: E402
 from .drawing import BODY_COLOUR, THRUSTER_COLOUR, line_width_points, setup_3d  # noqa: E402
 from .files import save  # noqa: E402
 from .motion import Motion, bounds  # noqa: E402
+from .scene import arrow_segments  # noqa: E402
 
-EE_COLOUR, CG_COLOUR = "tab:blue", "tab:red"
+EE_COLOUR, CG_COLOUR, BASE_COLOUR = "tab:blue", "tab:red", "0.2"
 
 
 class _Frames:
@@ -34,15 +35,17 @@ class _Frames:
         self.fig = plt.figure(figsize=size)
         self.ax = self.fig.add_subplot(projection="3d")
         box = bounds(motion)
-        setup_3d(self.ax, box, margin=0.05, flat=0.35)
+        setup_3d(self.ax, box, margin=0.05, flat=0.35, zoom=1.1)
         self.ax.view_init(elev=25, azim=-125)
         span = float(np.ptp(box, axis=0).max())
         self.arrow = 0.15 * span / motion.thrust_scale  # m per N
+        self.head = 0.03 * span  # arrowhead length, m
         first = motion.scene(0)
         self.links = [self.ax.plot([], [], [], color=BODY_COLOUR, solid_capstyle="round",
                                    linewidth=line_width_points(self.ax, c.radius, span))[0] for c in first.capsules]
         self.boxes = self.ax.plot([], [], [], color=BODY_COLOUR, linewidth=1.2)[0]
         self.thrust = self.ax.plot([], [], [], color=THRUSTER_COLOUR, linewidth=2.0)[0]
+        self.base = self.ax.plot([], [], [], "s", color=BASE_COLOUR, markersize=6, label="base link origin")[0]
         self.cg = self.ax.plot([], [], [], "o", color=CG_COLOUR, markersize=6, label="CG")[0]
         self.cg_path = self.ax.plot([], [], [], color=CG_COLOUR, linewidth=0.8)[0]
         self.cg_ref = self.ax.plot([], [], [], "x", color=CG_COLOUR, markersize=8, mew=2, label="CG reference")[0]
@@ -51,7 +54,7 @@ class _Frames:
         self.ee_ref = self.ax.plot([], [], [], "x", color=EE_COLOUR, markersize=8, mew=2, label="its reference")[0]
         self.ax.plot([], [], [], color=THRUSTER_COLOUR, linewidth=2.0,
                      label=f"thrust ({motion.thrust_scale:.3g} N = {0.15 * span:.2g} m)")
-        self.ax.legend(loc="upper left", fontsize=7)
+        self.ax.legend(loc="upper left", fontsize=9)
         self.clock = self.ax.text2D(0.98, 0.02, "", transform=self.ax.transAxes, ha="right", fontsize=11,
                                     family="monospace")
         self.ax.set_title(motion.title, fontsize=10)
@@ -60,8 +63,8 @@ class _Frames:
 
     def moving(self) -> list:
         """The artists that change from frame to frame, drawn in this order (body first)."""
-        return self.links + [self.boxes, self.thrust, self.cg_path, self.ee_path, self.cg_ref, self.ee_ref, self.cg,
-                             self.ee, self.clock]
+        return self.links + [self.boxes, self.thrust, self.cg_path, self.ee_path, self.cg_ref, self.ee_ref, self.base,
+                             self.cg, self.ee, self.clock]
 
     def draw(self, k: int) -> list:
         m, scene = self.m, self.m.scene(k)
@@ -71,8 +74,10 @@ class _Frames:
         self.boxes.set_data_3d(*edges.T) if len(edges) else self.boxes.set_data_3d([], [], [])
         if m.thrust is not None:
             segs = np.array([p for (pos, d), f in zip(scene.thrusters, m.thrust[k])
-                             for p in (pos, pos + self.arrow * f * d, np.full(3, np.nan))]).reshape(-1, 3)
-            self.thrust.set_data_3d(*segs.T)
+                             for seg in arrow_segments(pos, self.arrow * f * d, self.head)
+                             for p in (*seg, np.full(3, np.nan))]).reshape(-1, 3)
+            self.thrust.set_data_3d(*segs.T) if len(segs) else self.thrust.set_data_3d([], [], [])
+        self.base.set_data_3d(*m.xi[k][0:3, None])
         self.cg_trace.append(scene.cg)
         self.cg.set_data_3d(*scene.cg[:, None])
         self.cg_path.set_data_3d(*np.array(self.cg_trace).T)

@@ -112,7 +112,7 @@ def draw_actuators(ax, scene: Scene, view: str, length: float) -> list[Label]:
     return labels
 
 
-def setup_3d(ax, points: np.ndarray, margin: float = 0.1, flat: float = 0.25) -> None:
+def setup_3d(ax, points: np.ndarray, margin: float = 0.1, flat: float = 0.25, zoom: float = 1.0) -> None:
     """Equal scales on the three axes around ``points`` (each axis at least ``flat`` of the largest
     span); y and z reversed (NED: down is down)."""
     lo, hi = points.min(axis=0), points.max(axis=0)
@@ -122,7 +122,7 @@ def setup_3d(ax, points: np.ndarray, margin: float = 0.1, flat: float = 0.25) ->
     ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
     ax.set_ylim(centre[1] + half[1], centre[1] - half[1])
     ax.set_zlim(centre[2] + half[2], centre[2] - half[2])
-    ax.set_box_aspect(tuple(half / half.max()))
+    ax.set_box_aspect(tuple(half / half.max()), zoom=zoom)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")

@@ -108,3 +108,17 @@ def configuration(model: Model, theta=None, p=None, q=None) -> np.ndarray:
     if theta is not None:
         xi[7:] = theta
     return xi
+
+
+def arrow_segments(p: np.ndarray, v: np.ndarray, head: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Segments of an arrow from p along v: the shaft and four barbs at the tip (a head seen from any side)."""
+    length = float(np.linalg.norm(v))
+    if length < 1e-9:
+        return []
+    u = v / length
+    a = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 else [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(u, a)
+    h = min(head, 0.5 * length)
+    tip = p + v
+    return [(p, tip)] + [(tip, tip - h * u + 0.5 * h * w) for w in (a, -a, b, -b)]

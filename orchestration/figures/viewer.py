@@ -18,6 +18,7 @@ import numpy as np
 from uvms.plant import UvmsError
 
 from .motion import Motion, bounds
+from .scene import arrow_segments
 
 BODY, THRUST, CG, EE, BASE = "#8c8c8c", "#ff7f0e", "#d62728", "#1f77b4", "#303030"
 
@@ -30,20 +31,6 @@ def _xyz(points: np.ndarray) -> list[list]:
 def _segments(pairs) -> np.ndarray:
     out = [p for a, b in pairs for p in (a, b, np.full(3, np.nan))]
     return np.array(out).reshape(-1, 3) if out else np.full((1, 3), np.nan)
-
-
-def _arrow(p: np.ndarray, v: np.ndarray, head: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Segments of an arrow from p along v: the shaft and four barbs at the tip (a head seen from any side)."""
-    length = float(np.linalg.norm(v))
-    if length < 1e-9:
-        return []
-    u = v / length
-    a = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 else [1.0, 0.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(u, a)
-    h = min(head, 0.5 * length)
-    tip = p + v
-    return [(p, tip)] + [(tip, tip - h * u + 0.5 * h * w) for w in (a, -a, b, -b)]
 
 
 def motion_json(motion: Motion) -> dict:
@@ -59,7 +46,7 @@ def motion_json(motion: Motion) -> dict:
         body.append(_xyz(_segments([(c.a, c.b) for c in s.capsules] + [e for b in s.boxes for e in b.edges()])))
         if motion.thrust is not None:
             thrust.append(_xyz(_segments([seg for (p, d), f in zip(s.thrusters, motion.thrust[k])
-                                          for seg in _arrow(p, arrow * f * d, head)])))
+                                          for seg in arrow_segments(p, arrow * f * d, head)])))
         cg.append(_xyz(s.cg[None, :]))
         base.append(_xyz(motion.xi[k][None, 0:3]))
         point = motion.ee(k)
