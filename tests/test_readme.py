@@ -150,7 +150,8 @@ def test_the_table_of_commands_is_complete_and_its_default_outputs_are_the_comma
     assert listed >= set(cli.commands), f"commands missing from the table: {set(cli.commands) - listed}"
 
 
-def test_the_readmes_links_resolve():
-    for target in re.findall(r"\]\(([^)#]+)\)", README):
-        if "://" not in target:
-            assert (ROOT / target).exists(), target
+def test_the_links_of_the_readme_and_docs_resolve():
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for target in re.findall(r"\]\(([^)#]+)\)", page.read_text()):
+            if "://" not in target:
+                assert (page.parent / target).exists(), f"{page.name}: {target}"

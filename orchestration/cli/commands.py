@@ -275,7 +275,8 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
 @click.argument("folder", type=click.Path(file_okay=False))
 def plot_cmd(folder: str) -> None:
     """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv; for a
-    system run, each recorded output against time; for an incomplete run, what it wrote."""
+    system run, each recorded output against time; for an incomplete run, what it wrote. FOLDER/figures.md
+    says which paper figure each file reproduces and what to look for."""
     from uvms.orchestration.figures.plots import plot_results
 
     plotted = plot_results(folder)

@@ -1,10 +1,13 @@
 """``uvms-cosim plot DIR``: the paper's Figs. 3-5 from a results.csv (of ``simulate`` or ``run``).
 
-Fig. 3: references and task trajectories; Fig. 4: joint angles, joint torques and thruster forces;
-Fig. 5: error norms (the pose task split into translation and rotation, as in the paper);
-plus a picture sequence of the vehicle's body (top and side views) when the link poses are known.
-A system run (no task columns: any FMUs) gets each recorded output against time instead, and an
-incomplete run (failed or interrupted) gets the figures of the rows it wrote.
+Fig. 3: each task's value against its reference, one unit an axis (the CG task with its rotational
+momentum h_rot, a pose task with its orientation as roll, pitch, yaw); Fig. 4: joint angles and the
+applied joint torques and thruster forces, the commands held to the actuators' limits and any command
+beyond them marked; Fig. 5: the norms of the tracking errors and of the sliding variables, the pose
+task split into translation and rotation, as in the paper. Plus a picture sequence of the body when
+the link poses are known, and figures.md, the index. A system run (no task columns: any FMUs) gets
+each recorded output against time instead, and an incomplete run (failed or interrupted) gets the
+figures of the rows it wrote.
 """
 
 from __future__ import annotations
