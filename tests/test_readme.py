@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import shlex
+from fnmatch import fnmatch
 from pathlib import Path
 
 import click
@@ -20,6 +21,20 @@ SHIPPED = ({p.stem for p in (ROOT / "controller" / "scenarios").glob("*.toml")}
            | {p.stem for p in (ROOT / "plant" / "vehicles").glob("*.toml")})
 PATH_LIKE = re.compile(r"/|\.(toml|fmu|ssd|ssp|png|xml|md|gif|mp4|json)$")
 NAMED = {"--plant", "--scenario", "--vehicle", "--controller"}  # options whose value may be a shipped name
+
+
+IGNORED = [p.strip() for p in (ROOT / ".gitignore").read_text().splitlines() if p.strip() and not p.startswith("#")]
+
+
+def in_repository(path: str) -> bool:
+    """A file of the checkout, not something a command wrote (results/, fmus/dist/, *.fmu: .gitignore)."""
+    parts = Path(path).parts
+    for k in range(1, len(parts) + 1):
+        folder, name = "/".join(parts[:k]), parts[k - 1]
+        for pattern in IGNORED:
+            if fnmatch(name, pattern) or (pattern.endswith("/") and fnmatch(folder, pattern.rstrip("/"))):
+                return False
+    return (ROOT / path).exists()
 
 
 def shell_lines(text: str) -> list[list[str]]:
@@ -58,14 +73,14 @@ def check_line(words: list[str], made: list[str]) -> None:
     line = " ".join(words)
 
     def exists(path: str) -> bool:
-        return (ROOT / path).exists() or any(path == m or path.startswith(m.rstrip("/") + "/") for m in made)
+        return in_repository(path) or any(path == m or path.startswith(m.rstrip("/") + "/") for m in made)
 
     if words[0] == "make":
         targets = set(re.findall(r"^([a-z]+):", (ROOT / "Makefile").read_text(), flags=re.M))
         assert set(words[1:]) <= targets, f"{line}: no such make target"
         return
     if words[0] == "cp":
-        assert (ROOT / words[1]).is_file(), f"{line}: {words[1]} does not exist"
+        assert in_repository(words[1]), f"{line}: {words[1]} does not exist"
         made.append(words[2])
         return
     assert words[0] == "uvms-cosim", f"{line}: a README command is uvms-cosim, make or cp"
