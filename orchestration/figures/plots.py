@@ -13,6 +13,7 @@ figures of the rows it wrote.
 from __future__ import annotations
 
 import re
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,13 +56,18 @@ LIMIT = dict(color="0.35", linestyle=":", linewidth=1.2, zorder=4)
 
 
 def _end(fig, run: Run, title: str, note: str | None = None) -> None:
-    notes = [n for n in (note, run.incomplete_note) if n]
+    notes = [textwrap.fill(n, 120) for n in (note, run.incomplete_note) if n]
     fig.suptitle("\n".join([title] + notes), fontsize=12 if not notes else 11)
 
 
 def _legend(ax, **kw) -> None:
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=LEGEND_PT, frameon=False, **kw)
+    """The legend right of the panel, the measured signals first, then references, limits and marks."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        last = ("reference", "limits", "command beyond its limit")
+        order = sorted(range(len(labels)), key=lambda k: (labels[k] in last, last.index(labels[k]) if labels[k] in last else k))
+        ax.legend([handles[k] for k in order], [labels[k] for k in order], loc="center left",
+                  bbox_to_anchor=(1.01, 0.5), fontsize=LEGEND_PT, frameon=False, **kw)
 
 
 def _paper_figures(run: Run) -> list[Path]:
@@ -132,8 +138,8 @@ def fig4_actuators(run: Run, scenario=None) -> Figure:
             if lo is not None:
                 over = (command[:, i] < lo[i]) | (command[:, i] > hi[i])
                 if over.any():
-                    ax.scatter(t[over], applied[over, i], **OVER,
-                               label=None if over_total else "command beyond its limit")
+                    marked = any(c.get_label() == "command beyond its limit" for c in ax.collections)
+                    ax.scatter(t[over], applied[over, i], **OVER, label=None if marked else "command beyond its limit")
                     over_total += int(over.sum())
                     k = int(np.argmax(np.abs(command[:, i])))
                     if worst is None or abs(command[k, i]) / max(hi[i], -lo[i]) > worst[0]:
