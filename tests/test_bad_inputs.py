@@ -205,6 +205,16 @@ SYSTEM_CASES = {
                              "system-level parameter bindings are not supported"),
     "entity-in-model-description": (dict(fmus={"gain2.fmu": _xml("?>", '?><!DOCTYPE x [<!ENTITY big "boom">]>')}),
                                     "DTDs and entities are not allowed"),
+    # issue #24: model-description defects refused by name, not accepted or ended in an internal message
+    "start-above-max": (dict(fmus={"gain2.fmu": _xml(GAIN_U, GAIN_U.replace('<Real start="0"/>', '<Real start="5" max="1"/>'))}),
+                        "gain2.fmu: its model description has 1 problem, the first: variable 'u' (vr 1): its start value "
+                        "5 is outside [-inf, 1] (min, max). Run with --lenient"),
+    "value-reference-not-a-number": (dict(fmus={"gain2.fmu": _xml('name="k" valueReference="0"', 'name="k" valueReference="zero"')}),
+                                     "gain2.fmu: its model description cannot be read: variable 'k': valueReference "
+                                     "'zero' is not an unsigned integer"),
+    "structure-index-of-no-variable": (dict(fmus={"gain2.fmu": _xml('<Unknown index="3" dependencies="2"', '<Unknown index="99" dependencies="2"')}),
+                                       "gain2.fmu: its model description cannot be read: ModelStructure/Outputs/Unknown: "
+                                       "index '99' names no variable (the indices are 1 to 3"),
 }
 
 
@@ -335,7 +345,7 @@ def test_a_scenario_name_can_carry_neither_code_nor_a_path(tmp_path, capsys, nam
     """The scenario's name goes into file names and the FMUs it builds: only a plain identifier is taken."""
     text = PAPER.replace('name = "paper"', f"name = {json.dumps(name)}", 1)
     (tmp_path / "bad.toml").write_text(text)
-    _in_process(capsys, ["build", "--scenario", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "dist")],
+    _in_process(capsys, ["build", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "dist")],
                 "bad.toml: name:")
     assert not (tmp_path / "dist").exists() and not (tmp_path.parent / "escaped").exists()
 
@@ -470,7 +480,7 @@ def test_a_document_name_that_goes_into_file_names_is_bounded(tmp_path, capsys, 
         _refused(capsys, ["sweep", str(spec), "--out", str(tmp_path / "sw")], field)
         return
     (tmp_path / "bad.toml").write_text(_edited(PAPER if kind == "scenario" else AIAUV, *edit))
-    args = ["build", "--scenario", str(tmp_path / "bad.toml")] if kind == "scenario" else \
+    args = ["build", str(tmp_path / "bad.toml")] if kind == "scenario" else \
         ["vehicle", "check", str(tmp_path / "bad.toml")]
     _refused(capsys, args + (["--out", str(tmp_path / "dist")] if kind == "scenario" else []), field, "is too long")
     assert not (tmp_path / "dist").exists()
@@ -487,7 +497,7 @@ def test_a_document_name_that_goes_into_file_names_is_bounded(tmp_path, capsys, 
     (["run", "paper", "--algorithm", "rk4"], "'rk4' is not one of"),
     (["run", "paper", "--step", "0.03", "--stop", "1"], "whole number of steps"),
     (["run", "{tmp}/missing.ssd"], "missing.ssd"),
-    (["build", "--scenario", "paperr"], "paperr: name: no shipped scenario"),
+    (["build", "paperr"], "paperr: name: no shipped scenario"),
 ], ids=["simulate-misspelled", "simulate-bad-step", "simulate-bad-stop", "simulate-misspelled-plant",
         "simulate-infeasible", "run-misspelled", "run-bad-flag", "run-bad-step", "run-missing-system",
         "build-misspelled"])
@@ -595,10 +605,10 @@ def test_a_scheduler_address_that_is_no_dask_scheduler_is_one_line(tmp_path, cap
     assert time.perf_counter() - t0 < 10 and not (tmp_path / "sw").exists()
 
 
-@pytest.mark.parametrize("args", [["--duration", "1e9", "--step", "0.001"], ["--duration", "1e300"]],
+@pytest.mark.parametrize("args", [["--stop", "1e9", "--step", "0.001"], ["--stop", "1e300"]],
                          ids=["long", "absurd"])
 def test_open_loop_has_the_step_limit_of_run_and_simulate(capsys, args):
-    _refused(capsys, ["open-loop", "aiauv", *args], "--duration/--step: ", "steps, more than the 1e+08 a run may have")
+    _refused(capsys, ["open-loop", "aiauv", *args], "--stop/--step: ", "steps, more than the 1e+08 a run may have")
 
 
 # -- §7: vehicles valid but meaningless -----------------------------------------------------------------
@@ -875,7 +885,7 @@ def test_bare_names_stay_shipped_in_a_folder_holding_files_of_those_names(tmp_pa
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["plant"] == "aiauv" and summary["controller_model"] == "aiauv-rigid"
     capsys.readouterr()
-    assert main(["open-loop", "aiauv", "--duration", "0.05", "--json"]) == 0
+    assert main(["open-loop", "aiauv", "--stop", "0.05", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["vehicle"] == "aiauv"
     (tmp_path / "mine.toml").write_text('format = "uvms-vehicle"\nversion = 1\nname = "mine"\nextends = "aiauv"\n')
     assert main(["vehicle", "check", "mine.toml"]) == 0 and capsys.readouterr().out.startswith("ok: mine.toml: mine")
@@ -900,3 +910,83 @@ def test_a_step_timeout_that_is_no_positive_number_of_seconds_is_refused(foreign
     _refused(capsys, ["run", str(foreign["ssd"]), "--stop", "1", "--step-timeout", value, "--out", str(tmp_path / "o")],
              f"error: --step-timeout: must be a positive number of seconds (got {float(value):g})")
     assert not (tmp_path / "o").exists()
+
+
+# -- issue #24: system files with mistakes are refused, not run ------------------------------------
+# The readers refuse what they do not understand (an unknown element or attribute, a signal a function
+# does not have, a count that is not whole, a value given twice, two functions into one input):
+# each would otherwise leave a connection or a value out, or change it, and the run go on.
+_SCALE_IN, _FUNCTIONS = '<Signal function="scale" name="in"/>', "</Functions>"
+_SUM_INTO_U0 = '''<Sum name="s" inputCount="1"/>
+    </Functions>''', '''<SignalConnection>
+            <Variable simulator="fmi1_integrator" name="x"/>
+            <Signal function="s" name="in[0]"/>
+        </SignalConnection>
+        <SignalConnection>
+            <Signal function="s" name="out"/>
+            <Variable simulator="fmi3_template" name="u0"/>
+        </SignalConnection>
+    </Connections>'''
+OSP_MISTAKES = {
+    "misspelled-element": (lambda t: t.replace("VariableConnection>", "VariableConection>", 2),
+                           "<VariableConection> in <Connections>: unknown element (expected SignalConnection"),
+    "wrong-case-attribute": (lambda t: t.replace(" factor=", " Factor="),
+                             "<LinearTransformation> in <Functions>: unknown attribute 'Factor' (it has factor, name, "
+                             "offset; names are case-sensitive)"),
+    "signal-the-function-lacks": (lambda t: t.replace(_SCALE_IN, _SCALE_IN.replace('"in"', '"in[5]"')),
+                                  "SignalConnection to scale.in[5]: the function has no such signal (in, out)"),
+    "fractional-input-count": (lambda t: t.replace(_FUNCTIONS, '<Sum name="s" inputCount="2.7"/>' + _FUNCTIONS),
+                               "function 's' inputCount: not a whole number ('2.7')"),
+    "fractional-dimension": (lambda t: t.replace(_FUNCTIONS, '<VectorSum name="v" inputCount="1" dimension="0.5"/>'
+                                                 + _FUNCTIONS), "function 'v' dimension: not a whole number ('0.5')"),
+    "initial-value-twice": (lambda t: t.replace("</InitialValues>", '''<InitialValue variable="k">
+                    <Real value="3.0"/></InitialValue></InitialValues>''').replace(
+        '<InitialValue variable="x_start">', '<InitialValue variable="x_start"><Real value="1.0"/></InitialValue>'
+        '<InitialValue variable="x_start">', 1), "simulator 'fmi1_integrator': two InitialValues for 'x_start'"),
+    "two-functions-into-one-input": (lambda t: t.replace("</Functions>", _SUM_INTO_U0[0]).replace(
+        "</Connections>", _SUM_INTO_U0[1]), "fmi3_template.u0 is fed by two functions ('scale' and 's')"),
+    "element-of-another-namespace": (lambda t: t.replace("<Algorithm>", '<x:Note xmlns:x="urn:x"/><Algorithm>'),
+                                     "<Note> in <OspSystemStructure>: unknown element"),
+}
+
+
+@pytest.mark.parametrize("case", list(OSP_MISTAKES))
+def test_an_osp_system_structure_with_a_mistake_is_refused_by_name(foreign, tmp_path, capsys, case):
+    edit, reason = OSP_MISTAKES[case]
+    path = _osp_variant(foreign, tmp_path, edit)
+    assert path.read_text() != foreign["ssd"].parent.joinpath("OspSystemStructure.xml").read_text()
+    _refused(capsys, ["run", str(path), "--stop", "1", "--out", str(tmp_path / "out")], str(path), reason)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_nameless_variable_group_is_refused_rather_than_matched_by_another(tmp_path):
+    from uvms.orchestration.cosim.osp import read_groups
+    from uvms.plant.errors import UvmsError
+
+    path = tmp_path / "m_OspModelDescription.xml"
+    path.write_text('<OspModelDescription xmlns="https://open-simulation-platform.com/OspModelDescription/1.0.0">'
+                    '<VariableGroups><Generic><Variable ref="y"/></Generic></VariableGroups></OspModelDescription>')
+    with pytest.raises(UvmsError, match="a <Generic> variable group without a name"):
+        read_groups(path)
+
+
+_K = '<ssv:Parameter name="k"><ssv:Real value="-0.5"/></ssv:Parameter>'
+SSD_MISTAKES = {
+    "parameter-bound-twice": (lambda t: t.replace(_K, _K + _K.replace("-0.5", "3.0")),
+                              "component 'fmi2_gain': parameter 'k' is bound twice"),
+    "connector-kind-against-the-fmu": (lambda t: t.replace('name="p0" kind="parameter"', 'name="p0" kind="input"'),
+                                       "component 'fmi3_template': connector 'p0' is of kind input, but the FMU's "
+                                       "variable has causality parameter"),
+    "connector-type-against-the-fmu": (lambda t: t.replace('name="k" kind="parameter"><ssc:Real/>',
+                                                           'name="k" kind="parameter"><ssc:Integer/>'),
+                                       "component 'fmi2_gain': connector 'k' is of type Integer, but the FMU's "
+                                       "variable is of type Real"),
+}
+
+
+@pytest.mark.parametrize("case", list(SSD_MISTAKES))
+def test_an_ssd_that_binds_twice_or_contradicts_its_fmus_is_refused(foreign, tmp_path, case):
+    edit, reason = SSD_MISTAKES[case]
+    path = _variant(foreign, tmp_path, ssd=edit)
+    assert path.read_text() != foreign["ssd"].read_text()
+    _cli(["run", str(path), "--stop", "1", "--out", str(tmp_path / "out")], reason, tmp_path / "out")

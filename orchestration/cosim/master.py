@@ -33,7 +33,7 @@ from .batch import Batch
 from .fmi import Component, CosimError, Terminated
 from .guard import HERE, ExitHook, ProcessEnds, Watchdog
 from .system import SystemDescription
-from .wiring import Wiring, expand_arrays, loop_through, order
+from .wiring import Wiring, check_connectors, expand_arrays, loop_through, order
 
 log = logging.getLogger(__name__)
 
@@ -243,6 +243,7 @@ def _loop(components, system, settings, record, on_row, policy, pending) -> Outc
             comp.set_start_values(system.start_values.get(comp.name, {}))
         links = expand_arrays({n: c.vars for n, c in components.items()}, system.connections)
         wiring = Wiring(components, links, record)
+        check_connectors(components, system)  # after the connections' own checks, which say more
         plan = Plan.of(components, wiring, order(components, links), compiled=policy is jacobi)
         initialize(components, wiring, links, settings)
         may_end = [c for c in components.values() if c.version == "3.0"]  # terminateSimulation after a step
