@@ -1,15 +1,19 @@
 """``uvms-cosim plot DIR``: the paper's Figs. 3-5 from a results.csv (of ``simulate`` or ``run``).
 
-Fig. 3: references and task trajectories; Fig. 4: joint angles, joint torques and thruster forces;
-Fig. 5: error norms (the pose task split into translation and rotation, as in the paper);
-plus a picture sequence of the vehicle's body (top and side views) when the link poses are known.
-A system run (no task columns: any FMUs) gets each recorded output against time instead, and an
-incomplete run (failed or interrupted) gets the figures of the rows it wrote.
+Fig. 3: each task's value against its reference, one unit an axis (the CG task with its rotational
+momentum h_rot, a pose task with its orientation as roll, pitch, yaw); Fig. 4: joint angles and the
+applied joint torques and thruster forces, the commands held to the actuators' limits and any command
+beyond them marked; Fig. 5: the norms of the tracking errors and of the sliding variables, the pose
+task split into translation and rotation, as in the paper. Plus a picture sequence of the body when
+the link poses are known, and figures.md, the index. A system run (no task columns: any FMUs) gets
+each recorded output against time instead, and an incomplete run (failed or interrupted) gets the
+figures of the rows it wrote.
 """
 
 from __future__ import annotations
 
 import re
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,13 +56,18 @@ LIMIT = dict(color="0.35", linestyle=":", linewidth=1.2, zorder=4)
 
 
 def _end(fig, run: Run, title: str, note: str | None = None) -> None:
-    notes = [n for n in (note, run.incomplete_note) if n]
+    notes = [textwrap.fill(n, 120) for n in (note, run.incomplete_note) if n]
     fig.suptitle("\n".join([title] + notes), fontsize=12 if not notes else 11)
 
 
 def _legend(ax, **kw) -> None:
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=LEGEND_PT, frameon=False, **kw)
+    """The legend right of the panel, the measured signals first, then references, limits and marks."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        last = ("reference", "limits", "command beyond its limit")
+        order = sorted(range(len(labels)), key=lambda k: (labels[k] in last, last.index(labels[k]) if labels[k] in last else k))
+        ax.legend([handles[k] for k in order], [labels[k] for k in order], loc="center left",
+                  bbox_to_anchor=(1.01, 0.5), fontsize=LEGEND_PT, frameon=False, **kw)
 
 
 def _paper_figures(run: Run) -> list[Path]:
@@ -129,8 +138,8 @@ def fig4_actuators(run: Run, scenario=None) -> Figure:
             if lo is not None:
                 over = (command[:, i] < lo[i]) | (command[:, i] > hi[i])
                 if over.any():
-                    ax.scatter(t[over], applied[over, i], **OVER,
-                               label=None if over_total else "command beyond its limit")
+                    marked = any(c.get_label() == "command beyond its limit" for c in ax.collections)
+                    ax.scatter(t[over], applied[over, i], **OVER, label=None if marked else "command beyond its limit")
                     over_total += int(over.sum())
                     k = int(np.argmax(np.abs(command[:, i])))
                     if worst is None or abs(command[k, i]) / max(hi[i], -lo[i]) > worst[0]:
@@ -256,8 +265,10 @@ def body_sequence_figure(run: Run) -> Figure | None:
     fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.5))
     for k in np.linspace(0, len(run.rows) - 1, 6).astype(int):
         pts = np.array([[run.column(f"plant.links.{n}.p[{i}]")[k] for i in (1, 2, 3)] for n in names])
-        top.plot(pts[:, 0], pts[:, 1], "o-", markersize=3, label=f"t = {run.time[k]:.1f} s")
-        side.plot(pts[:, 0], pts[:, 2], "o-", markersize=3)
+        line, = top.plot(pts[:, 0], pts[:, 1], "o-", markersize=3, label=f"t = {run.time[k]:.1f} s")
+        side.plot(pts[:, 0], pts[:, 2], "o-", markersize=3, color=line.get_color())
+        for ax, j in ((top, 1), (side, 2)):  # the base link's origin: the chain's first end
+            ax.plot(pts[0, 0], pts[0, j], "s", markersize=7, color=line.get_color())
     top.set_title("top view (seen from above)", fontsize=10)
     side.set_title("side view (seen from starboard)", fontsize=10)
     top.set_ylabel("y east [m]")
@@ -268,6 +279,6 @@ def body_sequence_figure(run: Run) -> Figure | None:
         ax.set_xlabel("x north [m]")
         ax.grid(True, linewidth=0.3, alpha=0.5)
     top.legend(fontsize=LEGEND_PT)
-    _end(fig, run, "the body's link origins (dots, joined tail to head) at six instants")
+    _end(fig, run, "the body's link origins at six instants (square: the base link's)")
     fig.tight_layout()
     return fig

@@ -22,12 +22,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
-from uvms.controller.feasibility import check_feasibility
-from uvms.controller.scenario import build_controller, load_scenario
+from uvms.controller.scenario import load_scenario
+from uvms.common.phases import phase
 from uvms.fmus.build import Staging
 from uvms.fmus.native_build import build_flavour
 from .interface import interface_connections
-from uvms.plant.compiled import compile_seconds
 from uvms.plant.errors import UvmsError
 
 from ..cosim.archives import read_model_description
@@ -39,7 +38,8 @@ from ..cosim.osp import read_osp
 from ..cosim.results import FLUSH_S, ResultsWriter
 from .metrics import metrics_of_results, task_specs
 from .summary import incomplete as incomplete_summary, scenario_info
-from .options import check_times
+from .folder import replace_earlier_run
+from .options import FEASIBILITY, check_assumption_3, check_times
 from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from ..cosim.system import SystemDescription
 from ..cosim.wiring import expand_arrays
@@ -211,7 +211,8 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
     """Co-simulate the components of a system file, recording every output (or those the options'
     globs select). Keyword arguments set fields of ``options``."""
     options = _options(options, kwargs)
-    system = read_system(path, out_dir)
+    with phase("reading the system"):
+        system = read_system(path, out_dir)
     started = False
     try:
         plant = Path(options.plant) if options.plant is not None else None
@@ -227,6 +228,8 @@ def run_system(path: Path, out_dir: Path, options: RunOptions | None = None, pro
         settings = options.settings(step, stop)
         check_times(settings.step, settings.stop)
         started = True  # the earlier results are replaced from here on
+        replace_earlier_run(out_dir, keep=[path, *system.components.values(),
+                                           *([system.extracted] if system.extracted is not None else [])])
         return _run(system, record, out_dir, settings, {"system": system.name, "system_file": str(path)},
                     progress, kinds=kinds(mds, record), on_end=_removing(system, out_dir, options))
     finally:
@@ -271,30 +274,28 @@ def _run(system: SystemDescription, record, out_dir: Path, settings: Settings, i
         if on_end is not None:
             on_end(exc)
 
-    wall0, compiled0 = time.perf_counter(), compile_seconds()
+    wall0 = time.perf_counter()
     try:
         outcome = run(system, settings, record, on_row=on_row, on_end=ending)
-        summary = _summary(system, settings, info, outcome, time.perf_counter() - wall0, compile_seconds() - compiled0)
-        if metrics is not None:
-            writer.close()
-            summary.update(metrics(out_dir / "results.csv"))
-        writer.finish(summary)
+        summary = _summary(system, settings, info, outcome, time.perf_counter() - wall0)
+        with phase("writing the results and the summary"):
+            if metrics is not None:
+                writer.close()
+                summary.update(metrics(out_dir / "results.csv"))
+            writer.finish(summary)
     except BaseException as exc:  # a failure, Ctrl-C or SIGTERM: the rows so far stay, marked incomplete
         incomplete(exc)
         raise
     return summary
 
 
-def _summary(system: SystemDescription, settings: Settings, info: dict, outcome, wall: float,
-             compiling: float) -> dict:
-    """summary.json of a finished run (the metrics of a scenario run aside); ``compiling``: the seconds
-    of kernel compilation the run paid (reported beside the loop's real-time factor, not in it)."""
+def _summary(system: SystemDescription, settings: Settings, info: dict, outcome, wall: float) -> dict:
+    """summary.json of a finished run (the metrics of a scenario run aside)."""
     summary = {"complete": True, **info, "algorithm": settings.algorithm, "step_s": settings.step,
                "stop_s": outcome.end_time, "rows": outcome.rows,
                "wall_time_s": info.get("build_time_s", 0.0) + wall,  # with the build, before this
                "real_time_factor": outcome.end_time / outcome.loop_s if outcome.loop_s > 0 else None,  # the loop
-               "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s,
-               "compile_time_s": info.get("compile_time_s", 0.0) + compiling}  # with what the build compiled
+               "setup_time_s": outcome.setup_s, "loop_time_s": outcome.loop_s}
     if system.step_sizes:
         summary["step_multiples"] = outcome.rates
     if outcome.terminated_by is not None:
@@ -308,25 +309,26 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     """Build the scenario's FMUs and co-simulate them. ``options.plant``: another plant vehicle
     (shipped name or .toml, built for the scenario) or a plant FMU (.fmu) that meets docs/interface.md.
     Keyword arguments set fields of ``options``."""
-    began, compiled_at_start = time.perf_counter(), compile_seconds()
+    began = time.perf_counter()
     options = _options(options, kwargs)
     plant = options.plant
     plant_fmu = Path(plant) if plant is not None and str(plant).endswith(".fmu") else None
     vehicle = None if plant_fmu is not None else plant
-    scen = load_scenario(scenario, plant=vehicle)
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=vehicle)
     h = scen.step if options.step is None else float(options.step)
     t_end = scen.duration if options.stop is None else float(options.stop)
     check_times(h, t_end)
     if options.feasibility:  # Assumption 3 checked before anything is built, as simulate does
-        controller, trajectories = build_controller(scen)
-        check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, t_end, max(h, 0.02),
-                          scen.min_singular_value, scen.source, scen.check_joint_limits)
+        with phase(FEASIBILITY):
+            check_assumption_3(scen, t_end, max(h, 0.02))
     controller_fmu = options.controller_fmu
     given = [Path(f) for f in (plant_fmu, controller_fmu) if f is not None]
     # The FMUs are built beside OUT/fmus and moved into it only once every check of the run has passed,
     # so that a refused run leaves an earlier run's FMUs as they were.
     with Staging(out_dir / "fmus") as staging:
-        staged = build_flavour(scenario, vehicle, out_dir / "fmus", staging, options.fmus)
+        with phase("building the FMUs"):
+            staged = build_flavour(scenario, vehicle, out_dir / "fmus", staging, options.fmus)
         system, _ = default_system(scen, staged)
         system = swap_components(system, plant_fmu, controller_fmu, options.lenient)
         mds = {k: read_model_description(p, lenient=options.lenient) for k, p in system.components.items()}
@@ -342,6 +344,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
         # a given FMU is used as it is and never built over, even when it lies in OUT/fmus under the name
         # the build gives the scenario's own
         staging.names = [n for n in staging.names if not any(_same_file(f, staging.final(n)) for f in given)]
+        replace_earlier_run(out_dir, keep=[*given, staging.folder])  # every check passed: the run starts
         staging.commit()
     system = replace(system, components={k: staging.final(p.name) if Path(p).parent == staging.folder else p
                                          for k, p in system.components.items()})
@@ -350,8 +353,8 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     def metrics(csv: Path) -> dict:
         return metrics_of_results(csv, task_specs(scen), scen.convergence_time, h,
                                   [a.name for a in v.thrusters] + [j.name for j in v.joints])
-    # before the run: loading the scenario, the feasibility check and the build (where a first run compiles)
-    info.update(build_time_s=time.perf_counter() - began, compile_time_s=compile_seconds() - compiled_at_start)
+    # before the run: loading the scenario, the feasibility check and the build
+    info.update(build_time_s=time.perf_counter() - began)
     return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),
                 on_end=options.on_process_end)
 
