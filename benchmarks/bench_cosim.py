@@ -27,6 +27,8 @@ def main() -> None:
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print(f"paper scenario, {scen.duration:g} s at {scen.step:g} s (100 Hz), CSV results written by both:")
     loop = co["loop_time_s"]
+    print(f"run paper RTF {scen.duration / loop:.1f} (target >= 100, issue 19); simulate paper RTF {scen.duration / s:.1f} "
+          f"(target >= 150)")
     print(f"  co-simulation (fmpy master, 3 FMUs, Jacobi)  wall {co['wall_time_s']:6.2f} s   RTF {scen.duration / loop:5.1f}"
           f" over the stepping loop (target >= 35), {scen.duration / co['wall_time_s']:.1f} with the FMUs' loading")
     print(f"    of which loading, instantiating, initialising the FMUs {co['setup_time_s']:.2f} s, "
