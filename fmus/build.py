@@ -225,7 +225,7 @@ def _build_all(scen: Scenario, kinds: tuple[str, ...], staging: Staging) -> dict
             target = staging.path(name)
             log.info("building %s", staging.final(name))
             built = _build_one(kind, spec, scen, slug, carried, inputs, runtime, work)
-            _repack(built, target, spec.model_name, binary, runtime)
+            _repack(built, target, spec.model_name, binary, runtime, carried.bytecode())
             check_fmu_runs(target, scen.step)
             paths[kind] = target
     return paths
@@ -314,9 +314,11 @@ def compile_binary(work: Path) -> Path:
     return out
 
 
-def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: str) -> None:
-    """The FMU as shipped: this project's binary in place of pythonfmu's, no Windows binary, no
-    compiled Python, entries sorted with fixed dates, the GUID derived from the content."""
+def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: str,
+            bytecode: dict[str, bytes]) -> None:
+    """The FMU as shipped: this project's binary in place of pythonfmu's, no Windows binary, the
+    compiled Python of the carried code only (``bytecode``: entry -> content; pythonfmu's builder
+    leaves every __pycache__ out), entries sorted with fixed dates, the GUID derived from the content."""
     with zipfile.ZipFile(built) as src:
         entries = {}
         for item in src.infolist():
@@ -324,6 +326,7 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
             if item.is_dir() or name.startswith("binaries/") or "__pycache__/" in name or name.endswith(".pyc"):
                 continue
             entries[name] = src.read(name)
+    entries.update(bytecode)
     entries[f"binaries/linux64/{identifier}.so"] = binary.read_bytes()
     entries["resources/uvms_python.txt"] = runtime.encode()
     entries["modelDescription.xml"] = _reproducible_description(entries)

@@ -94,17 +94,18 @@ def build_plant_fmu3(vehicle: str, out_dir: Path, *, stop_time: float = 40.0, st
                                          canHandleVariableCommunicationStepSize=True)
         finally:
             sys.modules.pop(module_name, None)
-        _repack(built, staging.path(name))
+        _repack(built, staging.path(name), carried.bytecode())
         staging.commit()
     return staging.final(name)
 
 
-def _repack(built: Path, target: Path) -> None:
-    """The FMU without the Windows binary (the recorded Python environment is this one) nor compiled
-    Python, reproducible (see build.py)."""
+def _repack(built: Path, target: Path, bytecode: dict[str, bytes]) -> None:
+    """The FMU without the Windows binary (the recorded Python environment is this one), with the
+    compiled Python of the carried code only (``bytecode``), reproducible (see build.py)."""
     with zipfile.ZipFile(built) as src:
         entries = {item.filename: src.read(item.filename) for item in src.infolist()
                    if not (item.is_dir() or item.filename.startswith("binaries/x86_64-windows/")
                            or "__pycache__/" in item.filename or item.filename.endswith(".pyc"))}
+    entries.update(bytecode)
     entries["modelDescription.xml"] = _reproducible_description(entries, token="instantiationToken")
     _write_archive(target, entries)

@@ -23,6 +23,7 @@ import functools
 import hashlib
 import importlib.metadata
 import importlib.util
+import marshal
 import re
 import sys
 from dataclasses import dataclass, field
@@ -47,6 +48,11 @@ class CarriedCode:
     def manifest(self) -> dict[str, str]:
         """Path inside the package -> sha256 of its content, as the loader checks the extracted code."""
         return {name: hashlib.sha256(data).hexdigest() for name, data in sorted(self.files.items())}
+
+    def bytecode(self) -> dict[str, bytes]:
+        """The FMU archive's entries of the carried modules' compiled Python (``_bytecode``)."""
+        return {f"resources/code/{self.package}/{name}": data for name, data in sorted(self.files.items())
+                if name.endswith(".pyc")}
 
     def write(self, folder: Path) -> Path:
         """Write the package into ``folder``; returns its root."""
@@ -108,7 +114,27 @@ def collect() -> CarriedCode:
     files = {name: _REFERENCE.sub(package.encode() + rb".\1", data) if name.endswith(".py") else data
              for name, data in originals.items()}
     files["__init__.py"] = b'"""The uvms package of uvms-cosim, as an FMU carries it (see uvms.fmus.carry)."""\n'
+    files.update(_bytecode(package, files))
     return CarriedCode(package, files, sources)
+
+
+def _bytecode(package: str, files: dict[str, bytes]) -> dict[str, bytes]:
+    """The carried modules compiled for this Python (``__pycache__/<module>.<tag>.pyc``, PEP 552
+    unchecked-hash pycs: valid wherever the FMU is extracted, whatever the files' dates), so that the
+    first load on a machine compiles nothing (compiling the sources was half of a first
+    fmi2Instantiate). Another Python ignores them and compiles the sources."""
+    tag = sys.implementation.cache_tag
+    if tag is None:
+        return {}
+    flags = (0b01).to_bytes(4, "little")  # hash-based, not checked against the source
+    compiled = {}
+    for name, data in files.items():
+        if name.endswith(".py"):
+            path = Path(name)
+            code = compile(data, f"{package}/{name}", "exec", dont_inherit=True)
+            pyc = importlib.util.MAGIC_NUMBER + flags + importlib.util.source_hash(data) + marshal.dumps(code)
+            compiled[(path.parent / "__pycache__" / f"{path.stem}.{tag}.pyc").as_posix()] = pyc
+    return compiled
 
 
 def _distribution(module: str) -> str:
