@@ -1,6 +1,7 @@
 """The plant's C core (plant/core/plant.h) bound to Python: a model's ints/reals buffers, built and
 checked from its arrays, and one ``PlantCore`` per model holding the C model, its data block and
-the staging arrays of every call.
+the staging arrays of every call (so a model's evaluations are not for concurrent use by several
+threads).
 
 Each call copies its inputs into arrays allocated once (whose addresses are taken once), makes one
 ctypes call that does the whole evaluation, and returns copies of the outputs: a call from Python
@@ -131,7 +132,6 @@ _SIGNATURES = {
     "uvms_plant_rnea": ([_P] * 7, None),
     "uvms_plant_aba": ([_P] * 7, c_int),
     "uvms_joint_rotations": ([_P] * 3, None),
-    "uvms_plant_call": ([c_int, _P], c_int),
 }
 # the op codes of uvms_plant_call (plant.h)
 CALL_ADVANCE, CALL_FORWARD_DYNAMICS, CALL_INVERSE_DYNAMICS, CALL_MASS_MATRIX, CALL_CONFIGURATION = 0, 1, 2, 3, 4
@@ -144,6 +144,14 @@ def _f(name: str):
     if fn is None:
         argtypes, restype = _SIGNATURES[name]
         fn = _fn[name] = ccore.declare(name, argtypes, restype, gil=True)
+    return fn
+
+
+def _raw_call():
+    """uvms_plant_call with its result type only: its two arguments are passed prepared (``_prepare``)."""
+    fn = _fn.get("raw uvms_plant_call")
+    if fn is None:
+        fn = _fn["raw uvms_plant_call"] = ccore.declare("uvms_plant_call", None, c_int, gil=True)
     return fn
 
 
@@ -190,9 +198,9 @@ class PlantCore:
         self._step, self._zeros_N = B(2), B(N)
         # the staging arrays the hot calls write, as plain attributes
         self._nxi, self._xi_a, self._zeta_a, self._u_a = 7 + self.n, self._xi.a, self._zeta.a, self._u.a
-        self._theta_a, self._water23, self._vN_a, self._NN_a = self._theta.a, self._water.a.reshape(2, 3), \
+        self._theta_a, self._water23, self._vN_a, self._NN_a = self._theta.a[: self.n], self._water.a.reshape(2, 3), \
             self._vN.a, self._NN.a
-        self._call, self._vectors, self._prepared = _f("uvms_plant_call"), [], {}
+        self._call, self._vectors, self._prepared = _raw_call(), [], {}
         m_p, d_p = self.m_ptr, self.d_ptr
         xi, zeta, u, zd, th, w = self._xi.p, self._zeta.p, self._u.p, self._zeta_dot.p, self._theta.p, self._water.p
         vN, NN, NN2, R, o, J, v3 = self._vN.p, self._NN.p, self._NN2.p, self._R.p, self._o.p, self._J.p, self._v3.p
@@ -215,11 +223,13 @@ class PlantCore:
         self._c_momenta = {(vc, fl): P(CALL_MOMENTA, m_p, d_p, xi, zeta, v3 if vc else None, self._v6.p,
                                        self._v6b.p if fl else None) for vc in (False, True) for fl in (False, True)}
 
-    def _prepare(self, op: int, *pointers) -> tuple[int, int]:
-        """(op, address of the argument vector) for ``uvms_plant_call``; the vector is kept alive here."""
+    def _prepare(self, op: int, *pointers) -> tuple[int, c_void_p]:
+        """(op, the argument vector's address) for ``uvms_plant_call``, as ctypes passes them without
+        conversion (the call is declared without argtypes: an int and a c_void_p go through as they are);
+        the vector is kept alive here."""
         vector = (c_void_p * len(pointers))(*pointers)
         self._vectors.append(vector)
-        return op, ctypes.addressof(vector)
+        return op, c_void_p(ctypes.addressof(vector))
 
     # -- staging -------------------------------------------------------------------------------
     def _set(self, buf: _Buffer, value, name: str) -> int:
@@ -292,7 +302,10 @@ class PlantCore:
 
     def forward_dynamics(self, xi, zeta, u, water=None) -> np.ndarray:
         current = self._stage(xi, zeta, water)
-        self._set(self._u, u, "u")
+        try:
+            self._u_a[...] = u
+        except (TypeError, ValueError):
+            raise StateError(f"u: expected {self.m + self.n} numbers (got {np.shape(u)})") from None
         op, args = self._c_fd[current]
         status = self._call(op, args)
         if status == UVMS_OK:
@@ -325,8 +338,10 @@ class PlantCore:
         return self._vN.a.copy()
 
     def mass_matrix(self, theta) -> np.ndarray:
-        if self.n:
-            self._set(self._theta, theta, "theta")
+        try:
+            self._theta_a[...] = theta
+        except (TypeError, ValueError):
+            raise StateError(f"theta: expected {self.n} numbers (got {np.shape(theta)})") from None
         op, args = self._c_mass
         self._call(op, args)
         return self._NN_a.copy()

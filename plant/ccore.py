@@ -61,8 +61,10 @@ def declare(name: str, argtypes: list, restype=ctypes.c_int, gil: bool = False):
     global _pylib
     if gil and _pylib is None:
         _pylib = ctypes.PyDLL(lib()._name)
-    fn = getattr(_pylib if gil else lib(), name)
-    fn.argtypes, fn.restype = argtypes, restype
+    fn = (_pylib if gil else lib())[name]  # a function object of its own (its argtypes are not shared)
+    if argtypes is not None:  # None: undeclared, the caller passes ctypes objects (no conversion per call)
+        fn.argtypes = argtypes
+    fn.restype = restype
     return fn
 
 
