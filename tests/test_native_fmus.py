@@ -588,3 +588,19 @@ def test_native_and_pythonfmu_fmus_give_the_same_run(scenario, tmp_path):
     (hn, n), (hp, p) = results["native"], results["python"]
     assert hn == hp
     np.testing.assert_allclose(n, p, rtol=1e-12, atol=1e-12)
+
+
+def test_a_missing_cross_compiler_skips_its_platform_with_one_log_line(tmp_path, monkeypatch, caplog):
+    import logging
+
+    from uvms.fmus import native_build
+
+    real = shutil.which
+    monkeypatch.setattr(native_build.shutil, "which",
+                        lambda name, *a, **k: None if name == "x86_64-w64-mingw32-gcc" else real(name, *a, **k))
+    with caplog.at_level(logging.WARNING, logger="uvms.fmus.native_build"):
+        paths = build_native_fmus("paper", out_dir=tmp_path, kinds=("reference",))
+    lines = [r.getMessage() for r in caplog.records if "x86_64-w64-mingw32-gcc" in r.getMessage()]
+    assert lines == ["build: x86_64-w64-mingw32-gcc not found: no win64 binary (install it to build for that platform)"]
+    names = zipfile.ZipFile(paths["reference"]).namelist()
+    assert "binaries/linux64/ReferenceGenerator.so" in names and not any(n.startswith("binaries/win64") for n in names)
