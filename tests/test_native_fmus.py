@@ -604,3 +604,20 @@ def test_a_missing_cross_compiler_skips_its_platform_with_one_log_line(tmp_path,
     assert lines == ["build: x86_64-w64-mingw32-gcc not found: no win64 binary (install it to build for that platform)"]
     names = zipfile.ZipFile(paths["reference"]).namelist()
     assert "binaries/linux64/ReferenceGenerator.so" in names and not any(n.startswith("binaries/win64") for n in names)
+
+
+def test_the_fmi3_closed_loop_in_the_project_master_equals_simulate(native, closed_loop):
+    """The three FMI 3.0 FMUs (native arrays, wired element by element) in the master: simulate's results."""
+    from uvms.orchestration.cosim.archives import read_model_description as read
+    from uvms.orchestration.cosim.master import Settings, run
+    from uvms.orchestration.cosim.system import SystemDescription
+    from uvms.orchestration.run.interface import interface_connections
+
+    _, system2, header, expected = closed_loop
+    mds = {k: read(native[3][k]) for k in KINDS}
+    links = interface_connections(mds["plant"], mds["controller"], mds["reference"])
+    system = SystemDescription("paper-fmi3", {k: native[3][k] for k in KINDS}, links, system2.start_values, 0.01, STOP)
+    record = [tuple(c.split(".", 1)) for c in header[1:]]
+    rows = []
+    run(system, Settings(0.01, STOP), record, on_row=lambda t, row: rows.append([t, *row]))
+    np.testing.assert_allclose(np.array(rows, dtype=float), expected, rtol=1e-12, atol=1e-12)
