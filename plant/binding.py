@@ -292,10 +292,13 @@ class PlantCore:
         step = self._step.a
         step[0], step[1] = dt, substeps
         call = self._prepared.get(water_p)
-        if call is None:
-            call = self._prepared[water_p] = self._prepare(CALL_ADVANCE, self.m_ptr, self.d_ptr, self._x.p, self._u.p,
-                                                           water_p, self._x_out.p, self._step.p)
-        return self._call(*call)
+        if call is None:  # one vector per water buffer (a plant's own); a few kept, not one per plant ever made
+            if len(self._prepared) >= 16:
+                self._prepared.clear()
+            vector = (c_void_p * 7)(self.m_ptr, self.d_ptr, self._x.p, self._u.p, water_p, self._x_out.p,
+                                    self._step.p)
+            call = self._prepared[water_p] = (CALL_ADVANCE, c_void_p(ctypes.addressof(vector)), vector)
+        return self._call(call[0], call[1])
 
     def state_out(self) -> np.ndarray:
         return self._x_out.a.copy()
