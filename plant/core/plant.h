@@ -66,8 +66,7 @@ typedef struct {
     double *U;        /* (nb,6) ABA IA_i S_i */
     double *Dd;       /* (nb) ABA S_i^T U_i */
     double *uu;       /* (nb) ABA tau_i - S_i^T pA_i */
-    double *Ia;       /* (6,6) ABA inertia passed to the parent, Cholesky factor */
-    double *work;     /* (6,3,3) inertia transform scratch */
+    double *Ia;       /* (6,6) ABA: the base's Cholesky factor */
     double *R;        /* (nb,3,3) link rotations (world) */
     double *o;        /* (nb,3) link origins (world) */
     double *J;        /* (nb,6,N) body Jacobians */
