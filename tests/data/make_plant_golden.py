@@ -5,7 +5,8 @@ tests/data/plant/. Deterministic: the same code gives the same files.
     python tests/data/make_plant_golden.py [model ...]
 
 Recorded from the numba kernels before they were ported to C (issue #19), so that the C core is held
-to what they gave. To keep the files small (a few MB in all):
+to what they gave: the files come from commit 50a2bb7 (run there, with the numba plant, to reproduce
+them); run on later code, this script records what the C core gives. To keep the files small (a few MB in all):
 * an output equal, at every state, to one recorded before it (to rounding: a numpy and a compiled
   evaluation of one formula) is stored as an alias of it (``aliases``: "name=earlier");
 * every output is stored in full for the first ``full_states`` states (as many as fit in FULL_BUDGET
