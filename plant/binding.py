@@ -336,7 +336,8 @@ class PlantCore:
         return self._vN.a.copy()
 
     def coriolis_forces(self, theta, zeta) -> np.ndarray:
-        _f("uvms_plant_coriolis_forces")(self.m_ptr, self.d_ptr, self._theta_p(theta), self._set(self._zeta, zeta, "zeta"),
+        _f("uvms_plant_coriolis_forces")(self.m_ptr, self.d_ptr, self._theta_p(theta),
+                                         self._set(self._zeta, zeta, "zeta"),
                                          self._vN.p)
         return self._vN.a.copy()
 

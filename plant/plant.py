@@ -139,9 +139,11 @@ class Plant:
                 status = status or core.advance_state(self._x if k == 0 else None, self._set_water(w), length,
                                                       max(1, math.ceil(length / self.max_step - 1e-9)))
         if status == 1:
-            raise StateError(f"t = {self.time:.6g} s: an articulated-body inertia became singular; state left unchanged")
+            raise StateError(f"t = {self.time:.6g} s: an articulated-body inertia became singular; "
+                             f"state left unchanged")
         if status != 0:
-            raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); state left unchanged")
+            raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); "
+                             f"state left unchanged")
         self._x = core.state_out()
         self.time += float(dt)
         return self._x.copy()

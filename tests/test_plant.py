@@ -66,8 +66,8 @@ def test_accuracy_does_not_depend_on_the_interval_asked_for(models):
 
 def test_the_published_derived_signals_equal_the_kinematics_they_stand_for():
     """PlantSignals computes the link poses, the CG and both momenta in one compiled call each: the same
-    numbers (the quaternions to rounding) as link_poses with rot_to_quat per link, cg_position and the two momenta computed alone
-    (here in a current, where the fluid's impulse is taken on the relative velocities)."""
+    numbers (the quaternions to rounding) as link_poses with rot_to_quat per link, cg_position and the two
+    momenta computed alone (here in a current, where the fluid's impulse is taken on the relative velocities)."""
     from uvms.plant import build_model, cg_position, link_poses, load_vehicle, momentum, rigid_body_momentum
     from uvms.plant.signals import PlantSignals
     from uvms.plant.spatial import rot_to_quat

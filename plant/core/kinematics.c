@@ -113,7 +113,8 @@ void uvms_link_jacobians(const uvms_plant_model *m, const uvms_plant_data *d, co
             xmotion(E, r, col, out);
             UVMS_UNROLL
             for (int b = 0; b < 6; b += 3) {
-                const double x0 = J[i * S + b * N + c], x1 = J[i * S + (b + 1) * N + c], x2 = J[i * S + (b + 2) * N + c];
+                const double x0 = J[i * S + b * N + c], x1 = J[i * S + (b + 1) * N + c],
+                             x2 = J[i * S + (b + 2) * N + c];
                 Jd[i * S + b * N + c] = out[b] - (w1 * x2 - w2 * x1);
                 Jd[i * S + (b + 1) * N + c] = out[b + 1] - (w2 * x0 - w0 * x2);
                 Jd[i * S + (b + 2) * N + c] = out[b + 2] - (w0 * x1 - w1 * x0);
@@ -128,7 +129,8 @@ void uvms_centre_of_gravity(const uvms_plant_model *m, const double *R, const do
     for (int i = 0; i < m->nb; i++) {
         const double mi = m->mass[i], *c = m->cg + 3 * i, *Ri = R + 9 * i;
         UVMS_UNROLL
-        for (int r = 0; r < 3; r++) s[r] += mi * (o[3 * i + r] + Ri[3 * r] * c[0] + Ri[3 * r + 1] * c[1] + Ri[3 * r + 2] * c[2]);
+        for (int r = 0; r < 3; r++)
+            s[r] += mi * (o[3 * i + r] + Ri[3 * r] * c[0] + Ri[3 * r + 1] * c[1] + Ri[3 * r + 2] * c[2]);
         total += mi;
     }
     UVMS_UNROLL
