@@ -431,16 +431,26 @@ def _callbacks(logger):
     return callbacks
 
 
-def _resolved_inputs(scen: Scenario, folder: Path) -> list[Path]:
-    """Standalone copies (``extends`` merged) of the plant vehicle, the controller's model and the
-    scenario, whose vehicles then point at those copies."""
+def standalone_documents(scen: Scenario) -> dict[str, dict]:
+    """The scenario as three self-contained documents (``extends`` merged): ``scenario.toml``, whose
+    vehicles are the two others, ``plant.toml`` and ``controller_model.toml``. The FMUs carry them, and
+    a sweep's point is written as them (run again as ``run OUT/points/<id>/scenario.toml``)."""
     scen_doc = tomllib.loads(scen.path.read_text())
     scen_doc["vehicle"], scen_doc["controller_model"] = "plant.toml", "controller_model.toml"
-    docs = {"plant.toml": _read_toml(scen.plant_path), "controller_model.toml": _read_toml(scen.controller_path),
-            "scenario.toml": scen_doc}
-    paths = []
-    for name, doc in docs.items():
+    docs = {"scenario.toml": scen_doc, "plant.toml": _read_toml(scen.plant_path),
+            "controller_model.toml": _read_toml(scen.controller_path)}
+    for doc in docs.values():
         doc.pop("extends", None)
+    return docs
+
+
+def _resolved_inputs(scen: Scenario, folder: Path) -> list[Path]:
+    """Standalone copies of the plant vehicle, the controller's model and the scenario
+    (``standalone_documents``), whose vehicles then point at those copies."""
+    docs = standalone_documents(scen)
+    paths = []
+    for name in ("plant.toml", "controller_model.toml", "scenario.toml"):
+        doc = docs[name]
         path = folder / name
         path.write_text(tomli_w.dumps(doc))
         paths.append(path)

@@ -38,7 +38,7 @@ def sweep(spec: str, workers: int | None, scheduler: str | None, out_dir: str | 
     s = load_sweep(spec)
     out = Path(out_dir or f"results/sweeps/{s.name}")
     t0 = time.perf_counter()
-    with Points(len(samplePoints(s))) as bar:  # SIGTERM acts as Ctrl-C: cli.main
+    with Points(len(sample_points(s))) as bar:  # SIGTERM acts as Ctrl-C: cli.main
         r = run_sweep(s, out, workers=workers, scheduler=scheduler, keep_timeseries=keep_timeseries,
                       retry_failed=retry_failed, progress=bar)
     click.echo(f"{s.name}: {r.total} points, {r.ok} ok, {len(r.failed)} failed"

@@ -30,7 +30,6 @@ import sys
 import tempfile
 import threading
 import time
-import tomllib
 import traceback
 import uuid
 from dataclasses import dataclass, field
@@ -43,7 +42,7 @@ import numpy as np
 import tomli_w
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from uvms.common.phases import announce, phase
+from uvms.common.phases import phase
 from uvms.orchestration.run.folder import exclusive_folder
 from uvms.plant.documents import check_document, names_a_file, read_toml
 from uvms.plant.errors import UvmsError
@@ -291,12 +290,12 @@ class _Bases:
 
 def derive_point(point: Point, bases: _Bases) -> dict:
     """The files and settings of one point (a task for ``run_point``); UvmsError if they are invalid."""
-    from uvms.plant.vehicle import _read_toml
+    from uvms.fmus.build import standalone_documents
 
     spec, p = bases.spec, point.params
     scen = bases.scenario(p.get("scenario", spec.scenario), p.get("plant.vehicle"))
-    doc = tomllib.loads(scen.path.read_text())
-    doc["vehicle"], doc["controller_model"] = "plant.toml", "controller_model.toml"
+    files = standalone_documents(scen)
+    doc = files["scenario.toml"]
     if spec.convergence_time is not None:
         doc["convergence_time"] = float(spec.convergence_time)
     for target, value in p.items():
@@ -308,13 +307,11 @@ def derive_point(point: Point, bases: _Bases) -> dict:
                 name = next(q.name for q in spec.parameters if q.target == target)
                 raise _err(spec.source, f"parameters[{name}].target", f"{scen.source}: {problem}")
     _check_horizon(spec, scen, p.get("step", scen.step))
-    plant = _read_toml(scen.plant_path)
     if any(t in p for t in SCALE_TARGETS):
         vehicle = bases.vehicle(scen.plant_path)
         _check_scaled_effects(spec, vehicle, p)
-        plant = scaled_vehicle(plant, vehicle, p.get("plant.added_mass_scale", 1.0), p.get("plant.damping_scale", 1.0))
-    controller = _read_toml(scen.controller_path)
-    files = {"scenario.toml": doc, "plant.toml": plant, "controller_model.toml": controller}
+        files["plant.toml"] = scaled_vehicle(files["plant.toml"], vehicle, p.get("plant.added_mass_scale", 1.0),
+                                             p.get("plant.damping_scale", 1.0))
     files = {name: tomli_w.dumps({k: v for k, v in d.items() if k != "extends"}) for name, d in files.items()}
     task = {"id": point.id, "params": p, "files": files, "stop": spec.stop, "algorithm": spec.algorithm}
     task["inputs"] = hashlib.sha256(json.dumps(task, sort_keys=True).encode()).hexdigest()[:16]
@@ -704,7 +701,7 @@ def _run_locked(spec, out, keep, workers, scheduler, retry_failed, progress) -> 
 
 
 def _run_on_dask(spec, points, tasks, out, table, order, keep, workers, scheduler, counts, done, total, progress):
-    with _quiet_dask():
+    with _quiet_dask(), phase(f"running {len(points)} points of the sweep"):
         _submit_and_collect(spec, points, tasks, out, table, order, keep, workers, scheduler, counts, done, total,
                             progress)
 
@@ -728,7 +725,6 @@ def _submit_and_collect(spec, points, tasks, out, table, order, keep, workers, s
 
     with phase(f"starting the sweep's workers ({'scheduler ' + scheduler if scheduler else 'a local Dask cluster'})"):
         client, cluster = _client(workers, scheduler)
-    announce(f"running {len(points)} points")
     log.info("%s: %d points on %s (dashboard %s)", spec.source, len(points), scheduler or "a local cluster",
              client.dashboard_link)
     by_key = {}
