@@ -1,6 +1,6 @@
 """What the CLI shows on stderr while a command works: the bar of a run (simulated time, real-time
-factor), of a study (points), of a picture (frames), and the compile notice. On a terminal only
-(or with -v, the notice), so that a script reading stderr still gets one line per error."""
+factor), of a study (points), of a picture (frames). On a terminal only, so that a script reading
+stderr still gets one line per error."""
 
 from __future__ import annotations
 
@@ -12,9 +12,7 @@ import click
 
 
 class Notice(logging.Handler):
-    """A notice of the library as a plain line on stderr: the compile notice like the progress bar on a
-    terminal only (or with -v), so that a script reading stderr still gets one line per error; what a
-    run left in its folder always."""
+    """A notice of the library as a plain line on stderr (what a run left in its folder, say)."""
 
     def __init__(self, always: bool, prefix: str = ""):
         super().__init__()
