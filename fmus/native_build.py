@@ -39,7 +39,6 @@ from uvms.plant.errors import UvmsError
 from .build import GUID_NAMESPACE, Staging, _file_slug, _write_archive
 from .interface import (Interface, build_description, controller_interface, model_description2,
                         model_description3, plant_interface, reference_interface, variable_table)
-from .loader import cache_root
 
 log = logging.getLogger(__name__)
 
@@ -129,7 +128,9 @@ def compile_platform(sources: Path, names: list[str], platform: str) -> bytes | 
     key = hashlib.sha256("\0".join([os.path.realpath(compiler), *args]).encode())
     for name in sorted(os.listdir(sources)):
         key.update(name.encode() + b"\0" + (sources / name).read_bytes())
-    kept = cache_root() / "native" / f"{platform}-{key.hexdigest()[:20]}{plat.suffix}"
+    from .build import build_cache  # (build imports this module's callers: here, not at the top)
+
+    kept = build_cache() / "native" / f"{platform}-{key.hexdigest()[:20]}{plat.suffix}"
     if kept.is_file():
         return kept.read_bytes()
     done = subprocess.run([compiler, *args], cwd=sources, capture_output=True, text=True)

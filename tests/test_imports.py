@@ -143,5 +143,15 @@ def test_the_lower_layers_import_nothing_above_them(package):
                "uvms.orchestration.cosim": ("uvms.common", "uvms.orchestration.cosim")}[package]
     for module, imported in GRAPH.items():
         if _subpackage(module) == package:
-            above = sorted(m for m in imported if not m.startswith(allowed))
+            above = sorted(m for m in imported if not m.startswith(allowed) and m not in LOADER_EXCEPTION)
             assert not above, f"{module} imports {above}"
+
+
+# The one exception, until the compiled core's ctypes loader moves to uvms.common (it loads the single
+# library of plant/core, controller/core and orchestration/cosim/core, which setup.py builds beside
+# uvms.plant): a loader of no plant code, importing only uvms.plant.errors.
+LOADER_EXCEPTION = {"uvms.plant.ccore"}
+
+
+def test_the_exception_is_only_a_loader():
+    assert GRAPH["uvms.plant.ccore"] <= {"uvms.plant.errors", "uvms.common.errors"}

@@ -25,7 +25,7 @@ def test_simulate_tells_each_of_its_phases_in_order(tmp_path):
         simulate(load_scenario("paper"), tmp_path, stop=0.1)
     finally:
         stop()
-    assert seen == ["making the controller", FEASIBILITY, "setting up the plant (its compiled kernels)", "stepping",
+    assert seen == ["making the controller", FEASIBILITY, "setting up the plant", "stepping",
                     "writing the summary"]
 
 
@@ -34,7 +34,7 @@ def test_the_cli_shows_a_line_per_phase_with_v(tmp_path, capsys):
     err = capsys.readouterr().err.splitlines()
     shown = [line for line in err if line.endswith(" ...")]
     assert shown == ["loading the scenario ...", "making the controller ...",
-                     "setting up the plant (its compiled kernels) ...", "stepping ...", "writing the summary ..."], err
+                     "setting up the plant ...", "stepping ...", "writing the summary ..."], err
 
 
 def test_ctrl_c_names_the_phase_it_came_in(tmp_path, capsys, monkeypatch):
