@@ -76,8 +76,9 @@ PLATFORMS = {
 
 def cache_folder() -> Path:
     """Where compiled binaries are kept between builds (by the digest of their sources and compiler)."""
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path(os.path.expanduser("~")) / ".cache") / "uvms-cosim" / "native"
+    from .build import build_cache  # (build imports this module's callers: here, not at the top)
+
+    return build_cache() / "native"
 
 
 def available_kinds() -> list[str]:
