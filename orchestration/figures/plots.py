@@ -193,6 +193,11 @@ def fig5_errors(run: Run, scenario=None) -> Figure:
             ax = axes[row, col]
             if row >= len(panels):
                 ax.axis("off")
+                if row == len(panels):  # the room left: what the two columns are
+                    ax.text(0.0, 0.9, "|x̃|: the norm of a task's tracking error x̃ (x against x_d)\n"
+                            "|s|: the norm of its sliding variable s = ẋ − ẋ_r (eq. 33)\n"
+                            "a pose task split into translation and rotation, as in the paper;\n"
+                            "one unit on each axis", transform=ax.transAxes, va="top", fontsize=LEGEND_PT + 1)
                 continue
             unit, qs = panels[row]
             top = 0.0
