@@ -170,3 +170,22 @@ def test_the_links_of_the_readme_and_docs_resolve():
         for target in re.findall(r"\]\(([^)#]+)\)", page.read_text()):
             if "://" not in target:
                 assert (page.parent / target).exists(), f"{page.name}: {target}"
+
+
+def test_the_quick_commands_of_the_own_vehicle_job_run_as_written(tmp_path, monkeypatch, capsys):
+    """The README's own-vehicle block up to the run: cp, vehicle check, vehicle draw, from a folder
+    holding the files they name (the runs themselves are the scenario tests' business)."""
+    from uvms.orchestration.cli import main
+
+    block = re.search(r"## Use your own vehicle or plant\n```sh\n(.*?)```", README, flags=re.S).group(1)
+    lines = [shlex.split(line, comments=True) for line in block.splitlines()]
+    monkeypatch.chdir(tmp_path)
+    ran = 0
+    for words in lines:
+        if words[0] == "cp":
+            (tmp_path / words[2]).write_bytes((ROOT / words[1]).read_bytes())
+        elif words[:2] == ["uvms-cosim", "vehicle"]:
+            assert main(words[1:]) == 0, " ".join(words)
+            ran += 1
+    assert ran == 2 and (tmp_path / "my-rov.png").stat().st_size > 10_000
+    assert "ok: my-rov.toml" in capsys.readouterr().out
