@@ -80,7 +80,7 @@ def test_repeated_runs_are_bit_identical(tmp_path):
     assert a == b and len(a) > 100_000
     assert pq.read_table(tmp_path / "a" / "results.parquet").equals(pq.read_table(tmp_path / "b" / "results.parquet"))
     sa, sb = (json.loads((tmp_path / n / "summary.json").read_text()) for n in "ab")
-    timing = {"wall_time_s", "real_time_factor", "setup_time_s", "loop_time_s", "compile_time_s", "build_time_s"}
+    timing = {"wall_time_s", "real_time_factor", "setup_time_s", "loop_time_s", "build_time_s"}
     assert {k: v for k, v in sa.items() if k not in timing} == {k: v for k, v in sb.items() if k not in timing}
 
 
@@ -126,8 +126,12 @@ def test_a_signal_while_a_run_starts_or_is_set_up_is_one_line_too(tmp_path, sig,
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 128 + sig and err.count("\n") == 1 and "Traceback" not in err, err
-    what = "while the command was starting" if moment == "starting" else "while the run was being set up"
-    assert err == f"error: interrupted (signal {sig.name} {what})\n", err
+    if moment == "starting":
+        assert err == f"error: interrupted (signal {sig.name} while the command was starting)\n", err
+    else:  # issue #21: the line names the phase the run was in
+        phases = ("loading the scenario", "checking Assumption 3 (the feasibility pre-simulation)", "building the FMUs",
+                  "the run was being set up")
+        assert err in [f"error: interrupted (signal {sig.name} while {p})\n" for p in phases], err
     assert not (out / "summary.json").exists() or not json.loads((out / "summary.json").read_text())["complete"]
 
 
@@ -285,10 +289,14 @@ def test_simulate_writes_through_the_same_flushing_writer(tmp_path):
         if abs(t - 0.01) < 1e-9:
             seen["header"] = lines[0].startswith("time,plant.p[1],")
             time.sleep(0.6)  # a slow step: the next row is written more than FLUSH_S after the header
-        if abs(t - 0.03) < 1e-9:
+        if abs(t - 0.03) < 1e-9:  # the writer thread formats and writes them: on disk within a moment
+            deadline = time.monotonic() + 1.0
+            while len(lines) - 1 < 2 and time.monotonic() < deadline:
+                time.sleep(0.01)
+                lines = (tmp_path / "results.csv").read_text().splitlines()
             seen["rows"] = len(lines) - 1
     simulate(load_scenario("paper"), tmp_path, stop=0.05, progress=progress, feasibility=False)
-    assert seen == {"header": True, "rows": 2}  # rows t = 0 and 0.01, flushed as the second came
+    assert seen == {"header": True, "rows": 2}  # rows t = 0 and 0.01, handed over as the second came
 
 
 @pytest.mark.parametrize("call,algorithm,at", [("fmi2DoStep", "jacobi", 0.5), ("fmi2GetReal", "jacobi", 0.5),

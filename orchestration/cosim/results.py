@@ -25,7 +25,9 @@ import io
 import json
 import logging
 import math
+import threading
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -46,8 +48,11 @@ class ResultsWriter:
 
     Rows of doubles go into one preallocated block, written to the CSV by Arrow's CSV writer (C++:
     the shortest digits that read back exactly, two to three times faster than Python's repr) when
-    ``flush_s`` seconds have passed since the last flush, and to Parquet when a row group is full;
-    rows of other types are formatted one by one (0/1, quoted strings, hexadecimal binaries)."""
+    ``flush_s`` seconds have passed since the last flush, and to Parquet when a row group is full.
+    The formatting and writing run on a writer thread (Arrow releases the GIL), one job at a time
+    in order, so that a run's loop pays only for copying its rows into the block (formatting 150
+    doubles as text costs several times a 10 ms step's dynamics); ``flush`` and ``close`` wait for it.
+    Rows of other types are formatted one by one (0/1, quoted strings, hexadecimal binaries)."""
 
     def __init__(self, out_dir: str | Path, columns: list[str], flush_s: float = FLUSH_S, group_rows: int = 10_000,
                  kinds: list | None = None):
@@ -88,7 +93,10 @@ class ResultsWriter:
         self._group = [] if self.typed else np.zeros((group_rows, 1 + len(columns)))  # resident from the start
         self._group_rows = group_rows
         self._filled = 0
-        self._in_csv = 0  # rows of the block already in the CSV
+        self._in_csv = 0  # rows of the block already handed to the CSV
+        self._thread = ThreadPoolExecutor(1, thread_name_prefix="uvms-results")  # the CSV and Parquet writes, in order
+        self._pending: list[Future] = []
+        self._lock = threading.Lock()  # the file and the Parquet writer: the thread's, or close's once it is done
 
     def write(self, t: float, values) -> None:
         try:
@@ -103,8 +111,12 @@ class ResultsWriter:
             self._filled += 1
             self.rows += 1
             self.last_time = float(t)
-            if time.monotonic() >= self._next_flush:
-                self.flush()
+            if time.monotonic() >= self._next_flush:  # handed to the thread, which writes and flushes them
+                if self.typed:
+                    self._submit(self._file.flush)
+                else:
+                    self._write_csv()
+                self._next_flush = time.monotonic() + self._flush_s
             if self._filled == self._group_rows:
                 self._write_csv()
                 self._write_group()
@@ -114,30 +126,54 @@ class ResultsWriter:
     def flush(self) -> None:
         """Hand every row written so far to the operating system (results.csv)."""
         self._write_csv()
-        self._file.flush()
+        self._submit(self._file.flush)
+        self._wait()
         self._next_flush = time.monotonic() + self._flush_s
 
+    def _submit(self, job) -> None:
+        """``job`` on the writer thread, after the jobs before it; a failed earlier job raises here."""
+        while self._pending and self._pending[0].done():
+            self._pending.pop(0).result()
+        self._pending.append(self._thread.submit(self._locked, job))
+
+    def _locked(self, job) -> None:
+        with self._lock:
+            job()
+
+    def _wait(self) -> None:
+        """Every job done (the first error raised)."""
+        while self._pending:
+            self._pending.pop(0).result()
+
     def _write_csv(self) -> None:
-        """The block's rows not yet in the CSV (rows of doubles)."""
+        """The block's rows not yet in the CSV (rows of doubles), handed to the writer thread (a copy: the
+        block fills on)."""
         if self.typed or self._in_csv == self._filled:
             return
-        block = self._group[self._in_csv:self._filled]
-        table = self._pa.Table.from_arrays([self._pa.array(block[:, j]) for j in range(block.shape[1])],
-                                           names=[f"c{j}" for j in range(block.shape[1])])
-        self._csv.write_csv(table, self._file, self._csv_options)
+        block = self._group[self._in_csv:self._filled].copy()
+        pa, csv_module, file, options = self._pa, self._csv, self._file, self._csv_options
+
+        def write() -> None:
+            table = pa.Table.from_arrays([pa.array(block[:, j]) for j in range(block.shape[1])],
+                                         names=[f"c{j}" for j in range(block.shape[1])])
+            csv_module.write_csv(table, file, options)
+            file.flush()
+        self._submit(write)
         self._in_csv = self._filled
 
     def _write_group(self) -> None:
         if not self._filled:
             return
-        pa = self._pa
+        pa, parquet, schema = self._pa, self._parquet, self._schema
         if self.typed:
             arrays = [pa.array([row[j] for row in self._group], type=f.type) for j, f in enumerate(self._schema)]
             self._group.clear()
-        else:
+            self._submit(lambda: parquet.write_table(pa.Table.from_arrays(arrays, schema=schema)))
+        else:  # the full block goes to the thread; the rows go on in a new one
             block = self._group[:self._filled]
-            arrays = [pa.array(block[:, j]) for j in range(block.shape[1])]
-        self._parquet.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+            self._group = np.zeros_like(self._group)
+            self._submit(lambda: parquet.write_table(pa.Table.from_arrays(
+                [pa.array(block[:, j]) for j in range(block.shape[1])], schema=schema)))
         self._filled = self._in_csv = 0
 
     def close(self) -> None:
@@ -146,11 +182,14 @@ class ResultsWriter:
             if not self._file.closed:
                 try:
                     self._write_csv()
-                    self._file.flush()
-                finally:
-                    self._file.close()
                     self._write_group()
-                    self._parquet.close()
+                    self._submit(self._file.flush)
+                finally:
+                    self._thread.shutdown(wait=True)
+                    with self._lock:
+                        self._file.close()
+                        self._parquet.close()
+                    self._wait()
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
 
@@ -204,42 +243,3 @@ def _jsonable(obj):
 def vector_columns(prefix: str, size: int) -> list[str]:
     """``prefix[1]`` ... ``prefix[size]`` (FMI-style 1-based array element names)."""
     return [f"{prefix}[{k + 1}]" for k in range(size)]
-
-
-def metrics_from_results(path: Path, task_names: list[str], cg_first: bool, convergence_time: float,
-                         step: float, pose_tasks: tuple[str, ...] = (), actuators: list[str] | None = None) -> dict:
-    """The summary metrics of docs/interface.md computed from a results.csv written by the master.
-
-    Errors are the controller's published ones (computed one step earlier, the co-simulation's
-    semantics); energies and saturation counts use the commands held over each step."""
-    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="")
-    t = data["time"]
-    after = t >= convergence_time - 1e-12
-    held = slice(0, len(t) - 1)
-
-    def block(prefix):
-        cols = [c for c in data.dtype.names if c.startswith(prefix)]
-        return np.column_stack([data[c] for c in cols]) if cols else np.zeros((len(t), 0))
-
-    out = {}
-    if cg_first and after.any():
-        out["cg_error_after"] = float(np.linalg.norm(block("plant.p_cg[") - block(f"reference.{task_names[0]}.x_d["),
-                                                      axis=1)[after].max())
-    else:
-        out["cg_error_after"] = None
-    out["task_error_max"] = {name: (float(np.linalg.norm(block(f"controller.{name}.error["), axis=1)[after].max())
-                                    if after.any() else None) for name in task_names}
-    tau_thr, tau_joint = block("controller.tau_thr["), block("controller.tau_joint[")
-    out["thruster_energy"] = float((tau_thr[held] ** 2).sum() * step)
-    out["joint_energy"] = float((tau_joint[held] ** 2).sum() * step)
-    flags = np.hstack([block("controller.sat_thr["), block("controller.sat_joint[")])[held]
-    out["saturation_count"] = int(flags.sum())
-    if actuators is not None and len(actuators) == flags.shape[1]:
-        out["saturation_per_actuator"] = dict(zip(actuators, (int(c) for c in flags.sum(axis=0))))
-    parts = {}
-    for name in pose_tasks:  # the translational and rotational parts of pose errors
-        e = block(f"controller.{name}.error[")
-        for part, cols in (("position", slice(0, 3)), ("orientation", slice(3, 6))):
-            parts[f"{name}.{part}"] = float(np.linalg.norm(e[:, cols], axis=1)[after].max()) if after.any() else 0.0
-    out["task_error_max_parts"] = parts
-    return out
