@@ -386,3 +386,36 @@ def test_ctrl_c_during_real_time_pacing_is_taken_at_once(system, tmp_path):
             proc.kill()
     assert proc.returncode == 128 + signal.SIGINT and err == "error: interrupted (signal SIGINT at t = 30 s)\n", err
     assert _life_cycle(tmp_path) == ["terminate fmi2_gain", "free fmi2_gain"]
+
+
+# -- issue #24: symbolic links in the output folder are never written through ----------------------
+def test_links_in_the_output_folder_are_replaced_never_written_through(system, tmp_path):
+    """OUT/results.csv, results.parquet and summary.json symbolic links to files outside OUT: the run
+    writes its own files in OUT, and what the links pointed to is left as it was."""
+    out, outside = tmp_path / "out", tmp_path / "outside"
+    out.mkdir()
+    outside.mkdir()
+    for name in ("results.csv", "results.parquet", "summary.json"):
+        (outside / name).write_text("precious\n")
+        (out / name).symlink_to(outside / name)
+    done = subprocess.run(CLI + ["run", str(system), "--stop", "1", "--out", str(out)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    for name in ("results.csv", "results.parquet", "summary.json"):
+        assert (outside / name).read_text() == "precious\n" and not (out / name).is_symlink(), name
+    assert json.loads((out / "summary.json").read_text())["complete"] is True
+
+
+def test_built_fmus_are_never_moved_into_a_linked_fmus_folder(tmp_path):
+    """OUT/fmus a link to a folder outside OUT: the staged files land in a real OUT/fmus."""
+    from uvms.fmus.build import Staging
+    from uvms.orchestration.cosim.results import not_a_link
+
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "fmus").symlink_to(tmp_path / "elsewhere")
+    with Staging(not_a_link(tmp_path / "out" / "fmus")) as staging:
+        staging.path("x.fmu").write_bytes(b"fmu")
+        staging.commit()
+    assert not (tmp_path / "out" / "fmus").is_symlink() and (tmp_path / "out" / "fmus" / "x.fmu").read_bytes() == b"fmu"
+    assert list((tmp_path / "elsewhere").iterdir()) == []

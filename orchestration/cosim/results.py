@@ -25,6 +25,7 @@ import io
 import json
 import logging
 import math
+import os
 import time
 from pathlib import Path
 
@@ -35,6 +36,29 @@ from uvms.common.errors import UvmsError
 from .archives import printable
 
 log = logging.getLogger(__name__)
+
+def not_a_link(path: Path) -> Path:
+    """``path`` in an output folder, made safe to write: a symbolic link there (to a file or folder
+    outside the folder, say) is removed -- the link, never what it points to -- so that what the run
+    writes lands in the folder instead of overwriting the link's target."""
+    if path.is_symlink():
+        log.warning("%s: a symbolic link (to %s) replaced by the run's own %s; its target is left as it was", path,
+                    os.readlink(path), "folder" if path.is_dir() else "file")
+        path.unlink()
+    return path
+
+
+def open_new(path: Path, mode: str = "wb"):
+    """A new file at ``path`` (an earlier one truncated), never opened through a symbolic link:
+    one is removed first, and O_NOFOLLOW refuses one made meanwhile (ELOOP)."""
+    fd = os.open(not_a_link(path), os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+    return os.fdopen(fd, mode)
+
+
+def write_new(path: Path, text: str) -> None:
+    with open_new(path, "w") as f:
+        f.write(text)
+
 
 FLUSH_S = 0.5  # s of wall time between flushes at most (a row after that flushes): a crash loses at most 1 s
 
@@ -61,8 +85,9 @@ class ResultsWriter:
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
             # until the run ends, the folder says so: a crash leaves it marked incomplete
-            (self.dir / "summary.json").write_text(json.dumps({"complete": False, "reason": "running"}) + "\n")
-            self._file = open(self.dir / "results.csv", "wb")
+            write_new(self.dir / "summary.json", json.dumps({"complete": False, "reason": "running"}) + "\n")
+            self._file = open_new(self.dir / "results.csv")
+            self._parquet_file = open_new(self.dir / "results.parquet")
             header = io.StringIO()
             csv.writer(header, lineterminator="\n").writerow(["time"] + columns)
             self._file.write(header.getvalue().encode())
@@ -83,7 +108,7 @@ class ResultsWriter:
         # Row groups of 10 000 rows from a preallocated buffer, statistics for the time column only:
         # the writer keeps every row group's metadata until it is closed, so small groups with
         # statistics on every column would grow the memory of a long run (issue #7: RSS flat).
-        self._parquet = pq.ParquetWriter(self.dir / "results.parquet", self._schema, write_statistics=["time"])
+        self._parquet = pq.ParquetWriter(self._parquet_file, self._schema, write_statistics=["time"])
         group_rows = max(1, min(group_rows, (16 * 2**20) // (8 * (1 + len(columns)))))  # at most 16 MiB
         self._group = [] if self.typed else np.zeros((group_rows, 1 + len(columns)))  # resident from the start
         self._group_rows = group_rows
@@ -151,6 +176,7 @@ class ResultsWriter:
                     self._file.close()
                     self._write_group()
                     self._parquet.close()
+                    self._parquet_file.close()
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
 
@@ -158,7 +184,7 @@ class ResultsWriter:
         """Close the tables and write summary.json (last, so that it marks a finished folder)."""
         self.close()
         try:
-            (self.dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+            write_new(self.dir / "summary.json", json.dumps(_jsonable(summary), indent=2) + "\n")
         except OSError as exc:
             raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
 

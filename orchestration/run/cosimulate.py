@@ -35,7 +35,7 @@ from ..cosim.fmi import variables
 from ..cosim.guard import ProcessEnds
 from ..cosim.master import Settings, run
 from ..cosim.osp import read_osp
-from ..cosim.results import FLUSH_S, ResultsWriter, metrics_from_results
+from ..cosim.results import FLUSH_S, ResultsWriter, metrics_from_results, not_a_link
 from .simulate import MAX_STEPS
 from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from ..cosim.system import SystemDescription
@@ -331,7 +331,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     given = [Path(f) for f in (plant_fmu, controller_fmu) if f is not None]
     # The FMUs are built beside OUT/fmus and moved into it only once every check of the run has passed,
     # so that a refused run leaves an earlier run's FMUs as they were.
-    with Staging(out_dir / "fmus") as staging:
+    with Staging(not_a_link(out_dir / "fmus")) as staging:  # never moved into a link's target
         staged = build_fmus(scenario, vehicle=vehicle, out_dir=out_dir / "fmus", staging=staging)
         system, _ = default_system(scen, staged)
         system = swap_components(system, plant_fmu, controller_fmu, options.lenient)
