@@ -44,6 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from uvms.common.limits import within_memory
+
 from . import Model, cg_position, frame_of, link_poses
 from .errors import UvmsError
 from .spatial import rot_axis
@@ -361,6 +363,9 @@ class Workspace:
                 "volume_cg_relative_base_attitude_kept_m3": self.cg_relative.volume}
 
 
+VOXEL_BYTES = 64  # what a voxel of the grid costs at most: its flags, its centre's coordinates, the sweeps' copies
+
+
 def compute_workspace(model: Model, resolution: float | None = None, frame: str = "end_effector",
                       progress=None) -> Workspace:
     """Both workspaces of ``frame`` and their volumes. ``resolution``: the voxel edge in m (default:
@@ -372,6 +377,11 @@ def compute_workspace(model: Model, resolution: float | None = None, frame: str 
     h = length / 40 if resolution is None else float(resolution)
     if not (math.isfinite(h) and h > 0):
         raise UvmsError(f"--resolution: must be a positive number of metres (got {resolution})")
+    if h > length / 4:  # fewer than a few voxels across the reach: the volumes and their ratio mean nothing
+        raise UvmsError(f"--resolution {h:g}: at most the chain's length / 4 ({length / 4:.3g} m), so that the reach "
+                        f"spans voxels")
+    across = 2 * length / h + 3  # the grid about the base, each way up to the reach
+    within_memory(across**3 if across < 1e100 else math.inf, VOXEL_BYTES, "voxels", f"--resolution {h:g}")
     fixed, cg = reachable_sets(chain, h, progress)
     rho = np.linalg.norm(cg.centres(), axis=1)
     edges = np.arange(0.0, rho.max() + h, h / 2)

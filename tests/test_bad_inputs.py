@@ -990,3 +990,57 @@ def test_an_ssd_that_binds_twice_or_contradicts_its_fmus_is_refused(foreign, tmp
     path = _variant(foreign, tmp_path, ssd=edit)
     assert path.read_text() != foreign["ssd"].read_text()
     _cli(["run", str(path), "--stop", "1", "--out", str(tmp_path / "out")], reason, tmp_path / "out")
+
+
+# -- issue #24: figure commands bound their memory and never leave a partial file under its name -------
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.run.simulate import simulate
+
+    out = tmp_path_factory.mktemp("short")
+    simulate(load_scenario("paper"), out, stop=1.5, feasibility=False)
+    return out
+
+
+@pytest.mark.parametrize("args,reason", [
+    (["animate", "{run}", "--fps", "1e9", "--no-viewer"],
+     "--fps 1e+09 and --speed 1: 1.5e+09 frames, more than the "),
+    (["animate", "{run}", "--still", "nan"], "--still: T must be a time of the run, 0 to 1.5 s (got nan)"),
+    (["animate", "{run}", "--still", "1e9"], "--still: T must be a time of the run, 0 to 1.5 s (got 1e+09)"),
+    (["animate", "{run}", "--still", "-5"], "--still: T must be a time of the run, 0 to 1.5 s (got -5)"),
+    (["workspace", "aiauv", "--resolution", "0.001", "--out", "{tmp}/ws"], "--resolution 0.001: 6.37e+11 voxels, "
+                                                                           "more than the "),
+    (["workspace", "aiauv", "--resolution", "1e-300", "--out", "{tmp}/ws"], "--resolution 1e-300: inf voxels"),
+    (["workspace", "aiauv", "--resolution", "1e6", "--out", "{tmp}/ws"], "--resolution 1e+06: at most the chain's "
+                                                                         "length / 4"),
+], ids=["fps-1e9", "still-nan", "still-1e9", "still-negative", "voxels-1mm", "voxels-1e-300", "resolution-1e6"])
+def test_a_figure_command_beyond_its_memory_or_its_run_is_refused_first(short_run, tmp_path, capsys, args, reason):
+    before = sorted(p.name for p in short_run.iterdir())
+    line = _refused(capsys, [a.replace("{run}", str(short_run)).replace("{tmp}", str(tmp_path)) for a in args], reason)
+    assert "memory allows" in line or "--still" in line or "length / 4" in line
+    assert sorted(p.name for p in short_run.iterdir()) == before and not (tmp_path / "ws").exists()  # nothing written
+
+
+def test_a_results_file_shorter_than_its_complete_summary_is_not_plotted(short_run, tmp_path, capsys):
+    folder = tmp_path / "cut"
+    shutil.copytree(short_run, folder)
+    lines = (folder / "results.csv").read_text().splitlines(keepends=True)
+    (folder / "results.csv").write_text("".join(lines[:100]))
+    _refused(capsys, ["plot", str(folder)], "results.csv: 99 complete row(s), but summary.json says the run wrote 151")
+    assert not list(folder.glob("*.png"))
+
+
+def test_a_figure_is_written_beside_its_name_and_renamed_only_when_whole(tmp_path):
+    from uvms.orchestration.figures.files import partial
+
+    final = tmp_path / "motion.mp4"
+    with pytest.raises(KeyboardInterrupt):
+        with partial(final) as temporary:
+            assert temporary.name == "motion.mp4.partial"
+            temporary.write_bytes(b"half a video")
+            raise KeyboardInterrupt  # Ctrl-C (or SIGTERM, as the CLI raises it) mid-way
+    assert list(tmp_path.iterdir()) == []  # neither the partial file nor one under the final name
+    with partial(final) as temporary:
+        temporary.write_bytes(b"a video")
+    assert final.read_bytes() == b"a video" and list(tmp_path.iterdir()) == [final]

@@ -181,8 +181,10 @@ class ResultsWriter:
             raise UvmsError(f"{self.dir}: the results cannot be written ({exc.strerror})") from None
 
     def finish(self, summary: dict) -> None:
-        """Close the tables and write summary.json (last, so that it marks a finished folder)."""
+        """Close the tables and write summary.json (last, so that it marks a finished folder), with the
+        count of rows written (a reader tells a file cut short afterwards by it)."""
         self.close()
+        summary = {**summary, "rows": summary.get("rows", self.rows)}
         try:
             write_new(self.dir / "summary.json", json.dumps(_jsonable(summary), indent=2) + "\n")
         except OSError as exc:

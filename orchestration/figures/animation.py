@@ -7,6 +7,7 @@ with their paths so far, and the simulated time on each frame.
 
 from __future__ import annotations
 
+import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -20,7 +21,7 @@ import numpy as np  # noqa: E402
 from uvms.plant import UvmsError  # noqa: E402
 
 from .drawing import BODY_COLOUR, THRUSTER_COLOUR, line_width_points, setup_3d  # noqa: E402
-from .files import save  # noqa: E402
+from .files import partial, save, within_memory  # noqa: E402
 from .motion import Motion, bounds  # noqa: E402
 
 EE_COLOUR, CG_COLOUR = "tab:blue", "tab:red"
@@ -95,7 +96,7 @@ class _Mp4:
     def __init__(self, path: Path, fps: float, width: int, height: int):
         cmd = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}",
                "-r", f"{fps:g}", "-i", "-", "-an", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
-               "-preset", "veryfast", "-pix_fmt", "yuv420p", str(path)]
+               "-preset", "veryfast", "-pix_fmt", "yuv420p", "-f", "mp4", str(path)]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
 
     def write(self, rgba: np.ndarray) -> None:
@@ -121,8 +122,8 @@ class _Gif:
         self.frames.append(image.quantize(palette=self.palette, dither=Image.Dither.NONE))
 
     def close(self) -> None:
-        self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:], duration=int(round(1000 / self.fps)),
-                            loop=0)
+        self.frames[0].save(self.path, format="GIF", save_all=True, append_images=self.frames[1:],
+                            duration=int(round(1000 / self.fps)), loop=0)
 
 
 def animate(motion: Motion, out_dir: str | Path, fps: float = 10.0, fmt: str = "auto", dpi: int = 80,
@@ -147,16 +148,25 @@ def animate(motion: Motion, out_dir: str | Path, fps: float = 10.0, fmt: str = "
     background = canvas.copy_from_bbox(frames.fig.bbox)
     width, height = canvas.get_width_height()
     try:
-        sink = _Mp4(path, fps, width, height) if mp4 else _Gif(path, fps)
-        for k in range(len(motion.t)):
-            frames.draw(k)
-            canvas.restore_region(background)
-            for artist in moving:
-                frames.ax.draw_artist(artist)
-            sink.write(np.asarray(canvas.buffer_rgba()))
-            if progress is not None:
-                progress(k + 1, len(motion.t))
-        sink.close()
+        if not mp4:  # a GIF holds every frame until it is written: one byte a pixel each
+            within_memory(len(motion.t), width * height, "frames", "--fps (a GIF keeps its frames)")
+        with partial(path) as temporary:  # written beside, renamed at the end
+            sink = _Mp4(temporary, fps, width, height) if mp4 else _Gif(temporary, fps)
+            try:
+                for k in range(len(motion.t)):
+                    frames.draw(k)
+                    canvas.restore_region(background)
+                    for artist in moving:
+                        frames.ax.draw_artist(artist)
+                    sink.write(np.asarray(canvas.buffer_rgba()))
+                    if progress is not None:
+                        progress(k + 1, len(motion.t))
+                sink.close()
+            except BaseException:
+                if mp4 and sink.proc.poll() is None:  # no ffmpeg left behind writing the partial file
+                    sink.proc.kill()
+                    sink.proc.wait()
+                raise
     except OSError as exc:
         raise UvmsError(f"{path}: cannot be written ({exc.strerror or exc})") from None
     finally:
@@ -166,6 +176,8 @@ def animate(motion: Motion, out_dir: str | Path, fps: float = 10.0, fmt: str = "
 
 def still(motion: Motion, t: float, path: str | Path, dpi: int = 100) -> Path:
     """One frame (the one nearest simulated time ``t``) as a PNG, its paths traced up to it."""
+    if not (math.isfinite(t) and motion.t[0] <= t <= motion.t[-1]):
+        raise UvmsError(f"--still: T must be a time of the run, {motion.t[0]:g} to {motion.t[-1]:g} s (got {t:g})")
     frames = _Frames(motion)
     k_end = int(np.argmin(np.abs(motion.t - t)))
     for k in range(k_end + 1):

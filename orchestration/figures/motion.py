@@ -10,6 +10,7 @@ import numpy as np
 
 from uvms.plant import Model, UvmsError, frame_pose
 
+from .files import within_memory
 from .runs import Run, configurations
 from .scene import Scene, body_scene
 
@@ -39,11 +40,15 @@ class Motion:
         return max(float(np.abs(self.thrust).max()), 1e-9) if self.thrust is not None and self.thrust.size else 1e-9
 
 
+FRAME_BYTES = 4096  # what a frame of a motion holds in memory at most (its times, configuration, thrusts, references)
+
+
 def frame_rows(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
     """The row index nearest each frame time: frames ``speed / fps`` simulated seconds apart, the
     last row always shown."""
     if not (np.isfinite(fps) and fps > 0 and np.isfinite(speed) and speed > 0):
         raise UvmsError(f"--fps and --speed: must be positive (got {fps:g}, {speed:g})")
+    within_memory((t[-1] - t[0]) * fps / speed + 1, FRAME_BYTES, "frames", f"--fps {fps:g} and --speed {speed:g}")
     times = np.arange(t[0], t[-1], speed / fps)
     rows = np.unique(np.clip(np.searchsorted(t, times), 0, len(t) - 1))
     return np.unique(np.append(rows, len(t) - 1))

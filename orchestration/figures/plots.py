@@ -23,6 +23,18 @@ from .files import save  # noqa: E402
 from .runs import Run, read_run  # noqa: E402
 
 OUTPUTS_PER_PAGE = 12
+BUCKETS = 2000  # a curve of more points is drawn as its envelope over this many time buckets
+
+
+def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A long curve as the least and largest value of each of ``BUCKETS`` spans of time (every extreme
+    kept: a figure's width has fewer pixels than a long run has rows), so that drawing an hour-long
+    run takes memory for a few thousand points per curve, not for every row."""
+    if len(t) <= 2 * BUCKETS:
+        return t, y
+    edges = np.linspace(0, len(t), BUCKETS + 1).astype(int)
+    low, high = np.minimum.reduceat(y, edges[:-1]), np.maximum.reduceat(y, edges[:-1])
+    return np.repeat(t[edges[:-1]], 2), np.column_stack([low, high]).ravel()
 
 
 @dataclass(frozen=True)
@@ -53,9 +65,9 @@ def _paper_figures(run: Run) -> list[Path]:
         x, xd = run.block(f"controller.{name}.x["), run.block(f"reference.{name}.x_d[")
         k = min(x.shape[1], 3 if x.shape[1] >= 7 else x.shape[1])  # positions of a pose task
         for i in range(k):
-            line, = ax.plot(t, x[:, i], label=f"{name}[{i + 1}]")
+            line, = ax.plot(*_envelope(t, x[:, i]), label=f"{name}[{i + 1}]")
             if xd.shape[1] > i:
-                ax.plot(t, xd[:, i], "--", color=line.get_color(), linewidth=1)
+                ax.plot(*_envelope(t, xd[:, i]), "--", color=line.get_color(), linewidth=1)
         ax.set_ylabel(name)
         ax.legend(loc="upper right", fontsize=7, ncol=3)
     axes[-1, 0].set_xlabel("time [s]")
@@ -68,7 +80,7 @@ def _paper_figures(run: Run) -> list[Path]:
                               (axes[2], "controller.tau_thr[", "thrust [N]")):
         values = run.block(prefix)
         for i in range(values.shape[1]):
-            ax.plot(t, values[:, i], linewidth=1, label=str(i + 1))
+            ax.plot(*_envelope(t, values[:, i]), linewidth=1, label=str(i + 1))
         ax.set_ylabel(label)
         if values.shape[1]:
             ax.legend(loc="upper right", fontsize=6, ncol=5)
@@ -80,10 +92,10 @@ def _paper_figures(run: Run) -> list[Path]:
     for name in tasks:
         e = run.block(f"controller.{name}.error[")
         if e.shape[1] == 6:  # a pose task: translation and rotation apart, as in the paper
-            ax.semilogy(t, np.linalg.norm(e[:, 0:3], axis=1) + 1e-16, label=f"{name} (translation)")
-            ax.semilogy(t, np.linalg.norm(e[:, 3:6], axis=1) + 1e-16, label=f"{name} (rotation)")
+            ax.semilogy(*_envelope(t, np.linalg.norm(e[:, 0:3], axis=1) + 1e-16), label=f"{name} (translation)")
+            ax.semilogy(*_envelope(t, np.linalg.norm(e[:, 3:6], axis=1) + 1e-16), label=f"{name} (rotation)")
         else:
-            ax.semilogy(t, np.linalg.norm(e, axis=1) + 1e-16, label=name)
+            ax.semilogy(*_envelope(t, np.linalg.norm(e, axis=1) + 1e-16), label=name)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("error norm")
     ax.legend(fontsize=8)
@@ -110,7 +122,7 @@ def _outputs(run: Run) -> list[Path]:
             ax.axis("off")
         for ax, (name, cols_k) in zip(axes.flat, chunk):
             for k in cols_k[:12]:
-                ax.plot(run.time, run.rows[:, k], linewidth=1, label=run.names[k][len(name):] or None)
+                ax.plot(*_envelope(run.time, run.rows[:, k]), linewidth=1, label=run.names[k][len(name):] or None)
             ax.set_title(name + (f" ({len(cols_k)} elements, first 12)" if len(cols_k) > 12 else ""), fontsize=8)
             ax.tick_params(labelsize=7)
             if len(cols_k) > 1:
