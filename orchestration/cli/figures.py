@@ -13,7 +13,10 @@ from pathlib import Path
 import click
 import numpy as np
 
+from uvms.common.phases import announce, phase
+
 from .progress import Bar
+from .vocabulary import renamed, spelling
 
 
 def _theta(text: str | None, model, scenario: str | None) -> np.ndarray | None:
@@ -63,11 +66,18 @@ def draw(name: str, output: str | None, theta: str | None, scenario: str | None)
 @click.command("figure1", short_help="Fig. 1: the same joint motion on a fixed, a heavy and light bases.")
 @click.option("--out", "out_dir", default="results/figure1", show_default=True, type=click.Path(file_okay=False))
 @click.option("--angle", default=0.6, show_default=True, type=float, help="Every joint turns by this angle [rad].")
-@click.option("--duration", default=4.0, show_default=True, type=float, help="Duration of the joint motion [s].")
-def figure1(out_dir: str, angle: float, duration: float) -> None:
+@click.option("--stop", "duration", type=float, help="End of the joint motion [s]  [default: 4].")
+@renamed("--duration", "--stop", "duration", type=float)
+def figure1(out_dir: str, angle: float, duration: float | None) -> None:
     """Fig. 1: the same joint motion with thrusters off on a fixed base, uvms-heavy, aiauv and
     space-robot; overlaid snapshots and how far the base and the CG moved."""
     from ..figures.figure1 import figure1 as make
+
+    from uvms.common.errors import UvmsError
+
+    duration = 4.0 if duration is None else duration
+    if not (np.isfinite(duration) and duration > 0):
+        raise UvmsError(f"{spelling('duration', '--stop')}: must be a positive number of seconds (got {duration:g})")
 
     with Bar("case") as bar:
         cases, paths = make(out_dir, angle=angle, duration=duration, progress=bar)
@@ -99,7 +109,8 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
     from uvms.plant.workspace import compute_workspace, cross_check
     from ..figures.workspace import check_scenario, draw_workspace, volume_text
 
-    model = build_model(load_vehicle(name))
+    with phase("loading the vehicle"):
+        model = build_model(load_vehicle(name))
     scen = None
     if scenario is not None:
         from uvms.controller.scenario import load_scenario
@@ -108,12 +119,14 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
         if model.vehicle.name not in names:
             raise UvmsError(f"--scenario {scenario}: it is for {' and '.join(sorted(names))}, not {model.vehicle.name}")
     t0 = time.perf_counter()
-    with Bar("joint") as bar:
+    with phase("computing the workspace"), Bar("joint") as bar:
         ws = compute_workspace(model, resolution=resolution, frame=frame, progress=bar)
-    check = cross_check(model, ws, samples) if samples else None
+    with phase(f"cross-checking it on {samples} sampled configurations"):
+        check = cross_check(model, ws, samples) if samples else None
     ref = check_scenario(ws, scen) if scen is not None else None
     out = Path(out_dir or f"results/workspace/{model.vehicle.name}")
-    paths = draw_workspace(model, ws, out, None if scen is None else scen.theta0, ref, check)
+    with phase("drawing the sections"):
+        paths = draw_workspace(model, ws, out, None if scen is None else scen.theta0, ref, check)
     for line in volume_text(ws):
         click.echo(line)
     if check is not None:
@@ -133,7 +146,8 @@ def workspace(name: str, out_dir: str | None, resolution: float | None, samples:
 
 @click.command("animate", short_help="A run in 3-D: motion.mp4/.gif and a self-contained viewer.html.")
 @click.argument("folder", type=click.Path(file_okay=False))
-@click.option("--vehicle", help="The plant's vehicle, if the folder does not say (shipped name or .toml).")
+@click.option("--plant", "vehicle", help="The plant's vehicle, if the folder does not say (shipped name or .toml).")
+@renamed("--vehicle", "--plant", "vehicle")
 @click.option("--fps", default=10.0, show_default=True, type=float, help="Frames per second of the video.")
 @click.option("--speed", default=1.0, show_default=True, type=float, help="Simulated seconds per second of video.")
 @click.option("--format", "fmt", type=click.Choice(["auto", "mp4", "gif"]), default="auto", show_default=True,
@@ -150,18 +164,21 @@ def animate(folder: str, vehicle: str | None, fps: float, speed: float, fmt: str
     from ..figures.runs import read_run, run_vehicle
     from ..figures.viewer import write_viewer
 
-    run = read_run(folder)
+    with phase("reading the run"):
+        run = read_run(folder)
     if run.incomplete_note:
         click.echo(f"{folder}: {run.incomplete_note}; drawing what is there")
-    model = run_vehicle(run, vehicle)
-    motion = motion_of(run, model, fps=fps, speed=speed)
+    with phase("computing the motion (the links' poses at each frame)"):
+        model = run_vehicle(run, vehicle)
+        motion = motion_of(run, model, fps=fps, speed=speed)
     if still is not None:
         click.echo(str(render_still(motion, still, Path(output or Path(folder) / "frame.png"))))
         return
     t0 = time.perf_counter()
-    with Bar("frame") as bar:
+    with phase(f"rendering {len(motion.t)} frames"), Bar("frame") as bar:
         path = render(motion, folder, fps=fps, fmt=fmt, progress=bar)
     click.echo(f"{path}  ({len(motion.t)} frames, {motion.t[-1] - motion.t[0]:g} s simulated, "
                f"rendered in {time.perf_counter() - t0:.1f} s)")
     if not no_viewer:
+        announce("writing the viewer")
         click.echo(str(write_viewer(motion_of(run, model, fps=10.0, speed=1.0), folder)))

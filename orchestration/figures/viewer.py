@@ -18,8 +18,9 @@ import numpy as np
 from uvms.plant import UvmsError
 
 from .motion import Motion, bounds
+from .scene import arrow_segments
 
-BODY, THRUST, CG, EE = "#8c8c8c", "#ff7f0e", "#d62728", "#1f77b4"
+BODY, THRUST, CG, EE, BASE = "#8c8c8c", "#ff7f0e", "#d62728", "#1f77b4", "#303030"
 
 
 def _xyz(points: np.ndarray) -> list[list]:
@@ -38,13 +39,16 @@ def motion_json(motion: Motion) -> dict:
     centre, span = box.mean(axis=0), float(np.ptp(box, axis=0).max())
     half = np.maximum(np.ptp(box, axis=0) / 2, 0.35 * span / 2) * 1.05
     arrow = 0.15 * span / motion.thrust_scale
-    body, thrust, cg, ee = [], [], [], []
+    head = 0.03 * span  # arrowhead length, m
+    body, thrust, cg, ee, base = [], [], [], [], []
     for k in range(len(motion.t)):
         s = motion.scene(k)
         body.append(_xyz(_segments([(c.a, c.b) for c in s.capsules] + [e for b in s.boxes for e in b.edges()])))
         if motion.thrust is not None:
-            thrust.append(_xyz(_segments([(p, p + arrow * f * d) for (p, d), f in zip(s.thrusters, motion.thrust[k])])))
+            thrust.append(_xyz(_segments([seg for (p, d), f in zip(s.thrusters, motion.thrust[k])
+                                          for seg in arrow_segments(p, arrow * f * d, head)])))
         cg.append(_xyz(s.cg[None, :]))
+        base.append(_xyz(motion.xi[k][None, 0:3]))
         point = motion.ee(k)
         if point is not None:
             ee.append(_xyz(point[None, :]))
@@ -52,11 +56,14 @@ def motion_json(motion: Motion) -> dict:
     if thrust:
         traces.append({"name": f"thrust ({motion.thrust_scale:.3g} N = {0.15 * span:.2g} m)", "mode": "lines",
                        "color": THRUST, "width": 5, "frames": thrust})
+    traces.append({"name": "base link origin", "mode": "markers+text", "color": BASE, "size": 6, "symbol": "square",
+                   "text": "base", "frames": base})
     traces.append({"name": "CG", "mode": "markers", "color": CG, "size": 6, "frames": cg})
     if motion.cg_ref is not None:
         traces.append({"name": "CG reference", "mode": "lines", "color": CG, "width": 2, "xyz": _xyz(motion.cg_ref)})
     if ee:
-        traces.append({"name": "end-effector", "mode": "markers", "color": EE, "size": 5, "frames": ee})
+        traces.append({"name": "end-effector", "mode": "markers+text", "color": EE, "size": 6, "symbol": "diamond",
+                       "text": "end-effector", "frames": ee})
     if motion.ee_ref is not None:
         traces.append({"name": "end-effector reference", "mode": "lines", "color": EE, "width": 2,
                        "xyz": _xyz(motion.ee_ref)})
