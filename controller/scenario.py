@@ -106,6 +106,8 @@ def load_scenario(name_or_path: str | Path, plant: str | None = None) -> Scenari
     if duration / step > MAX_STEPS:  # the step is to blame when it is below any control step (a microsecond)
         raise _err(src, "step" if step < 1e-6 else "duration", f"{duration:g} s at a step of {step:g} s is "
                    f"{duration / step:.3g} steps, more than the {MAX_STEPS:.0e} a run may have")
+    if abs(round(duration / step) * step - duration) > 1e-9 * max(1.0, duration):  # t_K = K h ends the run
+        raise _err(src, "duration", f"{duration:g} s is not a whole number of {step:g} s steps")
     conv = float(doc.get("convergence_time", 0.0))
     if conv >= duration:
         raise _err(src, "convergence_time", f"{conv:g} s is not before the end of the run ({duration:g} s)")

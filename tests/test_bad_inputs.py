@@ -1044,3 +1044,14 @@ def test_a_figure_is_written_beside_its_name_and_renamed_only_when_whole(tmp_pat
     with partial(final) as temporary:
         temporary.write_bytes(b"a video")
     assert final.read_bytes() == b"a video" and list(tmp_path.iterdir()) == [final]
+
+
+def test_a_duration_that_is_no_whole_number_of_steps_is_blamed_on_the_field_that_sets_it(tmp_path, capsys):
+    (tmp_path / "bad.toml").write_text(PAPER.replace("duration = 40.0", "duration = 40.005", 1))
+    _in_process(capsys, ["simulate", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "a")],
+                "bad.toml: duration: 40.005 s is not a whole number of 0.01 s steps", tmp_path / "a")
+    # a --step that the scenario's duration does not fit: the duration is named, not a --stop never given
+    _in_process(capsys, ["simulate", "paper", "--step", "0.03", "--out", str(tmp_path / "b")],
+                "paper.toml: duration: 40 s is not a whole number of 0.03 s steps", tmp_path / "b")
+    _in_process(capsys, ["simulate", "paper", "--stop", "1.005", "--out", str(tmp_path / "c")],
+                "--stop: 1.005 s is not a whole number of 0.01 s steps", tmp_path / "c")

@@ -38,6 +38,8 @@ def _spec(tmp_path: Path, text: str, name: str = "s.toml"):
      "s.toml: parameters[k].range: needs low < high (got [2, 1])"),
     ('scenario = "paper"\n[[parameters]]\nname = "k"\ntarget = "tasks.ee.gains.K"\nrange = [1.0, 2.0]\n',
      "s.toml: parameters[k].count: a range on a grid needs a count of points"),
+    ('scenario = "paper"\n[[parameters]]\nname = "k"\ntarget = "tasks.ee.gains.K"\nrange = [100.0, 900.0]\ncount = 1\n',
+     "s.toml: parameters[k].count: 1 point(s) of the range [100, 900] would be [100] alone: give at least 2"),
     ('[[parameters]]\ntarget = "step"\nvalues = [0.01]\n',
      "s.toml: scenario: missing (give a base scenario, or vary 'scenario')"),
     ('scenario = "paper"\n[sampling]\nmethod = "latin-hypercube"\n[[parameters]]\ntarget = "step"\nrange = [0.01, 0.02]\n',

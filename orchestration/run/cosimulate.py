@@ -39,7 +39,7 @@ from ..cosim.results import FLUSH_S, ResultsWriter, not_a_link
 from .metrics import metrics_of_results, task_specs
 from .summary import incomplete as incomplete_summary, scenario_info
 from .folder import replace_earlier_run
-from .options import FEASIBILITY, check_assumption_3, check_times
+from .options import FEASIBILITY, check_assumption_3, check_times, time_options
 from ..cosim.ssp import EXTRACTED_MARK, read_ssd, read_ssp
 from ..cosim.system import SystemDescription
 from ..cosim.wiring import expand_arrays
@@ -318,7 +318,7 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
         scen = load_scenario(scenario, plant=vehicle)
     h = scen.step if options.step is None else float(options.step)
     t_end = scen.duration if options.stop is None else float(options.stop)
-    check_times(h, t_end)
+    check_times(h, t_end, *time_options(scen, options.step, options.stop))
     if options.feasibility:  # Assumption 3 checked before anything is built, as simulate does
         with phase(FEASIBILITY):
             check_assumption_3(scen, t_end, max(h, 0.02))

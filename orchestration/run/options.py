@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from uvms.common.errors import UvmsError
 from uvms.controller.scenario import MAX_STEPS  # (a scenario's duration has the same limit)
@@ -27,6 +28,13 @@ def check_assumption_3(scen, t_end: float, sample_step: float, controller=None, 
 def steps_of(h: float, t_end: float) -> int:
     """The number of steps K of a run checked by ``check_times``: t_K = K h = t_end."""
     return int(round(t_end / h))
+
+
+def time_options(scen, step: float | None, stop: float | None) -> tuple[str, str]:
+    """How messages name the step and the stop time: the option the user gave, else the scenario's
+    field (a duration that does not fit a --step is not blamed on a --stop never given)."""
+    name = Path(str(scen.source)).name
+    return ("--step" if step is not None else f"{name}: step", "--stop" if stop is not None else f"{name}: duration")
 
 
 def check_times(h: float, t_end: float, step_option: str = "--step", stop_option: str = "--stop") -> None:

@@ -32,7 +32,7 @@ from uvms.common.signals import Interrupted, deferred_signals
 from ..cosim.results import ResultsWriter, vector_columns
 from .folder import replace_earlier_run
 from .metrics import Metrics, task_specs
-from .options import FEASIBILITY, check_assumption_3, check_times
+from .options import FEASIBILITY, check_assumption_3, check_times, time_options
 from .summary import incomplete, scenario_info
 
 log = logging.getLogger(__name__)
@@ -82,7 +82,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     started = clock()
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
-    check_times(h, t_end)
+    check_times(h, t_end, *time_options(scen, step, stop))
     with phase("making the controller"):
         controller, trajectories = build_controller(scen)
     tasks = controller.tasks

@@ -190,6 +190,9 @@ def _parameter(p: dict, name: str, method: str, src: str, fld: str) -> Parameter
         raise _err(src, f"{fld}.count", "a range on a grid needs a count of points")
     if method != "grid" and "count" in p:
         raise _err(src, f"{fld}.count", f"is for grid sampling ({method} draws {name} from the range)")
+    if method == "grid" and p["count"] < 2:  # one point of a range would be its low end, the rest unswept
+        raise _err(src, f"{fld}.count", f"{p['count']} point(s) of the range [{low:g}, {high:g}] would be [{low:g}] "
+                                        f"alone: give at least 2, or values = [...] for fixed points")
     return Parameter(name, target, None, low, high, p.get("count"), log_scale)
 
 
