@@ -31,6 +31,18 @@ from .quantities import task_errors, task_kinds, task_values  # noqa: E402
 from .runs import Run, read_run, run_scenario  # noqa: E402
 
 OUTPUTS_PER_PAGE = 12
+BUCKETS = 2000  # a curve of more points is drawn as its envelope over this many time buckets
+
+
+def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A long curve as the least and largest value of each of ``BUCKETS`` spans of time (every extreme
+    kept: a figure's width has fewer pixels than a long run has rows), so that drawing an hour-long
+    run takes memory for a few thousand points per curve, not for every row (issue #24)."""
+    if len(t) <= 2 * BUCKETS:
+        return t, y
+    edges = np.linspace(0, len(t), BUCKETS + 1).astype(int)
+    low, high = np.minimum.reduceat(y, edges[:-1]), np.maximum.reduceat(y, edges[:-1])
+    return np.repeat(t[edges[:-1]], 2), np.column_stack([low, high]).ravel()
 
 
 @dataclass(frozen=True)
@@ -85,9 +97,9 @@ def fig3_tasks(run: Run, scenario=None) -> Figure:
     fig, axes = plt.subplots(len(panels), 1, figsize=(10, 1.9 * len(panels) + 1.2), sharex=True, squeeze=False)
     for ax, q in zip(axes[:, 0], panels):
         for i, c in enumerate(q.components):
-            ax.plot(run.time, q.values[:, i], linewidth=1.6, label=c)
+            ax.plot(*_envelope(run.time, q.values[:, i]), linewidth=1.6, label=c)
         for i in range(len(q.components) if q.reference is not None else 0):
-            ax.plot(run.time, q.reference[:, i], **REFERENCE, label="reference" if i == 0 else None)
+            ax.plot(*_envelope(run.time, q.reference[:, i]), **REFERENCE, label="reference" if i == 0 else None)
         ax.set_ylabel(f"{q.label}\n[{q.unit}]", fontsize=9)
         ax.grid(True, linewidth=0.3, alpha=0.5)
         _legend(ax)
@@ -120,7 +132,7 @@ def fig4_actuators(run: Run, scenario=None) -> Figure:
     note, worst = None, None
     ax = axes[0]
     for i in range(theta.shape[1]):
-        ax.plot(t, theta[:, i], linewidth=1.2, label=f"J{i + 1}")
+        ax.plot(*_envelope(t, theta[:, i]), linewidth=1.2, label=f"J{i + 1}")
     ax.set_ylabel("joint angle θ\n[rad]", fontsize=9)
     panels = ((axes[1], tau_joint, slice(m, None), "applied joint torque\n[N·m]", "J{}"),
               (axes[2], tau_thr, slice(0, m), "applied thruster force\n[N]", "T{}"))
@@ -134,7 +146,7 @@ def fig4_actuators(run: Run, scenario=None) -> Figure:
             label = name.format(i + 1)
             if limits is not None:
                 label += "  " + (limits[3] if part.start == m else limits[2])[i]
-            line, = ax.plot(t, applied[:, i], linewidth=1.2, label=label)
+            line, = ax.plot(*_envelope(t, applied[:, i]), linewidth=1.2, label=label)
             if lo is not None:
                 over = (command[:, i] < lo[i]) | (command[:, i] > hi[i])
                 if over.any():
@@ -204,7 +216,7 @@ def fig5_errors(run: Run, scenario=None) -> Figure:
             for k, q in enumerate(qs):
                 y = q.values[:, 0]
                 style = "-" if k == 0 or q.task != qs[k - 1].task else "--"
-                ax.plot(run.time, np.where(y > 0, y, np.nan), style, color=colours[q.task], linewidth=1.4, label=q.label)
+                ax.plot(*_envelope(run.time, np.where(y > 0, y, np.nan)), style, color=colours[q.task], linewidth=1.4, label=q.label)
                 top = max(top, np.nanmax(y) if np.isfinite(y).any() else 0.0)
             ax.set_yscale("log")
             if top > 0:  # five decades below the largest: zeros at the start do not stretch the axis
@@ -238,7 +250,7 @@ def _outputs(run: Run) -> list[Path]:
             ax.axis("off")
         for ax, (name, cols_k) in zip(axes.flat, chunk):
             for k in cols_k[:12]:
-                ax.plot(run.time, run.rows[:, k], linewidth=1, label=run.names[k][len(name):] or None)
+                ax.plot(*_envelope(run.time, run.rows[:, k]), linewidth=1, label=run.names[k][len(name):] or None)
             ax.set_title(name + (f" ({len(cols_k)} elements, first 12)" if len(cols_k) > 12 else ""), fontsize=8)
             ax.tick_params(labelsize=7)
             if len(cols_k) > 1:
