@@ -2,13 +2,14 @@
 
 An FMU must not borrow its model from the checkout it was built in (editing or deleting the
 checkout would change or break it). Each FMU therefore carries the subpackages its model needs
-(``uvms.plant``, ``uvms.controller`` and the run-time modules of ``uvms.fmus``) in
+(``uvms.plant``, ``uvms.controller`` and the run-time modules of ``uvms.fmus``), with the compiled
+core built for this platform (``plant/_core*.so``: nothing is compiled at run time), in
 ``resources/code/<package>``, and ``uvms.fmus.loader`` imports them from there at run time.
 
 The carried package is named ``uvms_<content hash>``: all FMUs of a process share one interpreter,
 and the host may have its own ``uvms`` imported (this project's CLI does) or FMUs built from other
 versions loaded; under its own name, each version of the code is imported once, apart from the
-others, and two FMUs of the same code share it (and its compiled kernels). The rename is textual:
+others, and two FMUs of the same code share it (and its compiled core). The rename is textual:
 every ``uvms.<subpackage>`` in the carried sources (imports, ``importlib.resources`` anchors)
 becomes ``<package>.<subpackage>``; the build refuses code whose imports reach outside what is
 carried. The third-party packages the carried code imports become the FMU's runtime requirements,
@@ -22,6 +23,7 @@ import functools
 import hashlib
 import importlib.metadata
 import importlib.util
+import marshal
 import re
 import sys
 from dataclasses import dataclass, field
@@ -44,8 +46,13 @@ class CarriedCode:
 
     @property
     def manifest(self) -> dict[str, str]:
-        """Path inside the package -> sha256 of its content, as the loader checks the code cache."""
+        """Path inside the package -> sha256 of its content, as the loader checks the extracted code."""
         return {name: hashlib.sha256(data).hexdigest() for name, data in sorted(self.files.items())}
+
+    def bytecode(self) -> dict[str, bytes]:
+        """The FMU archive's entries of the carried modules' compiled Python (``_bytecode``)."""
+        return {f"resources/code/{self.package}/{name}": data for name, data in sorted(self.files.items())
+                if name.endswith(".pyc")}
 
     def write(self, folder: Path) -> Path:
         """Write the package into ``folder``; returns its root."""
@@ -107,7 +114,27 @@ def collect() -> CarriedCode:
     files = {name: _REFERENCE.sub(package.encode() + rb".\1", data) if name.endswith(".py") else data
              for name, data in originals.items()}
     files["__init__.py"] = b'"""The uvms package of uvms-cosim, as an FMU carries it (see uvms.fmus.carry)."""\n'
+    files.update(_bytecode(package, files))
     return CarriedCode(package, files, sources)
+
+
+def _bytecode(package: str, files: dict[str, bytes]) -> dict[str, bytes]:
+    """The carried modules compiled for this Python (``__pycache__/<module>.<tag>.pyc``, PEP 552
+    unchecked-hash pycs: valid wherever the FMU is extracted, whatever the files' dates), so that the
+    first load on a machine compiles nothing (compiling the sources was half of a first
+    fmi2Instantiate). Another Python ignores them and compiles the sources."""
+    tag = sys.implementation.cache_tag
+    if tag is None:
+        return {}
+    flags = (0b01).to_bytes(4, "little")  # hash-based, not checked against the source
+    compiled = {}
+    for name, data in files.items():
+        if name.endswith(".py"):
+            path = Path(name)
+            code = compile(data, f"{package}/{name}", "exec", dont_inherit=True)
+            pyc = importlib.util.MAGIC_NUMBER + flags + importlib.util.source_hash(data) + marshal.dumps(code)
+            compiled[(path.parent / "__pycache__" / f"{path.stem}.{tag}.pyc").as_posix()] = pyc
+    return compiled
 
 
 def _distribution(module: str) -> str:

@@ -24,7 +24,7 @@ BIN = Path(sys.executable).parent
 def readme_commands() -> list[str]:
     """The commands of the README's examples/ section, in order."""
     text = (ROOT / "README.md").read_text()
-    section = text[text.index("### Your own vehicle, plant FMU and system"):]
+    section = text[text.index("## Use your own vehicle, plant or system"):]
     block = section[section.index("```sh\n") + 6:section.index("```\n", section.index("```sh\n") + 6)]
     return [line for line in block.splitlines() if line.strip() and not line.startswith("#")]
 
@@ -44,8 +44,8 @@ def ran(tmp_path_factory):
     done = {}
     for line in readme_commands():
         args = shlex.split(line)
-        assert args[0].startswith(".venv/bin/"), line  # as a user runs them, from the .venv make sets up
-        args[0] = str(BIN / args[0].removeprefix(".venv/bin/"))
+        assert args[0] in ("uvms-cosim", "python"), line  # with .venv/bin on the PATH, as the README says
+        args[0] = str(BIN / args[0])
         proc = subprocess.run(args, cwd=root, capture_output=True, text=True, timeout=900)
         assert proc.returncode == 0, (line, proc.stdout[-2000:], proc.stderr[-3000:])
         assert "deprecated" not in proc.stderr, (line, proc.stderr)  # written in the current spelling
@@ -69,11 +69,11 @@ def test_every_command_of_the_examples_section_runs_as_written(ran):
 @pytest.mark.slow
 def test_the_pythonfmu_plant_equals_the_built_in_plant_and_says_so_about_units(ran, tmp_path):
     root, done = ran
-    validate = _output(done, ".venv/bin/uvms-cosim validate")
+    validate = _output(done, "uvms-cosim validate")
     assert validate.stdout.splitlines()[-2] == "run --plant: accepts this FMU"
     assert "46 variable(s) declare no unit (tau_thr[1..9], tau_joint[1..8], p[1..3], q[1..4], theta[1..8], " \
            "nu[1..6], theta_dot[1..8])" in validate.stdout
-    run = _output(done, ".venv/bin/uvms-cosim run paper --plant")
+    run = _output(done, "uvms-cosim run paper --plant")
     units = [line for line in run.stderr.splitlines() if "declare no unit" in line]
     assert len(units) == 1 and "tau_thr[1..9]" in units[0], run.stderr  # one warning, naming the variables
     builtin = subprocess.run([str(BIN / "uvms-cosim"), "run", "paper", "--stop", "5", "--out", str(tmp_path / "builtin")],
@@ -100,9 +100,9 @@ def test_the_osp_system_mixes_generators_and_holds_the_pose(ran):
 @pytest.mark.slow
 def test_the_derived_vehicle_passes_check_and_simulate_names_the_model_difference(ran):
     root, done = ran
-    check = _output(done, ".venv/bin/uvms-cosim vehicle check")
+    check = _output(done, "uvms-cosim vehicle check")
     assert check.stdout.startswith("ok: my-rov.toml: my-rov, n = 5, m = 8") and "warning" not in check.stdout
-    simulate = _output(done, ".venv/bin/uvms-cosim simulate")
+    simulate = _output(done, "uvms-cosim simulate")
     notice = [line for line in simulate.stderr.splitlines() if "differs from the controller's model" in line]
     assert len(notice) == 1 and "my-rov" in notice[0] and "uvms-heavy-rigid" in notice[0] \
         and "net buoyancy -75 N against +0 N" in notice[0], simulate.stderr

@@ -80,7 +80,7 @@ def test_repeated_runs_are_bit_identical(tmp_path):
     assert a == b and len(a) > 100_000
     assert pq.read_table(tmp_path / "a" / "results.parquet").equals(pq.read_table(tmp_path / "b" / "results.parquet"))
     sa, sb = (json.loads((tmp_path / n / "summary.json").read_text()) for n in "ab")
-    timing = {"wall_time_s", "real_time_factor", "setup_time_s", "loop_time_s", "compile_time_s", "build_time_s"}
+    timing = {"wall_time_s", "real_time_factor", "setup_time_s", "loop_time_s", "build_time_s"}
     assert {k: v for k, v in sa.items() if k not in timing} == {k: v for k, v in sb.items() if k not in timing}
 
 
@@ -126,8 +126,12 @@ def test_a_signal_while_a_run_starts_or_is_set_up_is_one_line_too(tmp_path, sig,
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 128 + sig and err.count("\n") == 1 and "Traceback" not in err, err
-    what = "while the command was starting" if moment == "starting" else "while the run was being set up"
-    assert err == f"error: interrupted (signal {sig.name} {what})\n", err
+    if moment == "starting":
+        assert err == f"error: interrupted (signal {sig.name} while the command was starting)\n", err
+    else:  # issue #21: the line names the phase the run was in
+        phases = ("loading the scenario", "checking Assumption 3 (the feasibility pre-simulation)", "building the FMUs",
+                  "the run was being set up")
+        assert err in [f"error: interrupted (signal {sig.name} while {p})\n" for p in phases], err
     assert not (out / "summary.json").exists() or not json.loads((out / "summary.json").read_text())["complete"]
 
 
@@ -285,10 +289,14 @@ def test_simulate_writes_through_the_same_flushing_writer(tmp_path):
         if abs(t - 0.01) < 1e-9:
             seen["header"] = lines[0].startswith("time,plant.p[1],")
             time.sleep(0.6)  # a slow step: the next row is written more than FLUSH_S after the header
-        if abs(t - 0.03) < 1e-9:
+        if abs(t - 0.03) < 1e-9:  # the writer thread formats and writes them: on disk within a moment
+            deadline = time.monotonic() + 1.0
+            while len(lines) - 1 < 2 and time.monotonic() < deadline:
+                time.sleep(0.01)
+                lines = (tmp_path / "results.csv").read_text().splitlines()
             seen["rows"] = len(lines) - 1
     simulate(load_scenario("paper"), tmp_path, stop=0.05, progress=progress, feasibility=False)
-    assert seen == {"header": True, "rows": 2}  # rows t = 0 and 0.01, flushed as the second came
+    assert seen == {"header": True, "rows": 2}  # rows t = 0 and 0.01, handed over as the second came
 
 
 @pytest.mark.parametrize("call,algorithm,at", [("fmi2DoStep", "jacobi", 0.5), ("fmi2GetReal", "jacobi", 0.5),
@@ -386,3 +394,36 @@ def test_ctrl_c_during_real_time_pacing_is_taken_at_once(system, tmp_path):
             proc.kill()
     assert proc.returncode == 128 + signal.SIGINT and err == "error: interrupted (signal SIGINT at t = 30 s)\n", err
     assert _life_cycle(tmp_path) == ["terminate fmi2_gain", "free fmi2_gain"]
+
+
+# -- issue #24: symbolic links in the output folder are never written through ----------------------
+def test_links_in_the_output_folder_are_replaced_never_written_through(system, tmp_path):
+    """OUT/results.csv, results.parquet and summary.json symbolic links to files outside OUT: the run
+    writes its own files in OUT, and what the links pointed to is left as it was."""
+    out, outside = tmp_path / "out", tmp_path / "outside"
+    out.mkdir()
+    outside.mkdir()
+    for name in ("results.csv", "results.parquet", "summary.json"):
+        (outside / name).write_text("precious\n")
+        (out / name).symlink_to(outside / name)
+    done = subprocess.run(CLI + ["run", str(system), "--stop", "1", "--out", str(out)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    for name in ("results.csv", "results.parquet", "summary.json"):
+        assert (outside / name).read_text() == "precious\n" and not (out / name).is_symlink(), name
+    assert json.loads((out / "summary.json").read_text())["complete"] is True
+
+
+def test_built_fmus_are_never_moved_into_a_linked_fmus_folder(tmp_path):
+    """OUT/fmus a link to a folder outside OUT: the staged files land in a real OUT/fmus."""
+    from uvms.fmus.build import Staging
+    from uvms.orchestration.cosim.results import not_a_link
+
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "fmus").symlink_to(tmp_path / "elsewhere")
+    with Staging(not_a_link(tmp_path / "out" / "fmus")) as staging:
+        staging.path("x.fmu").write_bytes(b"fmu")
+        staging.commit()
+    assert not (tmp_path / "out" / "fmus").is_symlink() and (tmp_path / "out" / "fmus" / "x.fmu").read_bytes() == b"fmu"
+    assert list((tmp_path / "elsewhere").iterdir()) == []

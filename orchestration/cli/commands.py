@@ -20,10 +20,11 @@ from uvms.plant import (Plant, UvmsError, build_model, cg_position, frame_pose, 
 from uvms.plant.documents import shown_name
 from uvms.plant.actuation import check_actuation
 from uvms.common import signals as _signals  # the process's signal handler (orchestration.entry)
-from uvms.common.signals import Interrupted
+from uvms.common.phases import phase
+from uvms.common.signals import Interrupted, interruption
 from uvms.orchestration.run.folder import holds_output_folder
 
-from .progress import Notice, Progress
+from .progress import STATUS, Notice, Progress
 from .summaries import metrics_lines, timing_line
 from .vocabulary import renamed, spelling
 
@@ -35,10 +36,10 @@ def cli(verbose: int) -> None:
     """Co-simulation of free-floating vehicle-manipulator systems."""
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
-    compiled = logging.getLogger("uvms.plant.compiled")  # "compiling the dynamics kernels, once, ..."
-    compiled.setLevel(logging.INFO)
-    compiled.propagate = False
-    compiled.handlers = [Notice(verbose > 0)]
+    STATUS.install(verbose > 0)  # a line per phase of a command (building, loading, checking ...)
+    folder = logging.getLogger("uvms.orchestration.run.folder")  # "OUT: left 2 entries that no run writes: ..."
+    folder.propagate = False
+    folder.handlers = [Notice(True, prefix="note: ")]
     logging.captureWarnings(True)  # numpy's RuntimeWarnings go to logging: shown with -v only
     if not verbose:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
@@ -199,7 +200,8 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
     from uvms.controller.scenario import load_scenario
     from uvms.orchestration.run.simulate import simulate
 
-    scen = load_scenario(scenario, plant=plant)
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=plant)
     with Progress(stop if stop is not None else scen.duration) as progress:
         result = simulate(scen, out_dir, step=step, stop=stop, progress=progress,
                           feasibility=not no_feasibility_check)
@@ -230,17 +232,19 @@ def simulate_cmd(scenario: str, plant: str | None, step: float | None, stop: flo
 @click.option("--keep", is_flag=True, help="Keep the folder an .ssp archive is extracted into (OUT/system).")
 @click.option("--step-timeout", type=float, metavar="S",
               help="End the run when one FMI call has not returned after S seconds (default: no limit).")
+@click.option("--python-fmus", is_flag=True, help="Scenarios: build the pythonfmu FMUs instead of the native ones.")
 @holds_output_folder("run")  # one at a time per folder; earlier results kept until a run starts
 def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorithm: str, step: float | None,
             stop: float | None, out_dir: str, real_time: bool, no_feasibility_check: bool,
-            record: tuple[str, ...], lenient: bool, keep: bool, step_timeout: float | None) -> None:
+            record: tuple[str, ...], lenient: bool, keep: bool, step_timeout: float | None,
+            python_fmus: bool) -> None:
     """Co-simulate with the fmpy master: a scenario (its three FMUs built into OUT/fmus) or a system file
     (SSP .ssd/.ssp or OSP OspSystemStructure.xml) of any FMI 1.0, 2.0 or 3.0 co-simulation FMUs."""
     from uvms.orchestration.run.cosimulate import RunOptions, cosimulate, is_system_file, run_system
 
     options = RunOptions(algorithm, step, stop, real_time, list(record), plant,
                          Path(controller_fmu) if controller_fmu else None, lenient, keep, not no_feasibility_check,
-                         step_timeout, _process_ends)
+                         step_timeout, _process_ends, "python" if python_fmus else "native")
     if is_system_file(system):
         if plant and not plant.endswith(".fmu"):
             raise UvmsError(f"--plant {plant}: with a system file, give a plant FMU (.fmu)")
@@ -264,7 +268,8 @@ def run_cmd(system: str, plant: str | None, controller_fmu: str | None, algorith
 @click.argument("folder", type=click.Path(file_okay=False))
 def plot_cmd(folder: str) -> None:
     """The paper's Figs. 3-5 (and a picture sequence of the body) as PNG, from FOLDER/results.csv; for a
-    system run, each recorded output against time; for an incomplete run, what it wrote."""
+    system run, each recorded output against time; for an incomplete run, what it wrote. FOLDER/figures.md
+    says which paper figure each file reproduces and what to look for."""
     from uvms.orchestration.figures.plots import plot_results
 
     plotted = plot_results(folder)
@@ -326,29 +331,41 @@ def inspect_cmd(path: str, lenient: bool) -> None:
 @renamed("--scenario", "SCENARIO (positional)", "scenario")
 @click.option("--out", "out_dir", default="fmus/dist", show_default=True, type=click.Path(file_okay=False),
               help="Output folder for the FMUs.")
+@click.option("--fmi3", is_flag=True, help="Native FMI 3.0 FMUs (native arrays, aarch64 too) instead of FMI 2.0.")
+@click.option("--python", "python_fmus", is_flag=True, help="The pythonfmu FMUs (a Python in the host) instead.")
 @click.option("--plant-fmi3", is_flag=True, help="Also build the plant as an FMI 3.0 FMU (pythonfmu3, native arrays).")
 @holds_output_folder("build")  # one at a time per folder; earlier results kept until a run starts
-def build_cmd(vehicle: str | None, scenario: str | None, out_dir: str, plant_fmi3: bool) -> None:
-    """Build the plant, controller and reference-generator FMUs (FMI 2.0 co-simulation) of SCENARIO
-    (default: paper), and its system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
+def build_cmd(vehicle: str | None, scenario: str | None, out_dir: str, fmi3: bool, python_fmus: bool,
+              plant_fmi3: bool) -> None:
+    """Build the plant, controller and reference-generator FMUs of SCENARIO (default: paper): native FMI 2.0
+    co-simulation by default (C only: Linux x86_64, Windows x86_64, sources inside), and for FMI 2.0 its
+    system as SSP (OUT/<scenario>-<vehicle>.ssd, and .ssp with the FMUs inside)."""
     from uvms.controller.scenario import load_scenario
-    from uvms.fmus.build import Staging, build_fmus
+    from uvms.fmus.build import Staging
+    from uvms.fmus.native_build import build_flavour
     from uvms.orchestration.run.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd, write_ssp
 
     scenario = scenario or "paper"
-    scen = load_scenario(scenario, plant=vehicle)
-    with Staging(Path(out_dir)) as staging:  # all written beside, then moved into place together
-        fmus = build_fmus(scenario, vehicle, out_dir, staging=staging)
-        system, connectors = default_system(scen, fmus)
-        ssd = staging.path(f"{system.name}.ssd")
-        write_ssd(ssd, system, connectors)
-        write_ssp(staging.path(f"{system.name}.ssp"), system, connectors)
+    if fmi3 and python_fmus:
+        raise click.UsageError("--fmi3 and --python exclude each other")
+    with phase("loading the scenario"):
+        scen = load_scenario(scenario, plant=vehicle)
+    flavour = "fmi3" if fmi3 else "python" if python_fmus else "native"
+    with Staging(Path(out_dir)) as staging, phase("building the FMUs"):  # all written beside, then moved together
+        fmus = build_flavour(scenario, vehicle, out_dir, staging, flavour)
+        ssd = None
+        if not fmi3:  # the system's start values name FMI 2.0 scalars
+            system, connectors = default_system(scen, fmus)
+            ssd = staging.path(f"{system.name}.ssd")
+            write_ssd(ssd, system, connectors)
+            write_ssp(staging.path(f"{system.name}.ssp"), system, connectors)
         staging.commit()
     for kind, path in fmus.items():
         click.echo(f"{kind:10s} {staging.final(path.name)}")
-    click.echo(f"{'system':10s} {staging.final(ssd.name)}")
-    click.echo(f"{'archive':10s} {staging.final(ssd.with_suffix('.ssp').name)}")
+    if ssd is not None:
+        click.echo(f"{'system':10s} {staging.final(ssd.name)}")
+        click.echo(f"{'archive':10s} {staging.final(ssd.with_suffix('.ssp').name)}")
     if plant_fmi3:
         from uvms.fmus.build3 import build_plant_fmu3
 
@@ -393,6 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     signal (SIGINT, SIGTERM, SIGHUP) at any moment, one line and 128 + the signal (orchestration.entry)."""
     previous = _signals.install()  # (already, from the console entry point: here for callers in a process of theirs)
     _signals.HANDLER.received.clear()
+    _signals.HANDLER.phase = None
     _signals.HANDLER.mode = "raising"
     try:
         status, line = _command(list(sys.argv[1:] if argv is None else argv))
@@ -418,8 +436,9 @@ def _command(args: list[str]) -> tuple[int, str | None]:
             cli.invoke(ctx)
     except click.exceptions.Exit as exc:  # --help and the like
         return exc.exit_code, None
-    except KeyboardInterrupt:  # before a run's loop (building, checking, loading): the signal's line (main)
-        return 128 + signal.SIGINT, "error: interrupted (signal SIGINT while the run was being set up)"
+    except KeyboardInterrupt as exc:  # outside a run's loop (building, checking, loading): the signal's line (main)
+        where = f"while {exc.phase}" if getattr(exc, "phase", None) else "while the run was being set up"
+        return 128 + signal.SIGINT, f"error: {interruption(signal.SIGINT, where)}"
     except Interrupted as exc:  # a run stopped by a signal: its results are marked incomplete
         return 128 + exc.signal, f"error: {exc}"
     except click.exceptions.Abort:

@@ -1,15 +1,19 @@
 """``uvms-cosim plot DIR``: the paper's Figs. 3-5 from a results.csv (of ``simulate`` or ``run``).
 
-Fig. 3: references and task trajectories; Fig. 4: joint angles, joint torques and thruster forces;
-Fig. 5: error norms (the pose task split into translation and rotation, as in the paper);
-plus a picture sequence of the vehicle's body (top and side views) when the link poses are known.
-A system run (no task columns: any FMUs) gets each recorded output against time instead, and an
-incomplete run (failed or interrupted) gets the figures of the rows it wrote.
+Fig. 3: each task's value against its reference, one unit an axis (the CG task with its rotational
+momentum h_rot, a pose task with its orientation as roll, pitch, yaw); Fig. 4: joint angles and the
+applied joint torques and thruster forces, the commands held to the actuators' limits and any command
+beyond them marked; Fig. 5: the norms of the tracking errors and of the sliding variables, the pose
+task split into translation and rotation, as in the paper. Plus a picture sequence of the body when
+the link poses are known, and figures.md, the index. A system run (no task columns: any FMUs) gets
+each recorded output against time instead, and an incomplete run (failed or interrupted) gets the
+figures of the rows it wrote.
 """
 
 from __future__ import annotations
 
 import re
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +31,18 @@ from .quantities import task_errors, task_kinds, task_values  # noqa: E402
 from .runs import Run, read_run, run_scenario  # noqa: E402
 
 OUTPUTS_PER_PAGE = 12
+BUCKETS = 2000  # a curve of more points is drawn as its envelope over this many time buckets
+
+
+def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A long curve as the least and largest value of each of ``BUCKETS`` spans of time (every extreme
+    kept: a figure's width has fewer pixels than a long run has rows), so that drawing an hour-long
+    run takes memory for a few thousand points per curve, not for every row (issue #24)."""
+    if len(t) <= 2 * BUCKETS:
+        return t, y
+    edges = np.linspace(0, len(t), BUCKETS + 1).astype(int)
+    low, high = np.minimum.reduceat(y, edges[:-1]), np.maximum.reduceat(y, edges[:-1])
+    return np.repeat(t[edges[:-1]], 2), np.column_stack([low, high]).ravel()
 
 
 @dataclass(frozen=True)
@@ -52,13 +68,18 @@ LIMIT = dict(color="0.35", linestyle=":", linewidth=1.2, zorder=4)
 
 
 def _end(fig, run: Run, title: str, note: str | None = None) -> None:
-    notes = [n for n in (note, run.incomplete_note) if n]
+    notes = [textwrap.fill(n, 120) for n in (note, run.incomplete_note) if n]
     fig.suptitle("\n".join([title] + notes), fontsize=12 if not notes else 11)
 
 
 def _legend(ax, **kw) -> None:
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=LEGEND_PT, frameon=False, **kw)
+    """The legend right of the panel, the measured signals first, then references, limits and marks."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        last = ("reference", "limits", "command beyond its limit")
+        order = sorted(range(len(labels)), key=lambda k: (labels[k] in last, last.index(labels[k]) if labels[k] in last else k))
+        ax.legend([handles[k] for k in order], [labels[k] for k in order], loc="center left",
+                  bbox_to_anchor=(1.01, 0.5), fontsize=LEGEND_PT, frameon=False, **kw)
 
 
 def _paper_figures(run: Run) -> list[Path]:
@@ -76,9 +97,9 @@ def fig3_tasks(run: Run, scenario=None) -> Figure:
     fig, axes = plt.subplots(len(panels), 1, figsize=(10, 1.9 * len(panels) + 1.2), sharex=True, squeeze=False)
     for ax, q in zip(axes[:, 0], panels):
         for i, c in enumerate(q.components):
-            ax.plot(run.time, q.values[:, i], linewidth=1.6, label=c)
+            ax.plot(*_envelope(run.time, q.values[:, i]), linewidth=1.6, label=c)
         for i in range(len(q.components) if q.reference is not None else 0):
-            ax.plot(run.time, q.reference[:, i], **REFERENCE, label="reference" if i == 0 else None)
+            ax.plot(*_envelope(run.time, q.reference[:, i]), **REFERENCE, label="reference" if i == 0 else None)
         ax.set_ylabel(f"{q.label}\n[{q.unit}]", fontsize=9)
         ax.grid(True, linewidth=0.3, alpha=0.5)
         _legend(ax)
@@ -111,7 +132,7 @@ def fig4_actuators(run: Run, scenario=None) -> Figure:
     note, worst = None, None
     ax = axes[0]
     for i in range(theta.shape[1]):
-        ax.plot(t, theta[:, i], linewidth=1.2, label=f"J{i + 1}")
+        ax.plot(*_envelope(t, theta[:, i]), linewidth=1.2, label=f"J{i + 1}")
     ax.set_ylabel("joint angle θ\n[rad]", fontsize=9)
     panels = ((axes[1], tau_joint, slice(m, None), "applied joint torque\n[N·m]", "J{}"),
               (axes[2], tau_thr, slice(0, m), "applied thruster force\n[N]", "T{}"))
@@ -125,12 +146,12 @@ def fig4_actuators(run: Run, scenario=None) -> Figure:
             label = name.format(i + 1)
             if limits is not None:
                 label += "  " + (limits[3] if part.start == m else limits[2])[i]
-            line, = ax.plot(t, applied[:, i], linewidth=1.2, label=label)
+            line, = ax.plot(*_envelope(t, applied[:, i]), linewidth=1.2, label=label)
             if lo is not None:
                 over = (command[:, i] < lo[i]) | (command[:, i] > hi[i])
                 if over.any():
-                    ax.scatter(t[over], applied[over, i], **OVER,
-                               label=None if over_total else "command beyond its limit")
+                    marked = any(c.get_label() == "command beyond its limit" for c in ax.collections)
+                    ax.scatter(t[over], applied[over, i], **OVER, label=None if marked else "command beyond its limit")
                     over_total += int(over.sum())
                     k = int(np.argmax(np.abs(command[:, i])))
                     if worst is None or abs(command[k, i]) / max(hi[i], -lo[i]) > worst[0]:
@@ -184,13 +205,18 @@ def fig5_errors(run: Run, scenario=None) -> Figure:
             ax = axes[row, col]
             if row >= len(panels):
                 ax.axis("off")
+                if row == len(panels):  # the room left: what the two columns are
+                    ax.text(0.0, 0.9, "|x̃|: the norm of a task's tracking error x̃ (x against x_d)\n"
+                            "|s|: the norm of its sliding variable s = ẋ − ẋ_r (eq. 33)\n"
+                            "a pose task split into translation and rotation, as in the paper;\n"
+                            "one unit on each axis", transform=ax.transAxes, va="top", fontsize=LEGEND_PT + 1)
                 continue
             unit, qs = panels[row]
             top = 0.0
             for k, q in enumerate(qs):
                 y = q.values[:, 0]
                 style = "-" if k == 0 or q.task != qs[k - 1].task else "--"
-                ax.plot(run.time, np.where(y > 0, y, np.nan), style, color=colours[q.task], linewidth=1.4, label=q.label)
+                ax.plot(*_envelope(run.time, np.where(y > 0, y, np.nan)), style, color=colours[q.task], linewidth=1.4, label=q.label)
                 top = max(top, np.nanmax(y) if np.isfinite(y).any() else 0.0)
             ax.set_yscale("log")
             if top > 0:  # five decades below the largest: zeros at the start do not stretch the axis
@@ -224,7 +250,7 @@ def _outputs(run: Run) -> list[Path]:
             ax.axis("off")
         for ax, (name, cols_k) in zip(axes.flat, chunk):
             for k in cols_k[:12]:
-                ax.plot(run.time, run.rows[:, k], linewidth=1, label=run.names[k][len(name):] or None)
+                ax.plot(*_envelope(run.time, run.rows[:, k]), linewidth=1, label=run.names[k][len(name):] or None)
             ax.set_title(name + (f" ({len(cols_k)} elements, first 12)" if len(cols_k) > 12 else ""), fontsize=8)
             ax.tick_params(labelsize=7)
             if len(cols_k) > 1:
@@ -256,8 +282,10 @@ def body_sequence_figure(run: Run) -> Figure | None:
     fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.5))
     for k in np.linspace(0, len(run.rows) - 1, 6).astype(int):
         pts = np.array([[run.column(f"plant.links.{n}.p[{i}]")[k] for i in (1, 2, 3)] for n in names])
-        top.plot(pts[:, 0], pts[:, 1], "o-", markersize=3, label=f"t = {run.time[k]:.1f} s")
-        side.plot(pts[:, 0], pts[:, 2], "o-", markersize=3)
+        line, = top.plot(pts[:, 0], pts[:, 1], "o-", markersize=3, label=f"t = {run.time[k]:.1f} s")
+        side.plot(pts[:, 0], pts[:, 2], "o-", markersize=3, color=line.get_color())
+        for ax, j in ((top, 1), (side, 2)):  # the base link's origin: the chain's first end
+            ax.plot(pts[0, 0], pts[0, j], "s", markersize=7, color=line.get_color())
     top.set_title("top view (seen from above)", fontsize=10)
     side.set_title("side view (seen from starboard)", fontsize=10)
     top.set_ylabel("y east [m]")
@@ -268,6 +296,6 @@ def body_sequence_figure(run: Run) -> Figure | None:
         ax.set_xlabel("x north [m]")
         ax.grid(True, linewidth=0.3, alpha=0.5)
     top.legend(fontsize=LEGEND_PT)
-    _end(fig, run, "the body's link origins (dots, joined tail to head) at six instants")
+    _end(fig, run, "the body's link origins at six instants (square: the base link's)")
     fig.tight_layout()
     return fig

@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
+from uvms.common.phases import phase
 
 from .sweep import run_sweep, sweep_from_dict
 
@@ -133,15 +134,11 @@ def _base_gains(scen, cg_gains: dict) -> dict:
 
 def _feasibility(path: Path, step: float | None = None) -> float:
     """The smallest row-normalised sigma_min along the references (Assumption 3); UvmsError if infeasible."""
-    from uvms.controller.feasibility import check_feasibility
-    from uvms.controller.scenario import build_controller, load_scenario
+    from uvms.controller.scenario import load_scenario
+    from uvms.orchestration.run.options import check_assumption_3
 
     scen = load_scenario(path)
-    controller, trajectories = build_controller(scen)
-    report = check_feasibility(controller.model, controller.tasks, trajectories, scen.xi0, scen.duration,
-                               step or max(scen.step, 0.02), scen.min_singular_value, scen.source,
-                               scen.check_joint_limits)
-    return report.min_singular_value
+    return check_assumption_3(scen, scen.duration, step or max(scen.step, 0.02)).min_singular_value
 
 
 def compare(scenario: str | Path = "paper", out_dir: str | Path = "results/compare",
@@ -152,7 +149,8 @@ def compare(scenario: str | Path = "paper", out_dir: str | Path = "results/compa
     out = Path(out_dir)
     if not added_mass_scales or min(added_mass_scales) < 0:
         raise UvmsError(f"--added-mass: needs non-negative scales (got {list(added_mass_scales)})")
-    stacks = _stacks(scenario, out / "scenarios", hold_joints)
+    with phase("writing the two stacks' scenarios and checking their feasibility (Assumption 3)"):
+        stacks = _stacks(scenario, out / "scenarios", hold_joints)
     doc = {"format": "uvms-sweep", "version": 1, "name": "compare", "keep_timeseries": True,
            "description": "proposed hierarchy against base pose first, over the plant's added-mass scale",
            "parameters": [{"name": "stack", "target": "scenario", "values": [str(p.resolve()) for p in stacks.values()]},
