@@ -143,7 +143,7 @@ def _vec(values) -> str:
     return "[" + ", ".join(f"{float(x):.4g}" for x in values) + "]"
 
 
-NET_BUOYANCY_SHARE = 0.03  # |buoyancy - weight| / weight above which `vehicle check` warns
+NET_BUOYANCY_SHARE = 0.05  # |buoyancy - weight| / weight above which `vehicle check` warns (in water)
 
 
 def net_buoyancy(vehicle) -> tuple[float, float]:
@@ -159,7 +159,9 @@ def buoyancy_warning(vehicle) -> str | None:
     the thrusters then hold it all the time, and a controller whose model differs sees it as a
     disturbance."""
     net, weight = net_buoyancy(vehicle)
-    if weight <= 0 or vehicle.fluid_density <= 0 or abs(net) <= NET_BUOYANCY_SHARE * weight:
+    if not FLUID_DENSITY[0] <= vehicle.fluid_density <= FLUID_DENSITY[1]:
+        return None  # no fluid (space), or one that is not water: the environment's own warning speaks
+    if weight <= 0 or abs(net) <= NET_BUOYANCY_SHARE * weight:
         return None
     mass = sum(lk.mass for lk in vehicle.links)
     return (f"net buoyancy {net:+.0f} N ({100 * abs(net) / weight:.0f} % of the weight {weight:.0f} N, "

@@ -121,10 +121,15 @@ def test_vehicle_check_warns_about_net_buoyancy_and_says_how_much(tmp_path):
     done = subprocess.run([str(BIN / "uvms-cosim"), "vehicle", "check", str(light)], capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 0
-    warning, ok = done.stdout.splitlines()
+    ok, warning = done.stdout.splitlines()
     # B - W = 50 kg x 9.81 = 490.5 N up, on a weight of 264.3 kg x 9.81 = 2593 N
     assert re.search(r"net buoyancy \+491 N \(19 % of the weight 2593 N, rises\)", warning), warning
     assert "neutral would be a mass of 314.3 kg" in warning and ok.startswith("ok: light.toml")
+    heavier = tmp_path / "heavier.toml"  # 4 % heavier than neutral: within "a few percent", no warning
+    heavier.write_text(text.replace('name = "uvms-heavy"', 'name = "heavier"').replace("mass = 300.0", "mass = 312.5", 1))
+    done = subprocess.run([str(BIN / "uvms-cosim"), "vehicle", "check", str(heavier)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and "warning" not in done.stdout, done.stdout
     for shipped in ("uvms-heavy", "aiauv", "space-robot"):  # neutral, or no fluid: no warning
         done = subprocess.run([str(BIN / "uvms-cosim"), "vehicle", "check", shipped], capture_output=True,
                               text=True, timeout=120)

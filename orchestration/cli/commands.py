@@ -95,10 +95,10 @@ def vehicle_check(file: str) -> None:
 
     v = load_vehicle(file)
     check_actuation(v)
-    warning = buoyancy_warning(v)
-    if warning:
-        click.echo(f"warning: {v.source}: {warning}")
     click.echo(f"ok: {v.source}: {v.name}, n = {v.n}, m = {v.m}; rank B_thr = 6 on 65 sampled configurations")
+    warning = buoyancy_warning(v)
+    if warning:  # valid, and probably not what was meant
+        click.echo(f"warning: {v.source}: {warning}")
 
 
 @vehicle.command("urdf")
