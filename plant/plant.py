@@ -167,4 +167,7 @@ class Plant:
 
 
 def _all_finite(x: np.ndarray) -> bool:
-    return bool(np.isfinite(x).all())
+    """Whether every value of the float64 vector x is finite. A finite sum (of Python floats: no numpy
+    warnings) says so at a third of the cost of np.isfinite; an infinite or NaN sum (a value that is not
+    finite, or finite values whose sum overflows) is settled by np.isfinite."""
+    return math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all())
