@@ -300,6 +300,17 @@ class PlantCore:
             call = self._prepared[water_p] = (CALL_ADVANCE, c_void_p(ctypes.addressof(vector)), vector)
         return self._call(call[0], call[1])
 
+    def prepare_advance(self, x: np.ndarray, water_p: int | None, x_out: np.ndarray, step: np.ndarray) -> tuple:
+        """A prepared ``uvms_plant_advance`` from the caller's x into its x_out, step = [dt, substeps] (arrays
+        the caller keeps, read at each ``call``); the inputs are the staging u (``set_inputs``)."""
+        vector = (c_void_p * 7)(self.m_ptr, self.d_ptr, ccore.address(x), self._u.p, water_p, ccore.address(x_out),
+                                ccore.address(step))
+        return CALL_ADVANCE, c_void_p(ctypes.addressof(vector)), vector, x, x_out, step
+
+    def call(self, prepared: tuple) -> int:
+        """The status of a prepared call."""
+        return self._call(prepared[0], prepared[1])
+
     def state_out(self) -> np.ndarray:
         return self._x_out.a.copy()
 

@@ -42,8 +42,14 @@ class Plant:
         self.current = current
         self.time = 0.0
         n = model.n
-        self._x = np.zeros(13 + 2 * n)
-        self._x[3] = 1.0
+        # the state and the next one, in turn: an interval writes the other buffer, so that a failed one
+        # leaves the state as it was; each direction's call to the core is prepared once
+        self._states = np.zeros((2, 13 + 2 * n))
+        self._states[:, 3] = 1.0
+        self._k, self._x = 0, self._states[0]
+        self._step = np.zeros(2)  # [dt, substeps] the core reads
+        self._step_key: tuple | None = None
+        self._calls: dict = {}
 
     @property
     def current(self) -> np.ndarray | CurrentProfile:
@@ -99,7 +105,7 @@ class Plant:
         x[3:7] /= norm
         if time is not None and not math.isfinite(time):
             raise StateError(f"time: must be finite (got {time!r})")
-        self._x = x
+        self._x[...] = x
         if time is not None:
             self.time = float(time)
 
@@ -114,7 +120,8 @@ class Plant:
         x = self._vector("x", x, 13 + 2 * self.model.n)
         if not math.isfinite(time):
             raise StateError(f"time: must be finite (got {time!r})")
-        self._x, self.time = x.copy(), float(time)
+        self._x[...] = x
+        self.time = float(time)
 
     # -- stepping --------------------------------------------------------------------------
     def advance(self, dt: float, tau_thr, tau_joint, checked: bool = False) -> np.ndarray:
@@ -131,22 +138,33 @@ class Plant:
             tau_joint = self._vector("tau_joint", tau_joint, self.model.n)
         core = self._core
         core.set_inputs(tau_thr, tau_joint)
+        after = self._states[1 - self._k]
         if self._water is not None or not isinstance(self._current, CurrentProfile):
-            status = core.advance_state(self._x, self._water, dt, max(1, math.ceil(dt / self.max_step - 1e-9)))
-        else:
+            if self._step_key != (dt, self.max_step):
+                self._step[:] = dt, max(1, math.ceil(dt / self.max_step - 1e-9))
+                self._step_key = (dt, self.max_step)
+            call = self._calls.get((self._k, self._water))
+            if call is None:
+                call = self._calls[self._k, self._water] = core.prepare_advance(self._x, self._water, after,
+                                                                                self._step)
+            status = core.call(call)
+        else:  # a current profile: one call per piece of constant acceleration, then the result copied over
             status = 0
             for k, (_, length, w) in enumerate(self._current.pieces(self.time, self.time + float(dt))):
                 status = status or core.advance_state(self._x if k == 0 else None, self._set_water(w), length,
                                                       max(1, math.ceil(length / self.max_step - 1e-9)))
+            if status == 0:
+                after[...] = core.state_out()
         if status == 1:
             raise StateError(f"t = {self.time:.6g} s: an articulated-body inertia became singular; "
                              f"state left unchanged")
         if status != 0:
             raise StateError(f"t = {self.time:.6g} s: the integration diverged (non-finite state); "
                              f"state left unchanged")
-        self._x = core.state_out()
+        self._k = 1 - self._k
+        self._x = after
         self.time += float(dt)
-        return self._x.copy()
+        return after.copy()
 
     @staticmethod
     def _vector(name: str, value, size: int) -> np.ndarray:
