@@ -501,45 +501,59 @@ def test_a_thousand_instantiate_free_cycles_grow_the_memory_by_less_than_a_megab
 
 
 # ---------------------------------------------------------------------- instances side by side, threads
-def _trajectory(slave, md, steps: int = 100) -> np.ndarray:
-    out = vrs(md, "p") + vrs(md, "q") + vrs(md, "h_rigid")
+# Each kind's two set-ups: start values before initialisation (name prefix -> values) and the start time.
+SETUPS = {
+    "plant": [({"nu_start": [0.3, 0, 0.1, 0, 0.2, 0.05]}, 0.0), ({"nu_start": [-0.2, 0.1, 0, 0.1, 0, -0.1]}, 0.0)],
+    "controller": [({"theta": [0.2] * 8, "nu": [0.1, 0, 0, 0, 0, 0.05]}, 0.0),
+                   ({"theta": [-0.1] * 8, "theta_dot": [0.05] * 8}, 0.0)],
+    "reference": [({}, 0.0), ({}, 3.0)],  # no inputs: other times
+}
+
+
+def _started(fmu, folder, name, setup):
+    values, t0 = setup
+    slave, md, _ = instance2(fmu, folder, name)
+    for prefix, v in values.items():
+        slave.setReal(vrs(md, prefix), v)
+    slave.setupExperiment(startTime=t0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, md, t0
+
+
+def _trajectory(slave, md, t0, steps: int = 60) -> np.ndarray:
+    out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
     rows = []
     for k in range(steps):
-        slave.doStep(k * 0.01, 0.01)
+        slave.doStep(t0 + k * 0.01, 0.01)
         rows.append(slave.getReal(out))
     return np.array(rows)
 
 
-def _started(fmu, folder, name, nu):
-    slave, md, _ = instance2(fmu, folder, name)
-    slave.setupExperiment(startTime=0.0)
-    slave.setReal(vrs(md, "nu_start"), nu)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    return slave, md
-
-
-def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories_alone(native, tmp_path):
-    fmu = native[2]["plant"]
-    nus = ([0.3, 0, 0.1, 0, 0.2, 0.05], [-0.2, 0.1, 0, 0.1, 0, -0.1])
+@pytest.mark.parametrize("kind", KINDS)
+def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories_alone(native, kind, tmp_path):
+    if kind not in native[2]:
+        pytest.skip(f"no compiled core for the {kind} FMU in this tree")
+    fmu, setups = native[2][kind], SETUPS[kind]
     alone = []
-    for i, nu in enumerate(nus):
-        slave, md = _started(fmu, tmp_path / f"alone{i}", f"alone{i}", nu)
-        alone.append(_trajectory(slave, md))
+    for i, setup in enumerate(setups):
+        slave, md, t0 = _started(fmu, tmp_path / f"alone{i}", f"alone{i}", setup)
+        alone.append(_trajectory(slave, md, t0))
         slave.freeInstance()
-    # side by side in one library (fmpy loads the shared library once per path: the same folder)
-    pair = [_started(fmu, tmp_path / "shared", f"pair{i}", nu) for i, nu in enumerate(nus)]
+    assert not np.array_equal(alone[0], alone[1])  # two different trajectories
+    # side by side in one library (fmpy loads the shared library once per path: the same folder), in turn
+    pair = [_started(fmu, tmp_path / "shared", f"pair{i}", setup) for i, setup in enumerate(setups)]
+    out = [v.valueReference for v in pair[0][1].modelVariables if v.causality == "output"]
     interleaved = [[], []]
-    out = vrs(pair[0][1], "p") + vrs(pair[0][1], "q") + vrs(pair[0][1], "h_rigid")
-    for k in range(100):
-        for i, (slave, _) in enumerate(pair):
-            slave.doStep(k * 0.01, 0.01)
+    for k in range(60):
+        for i, (slave, _, t0) in enumerate(pair):
+            slave.doStep(t0 + k * 0.01, 0.01)
             interleaved[i].append(slave.getReal(out))
     for i in range(2):
         np.testing.assert_array_equal(np.array(interleaved[i]), alone[i])
-    # from two threads at once (ctypes releases the GIL in each call)
+    # from two threads at once
     threaded = [None, None]
-    slaves = [_started(fmu, tmp_path / "shared", f"thread{i}", nu) for i, nu in enumerate(nus)]
+    slaves = [_started(fmu, tmp_path / "shared", f"thread{i}", setup) for i, setup in enumerate(setups)]
 
     def work(i):
         threaded[i] = _trajectory(*slaves[i])  # ctypes releases the GIL in each FMI call
@@ -550,14 +564,13 @@ def test_two_instances_side_by_side_and_from_two_threads_give_their_trajectories
         t.join()
     for i in range(2):
         np.testing.assert_array_equal(threaded[i], alone[i])
-    for slave, _ in pair + slaves:
+    for slave, _, _ in pair + slaves:
         slave.freeInstance()
 
 
 @pytest.mark.parametrize("scenario", ["paper", "space-robot", "uvms-heavy"])
 def test_native_and_pythonfmu_fmus_give_the_same_run(scenario, tmp_path):
     """uvms-cosim run with either flavour: every recorded signal equal to 1e-12."""
-    from uvms.common.errors import UvmsError
     from uvms.orchestration.run.cosimulate import cosimulate
 
     if set(KINDS) - set(available_kinds()):
@@ -566,7 +579,7 @@ def test_native_and_pythonfmu_fmus_give_the_same_run(scenario, tmp_path):
     for flavour in ("native", "python"):
         try:
             cosimulate(scenario, tmp_path / flavour, stop=1.0, fmus=flavour)
-        except UvmsError as exc:
+        except Exception as exc:  # (the carried code's own UvmsError class, raised inside the build's check)
             if flavour == "python" and "compiled core" in str(exc):
                 pytest.skip(f"the pythonfmu FMUs do not carry the compiled core yet: {exc}")
             raise
@@ -575,3 +588,36 @@ def test_native_and_pythonfmu_fmus_give_the_same_run(scenario, tmp_path):
     (hn, n), (hp, p) = results["native"], results["python"]
     assert hn == hp
     np.testing.assert_allclose(n, p, rtol=1e-12, atol=1e-12)
+
+
+def test_a_missing_cross_compiler_skips_its_platform_with_one_log_line(tmp_path, monkeypatch, caplog):
+    import logging
+
+    from uvms.fmus import native_build
+
+    real = shutil.which
+    monkeypatch.setattr(native_build.shutil, "which",
+                        lambda name, *a, **k: None if name == "x86_64-w64-mingw32-gcc" else real(name, *a, **k))
+    with caplog.at_level(logging.WARNING, logger="uvms.fmus.native_build"):
+        paths = build_native_fmus("paper", out_dir=tmp_path, kinds=("reference",))
+    lines = [r.getMessage() for r in caplog.records if "x86_64-w64-mingw32-gcc" in r.getMessage()]
+    assert lines == ["build: x86_64-w64-mingw32-gcc not found: no win64 binary (install it to build for that platform)"]
+    names = zipfile.ZipFile(paths["reference"]).namelist()
+    assert "binaries/linux64/ReferenceGenerator.so" in names and not any(n.startswith("binaries/win64") for n in names)
+
+
+def test_the_fmi3_closed_loop_in_the_project_master_equals_simulate(native, closed_loop):
+    """The three FMI 3.0 FMUs (native arrays, wired element by element) in the master: simulate's results."""
+    from uvms.orchestration.cosim.archives import read_model_description as read
+    from uvms.orchestration.cosim.master import Settings, run
+    from uvms.orchestration.cosim.system import SystemDescription
+    from uvms.orchestration.run.interface import interface_connections
+
+    _, system2, header, expected = closed_loop
+    mds = {k: read(native[3][k]) for k in KINDS}
+    links = interface_connections(mds["plant"], mds["controller"], mds["reference"])
+    system = SystemDescription("paper-fmi3", {k: native[3][k] for k in KINDS}, links, system2.start_values, 0.01, STOP)
+    record = [tuple(c.split(".", 1)) for c in header[1:]]
+    rows = []
+    run(system, Settings(0.01, STOP), record, on_row=lambda t, row: rows.append([t, *row]))
+    np.testing.assert_allclose(np.array(rows, dtype=float), expected, rtol=1e-12, atol=1e-12)
