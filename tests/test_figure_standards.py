@@ -164,6 +164,12 @@ def test_fig2_labels_never_overlap_and_name_every_joint_and_thruster(name):
                     into.update(range(int(a), int(b or a) + 1))
             assert joints == set(range(1, model.vehicle.n + 1)), ax.get_title()
             assert thrusters == set(range(1, len(model.vehicle.thrusters) + 1)), ax.get_title()
+        iso = next(ax for ax in fig.axes if ax.name == "3d")
+        box = iso.get_position()  # drawn area; the cramped view of old took about 7 % of the figure
+        assert box.width * box.height > 0.12, f"the isometric view takes {box.width * box.height:.0%} of the figure"
+        for axis in (iso.xaxis, iso.yaxis, iso.zaxis):  # its tick labels clear of each other
+            ticks = [t.get_window_extent(renderer) for t in axis.get_ticklabels() if t.get_text() and t.get_visible()]
+            assert not any(a.overlaps(b) for k, a in enumerate(ticks) for b in ticks[:k]), name
         units_of(fig)
     finally:
         plt.close(fig)
