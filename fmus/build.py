@@ -226,7 +226,7 @@ def _build_all(scen: Scenario, kinds: tuple[str, ...], staging: Staging) -> dict
             target = staging.path(name)
             log.info("building %s", staging.final(name))
             built = _build_one(kind, spec, scen, slug, carried, inputs, runtime, work)
-            _repack(built, target, spec.model_name, binary, runtime)
+            _repack(built, target, spec.model_name, binary, runtime, carried.bytecode())
             check_fmu_runs(target, scen.step)
             paths[kind] = target
     return paths
@@ -315,9 +315,11 @@ def compile_binary(work: Path) -> Path:
     return out
 
 
-def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: str) -> None:
-    """The FMU as shipped: this project's binary in place of pythonfmu's, no Windows binary, no
-    compiled Python, entries sorted with fixed dates, the GUID derived from the content."""
+def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: str,
+            bytecode: dict[str, bytes]) -> None:
+    """The FMU as shipped: this project's binary in place of pythonfmu's, no Windows binary, the
+    compiled Python of the carried code only (``bytecode``: entry -> content; pythonfmu's builder
+    leaves every __pycache__ out), entries sorted with fixed dates, the GUID derived from the content."""
     with zipfile.ZipFile(built) as src:
         entries = {}
         for item in src.infolist():
@@ -325,6 +327,7 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
             if item.is_dir() or name.startswith("binaries/") or "__pycache__/" in name or name.endswith(".pyc"):
                 continue
             entries[name] = src.read(name)
+    entries.update(bytecode)
     entries[f"binaries/linux64/{identifier}.so"] = binary.read_bytes()
     entries["resources/uvms_python.txt"] = runtime.encode()
     entries["modelDescription.xml"] = _reproducible_description(entries)
@@ -440,16 +443,26 @@ def _callbacks(logger):
     return callbacks
 
 
-def _resolved_inputs(scen: Scenario, folder: Path) -> list[Path]:
-    """Standalone copies (``extends`` merged) of the plant vehicle, the controller's model and the
-    scenario, whose vehicles then point at those copies."""
+def standalone_documents(scen: Scenario) -> dict[str, dict]:
+    """The scenario as three self-contained documents (``extends`` merged): ``scenario.toml``, whose
+    vehicles are the two others, ``plant.toml`` and ``controller_model.toml``. The FMUs carry them, and
+    a sweep's point is written as them (run again as ``run OUT/points/<id>/scenario.toml``)."""
     scen_doc = tomllib.loads(scen.path.read_text())
     scen_doc["vehicle"], scen_doc["controller_model"] = "plant.toml", "controller_model.toml"
-    docs = {"plant.toml": _read_toml(scen.plant_path), "controller_model.toml": _read_toml(scen.controller_path),
-            "scenario.toml": scen_doc}
-    paths = []
-    for name, doc in docs.items():
+    docs = {"scenario.toml": scen_doc, "plant.toml": _read_toml(scen.plant_path),
+            "controller_model.toml": _read_toml(scen.controller_path)}
+    for doc in docs.values():
         doc.pop("extends", None)
+    return docs
+
+
+def _resolved_inputs(scen: Scenario, folder: Path) -> list[Path]:
+    """Standalone copies of the plant vehicle, the controller's model and the scenario
+    (``standalone_documents``), whose vehicles then point at those copies."""
+    docs = standalone_documents(scen)
+    paths = []
+    for name in ("plant.toml", "controller_model.toml", "scenario.toml"):
+        doc = docs[name]
         path = folder / name
         path.write_text(tomli_w.dumps(doc))
         paths.append(path)
