@@ -180,3 +180,30 @@ def test_a_declared_unit_that_differs_is_refused_and_an_undeclared_one_warned_on
         run(system, Settings(0.1, 0.3), [])  # again in the same process: no second warning
     lines = [r.getMessage() for r in caplog.records if "declare no unit" in r.getMessage()]
     assert len(lines) == 1 and "gain2.fmu: 2 variable(s) declare no unit (y, u)" in lines[0], lines
+
+
+@pytest.mark.slow
+def test_validate_and_run_give_the_same_verdict_on_a_plant_with_a_wrong_declared_unit(ran, tmp_path):
+    """The example plant with p[1] declared in rad (the contract says m): refused by both, for the
+    same reason, from the one check they share (orchestration/run/contract.py, ``verdict``)."""
+    import zipfile
+
+    root, _ = ran
+    good, bad = root / "examples" / "pythonfmu-plant" / "ThirdPartyPlant.fmu", tmp_path / "WrongUnit.fmu"
+    with zipfile.ZipFile(good) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                i = text.index('name="p[1]"')
+                j = text.index("<Real/>", i)
+                text = text[:j] + '<Real unit="rad"/>' + text[j + len("<Real/>"):]
+                data = text.replace("<LogCategories>", '<UnitDefinitions><Unit name="rad"/></UnitDefinitions>\n\t<LogCategories>', 1).encode()
+            dst.writestr(item, data)
+    reason = "does not meet the plant interface (docs/interface.md): p[1]: unit rad, expected m"
+    validate = subprocess.run([str(BIN / "uvms-cosim"), "validate", str(bad)], capture_output=True, text=True, timeout=300)
+    assert validate.returncode == 2 and f"run --plant: refuses this FMU: {reason}" in validate.stdout, validate.stdout
+    run = subprocess.run([str(BIN / "uvms-cosim"), "run", "paper", "--plant", str(bad), "--stop", "0.1", "--out",
+                          str(tmp_path / "run")], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 2 and f"--plant {bad}: {reason}" in run.stderr, run.stderr[-2000:]
+    # and the FMU with no unit at all is accepted by both (the section's own commands, above)
