@@ -113,8 +113,6 @@ def test_the_derived_vehicle_passes_check_and_simulate_names_the_model_differenc
 # -- the checks themselves, on cases of their own ----------------------------------------------------
 
 def test_vehicle_check_warns_about_net_buoyancy_and_says_how_much(tmp_path):
-    from uvms.orchestration.cli import main
-
     text = (ROOT / "plant" / "vehicles" / "uvms-heavy.toml").read_text()
     light = tmp_path / "light.toml"  # a copy with a 250 kg base and the 300 kg base's displaced volume
     light.write_text(text.replace('name = "uvms-heavy"', 'name = "light"').replace("mass = 300.0", "mass = 250.0", 1))

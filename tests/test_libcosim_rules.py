@@ -18,10 +18,9 @@ import libcosim_rules as lr
 from uvms.orchestration.cosim.grid import TimeGrid
 from uvms.orchestration.cosim.master import Settings, run
 from uvms.orchestration.cosim.osp import read_osp
-from uvms.orchestration.cosim.system import SystemDescription
+from uvms.orchestration.cosim.system import Connection, SystemDescription
 from uvms.orchestration.cosim.wiring import transfer_periods
-from uvms.orchestration.cosim.system import Connection
-from uvms.plant.errors import UvmsError
+from uvms.common.errors import UvmsError
 
 HERE = Path(__file__).parent
 needs_libcosim = pytest.mark.skipif(importlib.util.find_spec("libcosimpy") is None, reason="libcosimpy is not installed")
