@@ -105,7 +105,7 @@ def main() -> None:
             out = subprocess.run(["env", "-i", str(host), str(work / "plan.txt")], capture_output=True, text=True,
                                  check=True).stdout.split()
             got = dict(zip(out[0::2], map(float, out[1::2])))
-            for key in ("instantiate_us", "step_us", "exchange_us"):
+            for key in ("instantiate_us", "step_us", "exchange_us", *(f"doStep_{k}_us" for k in KINDS)):
                 figures.setdefault(key, []).append(got[key])
             figures.setdefault("run_rtf", []).append(rtf("run", work / "run"))
             figures.setdefault("simulate_rtf", []).append(rtf("simulate", work / "sim"))
@@ -123,6 +123,8 @@ def main() -> None:
           f"(scaled {med['exchange_us'] * scale:.2f} us; target <= {TARGETS['overhead_us']:g} us); a whole step of "
           f"the three FMUs in the C host {med['step_us']:.1f} us, the overhead {med['exchange_us'] / med['step_us']:.1%}"
           f" of it; C host real-time factor {10000 / med['step_us']:.0f}")
+    print("  doStep alone: " + ", ".join(f"{k} {med[f'doStep_{k}_us']:.1f} us (scaled {med[f'doStep_{k}_us'] * scale:.1f})"
+                                         for k in KINDS))
     print(f"  uvms-cosim run paper (native FMUs, every output recorded): real-time factor {med['run_rtf']:.1f} "
           f"(target >= {TARGETS['run_rtf']:g}); simulate paper on this machine: {med['simulate_rtf']:.1f} "
           f"(run / simulate {med['run_rtf'] / med['simulate_rtf']:.2f})")

@@ -231,7 +231,7 @@ int main(int argc, char **argv) {
     for (int k = 0; k < n_fmus; k++) CHECK(F[k].exit_init(F[k].c), "fmi2ExitInitializationMode");
     get_outputs();
     /* the loop: Jacobi, outputs of t_k in, one step each */
-    double t_loop = now();
+    double t_loop = now(), t_step[MAX_FMUS] = {0};
     for (long k = 0; k <= steps + bench; k++) {
         double t = k * h;
         if (bench && k == steps) t_loop = now();
@@ -239,7 +239,9 @@ int main(int argc, char **argv) {
         if (k == steps + bench) break;
         for (int i = 0; i < n_fmus; i++) {
             set_inputs(i);
+            double t0 = bench && k >= steps ? now() : 0.0;
             CHECK(F[i].do_step(F[i].c, t, h, fmi2True), "fmi2DoStep");
+            if (bench && k >= steps) t_step[i] += now() - t0;
         }
         get_outputs();
     }
@@ -253,6 +255,7 @@ int main(int argc, char **argv) {
         t_x = now() - t_x;
         printf("instantiate_us %.3f\nstep_us %.4f\nexchange_us %.4f\n", 1e6 * t_inst, 1e6 * t_loop / bench,
                1e6 * t_x / bench);
+        for (int i = 0; i < n_fmus; i++) printf("doStep_%s_us %.4f\n", F[i].name, 1e6 * t_step[i] / bench);
     }
     for (int k = 0; k < n_fmus; k++) {
         CHECK(F[k].terminate(F[k].c), "fmi2Terminate");
