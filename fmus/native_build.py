@@ -229,7 +229,15 @@ def build_native_fmus(scenario: str | Path = "paper", vehicle: str | Path | None
     if missing:
         raise UvmsError(f"build: no compiled core for the {', '.join(missing)} FMU yet (its header under "
                         f"plant/core or controller/core is missing); build with --python")
-    version = 3 if fmi3 else 2
+    try:
+        return _build(scen, kinds, staging, 3 if fmi3 else 2, platforms)
+    except OSError as exc:  # disk full, a file size limit, a folder that cannot be written: one line
+        where = exc.filename or staging.out
+        raise UvmsError(f"build: {where}: cannot be written ({exc.strerror or exc})") from None
+
+
+def _build(scen: Scenario, kinds: tuple[str, ...], staging: Staging, version: int,
+           platforms: tuple[str, ...]) -> dict[str, Path]:
     specs = interfaces(scen, kinds)
     paths = {}
     with tempfile.TemporaryDirectory(prefix="uvms_native_") as tmp:
