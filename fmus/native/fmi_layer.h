@@ -2,7 +2,7 @@
  * fmi3Functions.c are thin adapters over it, as the Reference-FMUs' are over cosimulation.c).
  *
  * It owns the instance: the state machine (fmi_states.h), the argument checks, logging through the
- * host's callback, the variable table bound to the model's signals, doStep's time check and the FMU
+ * host's callback, the variable table bound to the model's signals, doStep's argument checks and the FMU
  * state. Every failure is logged as one line naming the instance, the call and the reason, and
  * returns LAYER_ERROR, which moves the instance to the error state.
  */
