@@ -621,3 +621,26 @@ def test_the_fmi3_closed_loop_in_the_project_master_equals_simulate(native, clos
     rows = []
     run(system, Settings(0.01, STOP), record, on_row=lambda t, row: rows.append([t, *row]))
     np.testing.assert_allclose(np.array(rows, dtype=float), expected, rtol=1e-12, atol=1e-12)
+
+
+def test_the_closed_loop_built_with_address_and_undefined_sanitizers_runs_clean(closed_loop, tmp_path):
+    """The FMUs' sources/ and the C host compiled with -fsanitize=address,undefined: no report, the same rows."""
+    folders = closed_loop[0]
+    flags = ["-std=c11", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+             "-fno-sanitize-recover=undefined"]
+    sources = folders["plant"] / "sources"
+    library = tmp_path / "sanitized.so"
+    done = subprocess.run(["gcc", *flags, "-shared", "-fPIC", "-I.", *sorted(p.name for p in sources.glob("*.c")),
+                           "-o", str(library), "-lm"], cwd=sources, capture_output=True, text=True)
+    if done.returncode != 0 and "asan" in done.stderr.lower():
+        pytest.skip(f"no sanitizer runtime: {done.stderr.splitlines()[-1]}")
+    assert done.returncode == 0, done.stderr[-2000:]
+    host = compile_host("gcc", tmp_path / "fmi2_loop", [*flags, "-ldl", "-lm"])
+    text, columns = loop_plan(closed_loop, {k: library for k in KINDS}, steps=100)
+    (tmp_path / "plan.txt").write_text(text)
+    done = subprocess.run([str(host), str(tmp_path / "plan.txt")], capture_output=True, text=True, timeout=900,
+                          env={"ASAN_OPTIONS": "detect_leaks=1", "PATH": "/usr/bin:/bin"})
+    assert done.returncode == 0 and "runtime error" not in done.stderr and "Sanitizer" not in done.stderr, \
+        done.stderr[-3000:]
+    rows = np.loadtxt(done.stdout.splitlines(), ndmin=2)
+    np.testing.assert_allclose(rows, simulate_columns(closed_loop, columns)[:101], rtol=1e-12, atol=1e-12)
