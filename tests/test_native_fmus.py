@@ -644,3 +644,36 @@ def test_the_closed_loop_built_with_address_and_undefined_sanitizers_runs_clean(
         done.stderr[-3000:]
     rows = np.loadtxt(done.stdout.splitlines(), ndmin=2)
     np.testing.assert_allclose(rows, simulate_columns(closed_loop, columns)[:101], rtol=1e-12, atol=1e-12)
+
+
+def test_the_fmi3_controller_saves_restores_and_refuses_like_the_fmi2_one(native, tmp_path):
+    """FMI 3.0 through the same layer: a serialised state continues exactly; an output cannot be set."""
+    from fmpy.fmi1 import FMICallException
+
+    if "controller" not in native[3]:
+        pytest.skip("no compiled controller core in this tree")
+    md = read_model_description(str(native[3]["controller"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    messages = []
+    slave = FMU3Slave(guid=md.guid, unzipDirectory=str(extract(native[3]["controller"], tmp_path)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ctrl3")
+    slave.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    slave.enterInitializationMode(startTime=0.0)
+    slave.exitInitializationMode()
+    theta = vr["theta"]
+    out = [vr["tau_thr"], vr["tau_joint"]]
+    size = sum(v.dimensions[0].start if v.dimensions else 1 for v in md.modelVariables if v.valueReference in out)
+    saved = slave.serializeFMUState(slave.getFMUState())
+    slave.setFloat64([theta], [0.2] * 8)
+    slave.doStep(0.0, 0.01)
+    first = slave.getFloat64(out, int(size))
+    state = slave.deserializeFMUState(saved)
+    slave.setFMUState(state)
+    slave.freeFMUState(state)
+    slave.setFloat64([theta], [0.2] * 8)
+    slave.doStep(0.0, 0.01)
+    assert slave.getFloat64(out, int(size)) == first
+    with pytest.raises(FMICallException):
+        slave.setFloat64([vr["tau_thr"]], [0.0] * 9)
+    assert "tau_thr cannot be set (causality output)" in messages[-1]
+    slave.freeInstance()
