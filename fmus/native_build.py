@@ -36,7 +36,7 @@ from uvms.controller.scenario import Scenario, build_controller, load_scenario
 from uvms.plant import build_model
 from uvms.plant.errors import UvmsError
 
-from .build import GUID_NAMESPACE, Staging, _file_slug, _write_archive
+from .build import GUID_NAMESPACE, Staging, _file_slug, _write_archive, build_cache as cache_root
 from .interface import (Interface, build_description, controller_interface, model_description2,
                         model_description3, plant_interface, reference_interface, variable_table)
 
@@ -76,8 +76,9 @@ PLATFORMS = {
 
 def cache_folder() -> Path:
     """Where compiled binaries are kept between builds (by the digest of their sources and compiler)."""
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path(os.path.expanduser("~")) / ".cache") / "uvms-cosim" / "native"
+    from .build import build_cache  # (build imports this module's callers: here, not at the top)
+
+    return build_cache() / "native"
 
 
 def available_kinds() -> list[str]:

@@ -24,7 +24,7 @@ UVMS_OK, UVMS_SINGULAR, UVMS_BAD_INPUT, UVMS_NONFINITE = 0, 1, 2, 3
 _REAL_FIELDS = (("E_tree", 9), ("r_tree", 3), ("axis", 3), ("I", 36), ("I_rb", 36), ("mass", 1), ("cg", 3),
                 ("volume", 1), ("cb", 3), ("D_lin", 36), ("D_quad", 6), ("r_d", 3))
 _THRUSTER_FIELDS = (("thr_pos", 3), ("thr_dir", 3))
-_DATA_FIELDS = ("E", "gl", "v", "vJ", "f", "a", "fr", "c", "IA", "pA", "U", "Dd", "uu", "Ia", "work", "R", "o", "J",
+_DATA_FIELDS = ("E", "gl", "v", "vJ", "f", "a", "fr", "c", "IA", "pA", "U", "Dd", "uu", "Ia", "R", "o", "J",
                 "Jd", "W", "W2", "zeta_r", "acc", "xr", "xs", "k")
 
 
@@ -292,10 +292,24 @@ class PlantCore:
         step = self._step.a
         step[0], step[1] = dt, substeps
         call = self._prepared.get(water_p)
-        if call is None:
-            call = self._prepared[water_p] = self._prepare(CALL_ADVANCE, self.m_ptr, self.d_ptr, self._x.p, self._u.p,
-                                                           water_p, self._x_out.p, self._step.p)
-        return self._call(*call)
+        if call is None:  # one vector per water buffer (a plant's own); a few kept, not one per plant ever made
+            if len(self._prepared) >= 16:
+                self._prepared.clear()
+            vector = (c_void_p * 7)(self.m_ptr, self.d_ptr, self._x.p, self._u.p, water_p, self._x_out.p,
+                                    self._step.p)
+            call = self._prepared[water_p] = (CALL_ADVANCE, c_void_p(ctypes.addressof(vector)), vector)
+        return self._call(call[0], call[1])
+
+    def prepare_advance(self, x: np.ndarray, water_p: int | None, x_out: np.ndarray, step: np.ndarray) -> tuple:
+        """A prepared ``uvms_plant_advance`` from the caller's x into its x_out, step = [dt, substeps] (arrays
+        the caller keeps, read at each ``call``); the inputs are the staging u (``set_inputs``)."""
+        vector = (c_void_p * 7)(self.m_ptr, self.d_ptr, ccore.address(x), self._u.p, water_p, ccore.address(x_out),
+                                ccore.address(step))
+        return CALL_ADVANCE, c_void_p(ctypes.addressof(vector)), vector, x, x_out, step
+
+    def call(self, prepared: tuple) -> int:
+        """The status of a prepared call."""
+        return self._call(prepared[0], prepared[1])
 
     def state_out(self) -> np.ndarray:
         return self._x_out.a.copy()
@@ -333,7 +347,8 @@ class PlantCore:
         return self._vN.a.copy()
 
     def coriolis_forces(self, theta, zeta) -> np.ndarray:
-        _f("uvms_plant_coriolis_forces")(self.m_ptr, self.d_ptr, self._theta_p(theta), self._set(self._zeta, zeta, "zeta"),
+        _f("uvms_plant_coriolis_forces")(self.m_ptr, self.d_ptr, self._theta_p(theta),
+                                         self._set(self._zeta, zeta, "zeta"),
                                          self._vN.p)
         return self._vN.a.copy()
 
