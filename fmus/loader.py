@@ -87,7 +87,9 @@ def prepare(resources: str | Path) -> str:
     config = json.loads((folder / CONFIG).read_text())
     package = config["package"]
     if package in sys.modules:  # another instance (or another FMU of the same code) got it ready
-        return package
+        if _still_importable(package):
+            return package
+        _forget(package)  # ... from an extraction the host has deleted since (its later imports would fail)
     _add_site_packages(folder)
     check_runtime(config, model=config.get("model", "FMU"))
     if not os.environ.get(OWN_CODE_ENV) and _host_runs_the_same_code(package):  # this project's tools
@@ -218,6 +220,33 @@ def _install(source: Path, package: str, files: dict[str, str]) -> None:
     folder = str(source.parent)
     if folder not in sys.path:
         sys.path.insert(0, folder)
+    importlib.invalidate_caches()
+
+
+def _still_importable(package: str) -> bool:
+    """Whether the folders the imported ``package`` and its subpackages import from still exist: a host
+    deletes an FMU's extraction when it frees the FMU (fmpy does), and an FMU of the same code loaded
+    afterwards imports modules the first did not (another FMU's adapter) from the package's folders."""
+    names = [n for n in sys.modules if n == package or n.startswith(package + ".")]
+    for name in names:
+        module = sys.modules.get(name)
+        locations = getattr(getattr(module, "__spec__", None), "submodule_search_locations", None)
+        if locations is not None and not all(Path(p).is_dir() for p in locations):
+            return False
+    return True
+
+
+def _forget(package: str) -> None:
+    """Drop the imported ``package`` (its modules and its sys.path folder, of a deleted extraction) so that
+    the next FMU imports it anew from its own; instances still running keep the modules they hold."""
+    for name in [n for n in sys.modules if n == package or n.startswith(package + ".")]:
+        module = sys.modules.pop(name)
+        if name == package:
+            for location in getattr(getattr(module, "__spec__", None), "submodule_search_locations", None) or ():
+                folder = str(Path(location).parent)
+                while folder in sys.path:
+                    sys.path.remove(folder)
+                sys.path_importer_cache.pop(folder, None)
     importlib.invalidate_caches()
 
 
