@@ -60,6 +60,9 @@ log = logging.getLogger(__name__)
 BINARY_SOURCE = Path(__file__).with_name("binary") / "fmi2_python.c"
 GUID_NAMESPACE = uuid.UUID("5b0c6f4e-6d1a-4f43-9f0e-2b8f0a5d7c11")  # uvms-cosim's FMUs
 STAGING_PREFIX = ".uvms-build-"
+# the GUID, also in resources/: a host need not extract modelDescription.xml (fmpy's simulate_fmu does
+# not), but it passes the resources folder, where the binary reads the GUID it checks fmi2Instantiate's against
+GUID_FILE = "resources/uvms_guid.txt"
 
 
 @dataclass(frozen=True)
@@ -331,6 +334,7 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
     entries[f"binaries/linux64/{identifier}.so"] = binary.read_bytes()
     entries["resources/uvms_python.txt"] = runtime.encode()
     entries["modelDescription.xml"] = _reproducible_description(entries)
+    entries[GUID_FILE] = re.search(rb'\bguid="([^"]*)"', entries["modelDescription.xml"]).group(1) + b"\n"
     _write_archive(target, entries)
 
 
@@ -356,7 +360,7 @@ def _reproducible_description(entries: dict[str, bytes], token: str = "guid") ->
     attribute = re.compile(rf'\b{token}="[^"]*"')
     digest = hashlib.sha256(attribute.sub(f'{token}=""', text, count=1).encode())
     for name in sorted(entries):
-        if name.startswith("resources/"):
+        if name.startswith("resources/") and name != GUID_FILE:
             digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
     guid = uuid.uuid5(GUID_NAMESPACE, digest.hexdigest())
     return attribute.sub(f'{token}="{guid}"', text, count=1).encode()

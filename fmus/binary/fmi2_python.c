@@ -728,13 +728,23 @@ static PyObject *real_or_none(int defined, double v) {
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
-/* The GUID in this FMU's modelDescription.xml (beside binaries/<platform>/, or beside resources/), in
- * `out`; 0 if neither file can be read or names one. */
+/* This FMU's GUID in `out`: from resources/uvms_guid.txt (written by the build: a host passes the
+ * resources folder, it need not extract modelDescription.xml), else from modelDescription.xml (beside
+ * binaries/<platform>/, or beside resources/); 0 if no file can be read or names one. */
 static int own_guid(const char *binaries, const char *resources, char *out, size_t n) {
+    char path[4200];
+    snprintf(path, sizeof path, "%s/uvms_guid.txt", resources ? resources : "");
+    FILE *g = resources ? fopen(path, "r") : NULL;
+    if (g) {
+        int got = fgets(out, (int)n, g) != NULL;
+        fclose(g);
+        out[got ? strcspn(out, "\r\n") : 0] = 0;
+        if (*out) return 1;
+    }
     const char *folders[2] = {binaries, resources};
     const char *ups[2] = {"/../..", "/.."};
     for (int k = 0; k < 2; k++) {
-        char path[4200], head[65536];
+        char head[65536];
         snprintf(path, sizeof path, "%s%s/modelDescription.xml", folders[k] ? folders[k] : "", ups[k]);
         FILE *f = folders[k] ? fopen(path, "r") : NULL;
         if (!f) continue;
