@@ -116,7 +116,8 @@ for label, path in (("same", sys.argv[1]), ("other", sys.argv[2])):
     out[label] = [float(result[n][-1]) for n in ("p[1]", "p[3]", "theta[3]", "nu[6]")]
 adapters = {n.split(".")[0]: m for n, m in sys.modules.items() if n.startswith("uvms_") and n.endswith(".fmus.plant_fmu")}
 out["shared"] = [p for p, m in adapters.items() if m is sys.modules["uvms.fmus.plant_fmu"]]
-out["own"] = [[p, sys.modules[p + ".plant.ccore"].library_path().name] for p, m in adapters.items()
+# the compiled core each carried copy loaded (fmpy has deleted the extractions since: the path, not the file)
+out["own"] = [[p, sys.modules[p + ".plant.ccore"]._lib._name] for p, m in adapters.items()
               if m is not sys.modules.get("uvms.fmus.plant_fmu")]
 print(json.dumps(out))
 '''
@@ -160,7 +161,7 @@ def test_a_relocated_fmu_runs_without_its_build_checkout_or_uvms_and_gives_the_s
     beside = json.loads(done.stdout.strip().splitlines()[-1])
     assert len(beside["shared"]) == 1 and len(beside["own"]) == 1, beside
     package = beside["own"][0][0]
-    assert package != beside["shared"][0] and beside["own"][0][1].startswith("_core")  # its carried core
+    assert package != beside["shared"][0] and f"/resources/code/{package}/plant/_core" in beside["own"][0][1]  # its carried core
     for label in ("same", "other"):
         assert np.allclose(beside[label], expected, rtol=0, atol=1e-12), label
 
