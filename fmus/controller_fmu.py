@@ -12,6 +12,7 @@ import numpy as np
 from pythonfmu import Fmi2Causality as C
 
 from uvms.controller.control_law import StackedGains, TaskGains, TaskReference
+from uvms.controller.references import reference_set
 from uvms.controller.scenario import build_controller, load_scenario
 from uvms.controller.tasks import CGMomentumTask
 
@@ -50,7 +51,7 @@ class ControllerSlave(UvmsSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         scen = load_scenario(self.resource_dir / self.config.get("scenario", "scenario.toml"))
-        self.controller, _ = build_controller(scen)
+        self.controller, trajectories = build_controller(scen)
         tasks = self.controller.tasks
         n, m = self.controller.model.n, self.controller.model.m
         # the measured state in one buffer [p; q; theta; nu; theta_dot] = [xi; zeta], with a view per signal
@@ -59,8 +60,12 @@ class ControllerSlave(UvmsSlave):
         for name, size, _ in STATE:
             self.state_in[name] = self._x[offset:offset + (size or n)]
             offset += size or n
-        self.state_in["q"][0] = 1.0
-        self.refs_in = [(np.zeros(t.value_size), np.zeros(t.dim), np.zeros(t.dim)) for t in tasks]
+        # the default inputs (start values) are a valid state: the scenario's initial state at rest and its
+        # references at t = 0 (a default configuration such as the stretched arm, theta = 0, can be a
+        # singular task stack, eq. (12))
+        self._x[:7 + n] = scen.xi0
+        self.refs_in = [(np.array(r.x, float), np.array(r.xd, float), np.array(r.xdd, float))
+                        for r in reference_set(trajectories).at(0.0)]
         self.tau_thr, self.tau_joint = np.zeros(m), np.zeros(n)
         self.sat_thr, self.sat_joint = np.zeros(m), np.zeros(n)
         self.task_out = [(np.zeros(t.value_size), np.zeros(3 if t.kind == "cg-momentum" else t.dim), np.zeros(t.dim))
