@@ -104,26 +104,33 @@ def plant_interface(model, max_step: float) -> Interface:
     return it
 
 
-def controller_interface(controller) -> Interface:
+def controller_interface(controller, xi0=None, refs0=None) -> Interface:
     """TaskPriorityController (controller_fmu.ControllerSlave): the measured state and the references
     in; the command, the saturation flags and each task's value, error and sliding variable out; the
-    diagonal gains as tunable parameters."""
+    diagonal gains as tunable parameters. The inputs start at ``xi0`` at rest and the references
+    ``refs0`` (the scenario's initial state and its references at t = 0, a valid state, as the
+    pythonfmu flavour's); without them at the zero configuration and zero references."""
     n, m = controller.model.n, controller.model.m
+    x0 = np.zeros(13 + 2 * n)
+    x0[:7 + n] = xi0 if xi0 is not None else np.r_[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, np.zeros(n)]
     it = Interface("controller", "TaskPriorityController", "Prioritized task-space controller with "
                    "structure-preserving thrust allocation (Sections 3-4)")
     for name, size, unit in STATE:
         size = size or n
-        start = [1.0, 0.0, 0.0, 0.0] if name == "q" else np.zeros(size)
-        it.add(name, size, "input", unit, "measured state (plant output)", signal="x", start=start,
-               first=_state_offset(name, n))
-    for t, offsets in zip(controller.tasks, reference_offsets(controller.tasks)):
+        first = _state_offset(name, n)
+        it.add(name, size, "input", unit, "measured state (plant output)", signal="x", start=x0[first:first + size],
+               first=first)
+    for i, (t, offsets) in enumerate(zip(controller.tasks, reference_offsets(controller.tasks))):
         ux, uv, ua = task_units(t)
         for key, size, units, text, first in (("x_d", t.value_size, ux, "reference of task", offsets[0]),
                                               ("xd_d", t.dim, uv, "reference velocity of task", offsets[1]),
                                               ("xdd_d", t.dim, ua, "reference acceleration of task", offsets[2])):
-            start = np.zeros(size)
-            if key == "x_d" and t.kind == "frame-pose":
-                start[3] = 1.0  # a unit quaternion
+            if refs0 is not None:
+                start = np.asarray(getattr(refs0[i], {"x_d": "x", "xd_d": "xd", "xdd_d": "xdd"}[key]), float)
+            else:
+                start = np.zeros(size)
+                if key == "x_d" and t.kind == "frame-pose":
+                    start[3] = 1.0  # a unit quaternion
             it.add(f"{t.name}.{key}", size, "input", units, f"{text} {t.name}", signal="refs", first=first,
                    start=start)
     it.add("tau_thr", m, "output", "N", "thruster forces (eq. 37-38)", signal="tau")

@@ -32,6 +32,7 @@ from pathlib import Path
 import fmpy
 import numpy as np
 
+from uvms.controller.references import reference_set
 from uvms.controller.scenario import Scenario, build_controller, load_scenario
 from uvms.plant import build_model
 from uvms.plant.errors import UvmsError
@@ -208,7 +209,8 @@ def interfaces(scen: Scenario, kinds: tuple[str, ...]) -> dict[str, tuple[Interf
             model = build_model(scen.plant_vehicle)
             out[kind] = (plant_interface(model, Plant.DEFAULT_MAX_STEP), plant_arrays(model))
         elif kind == "controller":
-            out[kind] = (controller_interface(controller), controller_arrays(controller))
+            refs0 = reference_set(trajectories).at(0.0)  # the default inputs a valid state (controller_interface)
+            out[kind] = (controller_interface(controller, scen.xi0, refs0), controller_arrays(controller))
         else:
             out[kind] = (reference_interface(controller, trajectories), reference_arrays(trajectories))
     return out
