@@ -46,7 +46,7 @@ from pathlib import Path
 # What an FMU carries of the uvms package, and the name the carried copy gets (uvms.fmus.carry uses
 # these too: a host's own uvms is recognised as the same code by the same rule)
 SUBPACKAGES = ("plant", "controller", "fmus")
-DATA_SUFFIXES = (".py", ".toml", ".json")
+DATA_SUFFIXES = (".py", ".toml", ".json", ".so", ".pyd")  # .so/.pyd: the compiled core (uvms.plant.ccore), this platform's
 # modules of uvms.fmus an FMU runs (the others build FMUs or wire systems, and need the build tools)
 FMUS_RUNTIME = ("__init__", "base", "loader", "plant_fmu", "plant_fmu3", "controller_fmu", "reference_fmu")
 FORMAT = b"uvms-carried-code 1\n"  # part of the name: a change of layout gives a new package name

@@ -67,22 +67,44 @@ uvms_status uvms_prioritize(int N, int q, const int *offset, const double *M, co
     uvms_unit_lower_inverse(N, L, G);
     for (int r = 0; r < N; r++)
         for (int c = 0; c < N; c++) J_bar_inv[(size_t)r * N + c] = P[(size_t)c * N + r];
-    /* Psi = G Phi_dot G^T = Y Q + (Y Q)^T - Q^T M_dot Q with Y = G J_aug_dot */
-    ctrl_matmul(N, N, N, G, N, J_aug_dot, N, Y, N);
-    ctrl_matmul(N, N, N, Y, N, Q, N, YQ, N);
-    ctrl_matmul(N, N, N, M_dot, N, Q, N, X, N);
-    ctrl_matmul_tn(N, N, N, Q, N, X, N, Psi, N);
-    for (int r = 0; r < N; r++)
-        for (int c = 0; c < N; c++) Psi[(size_t)r * N + c] = YQ[(size_t)r * N + c] + YQ[(size_t)c * N + r] - Psi[(size_t)r * N + c];
-    /* the strictly lower blocks of Psi */
+    /* Y = G J_aug_dot: G unit lower block-triangular (15), so the rows of task i take G's columns < offset[i + 1] */
     for (int i = 0; i < q; i++)
-        for (int r = offset[i]; r < offset[i + 1]; r++) memset(Psi + (size_t)r * N + offset[i], 0, (size_t)(N - offset[i]) * sizeof(double));
-    /* X = Psi M_bar, G_dot = -X G, J_bar_dot = Y - X J_bar */
-    ctrl_matmul(N, N, N, Psi, N, M_bar, N, X, N);
-    ctrl_matmul(N, N, N, X, N, G, N, G_dot, N);
-    for (size_t k = 0; k < NN; k++) G_dot[k] = -G_dot[k];
-    ctrl_matmul(N, N, N, X, N, J_bar, N, J_bar_dot, N);
-    for (size_t k = 0; k < NN; k++) J_bar_dot[k] = Y[k] - J_bar_dot[k];
+        ctrl_matmul(offset[i + 1] - offset[i], offset[i + 1], N, G + (size_t)offset[i] * N, N, J_aug_dot, N,
+                    Y + (size_t)offset[i] * N, N);
+    /* the strictly lower blocks of Psi = G Phi_dot G^T = Y Q + (Y Q)^T - Q^T M_dot Q (the others are not needed) */
+    int below = q > 1 ? offset[q - 1] : 0; /* the columns of the strictly lower blocks */
+    ctrl_matmul(N, N, below, M_dot, N, Q, N, YQ, N); /* M_dot Q, its first columns */
+    memset(Psi, 0, NN * sizeof(double));
+    for (int i = 1; i < q; i++)
+        for (int r = offset[i]; r < offset[i + 1]; r++)
+            for (int c = 0; c < offset[i]; c++) {
+                double yq = 0.0, qy = 0.0, qmq = 0.0;
+                for (int k = 0; k < N; k++) {
+                    yq += Y[(size_t)r * N + k] * Q[(size_t)k * N + c];
+                    qy += Y[(size_t)c * N + k] * Q[(size_t)k * N + r];
+                    qmq += Q[(size_t)k * N + r] * YQ[(size_t)k * N + c];
+                }
+                Psi[(size_t)r * N + c] = yq + qy - qmq;
+            }
+    /* X = Psi M_bar (block-diagonal M_bar: block j of the columns from block j), strictly lower block */
+    memset(X, 0, NN * sizeof(double));
+    for (int j = 0; j + 1 < q; j++) {
+        int a = offset[j], m_j = offset[j + 1] - a;
+        ctrl_matmul(N - offset[j + 1], m_j, m_j, Psi + (size_t)offset[j + 1] * N + a, N, M_bar + (size_t)a * N + a, N,
+                    X + (size_t)offset[j + 1] * N + a, N);
+    }
+    /* G_dot = -X G and J_bar_dot = Y - X J_bar: the rows of task i take X's columns < offset[i] */
+    memset(G_dot, 0, NN * sizeof(double));
+    memcpy(J_bar_dot, Y, NN * sizeof(double));
+    for (int i = 1; i < q; i++) {
+        int a = offset[i], m_i = offset[i + 1] - a;
+        ctrl_matmul(m_i, a, N, X + (size_t)a * N, N, G, N, G_dot + (size_t)a * N, N);
+        ctrl_matmul(m_i, a, N, X + (size_t)a * N, N, J_bar, N, YQ, N);
+        for (size_t k = 0; k < (size_t)m_i * N; k++) {
+            G_dot[(size_t)a * N + k] = -G_dot[(size_t)a * N + k];
+            J_bar_dot[(size_t)a * N + k] -= YQ[k];
+        }
+    }
     return UVMS_OK;
 }
 
@@ -91,12 +113,26 @@ static void task_space_coriolis_damping(const uvms_controller_model *m, uvms_con
     int N = m->N;
     size_t NN = (size_t)N * N;
     double *A = work, *B = A + NN;
-    ctrl_matmul(N, N, N, d->M, N, d->J_bar_inv, N, A, N);
+    /* M J_bar^-1 = J_bar^T M_bar (eq. 12), M_bar block-diagonal */
+    memset(A, 0, NN * sizeof(double));
+    for (int i = 0; i < m->q; i++) {
+        int a = m->offset[i], m_i = m->offset[i + 1] - a;
+        for (int r = 0; r < N; r++)
+            for (int c = 0; c < m_i; c++) {
+                double s = 0.0;
+                for (int k = 0; k < m_i; k++) s += d->J_bar[(size_t)(a + k) * N + r] * d->M_bar[(size_t)(a + k) * N + a + c];
+                A[(size_t)r * N + a + c] = s;
+            }
+    }
     ctrl_matmul(N, N, N, A, N, d->J_bar_dot, N, B, N);
     for (size_t k = 0; k < NN; k++) B[k] = d->C[k] - B[k];
-    ctrl_matmul_tn(N, N, N, d->J_bar_inv, N, B, N, A, N);
+    /* J_bar^-T, then the products */
+    double *JiT = B + NN;
+    for (int r = 0; r < N; r++)
+        for (int c = 0; c < N; c++) JiT[(size_t)r * N + c] = d->J_bar_inv[(size_t)c * N + r];
+    ctrl_matmul(N, N, N, JiT, N, B, N, A, N);
     ctrl_matmul(N, N, N, A, N, d->J_bar_inv, N, d->mu, N);
-    ctrl_matmul_tn(N, N, N, d->J_bar_inv, N, d->D, N, A, N);
+    ctrl_matmul(N, N, N, JiT, N, d->D, N, A, N);
     ctrl_matmul(N, N, N, A, N, d->J_bar_inv, N, d->delta, N);
 }
 

@@ -5,13 +5,24 @@
 #include "kernels.h"
 
 void ctrl_matmul(int r, int k, int c, const double *A, int lda, const double *B, int ldb, double *out, int ldo) {
-    /* row i of out accumulates A[i, l] times row l of B */
-    for (int i = 0; i < r; i++) {
-        double *o = out + (size_t)i * ldo;
+    /* rows i, i + 1 of out accumulate A[i, l], A[i + 1, l] times row l of B (each row of B loaded once for two) */
+    int i = 0;
+    for (; i + 1 < r; i += 2) {
+        double *restrict o0 = out + (size_t)i * ldo, *restrict o1 = o0 + ldo;
+        const double *a0 = A + (size_t)i * lda, *a1 = a0 + lda;
+        for (int j = 0; j < c; j++) o0[j] = 0.0, o1[j] = 0.0;
+        for (int l = 0; l < k; l++) {
+            const double *restrict b = B + (size_t)l * ldb;
+            double x0 = a0[l], x1 = a1[l];
+            for (int j = 0; j < c; j++) o0[j] += x0 * b[j], o1[j] += x1 * b[j];
+        }
+    }
+    for (; i < r; i++) {
+        double *restrict o = out + (size_t)i * ldo;
         for (int j = 0; j < c; j++) o[j] = 0.0;
         for (int l = 0; l < k; l++) {
+            const double *restrict b = B + (size_t)l * ldb;
             double a = A[(size_t)i * lda + l];
-            const double *b = B + (size_t)l * ldb;
             for (int j = 0; j < c; j++) o[j] += a * b[j];
         }
     }
@@ -22,10 +33,10 @@ void ctrl_matmul_tn(int r, int k, int c, const double *A, int lda, const double 
     for (int i = 0; i < r; i++)
         for (int j = 0; j < c; j++) out[(size_t)i * ldo + j] = 0.0;
     for (int l = 0; l < k; l++) {
-        const double *a = A + (size_t)l * lda, *b = B + (size_t)l * ldb;
+        const double *a = A + (size_t)l * lda, *restrict b = B + (size_t)l * ldb;
         for (int i = 0; i < r; i++) {
             double ai = a[i];
-            double *o = out + (size_t)i * ldo;
+            double *restrict o = out + (size_t)i * ldo;
             for (int j = 0; j < c; j++) o[j] += ai * b[j];
         }
     }
@@ -69,8 +80,10 @@ uvms_status uvms_spd_inverse(int n, const double *A, double *A_inv, double *work
             L_inv[(size_t)i * n + c] = s / L[(size_t)i * n + i];
         }
     }
-    /* A^-1 = L^-T L^-1 */
-    ctrl_matmul_tn(n, n, n, L_inv, n, L_inv, n, A_inv, n);
+    /* A^-1 = L^-T L^-1 (L^-T in L's place) */
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) L[(size_t)i * n + j] = L_inv[(size_t)j * n + i];
+    ctrl_matmul(n, n, n, L, n, L_inv, n, A_inv, n);
     return UVMS_OK;
 }
 

@@ -120,18 +120,20 @@ static void joint_space_terms(const uvms_controller_model *m, uvms_controller_da
                 }
                 W[k * N + c] = a, WC[k * N + c] = b, WD[k * N + c] = e;
             }
-        /* M += J_i^T W, C += J_i^T WC, D += T_i^T WD on the block of link i's columns */
-        for (int k = 0; k < 6; k++)
-            for (int a = 0; a < cols; a++) {
+        /* M += J_i^T W (its upper triangle), C += J_i^T WC, D += T_i^T WD on the block of link i's columns */
+        for (int a = 0; a < cols; a++) {
+            double *restrict Ma = d->M + (size_t)a * N, *restrict Ca = d->C + (size_t)a * N, *restrict Da = d->D + (size_t)a * N;
+            for (int k = 0; k < 6; k++) {
                 double ja = Ji[k * N + a], ta = T[k * N + a];
-                double *Ma = d->M + (size_t)a * N, *Ca = d->C + (size_t)a * N, *Da = d->D + (size_t)a * N;
-                for (int c = 0; c < cols; c++) {
-                    Ma[c] += ja * W[k * N + c];
-                    Ca[c] += ja * WC[k * N + c];
-                    Da[c] += ta * WD[k * N + c];
-                }
+                const double *restrict Wk = W + k * N, *restrict WCk = WC + k * N, *restrict WDk = WD + k * N;
+                for (int c = a; c < cols; c++) Ma[c] += ja * Wk[c];
+                for (int c = 0; c < cols; c++) Ca[c] += ja * WCk[c], Da[c] += ta * WDk[c];
             }
+        }
     }
+    /* M symmetric: its lower triangle */
+    for (int a = 0; a < N; a++)
+        for (int c = 0; c < a; c++) d->M[(size_t)a * N + c] = d->M[(size_t)c * N + a];
 }
 
 /* g(eta) = -sum_i J_i^T f_i (weight at the CG, buoyancy at the CB) and B(theta) of eq. (3):
