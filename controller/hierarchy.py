@@ -105,10 +105,25 @@ def hierarchy_terms(model: Model, tasks: list[Task], xi: np.ndarray, zeta: np.nd
                     arrays: TaskArrays | None = None) -> HierarchyTerms:
     """Eqs. (8)-(15) at a state; the model is the controller's own (Assumption 4: rigid).
     ``arrays``: ``task_arrays(tasks)`` if already built."""
-    core = ccontroller.CoreController(model, task_arrays(tasks) if arrays is None else arrays)
+    core = _core(model, tasks, arrays)
     core.set_state(np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float))
     core.call("hierarchy", "hierarchy")
     return of_hierarchy(core, model, tasks)
+
+
+_cores: dict[tuple, tuple] = {}  # (model, tasks) -> the core of that stack, the last few stacks used
+
+
+def _core(model: Model, tasks: list[Task], arrays: TaskArrays | None) -> ccontroller.CoreController:
+    """The compiled core of a model and task stack, kept for the next call on the same objects."""
+    key = (id(model), tuple(id(t) for t in tasks))
+    entry = _cores.get(key)
+    if entry is None or entry[0] is not model or any(a is not b for a, b in zip(entry[1], tasks)):
+        if len(_cores) >= 16:
+            _cores.pop(next(iter(_cores)))
+        entry = _cores[key] = (model, list(tasks), ccontroller.CoreController(
+            model, task_arrays(tasks) if arrays is None else arrays))
+    return entry[2]
 
 
 def of_hierarchy(core: ccontroller.CoreController, model: Model, tasks: list[Task]) -> HierarchyTerms:
