@@ -116,13 +116,13 @@ def test_cli_build_writes_three_fmus_and_reports_bad_input(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "out").glob("*.fmu")) == [
         "ReferenceGenerator_paper_aiauv.fmu", "TaskPriorityController_paper_aiauv.fmu", "UVMSPlant_aiauv.fmu"]
     capsys.readouterr()
-    assert main(["build", "--vehicle", "uvms-heavy"]) == 2
+    assert main(["build", "--plant", "uvms-heavy"]) == 2
     assert "does not match the plant" in capsys.readouterr().err
 
 
 def test_libcosim_from_the_same_ssd_matches_the_masters_jacobi_run_at_every_step(fmus, tmp_path):
     from uvms.controller.scenario import load_scenario
-    from uvms.orchestration.cosimulate import default_system
+    from uvms.orchestration.run.cosimulate import default_system
     from uvms.orchestration.cosim.ssp import write_ssd
 
     system, connectors = default_system(load_scenario("paper"), fmus)
