@@ -14,7 +14,13 @@ void ctrl_matmul(int r, int k, int c, const double *A, int lda, const double *B,
         for (int l = 0; l < k; l++) {
             const double *restrict b = B + (size_t)l * ldb;
             double x0 = a0[l], x1 = a1[l];
-            for (int j = 0; j < c; j++) o0[j] += x0 * b[j], o1[j] += x1 * b[j];
+            int j = 0;
+            for (; j + 1 < c; j += 2) { /* pairs: two-wide vector operations (SLP) at -O2 */
+                double b0 = b[j], b1 = b[j + 1];
+                o0[j] += x0 * b0, o0[j + 1] += x0 * b1;
+                o1[j] += x1 * b0, o1[j + 1] += x1 * b1;
+            }
+            if (j < c) o0[j] += x0 * b[j], o1[j] += x1 * b[j];
         }
     }
     for (; i < r; i++) {

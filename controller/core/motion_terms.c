@@ -126,8 +126,15 @@ static void joint_space_terms(const uvms_controller_model *m, uvms_controller_da
             for (int k = 0; k < 6; k++) {
                 double ja = Ji[k * N + a], ta = T[k * N + a];
                 const double *restrict Wk = W + k * N, *restrict WCk = WC + k * N, *restrict WDk = WD + k * N;
-                for (int c = a; c < cols; c++) Ma[c] += ja * Wk[c];
-                for (int c = 0; c < cols; c++) Ca[c] += ja * WCk[c], Da[c] += ta * WDk[c];
+                int c = a;
+                for (; c + 1 < cols; c += 2) Ma[c] += ja * Wk[c], Ma[c + 1] += ja * Wk[c + 1];
+                if (c < cols) Ma[c] += ja * Wk[c];
+                c = 0;
+                for (; c + 1 < cols; c += 2) { /* pairs: two-wide vector operations (SLP) at -O2 */
+                    Ca[c] += ja * WCk[c], Ca[c + 1] += ja * WCk[c + 1];
+                    Da[c] += ta * WDk[c], Da[c + 1] += ta * WDk[c + 1];
+                }
+                if (c < cols) Ca[c] += ja * WCk[c], Da[c] += ta * WDk[c];
             }
         }
     }
