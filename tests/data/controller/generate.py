@@ -5,7 +5,11 @@ Deterministic (fixed seeds): writes one ``<case>.npz`` per case (``tests/control
 with the inputs (xi, zeta, the stacked references, whether the update clips) and each stage's result
 per state; arrays of more than ``SKETCH_ABOVE`` entries per state are stored as sketches
 (``controller_cases.sketch``) at every state, and in full (``full.<key>``) at the first
-``FULL_STATES`` states of the cases with at most ``FULL_UP_TO`` DOF. Recorded with the numba controller, before its port to C.
+``FULL_STATES`` states of the cases with at most ``FULL_UP_TO`` DOF.
+
+Recorded with the numba controller, before its port to C: the npz files are of commit 6a370d5 (its
+controller/ still numba) run with this script and tests/controller_cases.py as they are now; the
+controller of later commits is C, and this script run on them records the C instead.
 """
 
 from __future__ import annotations
