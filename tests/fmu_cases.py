@@ -250,8 +250,10 @@ def _run(f, vr, inputs: dict, steps: int) -> list[float]:
     return f.getReal([v for n, v in vr.items() if not n.endswith("_start]")])
 
 
+# the controller's: a regular state (with theta[4] = 0 too the paper's stack is singular, cond 3e18:
+# the compiled controller refuses it with UVMS_SINGULAR)
 INPUTS = {"plant": {"tau_thr[1]": 25.0, "tau_joint[3]": 2.0}, "reference": {},
-          "controller": {"theta[2]": 0.1, "q[1]": 1.0}}
+          "controller": {"theta[2]": 0.1, "theta[4]": 0.2, "q[1]": 1.0}}
 
 
 def reset_and_free_without_terminate(fmus, tmp_path):
