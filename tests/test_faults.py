@@ -260,17 +260,25 @@ def test_rows_reach_the_disk_within_the_flush_interval_of_wall_time(tmp_path, mo
     monkeypatch.setattr(results.time, "monotonic", lambda: clock[0])
     writer = results.ResultsWriter(tmp_path, ["a.y", "b.y"])
     on_disk = lambda: (tmp_path / "results.csv").read_text().splitlines()  # noqa: E731
+
+    def soon(lines):  # the rows handed over are written by the writer's thread: within a moment
+        deadline = time.perf_counter() + 2.0
+        while on_disk() != lines and time.perf_counter() < deadline:
+            time.sleep(0.01)
+        return on_disk()
     assert on_disk() == ["time,a.y,b.y"]
     for k in range(5):
         writer.write(0.1 * k, [k, -k])
         clock[0] += 0.1
+    time.sleep(0.1)
     assert on_disk() == ["time,a.y,b.y"]  # 0.4 s: not yet
     clock[0] = 100.0 + results.FLUSH_S
     writer.write(0.5, [5, -5])  # FLUSH_S after the header: these six rows go out
-    assert len(on_disk()) == 7 and on_disk()[-1] == "0.5,5,-5"
+    rows = ["time,a.y,b.y", "0,0,0", "0.1,1,-1", "0.2,2,-2", "0.30000000000000004,3,-3", "0.4,4,-4", "0.5,5,-5"]
+    assert soon(rows) == rows
     clock[0] += 10.0
     writer.write(0.6, [6, -6])
-    assert on_disk()[-1] == "0.6,6,-6"
+    assert soon(rows + ["0.6,6,-6"])[-1] == "0.6,6,-6"
     writer.close()
 
 
