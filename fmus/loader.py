@@ -87,6 +87,7 @@ def prepare(resources: str | Path) -> str:
     config = json.loads((folder / CONFIG).read_text())
     package = config["package"]
     if package in sys.modules:  # another instance (or another FMU of the same code) got it ready
+        _also_from(folder / "code" / package, package)
         return package
     _add_site_packages(folder)
     check_runtime(config, model=config.get("model", "FMU"))
@@ -218,6 +219,22 @@ def _install(source: Path, package: str, files: dict[str, str]) -> None:
     folder = str(source.parent)
     if folder not in sys.path:
         sys.path.insert(0, folder)
+    importlib.invalidate_caches()
+
+
+def _also_from(source: Path, package: str) -> None:
+    """The modules of the carried package not imported yet are found in ``source`` too: the folder the
+    package was first imported from may be gone (a host deletes an FMU's extraction when it frees it),
+    and this FMU carries the same code (the package's name is its digest)."""
+    if not source.is_dir():
+        return
+    for name, module in list(sys.modules.items()):
+        paths = getattr(module, "__path__", None)
+        if (name == package or name.startswith(package + ".")) and isinstance(paths, list) \
+                and getattr(module, "__name__", None) == name:  # (not the host's modules, lent)
+            folder = str(source.joinpath(*name.split(".")[1:]))
+            if folder not in paths and Path(folder).is_dir():
+                paths.append(folder)
     importlib.invalidate_caches()
 
 
