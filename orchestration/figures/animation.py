@@ -7,6 +7,7 @@ with their paths so far, and the simulated time on each frame.
 
 from __future__ import annotations
 
+import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -20,10 +21,11 @@ import numpy as np  # noqa: E402
 from uvms.plant import UvmsError  # noqa: E402
 
 from .drawing import BODY_COLOUR, THRUSTER_COLOUR, line_width_points, setup_3d  # noqa: E402
-from .files import save  # noqa: E402
+from .files import partial, save, within_memory  # noqa: E402
 from .motion import Motion, bounds  # noqa: E402
+from .scene import arrow_segments  # noqa: E402
 
-EE_COLOUR, CG_COLOUR = "tab:blue", "tab:red"
+EE_COLOUR, CG_COLOUR, BASE_COLOUR = "tab:blue", "tab:red", "0.2"
 
 
 class _Frames:
@@ -34,15 +36,17 @@ class _Frames:
         self.fig = plt.figure(figsize=size)
         self.ax = self.fig.add_subplot(projection="3d")
         box = bounds(motion)
-        setup_3d(self.ax, box, margin=0.05, flat=0.35)
+        setup_3d(self.ax, box, margin=0.05, flat=0.35, zoom=1.1)
         self.ax.view_init(elev=25, azim=-125)
         span = float(np.ptp(box, axis=0).max())
         self.arrow = 0.15 * span / motion.thrust_scale  # m per N
+        self.head = 0.03 * span  # arrowhead length, m
         first = motion.scene(0)
         self.links = [self.ax.plot([], [], [], color=BODY_COLOUR, solid_capstyle="round",
                                    linewidth=line_width_points(self.ax, c.radius, span))[0] for c in first.capsules]
         self.boxes = self.ax.plot([], [], [], color=BODY_COLOUR, linewidth=1.2)[0]
         self.thrust = self.ax.plot([], [], [], color=THRUSTER_COLOUR, linewidth=2.0)[0]
+        self.base = self.ax.plot([], [], [], "s", color=BASE_COLOUR, markersize=6, label="base link origin")[0]
         self.cg = self.ax.plot([], [], [], "o", color=CG_COLOUR, markersize=6, label="CG")[0]
         self.cg_path = self.ax.plot([], [], [], color=CG_COLOUR, linewidth=0.8)[0]
         self.cg_ref = self.ax.plot([], [], [], "x", color=CG_COLOUR, markersize=8, mew=2, label="CG reference")[0]
@@ -51,7 +55,7 @@ class _Frames:
         self.ee_ref = self.ax.plot([], [], [], "x", color=EE_COLOUR, markersize=8, mew=2, label="its reference")[0]
         self.ax.plot([], [], [], color=THRUSTER_COLOUR, linewidth=2.0,
                      label=f"thrust ({motion.thrust_scale:.3g} N = {0.15 * span:.2g} m)")
-        self.ax.legend(loc="upper left", fontsize=7)
+        self.ax.legend(loc="upper left", fontsize=9)
         self.clock = self.ax.text2D(0.98, 0.02, "", transform=self.ax.transAxes, ha="right", fontsize=11,
                                     family="monospace")
         self.ax.set_title(motion.title, fontsize=10)
@@ -60,8 +64,8 @@ class _Frames:
 
     def moving(self) -> list:
         """The artists that change from frame to frame, drawn in this order (body first)."""
-        return self.links + [self.boxes, self.thrust, self.cg_path, self.ee_path, self.cg_ref, self.ee_ref, self.cg,
-                             self.ee, self.clock]
+        return self.links + [self.boxes, self.thrust, self.cg_path, self.ee_path, self.cg_ref, self.ee_ref, self.base,
+                             self.cg, self.ee, self.clock]
 
     def draw(self, k: int) -> list:
         m, scene = self.m, self.m.scene(k)
@@ -71,8 +75,10 @@ class _Frames:
         self.boxes.set_data_3d(*edges.T) if len(edges) else self.boxes.set_data_3d([], [], [])
         if m.thrust is not None:
             segs = np.array([p for (pos, d), f in zip(scene.thrusters, m.thrust[k])
-                             for p in (pos, pos + self.arrow * f * d, np.full(3, np.nan))]).reshape(-1, 3)
-            self.thrust.set_data_3d(*segs.T)
+                             for seg in arrow_segments(pos, self.arrow * f * d, self.head)
+                             for p in (*seg, np.full(3, np.nan))]).reshape(-1, 3)
+            self.thrust.set_data_3d(*segs.T) if len(segs) else self.thrust.set_data_3d([], [], [])
+        self.base.set_data_3d(*m.xi[k][0:3, None])
         self.cg_trace.append(scene.cg)
         self.cg.set_data_3d(*scene.cg[:, None])
         self.cg_path.set_data_3d(*np.array(self.cg_trace).T)
@@ -95,7 +101,7 @@ class _Mp4:
     def __init__(self, path: Path, fps: float, width: int, height: int):
         cmd = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}",
                "-r", f"{fps:g}", "-i", "-", "-an", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
-               "-preset", "veryfast", "-pix_fmt", "yuv420p", str(path)]
+               "-preset", "veryfast", "-pix_fmt", "yuv420p", "-f", "mp4", str(path)]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
 
     def write(self, rgba: np.ndarray) -> None:
@@ -121,8 +127,8 @@ class _Gif:
         self.frames.append(image.quantize(palette=self.palette, dither=Image.Dither.NONE))
 
     def close(self) -> None:
-        self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:], duration=int(round(1000 / self.fps)),
-                            loop=0)
+        self.frames[0].save(self.path, format="GIF", save_all=True, append_images=self.frames[1:],
+                            duration=int(round(1000 / self.fps)), loop=0)
 
 
 def animate(motion: Motion, out_dir: str | Path, fps: float = 10.0, fmt: str = "auto", dpi: int = 80,
@@ -147,16 +153,25 @@ def animate(motion: Motion, out_dir: str | Path, fps: float = 10.0, fmt: str = "
     background = canvas.copy_from_bbox(frames.fig.bbox)
     width, height = canvas.get_width_height()
     try:
-        sink = _Mp4(path, fps, width, height) if mp4 else _Gif(path, fps)
-        for k in range(len(motion.t)):
-            frames.draw(k)
-            canvas.restore_region(background)
-            for artist in moving:
-                frames.ax.draw_artist(artist)
-            sink.write(np.asarray(canvas.buffer_rgba()))
-            if progress is not None:
-                progress(k + 1, len(motion.t))
-        sink.close()
+        if not mp4:  # a GIF holds every frame until it is written: one byte a pixel each
+            within_memory(len(motion.t), width * height, "frames", "--fps (a GIF keeps its frames)")
+        with partial(path) as temporary:  # written beside, renamed at the end
+            sink = _Mp4(temporary, fps, width, height) if mp4 else _Gif(temporary, fps)
+            try:
+                for k in range(len(motion.t)):
+                    frames.draw(k)
+                    canvas.restore_region(background)
+                    for artist in moving:
+                        frames.ax.draw_artist(artist)
+                    sink.write(np.asarray(canvas.buffer_rgba()))
+                    if progress is not None:
+                        progress(k + 1, len(motion.t))
+                sink.close()
+            except BaseException:
+                if mp4 and sink.proc.poll() is None:  # no ffmpeg left behind writing the partial file
+                    sink.proc.kill()
+                    sink.proc.wait()
+                raise
     except OSError as exc:
         raise UvmsError(f"{path}: cannot be written ({exc.strerror or exc})") from None
     finally:
@@ -166,6 +181,8 @@ def animate(motion: Motion, out_dir: str | Path, fps: float = 10.0, fmt: str = "
 
 def still(motion: Motion, t: float, path: str | Path, dpi: int = 100) -> Path:
     """One frame (the one nearest simulated time ``t``) as a PNG, its paths traced up to it."""
+    if not (math.isfinite(t) and motion.t[0] <= t <= motion.t[-1]):
+        raise UvmsError(f"--still: T must be a time of the run, {motion.t[0]:g} to {motion.t[-1]:g} s (got {t:g})")
     frames = _Frames(motion)
     k_end = int(np.argmin(np.abs(motion.t - t)))
     for k in range(k_end + 1):
