@@ -1,0 +1,83 @@
+"""The references' C core on its own (issue 19, memory safety): a C driver (tests/core/references_driver.c)
+built with -fsanitize=address,undefined evaluates the shipped scenarios' and every trajectory kind's
+buffers at the golden times and must equal the recorded Python results (1e-12 relative) with no
+sanitizer report; the same under valgrind memcheck where valgrind exists; bad buffers give
+UVMS_BAD_INPUT, not a crash."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reference_cases import SCENARIOS, cases
+from test_references_core import GOLDEN, _assert_close
+from uvms.controller import references as R
+from uvms.controller.scenario import build_controller, load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+CORE_DIRS = [ROOT / "plant" / "core", ROOT / "controller" / "core"]
+DRIVER = Path(__file__).parent / "core" / "references_driver.c"
+CC = shutil.which("cc") or shutil.which("gcc")
+
+
+def _build(tmp: Path, flags: list[str]) -> Path:
+    if CC is None:
+        pytest.skip("no C compiler on this machine")
+    exe = tmp / "references_driver"
+    subprocess.run([CC, "-std=c11", "-Wall", "-Wextra", "-Werror", "-g", *flags, *(f"-I{d}" for d in CORE_DIRS),
+                    str(ROOT / "controller" / "core" / "references.c"), str(DRIVER), "-lm", "-o", str(exe)],
+                   check=True, capture_output=True, text=True)
+    return exe
+
+
+def _inputs() -> list[tuple[str, str, np.ndarray]]:
+    """(name, the driver's stdin, the recorded stacked references) for every golden case."""
+    runs = []
+    for name in SCENARIOS:
+        _, trajectories = build_controller(load_scenario(name))
+        runs.append((name, R.References(trajectories), GOLDEN[f"scenario/{name}/t"], GOLDEN[f"scenario/{name}/stacked"]))
+    for name, (tr, _) in cases().items():
+        task = R.TaskTrajectory(None, tr) if isinstance(tr, R.OrientationMinJerk) else R.TaskTrajectory(tr)
+        want = np.hstack([GOLDEN[f"case/{name}/{w}"] for w in ("x", "xd", "xdd")])
+        runs.append((name, R.References([task]), GOLDEN[f"case/{name}/t"], want))
+    out = []
+    for name, refs, ts, want in runs:
+        words = [str(refs._ints.size), *map(str, refs._ints), str(refs._reals.size), *map(repr, refs._reals.tolist()),
+                 str(ts.size), *map(repr, ts.tolist())]
+        out.append((name, " ".join(words), want))
+    return out
+
+
+def _check(cmd: list[str], env: dict | None = None) -> None:
+    for name, stdin, want in _inputs():
+        done = subprocess.run(cmd, input=stdin, capture_output=True, text=True, timeout=600, env=env)
+        assert done.returncode == 0 and not done.stderr, f"{name}: {done.stderr[-2000:]}"
+        lines = done.stdout.splitlines()
+        assert lines[0] == "0", name
+        got = np.array([[float(v) for v in line.split()] for line in lines[1:]])
+        _assert_close(got, want, name)
+
+
+def test_the_core_under_address_and_undefined_behaviour_sanitizers_equals_the_recorded_references(tmp_path):
+    exe = _build(tmp_path, ["-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"])
+    _check([str(exe)], env={"ASAN_OPTIONS": "detect_leaks=1", "PATH": "/usr/bin:/bin"})
+
+
+def test_the_core_under_valgrind_memcheck_has_no_error(tmp_path):
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed on this machine")
+    exe = _build(tmp_path, ["-O2"])
+    _check([valgrind, "--error-exitcode=9", "--leak-check=full", "-q", str(exe)])
+
+
+def test_bad_buffers_are_refused_by_the_sanitized_core_with_a_status(tmp_path):
+    exe = _build(tmp_path, ["-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"])
+    for stdin in ("3 1 1 6 0", "9 1 1 6 0 -1 0 1 2 2", "12 1 1 6 7 -1 0 1 2 2 0 0 0 6 0 1 0 0 1 2",
+                  "12 1 1 6 0 -1 0 1 2 2 0 0 0 6 1 1 0 0 1 2"):  # short, truncated, index out of range, times equal
+        done = subprocess.run([str(exe)], input=stdin + " 0", capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0 and not done.stderr and done.stdout.split()[0] == "2", (stdin, done.stderr)
