@@ -22,13 +22,14 @@ def main() -> None:
         co = cosimulate("paper", Path(tmp) / "run", feasibility=False)
         same = (Path(tmp) / "sim" / "results.csv").read_text().split("\n", 1)[0].split(",")[1:]
         co_same = cosimulate("paper", Path(tmp) / "run-same", feasibility=False, record_patterns=same)
+        co_py = cosimulate("paper", Path(tmp) / "run-python", feasibility=False, fmus="python")
         sim2 = simulate(scen, Path(tmp) / "sim2", feasibility=False).summary
     s = min(sim["loop_time_s"], sim2["loop_time_s"])  # simulate's stepping loop (its wall_time_s counts setting up too)
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, python {platform.python_version()}")
     print(f"paper scenario, {scen.duration:g} s at {scen.step:g} s (100 Hz), CSV results written by both:")
     loop = co["loop_time_s"]
-    print(f"run paper RTF {scen.duration / loop:.1f} (target >= 100, issue 19); simulate paper RTF {scen.duration / s:.1f} "
-          f"(target >= 150)")
+    print(f"run paper RTF {scen.duration / loop:.1f} (native FMUs), {scen.duration / co_py['loop_time_s']:.1f} (pythonfmu "
+          f"FMUs; target >= 100, issue 19); simulate paper RTF {scen.duration / s:.1f} (target >= 150)")
     print(f"  co-simulation (fmpy master, 3 FMUs, Jacobi)  wall {co['wall_time_s']:6.2f} s   RTF {scen.duration / loop:5.1f}"
           f" over the stepping loop (target >= 35), {scen.duration / co['wall_time_s']:.1f} with the FMUs' loading")
     print(f"    of which loading, instantiating, initialising the FMUs {co['setup_time_s']:.2f} s, "
