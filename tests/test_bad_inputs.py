@@ -103,7 +103,7 @@ def test_scenario_file(tmp_path, capsys, case):
     (["simulate", "paper", "--step", "-0.01"], "--step: must be a positive number"),
     (["simulate", "paper", "--step", "0.03", "--stop", "1"], "is not a whole number of 0.03 s steps"),
     (["run", "paper", "--step", "0.03", "--stop", "1"], "whole number of steps"),
-    (["run", "paper", "--stop", "nan"], "--step/--stop"),
+    (["run", "paper", "--stop", "nan"], "step/--stop: need a finite step > 0 and a finite stop time (got 0.01, nan)"),
     (["run", "paper", "--stop", "inf"], "need a finite step > 0 and a finite stop time"),
     (["simulate", "paper", "--stop", "0.05", "--out", "{file}/sub"], "cannot be written"),
     (["run", "paper", "--algorithm", "rk4"], "'rk4' is not one of"),
