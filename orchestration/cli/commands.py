@@ -91,9 +91,14 @@ def vehicle_info(name: str) -> None:
 @click.argument("file", metavar="FILE|NAME")  # not click.Path: a folder named like a shipped vehicle must not shadow it
 def vehicle_check(file: str) -> None:
     """Validate a vehicle file or a shipped vehicle (schema, physical checks, Assumption 1)."""
+    from uvms.plant.plausibility import buoyancy_warning
+
     v = load_vehicle(file)
     check_actuation(v)
     click.echo(f"ok: {v.source}: {v.name}, n = {v.n}, m = {v.m}; rank B_thr = 6 on 65 sampled configurations")
+    warning = buoyancy_warning(v)
+    if warning:  # valid, and probably not what was meant
+        click.echo(f"warning: {v.source}: {warning}")
 
 
 @vehicle.command("urdf")
@@ -280,27 +285,31 @@ def plot_cmd(folder: str) -> None:
 def validate_cmd(fmu: str, lenient: bool) -> None:
     """fmpy's validation of an FMU, the interface contract of docs/interface.md that it claims (plant,
     controller-allocator or reference generator, recognised from its variables; none: FMI compliance
-    only), and whether run accepts it. The last line is the verdict, and the exit status says the same."""
-    from uvms.orchestration.run.contract import CONTRACTS, validate
-    from uvms.orchestration.cosim.fmi import acceptance
+    only), and whether run accepts it (run --plant for a plant: the one check both make,
+    ``contract.verdict``). The last line is the verdict, and the exit status says the same."""
+    from uvms.orchestration.cosim.archives import compact
+    from uvms.orchestration.run.contract import CONTRACTS, judge, verdict
 
-    contract, problems = validate(Path(fmu), lenient=lenient)
-    refusal = acceptance(Path(fmu), lenient)
+    contract, fmi, problems, _ = judge(Path(fmu), lenient=lenient)
+    judged = verdict(Path(fmu), lenient)
     click.echo(f"{fmu}: " + (f"claims the contract of {CONTRACTS[contract]} (docs/interface.md)" if contract else
                              "claims no contract of docs/interface.md (no tau_thr, no <task>.x_d): "
                              "FMI compliance only"))
-    for p in problems:
+    for p in fmi + problems:
         click.echo(p)
-    run = "run --lenient" if lenient else "run"
-    if refusal is not None:
-        click.echo(f"{run}: refuses this FMU: {refusal}")
-        raise UvmsError(f"{fmu}: {run} refuses it: {refusal}")
-    if problems:
-        what = f"the {contract} contract" if contract else "FMI compliance"
-        raise UvmsError(f"{fmu}: {len(problems)} problem(s) of {what}, the first: {problems[0]} "
-                        f"({run} would load it, but not as a valid {contract or 'FMU'})")
+    if judged.undeclared:
+        click.echo(f"{len(judged.undeclared)} variable(s) declare no unit ({compact(judged.undeclared)}): "
+                   f"accepted, taken in the units of docs/interface.md")
+    run = ("run --lenient" if lenient else "run") + (" --plant" if contract == "plant" else "")
+    if judged.refusal is not None:
+        click.echo(f"{run}: refuses this FMU: {judged.refusal}")
+        raise UvmsError(f"{fmu}: {run} refuses it: {judged.refusal}")
+    if problems:  # a controller or reference generator that breaks its contract: run loads it all the same
+        raise UvmsError(f"{fmu}: {len(problems)} problem(s) of the {contract} contract, the first: {problems[0]} "
+                        f"({run} would load it, but not as a valid {contract})")
     click.echo(f"{run}: accepts this FMU")
-    click.echo(f"ok: {fmu}")
+    tolerated = f" ({len(fmi)} problem(s) of fmpy's validation above that run does not refuse)" if fmi else ""
+    click.echo(f"ok: {fmu}{tolerated}")
 
 
 @cli.command("inspect")

@@ -24,7 +24,8 @@ from uvms.controller.references import reference_set
 from uvms.controller.scenario import Scenario, build_controller
 from uvms.controller.tasks import CGMomentumTask
 from uvms.plant import Plant, build_model, cg_position
-from uvms.plant.errors import UvmsError
+from uvms.plant.errors import StateError, UvmsError
+from uvms.plant.plausibility import divergence_hint, model_mismatch
 
 from uvms.common.phases import phase
 from uvms.common.signals import Interrupted, deferred_signals
@@ -83,6 +84,9 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     h = scen.step if step is None else float(step)
     t_end = scen.duration if stop is None else float(stop)
     check_times(h, t_end, *time_options(scen, step, stop))
+    mismatch = model_mismatch(scen.plant_vehicle, scen.controller_vehicle)
+    if mismatch:
+        log.warning("%s", mismatch)
     with phase("making the controller"):
         controller, trajectories = build_controller(scen)
     tasks = controller.tasks
@@ -149,7 +153,11 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 if k == K:
                     break
                 c4 = clock()
-                plant.advance(h, out.tau_thr, out.tau_joint)
+                try:
+                    plant.advance(h, out.tau_thr, out.tau_joint)
+                except StateError as exc:  # diverged: say what can be seen of why
+                    recent = record.saturated[: max(1, min(k + 1, len(record.saturated)))]
+                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, float(recent.any(axis=1).mean()))}") from None
                 spent["plant"] += clock() - c4
                 held = now
                 if progress is not None:
