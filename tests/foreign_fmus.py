@@ -437,6 +437,16 @@ def build_discarding_gain(fmu: Path, discard_at: float, terminate: bool) -> Path
     return Path(fmu)
 
 
+def build_stair_gain(fmu: Path, event_at: float) -> Path:
+    """gain2.fmu as the Reference-FMUs' Stair: y = k u + floor(t), and an event at ``event_at`` that
+    ends the simulation: the doStep reaching it advances to it and returns fmi2Discard, then the FMU
+    reports fmi2Terminated with fmi2LastSuccessfulTime = ``event_at``."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as work:
+        _build_gain2(Path(work), Path(fmu), (f"TERMINATE_EVENT_AT={event_at!r}",))
+    return Path(fmu)
+
+
 def build_failing_gain(fmu: Path, call: str, at: float) -> Path:
     """gain2.fmu whose ``call`` ("set": fmi2SetReal, "get": fmi2GetReal) fails with fmi2Error from
     t = ``at`` on (once stepping)."""
@@ -738,4 +748,11 @@ if __name__ == "__main__":
         assert max(result.values()) < 1e-12, result
         print("CASE OK", flush=True)
         os._exit(0)  # without libcosim's teardown at exit (see tests/fmu_cases.py)
-    raise SystemExit("usage: python tests/foreign_fmus.py libcosim OUT_DIR")
+    if sys.argv[1:2] == ["gain2"] and len(sys.argv) == 3:  # examples/osp-system: the FMU of another generator
+        import tempfile
+        Path(sys.argv[2]).parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory() as work:
+            _build_gain2(Path(work), Path(sys.argv[2]))
+        print(sys.argv[2])
+        raise SystemExit(0)
+    raise SystemExit("usage: python tests/foreign_fmus.py libcosim OUT_DIR | gain2 OUT.fmu")
