@@ -103,11 +103,13 @@ def test_scenario_file(tmp_path, capsys, case):
     (["simulate", "paper", "--step", "-0.01"], "--step: must be a positive number"),
     (["simulate", "paper", "--step", "0.03", "--stop", "1"], "is not a whole number of 0.03 s steps"),
     (["run", "paper", "--step", "0.03", "--stop", "1"], "whole number of steps"),
-    (["run", "paper", "--stop", "nan"], "step/--stop: need a finite step > 0 and a finite stop time (got 0.01, nan)"),
-    (["run", "paper", "--stop", "inf"], "need a finite step > 0 and a finite stop time"),
+    (["run", "paper", "--stop", "nan"], "--stop: must be a finite number of seconds (got nan)"),
+    (["run", "paper", "--stop", "inf"], "--stop: must be a finite number of seconds (got inf)"),
+    (["run", "paper", "--step", "nan"], "--step: must be a finite number of seconds (got nan)"),
     (["simulate", "paper", "--stop", "0.05", "--out", "{file}/sub"], "cannot be written"),
     (["run", "paper", "--algorithm", "rk4"], "'rk4' is not one of"),
-], ids=["negative-step", "stop-not-multiple", "run-stop-not-multiple", "run-nan-stop", "run-inf-stop", "unwritable-out",
+], ids=["negative-step", "stop-not-multiple", "run-stop-not-multiple", "run-nan-stop", "run-inf-stop", "run-nan-step",
+        "unwritable-out",
         "unknown-algorithm"])
 def test_command_line(tmp_path, capsys, args, reason):
     (tmp_path / "file").write_text("")

@@ -40,14 +40,13 @@ def time_options(scen, step: float | None, stop: float | None) -> tuple[str, str
 def check_times(h: float, t_end: float, step_option: str = "--step", stop_option: str = "--stop") -> None:
     """A positive finite step, a finite stop time of a whole number of steps, at least one and at most
     MAX_STEPS; else a one-line error naming the options (as the user spelt them)."""
-    if not (math.isfinite(h) and h > 0):
-        if math.isnan(h) or h == math.inf:
-            raise UvmsError(f"{step_option}/{stop_option}: need a finite step > 0 and a finite stop time "
-                            f"(got {h:g}, {t_end:g})")
+    # each check names the one value at fault (a bad --stop is not blamed on a step the user never gave)
+    if not math.isfinite(h):
+        raise UvmsError(f"{step_option}: must be a finite number of seconds (got {h:g})")
+    if h <= 0:
         raise UvmsError(f"{step_option}: must be a positive number of seconds (got {h:g})")
     if not math.isfinite(t_end):
-        raise UvmsError(f"{step_option}/{stop_option}: need a finite step > 0 and a finite stop time "
-                        f"(got {h:g}, {t_end:g})")
+        raise UvmsError(f"{stop_option}: must be a finite number of seconds (got {t_end:g})")
     if t_end <= 0:
         raise UvmsError(f"{stop_option}: must be positive (got {t_end:g})")
     if t_end < h:
