@@ -42,12 +42,10 @@ def check_times(h: float, t_end: float, step_option: str = "--step", stop_option
     MAX_STEPS; else a one-line error naming the options (as the user spelt them)."""
     if not (math.isfinite(h) and h > 0):
         if math.isnan(h) or h == math.inf:
-            raise UvmsError(f"{step_option}/{stop_option}: need a finite step > 0 and a finite stop time "
-                            f"(got {h:g}, {t_end:g})")
+            raise UvmsError(f"{step_option}: need a finite step > 0 (got {h:g})")
         raise UvmsError(f"{step_option}: must be a positive number of seconds (got {h:g})")
     if not math.isfinite(t_end):
-        raise UvmsError(f"{step_option}/{stop_option}: need a finite step > 0 and a finite stop time "
-                        f"(got {h:g}, {t_end:g})")
+        raise UvmsError(f"{stop_option}: need a finite stop time (got {t_end:g})")
     if t_end <= 0:
         raise UvmsError(f"{stop_option}: must be positive (got {t_end:g})")
     if t_end < h:
