@@ -328,6 +328,9 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
     entries[f"binaries/linux64/{identifier}.so"] = binary.read_bytes()
     entries["resources/uvms_python.txt"] = runtime.encode()
     entries["modelDescription.xml"] = _reproducible_description(entries)
+    # the binary checks fmi2Instantiate's GUID against this copy: hosts (fmpy's simulate_fmu) may
+    # extract only binaries/ and resources/, without modelDescription.xml
+    entries[GUID_FILE] = re.search(rb'\bguid="([^"]*)"', entries["modelDescription.xml"]).group(1) + b"\n"
     _write_archive(target, entries)
 
 
@@ -343,6 +346,9 @@ def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
         os.fsync(dst.fp.fileno())
 
 
+GUID_FILE = "resources/uvms_guid.txt"  # the GUID, for the binary (fmus/binary/fmi2_python.c)
+
+
 def _reproducible_description(entries: dict[str, bytes], token: str = "guid") -> bytes:
     """modelDescription.xml with a GUID (FMI 3.0: instantiation token) that is a digest of the FMU's
     content (description and resources), and the generation date only when SOURCE_DATE_EPOCH sets it."""
@@ -353,7 +359,7 @@ def _reproducible_description(entries: dict[str, bytes], token: str = "guid") ->
     attribute = re.compile(rf'\b{token}="[^"]*"')
     digest = hashlib.sha256(attribute.sub(f'{token}=""', text, count=1).encode())
     for name in sorted(entries):
-        if name.startswith("resources/"):
+        if name.startswith("resources/") and name != GUID_FILE:  # the GUID's own copy is made from it
             digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
     guid = uuid.uuid5(GUID_NAMESPACE, digest.hexdigest())
     return attribute.sub(f'{token}="{guid}"', text, count=1).encode()

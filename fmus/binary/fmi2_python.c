@@ -728,9 +728,19 @@ static PyObject *real_or_none(int defined, double v) {
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
-/* The GUID in this FMU's modelDescription.xml (beside binaries/<platform>/, or beside resources/), in
- * `out`; 0 if neither file can be read or names one. */
+/* This FMU's GUID, in `out`: resources/uvms_guid.txt (written by the build: a host may extract only
+ * binaries/ and resources/), else the modelDescription.xml beside binaries/<platform>/ or beside
+ * resources/; 0 if none can be read or names one. */
 static int own_guid(const char *binaries, const char *resources, char *out, size_t n) {
+    char copy[4200];
+    snprintf(copy, sizeof copy, "%s/uvms_guid.txt", resources ? resources : "");
+    FILE *g = resources ? fopen(copy, "r") : NULL;
+    if (g) {
+        int got = fgets(out, (int)n, g) != NULL;
+        fclose(g);
+        out[strcspn(out, "\r\n")] = 0;
+        if (got && *out) return 1;
+    }
     const char *folders[2] = {binaries, resources};
     const char *ups[2] = {"/../..", "/.."};
     for (int k = 0; k < 2; k++) {
