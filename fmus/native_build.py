@@ -74,6 +74,13 @@ PLATFORMS = {
 }
 
 
+def cache_folder() -> Path:
+    """Where compiled binaries are kept between builds (by the digest of their sources and compiler)."""
+    from .build import build_cache  # (build imports this module's callers: here, not at the top)
+
+    return build_cache() / "native"
+
+
 def available_kinds() -> list[str]:
     """The FMU kinds whose compiled core is present (its header and the FMU's model file)."""
     return [k for k in KIND_FILES if KIND_HEADERS[k].is_file() and (NATIVE / KIND_FILES[k]).is_file()]
@@ -128,7 +135,7 @@ def compile_platform(sources: Path, names: list[str], platform: str) -> bytes | 
     key = hashlib.sha256("\0".join([os.path.realpath(compiler), *args]).encode())
     for name in sorted(os.listdir(sources)):
         key.update(name.encode() + b"\0" + (sources / name).read_bytes())
-    kept = cache_root() / "native" / f"{platform}-{key.hexdigest()[:20]}{plat.suffix}"
+    kept = cache_folder() / f"{platform}-{key.hexdigest()[:20]}{plat.suffix}"
     if kept.is_file():
         return kept.read_bytes()
     done = subprocess.run([compiler, *args], cwd=sources, capture_output=True, text=True)
