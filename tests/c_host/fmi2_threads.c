@@ -1,7 +1,7 @@
 /* An FMI 2.0 host with no Python in the process whose threads all instantiate at once: the first
  * fmi2Instantiate of every FMU binary in the process races the others, which must start the
  * embedded Python runtime exactly once between them. Each thread then initialises its instance,
- * steps it and frees it. Used by tests/test_fmu_artifacts.py under `env -i`.
+ * steps it and frees it. Used by tests/test_fmi_layer.py under `env -i`.
  * usage: fmi2_threads THREADS STEPS STEP_SIZE UNZIPDIR MODEL_IDENTIFIER GUID [UNZIPDIR ID GUID]...
  *   thread k uses FMU k mod (number of FMUs given); prints "ok THREADS" when every thread succeeded */
 #define _GNU_SOURCE
