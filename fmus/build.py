@@ -338,15 +338,19 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
 
 
 def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
-    """A zip of ``entries`` in name order, fixed dates and modes, flushed to disk."""
-    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
-            dst.writestr(info, entries[name])
-        dst.fp.flush()
-        os.fsync(dst.fp.fileno())
+    """A zip of ``entries`` in name order, fixed dates and modes, flushed to disk; a disk that refuses it
+    (full, a file size limit) is a one-line error naming the file, for every FMU flavour."""
+    try:
+        with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
+            for name in sorted(entries):
+                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                dst.writestr(info, entries[name])
+            dst.fp.flush()
+            os.fsync(dst.fp.fileno())
+    except OSError as exc:
+        raise UvmsError(f"{target}: cannot be written ({exc.strerror or exc})") from None
 
 
 GUID_FILE = "resources/uvms_guid.txt"  # the GUID, for the binary (fmus/binary/fmi2_python.c)
