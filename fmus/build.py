@@ -331,19 +331,29 @@ def _repack(built: Path, target: Path, identifier: str, binary: Path, runtime: s
     entries[f"binaries/linux64/{identifier}.so"] = binary.read_bytes()
     entries["resources/uvms_python.txt"] = runtime.encode()
     entries["modelDescription.xml"] = _reproducible_description(entries)
+    # the binary checks fmi2Instantiate's GUID against this copy: hosts (fmpy's simulate_fmu) may
+    # extract only binaries/ and resources/, without modelDescription.xml
+    entries[GUID_FILE] = re.search(rb'\bguid="([^"]*)"', entries["modelDescription.xml"]).group(1) + b"\n"
     _write_archive(target, entries)
 
 
 def _write_archive(target: Path, entries: dict[str, bytes]) -> None:
-    """A zip of ``entries`` in name order, fixed dates and modes, flushed to disk."""
-    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
-            dst.writestr(info, entries[name])
-        dst.fp.flush()
-        os.fsync(dst.fp.fileno())
+    """A zip of ``entries`` in name order, fixed dates and modes, flushed to disk; a disk that refuses it
+    (full, a file size limit) is a one-line error naming the file, for every FMU flavour."""
+    try:
+        with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
+            for name in sorted(entries):
+                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                dst.writestr(info, entries[name])
+            dst.fp.flush()
+            os.fsync(dst.fp.fileno())
+    except OSError as exc:
+        raise UvmsError(f"{target}: cannot be written ({exc.strerror or exc})") from None
+
+
+GUID_FILE = "resources/uvms_guid.txt"  # the GUID, for the binary (fmus/binary/fmi2_python.c)
 
 
 def _reproducible_description(entries: dict[str, bytes], token: str = "guid") -> bytes:
@@ -356,7 +366,7 @@ def _reproducible_description(entries: dict[str, bytes], token: str = "guid") ->
     attribute = re.compile(rf'\b{token}="[^"]*"')
     digest = hashlib.sha256(attribute.sub(f'{token}=""', text, count=1).encode())
     for name in sorted(entries):
-        if name.startswith("resources/"):
+        if name.startswith("resources/") and name != GUID_FILE:  # the GUID's own copy is made from it
             digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
     guid = uuid.uuid5(GUID_NAMESPACE, digest.hexdigest())
     return attribute.sub(f'{token}="{guid}"', text, count=1).encode()
