@@ -6,7 +6,7 @@
 #include "plant.h"
 #include "spatial.h"
 
-void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_thr) {
+UVMS_HOT void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_thr) {
     for (int i = 0; i < m->nb; i++) {
         const double *g = d->gl + 3 * i, *v = d->v + 6 * i;
         double *f = d->f + 6 * i;
@@ -22,7 +22,12 @@ void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, const doubl
         double wr[3], Dv[6], fd[6], rf[3];
         cross3(v + 3, r, wr);
         const double vd[6] = {v[0] + wr[0], v[1] + wr[1], v[2] + wr[2], v[3], v[4], v[5]};
-        mat6v(m->D_lin + 36 * i, vd, Dv);
+        if (d->diag[i] != 0.0) { /* a diagonal D_lin (the common case, flagged by uvms_plant_data_init) */
+            const double *Dl = m->D_lin + 36 * i;
+            UVMS_UNROLL
+            for (int k = 0; k < 6; k++) Dv[k] = Dl[7 * k] * vd[k];
+        } else
+            mat6v(m->D_lin + 36 * i, vd, Dv);
         UVMS_UNROLL
         for (int k = 0; k < 6; k++) fd[k] = Dv[k] * -1.0 - Dq[k] * fabs(vd[k]) * vd[k];
         /* moved to the link origin */

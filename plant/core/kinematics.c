@@ -5,7 +5,7 @@
 #include "plant.h"
 #include "spatial.h"
 
-void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const double *theta) {
+UVMS_HOT void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const double *theta) {
     /* E_0 = 1 */
     double *E = d->E;
     UVMS_UNROLL
@@ -46,7 +46,7 @@ void uvms_forward_kinematics(const uvms_plant_model *m, const uvms_plant_data *d
     }
 }
 
-void uvms_link_velocities(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta) {
+UVMS_HOT void uvms_link_velocities(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta) {
     /* v_0 = nu */
     UVMS_UNROLL
     for (int k = 0; k < 6; k++) d->v[k] = zeta[k], d->vJ[k] = 0.0;
@@ -61,7 +61,7 @@ void uvms_link_velocities(const uvms_plant_model *m, uvms_plant_data *d, const d
     }
 }
 
-void uvms_apparent_gravity(const uvms_plant_model *m, uvms_plant_data *d, const double *quat, const double *a_c) {
+UVMS_HOT void uvms_apparent_gravity(const uvms_plant_model *m, uvms_plant_data *d, const double *quat, const double *a_c) {
     /* g_w = g e_z - a_c; g_0 = R_0^T g_w */
     const double w = quat[0], x = quat[1], y = quat[2], z = quat[3];
     const double gw0 = a_c ? -a_c[0] : -0.0, gw1 = a_c ? -a_c[1] : -0.0, gw2 = m->gravity - (a_c ? a_c[2] : 0.0);

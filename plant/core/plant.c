@@ -43,7 +43,7 @@ static void link_terms(const uvms_plant_model *m, uvms_plant_data *d, const doub
     uvms_link_forces(m, d, tau_thr);
 }
 
-uvms_status uvms_plant_forward_dynamics(const uvms_plant_model *m, uvms_plant_data *d, const double *xi,
+UVMS_HOT uvms_status uvms_plant_forward_dynamics(const uvms_plant_model *m, uvms_plant_data *d, const double *xi,
                                         const double *zeta, const double *u, const double *water, double *zeta_dot) {
     double c[3], R0[9], rate[3];
     const double *a_c = water ? water + 3 : NULL;
@@ -269,7 +269,7 @@ static uvms_status water_frame_derivative(const uvms_plant_model *m, uvms_plant_
     return uvms_aba(m, d, u + m->m, d->f, xdot + 7 + n);
 }
 
-uvms_status uvms_plant_advance(const uvms_plant_model *m, uvms_plant_data *d, const double *x_in, const double *u,
+UVMS_HOT uvms_status uvms_plant_advance(const uvms_plant_model *m, uvms_plant_data *d, const double *x_in, const double *u,
                                const double *water, double dt, int substeps, double *x_out) {
     const int n = m->n, X = 13 + 2 * n;
     double c[3], R0[9];

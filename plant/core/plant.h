@@ -73,6 +73,7 @@ typedef struct {
     double *Jd;       /* (nb,6,N) their time derivatives */
     double *W;        /* (6,N) scratch of the N x N terms */
     double *W2;       /* (6,N) scratch of the N x N terms */
+    double *diag;     /* (nb) 1 where D_lin is diagonal (set by uvms_plant_data_init) */
     double *zeta_r;   /* (N) velocities relative to the water */
     double *acc;      /* (N) accelerations */
     double *xr;       /* (X) RK4 state relative to the water */

@@ -9,7 +9,7 @@
 
 /* out += X^T I X for a symmetric 6x6 I = [[A, B], [B^T, C]] and X = (E, r), by blocks: with A' = E^T A E,
  * B' = E^T B E, C' = E^T C E and W = B' - A' r^, X^T I X = [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
-static inline void xinertia_t_add(double *restrict out, const double *restrict E, const double *restrict r,
+UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, const double *restrict r,
                                   const double *restrict I) {
     double AE[9], BE[9], CE[9], A1[9], B1[9], C1[9];
     /* A E, B E, C E */
@@ -106,7 +106,7 @@ static uvms_status spd_solve6(const double *restrict A, const double *restrict b
     return UVMS_OK;
 }
 
-void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta_dot, const double *f_ext,
+UVMS_HOT void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta_dot, const double *f_ext,
                double *tau) {
     const int nb = m->nb;
     double *a = d->a, *f = d->fr;
@@ -147,7 +147,7 @@ void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta
     for (int k = 0; k < 6; k++) tau[k] = f[k];
 }
 
-void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
+UVMS_HOT void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
     const int nb = m->nb, N = 6 + m->n;
     double *IC = d->IA;
     /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i */
@@ -184,7 +184,7 @@ void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
     }
 }
 
-uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_joint, const double *f_ext,
+UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_joint, const double *f_ext,
                      double *zeta_dot) {
     const int nb = m->nb;
     double *restrict c = d->c, *restrict IA = d->IA, *restrict pA = d->pA, *restrict U = d->U, *restrict D = d->Dd;

@@ -12,6 +12,20 @@
 #define UVMS_UNROLL
 #endif
 
+/* The hot recursions built twice, for AVX2 and for the baseline, the one the CPU runs chosen once at load
+ * time (GCC's ifunc, Linux x86-64 only; elsewhere the portable build alone). Contraction into FMA stays
+ * off (-std=c11) and nothing is reassociated, so both builds give the same bits. */
+#if defined(__x86_64__) && defined(__linux__) && defined(__GNUC__) && !defined(__clang__)
+#define UVMS_HOT __attribute__((target_clones("avx2", "default")))
+#else
+#define UVMS_HOT
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+#define UVMS_INLINE static inline __attribute__((always_inline))
+#else
+#define UVMS_INLINE static inline
+#endif
+
 /* out = m x u, the motion cross product [w x u_v + v x u_w; w x u_w]. */
 static inline void crm6(const double *m, const double *u, double *out) {
     const double vx = m[0], vy = m[1], vz = m[2], wx = m[3], wy = m[4], wz = m[5];
