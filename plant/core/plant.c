@@ -35,7 +35,7 @@ static void current_rate(const double *R0, const double *omega, const double *c,
 }
 
 /* The joint rotations, the apparent gravity, the link velocities relative to the water and the link forces. */
-static void link_terms(const uvms_plant_model *m, uvms_plant_data *d, const double *xi, const double *zeta_r,
+UVMS_INLINE void link_terms(const uvms_plant_model *m, uvms_plant_data *d, const double *xi, const double *zeta_r,
                        const double *tau_thr, const double *a_c) {
     uvms_joint_rotations(m, d, xi + 7);
     uvms_apparent_gravity(m, d, xi + 3, a_c);
@@ -246,7 +246,7 @@ void uvms_plant_momenta(const uvms_plant_model *m, uvms_plant_data *d, const dou
 
 /* xdot = d/dt [p; q; theta; nu_r; theta_dot] at s into a piece of current: eq. (1a) with
  * p_dot = R_0 nu_r + V_c(s), and eq. (1b) in the water's frame. */
-static uvms_status water_frame_derivative(const uvms_plant_model *m, uvms_plant_data *d, const double *x_r,
+UVMS_INLINE uvms_status water_frame_derivative(const uvms_plant_model *m, uvms_plant_data *d, const double *x_r,
                                           const double *u, const double *water, double s, double *xdot) {
     const int n = m->n;
     const double *xi = x_r, *zr = x_r + 7 + n;

@@ -61,7 +61,7 @@ typedef struct {
     double *a;        /* (nb,6) link accelerations */
     double *fr;       /* (nb,6) RNEA link forces, momenta */
     double *c;        /* (nb,6) ABA: v_i x vJ_i */
-    double *IA;       /* (nb,6,6) ABA articulated inertias, CRBA composite inertias */
+    double *IA;       /* (nb,6,6) ABA articulated inertias, CRBA composite inertias (upper triangles) */
     double *pA;       /* (nb,6) ABA bias forces */
     double *U;        /* (nb,6) ABA IA_i S_i */
     double *Dd;       /* (nb) ABA S_i^T U_i */

@@ -7,10 +7,14 @@
 #include "plant.h"
 #include "spatial.h"
 
-/* out += X^T I X for a symmetric 6x6 I = [[A, B], [B^T, C]] and X = (E, r), by blocks: with A' = E^T A E,
- * B' = E^T B E, C' = E^T C E and W = B' - A' r^, X^T I X = [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
+/* Symmetric 6x6 matrices of the recursions (articulated and composite inertias) are kept by their upper
+ * triangle alone: entry (a, b) is read at (min, max), and the lower triangle is never written. */
+#define SYM(M, a, b) ((a) <= (b) ? (M)[6 * (a) + (b)] : (M)[6 * (b) + (a)])
+
+/* out += X^T I X (upper triangles) for a symmetric 6x6 I = [[A, B], [B^T, C]] and X = (E, r), by blocks:
+ * with A' = E^T A E, B' = E^T B E, C' = E^T C E and W = B' - A' r^, X^T I X = [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
 UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, const double *restrict r,
-                                  const double *restrict I) {
+                                const double *restrict I) {
     double AE[9], BE[9], CE[9], A1[9], B1[9], C1[9];
     /* A E, B E, C E */
     UVMS_UNROLL
@@ -18,9 +22,9 @@ UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, 
         UVMS_UNROLL
         for (int b = 0; b < 3; b++) {
             const double e0 = E[b], e1 = E[3 + b], e2 = E[6 + b];
-            AE[3 * k + b] = I[6 * k] * e0 + I[6 * k + 1] * e1 + I[6 * k + 2] * e2;
+            AE[3 * k + b] = SYM(I, k, 0) * e0 + SYM(I, k, 1) * e1 + SYM(I, k, 2) * e2;
             BE[3 * k + b] = I[6 * k + 3] * e0 + I[6 * k + 4] * e1 + I[6 * k + 5] * e2;
-            CE[3 * k + b] = I[6 * (3 + k) + 3] * e0 + I[6 * (3 + k) + 4] * e1 + I[6 * (3 + k) + 5] * e2;
+            CE[3 * k + b] = SYM(I, 3 + k, 3) * e0 + SYM(I, 3 + k, 4) * e1 + SYM(I, 3 + k, 5) * e2;
         }
     /* A', B', C' (A', C' upper triangles) */
     UVMS_UNROLL
@@ -38,7 +42,7 @@ UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, 
     UVMS_UNROLL
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < a; b++) A1[3 * a + b] = A1[3 * b + a];
-    /* W = B' - A' r^ (kept in AE), the off-diagonal blocks and A' */
+    /* W = B' - A' r^ (kept in AE), the off-diagonal block and A' */
     const double rx = r[0], ry = r[1], rz = r[2];
     double *Wm = AE;
     UVMS_UNROLL
@@ -51,11 +55,8 @@ UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, 
         out[6 * a + 3] += W0;
         out[6 * a + 4] += W1;
         out[6 * a + 5] += W2;
-        out[6 * 3 + a] += W0;
-        out[6 * 4 + a] += W1;
-        out[6 * 5 + a] += W2;
         UVMS_UNROLL
-        for (int b = 0; b < 3; b++) out[6 * a + b] += A1[3 * a + b];
+        for (int b = a; b < 3; b++) out[6 * a + b] += A1[3 * a + b];
     }
     /* C' + r^ W - B'^T r^ (symmetric) */
     UVMS_UNROLL
@@ -65,15 +66,13 @@ UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, 
         for (int a = 0; a <= b; a++) {
             const double b0 = B1[a], b1 = B1[3 + a], b2 = B1[6 + a];
             const double bxr = b == 0 ? b1 * rz - b2 * ry : (b == 1 ? b2 * rx - b0 * rz : b0 * ry - b1 * rx);
-            const double v = C1[3 * a + b] + rw[a] - bxr;
-            out[6 * (3 + a) + 3 + b] += v;
-            if (a != b) out[6 * (3 + b) + 3 + a] += v;
+            out[6 * (3 + a) + 3 + b] += C1[3 * a + b] + rw[a] - bxr;
         }
     }
 }
 
-/* Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky into L (6x6). */
-static uvms_status spd_solve6(const double *restrict A, const double *restrict b, double *restrict L,
+/* Solve A x = b for a symmetric positive-definite 6x6 A (its upper triangle) by Cholesky into L (6x6). */
+UVMS_INLINE uvms_status spd_solve6(const double *restrict A, const double *restrict b, double *restrict L,
                               double *restrict x) {
     /* A = L L^T */
     UVMS_UNROLL
@@ -85,7 +84,7 @@ static uvms_status spd_solve6(const double *restrict A, const double *restrict b
         L[6 * j + j] = sqrt(s);
         UVMS_UNROLL
         for (int i = j + 1; i < 6; i++) {
-            s = A[6 * i + j];
+            s = A[6 * j + i];
             for (int k = 0; k < j; k++) s -= L[6 * i + k] * L[6 * j + k];
             L[6 * i + j] = s / L[6 * j + j];
         }
@@ -150,7 +149,7 @@ UVMS_HOT void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const dou
 UVMS_HOT void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
     const int nb = m->nb, N = 6 + m->n;
     double *IC = d->IA;
-    /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i */
+    /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i (upper triangles) */
     memcpy(IC, m->I, sizeof(double) * 36 * (size_t)nb);
     for (int i = nb - 1; i > 0; i--)
         xinertia_t_add(IC + 36 * m->parent[i], d->E + 9 * i, m->r_tree + 3 * i, IC + 36 * i);
@@ -159,13 +158,13 @@ UVMS_HOT void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M
     UVMS_UNROLL
     for (int r = 0; r < 6; r++)
         UVMS_UNROLL
-        for (int c = 0; c < 6; c++) M[r * N + c] = IC[6 * r + c];
+        for (int c = 0; c < 6; c++) M[r * N + c] = SYM(IC, r, c);
     /* F = I^c_i S_i carried up the path: M_ij = S_j^T F, M_bm column = F in base coordinates */
     for (int i = 1; i < nb; i++) {
         const double *s = m->axis + 3 * i, *Ic = IC + 36 * i;
         double F[6], G[6];
         UVMS_UNROLL
-        for (int k = 0; k < 6; k++) F[k] = Ic[6 * k + 3] * s[0] + Ic[6 * k + 4] * s[1] + Ic[6 * k + 5] * s[2];
+        for (int k = 0; k < 6; k++) F[k] = SYM(Ic, k, 3) * s[0] + SYM(Ic, k, 4) * s[1] + SYM(Ic, k, 5) * s[2];
         M[(5 + i) * N + 5 + i] = s[0] * F[3] + s[1] * F[4] + s[2] * F[5];
         int j = i;
         while (j > 0) {
@@ -209,27 +208,25 @@ UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, con
         const double *restrict IAi = IA + 36 * i, *restrict pAi = pA + 6 * i, *restrict ci = c + 6 * i;
         double *restrict Ui = U + 6 * i;
         UVMS_UNROLL
-        for (int k = 0; k < 6; k++) Ui[k] = IAi[6 * k + 3] * s0 + IAi[6 * k + 4] * s1 + IAi[6 * k + 5] * s2;
+        for (int k = 0; k < 6; k++) Ui[k] = SYM(IAi, k, 3) * s0 + SYM(IAi, k, 4) * s1 + SYM(IAi, k, 5) * s2;
         const double Di = s0 * Ui[3] + s1 * Ui[4] + s2 * Ui[5];
         D[i] = Di;
         u[i] = tau_joint[i - 1] - (s0 * pAi[3] + s1 * pAi[4] + s2 * pAi[5]);
         if (!isfinite(Di)) return UVMS_NONFINITE;
         if (!(Di > 0.0)) return UVMS_SINGULAR;
         const double inv_d = 1.0 / Di, ud = u[i] * inv_d;
-        /* Ia = IA_i - U_i U_i^T / D_i, pa = pA_i + Ia c_i + U_i u_i / D_i */
+        /* Ia = IA_i - U_i U_i^T / D_i (upper triangle), pa = pA_i + Ia c_i + U_i u_i / D_i */
         double Ia[36], pa[6], t[6];
         UVMS_UNROLL
         for (int q = 0; q < 6; q++) {
             const double Uq = Ui[q] * inv_d;
             UVMS_UNROLL
-            for (int k = 0; k < 6; k++) Ia[6 * q + k] = IAi[6 * q + k] - Uq * Ui[k];
+            for (int k = q; k < 6; k++) Ia[6 * q + k] = IAi[6 * q + k] - Uq * Ui[k];
         }
         UVMS_UNROLL
-        for (int q = 0; q < 6; q++) {
-            const double *restrict row = Ia + 6 * q;
-            pa[q] = (pAi[q] + (row[0] * ci[0] + row[1] * ci[1] + row[2] * ci[2] + row[3] * ci[3] + row[4] * ci[4] +
-                               row[5] * ci[5])) + Ui[q] * ud;
-        }
+        for (int q = 0; q < 6; q++)
+            pa[q] = (pAi[q] + (SYM(Ia, q, 0) * ci[0] + SYM(Ia, q, 1) * ci[1] + SYM(Ia, q, 2) * ci[2] +
+                               SYM(Ia, q, 3) * ci[3] + SYM(Ia, q, 4) * ci[4] + SYM(Ia, q, 5) * ci[5])) + Ui[q] * ud;
         /* IA_p += X_i^T Ia X_i, pA_p += X_i^T pa */
         const int p = parent[i];
         xinertia_t_add(IA + 36 * p, E + 9 * i, r_tree + 3 * i, Ia);
@@ -237,7 +234,7 @@ UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, con
         UVMS_UNROLL
         for (int k = 0; k < 6; k++) pA[6 * p + k] += t[k];
     }
-    /* pass 3, base to tips: IA_0 a_0 = -pA_0 */
+    /* pass 3, base to tips: IA_0 a_0 = -pA_0 (IA_0 by its upper triangle) */
     double b0[6];
     UVMS_UNROLL
     for (int k = 0; k < 6; k++) b0[k] = -pA[k];
