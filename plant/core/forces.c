@@ -10,19 +10,17 @@ UVMS_HOT void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, co
     for (int i = 0; i < m->nb; i++) {
         const double *g = d->gl + 3 * i, *v = d->v + 6 * i;
         double *f = d->f + 6 * i;
-        /* restoring: m g at the CG, -rho V g at the CB */
-        const double mw = m->mass[i], mb = -m->rho * m->volume[i];
-        double cw[3], cb[3];
-        cross3(m->cg + 3 * i, g, cw);
-        cross3(m->cb + 3 * i, g, cb);
-        const double f_r[6] = {(mw + mb) * g[0], (mw + mb) * g[1], (mw + mb) * g[2],
-                               mw * cw[0] + mb * cb[0], mw * cw[1] + mb * cb[1], mw * cw[2] + mb * cb[2]};
+        /* restoring: m g at the CG, -rho V g at the CB (constants of uvms_plant_data_init) */
+        const double *rc = d->rc + 4 * i;
+        double cw[3];
+        cross3(rc + 1, g, cw);
+        const double f_r[6] = {rc[0] * g[0], rc[0] * g[1], rc[0] * g[2], cw[0], cw[1], cw[2]};
         /* damping: -(D_lin + D_quad |v_d|) v_d at r_d, v_d = v + w x r_d */
         const double *r = m->r_d + 3 * i, *Dq = m->D_quad + 6 * i;
         double wr[3], Dv[6], fd[6], rf[3];
         cross3(v + 3, r, wr);
         const double vd[6] = {v[0] + wr[0], v[1] + wr[1], v[2] + wr[2], v[3], v[4], v[5]};
-        if (d->diag[i] != 0.0) { /* a diagonal D_lin (the common case, flagged by uvms_plant_data_init) */
+        if (d->flags[i] != 0.0) { /* a diagonal D_lin (the common case, flagged by uvms_plant_data_init) */
             const double *Dl = m->D_lin + 36 * i;
             UVMS_UNROLL
             for (int k = 0; k < 6; k++) Dv[k] = Dl[7 * k] * vd[k];

@@ -19,6 +19,13 @@ UVMS_HOT void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d
                                 {t * x * y + s * z, c + t * y * y, t * y * z - s * x},
                                 {t * x * z - s * y, t * y * z + s * x, c + t * z * z}};
         double *Ei = E + 9 * i;
+        if (d->flags[m->nb + i] != 0.0) { /* E_tree = 1 */
+            UVMS_UNROLL
+            for (int a = 0; a < 3; a++)
+                UVMS_UNROLL
+                for (int b = 0; b < 3; b++) Ei[3 * a + b] = R[b][a];
+            continue;
+        }
         UVMS_UNROLL
         for (int a = 0; a < 3; a++)
             UVMS_UNROLL
