@@ -55,7 +55,7 @@ uvms_status uvms_plant_model_init(uvms_plant_model *m, const int *ints, int n_in
     F(E, 9 * (nb)) F(gl, 3 * (nb)) F(v, 6 * (nb)) F(vJ, 6 * (nb)) F(f, 6 * (nb)) F(a, 6 * (nb)) F(fr, 6 * (nb)) \
     F(c, 6 * (nb)) F(IA, 36 * (nb)) F(pA, 6 * (nb)) F(U, 6 * (nb)) F(Dd, (nb)) F(uu, (nb)) F(Ia, 36)             \
     F(R, 9 * (nb)) F(o, 3 * (nb)) F(J, 6 * (nb) * (N)) F(Jd, 6 * (nb) * (N)) F(W, 6 * (N))          \
-    F(W2, 6 * (N)) F(flags, 2 * (nb)) F(rc, 4 * (nb)) F(zeta_r, (N)) F(acc, (N)) F(xr, (X)) F(xs, (X)) F(k, 4 * (X))
+    F(W2, 6 * (N)) F(flags, 2 * (nb)) F(rc, 4 * (nb)) F(cs, 2 * (nb)) F(zeta_r, (N)) F(acc, (N)) F(xr, (X)) F(xs, (X)) F(k, 4 * (X))
 
 size_t uvms_plant_data_size(const uvms_plant_model *m) {
     const size_t nb = (size_t)m->nb, N = 6 + (size_t)m->n, X = 13 + 2 * (size_t)m->n;
@@ -74,7 +74,7 @@ void uvms_plant_data_init(const uvms_plant_model *m, uvms_plant_data *d, double 
     UVMS_PLANT_DATA_FIELDS(UVMS_POINT, nb, N, X)
 #undef UVMS_POINT
     /* the model's structure and constants the step uses: D_lin diagonal (6 products instead of 36),
-     * E_tree the identity (E_i = Rot^T directly), the restoring force's (m - rho V) and m c_g - rho V c_b */
+     * E_tree the identity (E_i = Rot^T directly) and the joint axis a coordinate axis (congruences by planes), the restoring force's (m - rho V) and m c_g - rho V c_b */
     const int nbl = m->nb;
     for (int i = 0; i < nbl; i++) {
         const double *Dl = m->D_lin + 36 * i, *Et = m->E_tree + 9 * i;
@@ -84,7 +84,15 @@ void uvms_plant_data_init(const uvms_plant_model *m, uvms_plant_data *d, double 
         for (int k = 0; k < 9; k++)
             if (Et[k] != (k % 4 == 0 ? 1.0 : 0.0)) identity = 0;
         d->flags[i] = diagonal;
-        d->flags[nbl + i] = identity;
+        /* 0: any E_tree; 1: E_tree = 1; 2 + k: and axis e_k; 5 + k: and axis -e_k */
+        int kind = identity;
+        for (int k = 0; identity && i > 0 && k < 3; k++) {
+            const double *ax = m->axis + 3 * i;
+            const int others_zero = ax[(k + 1) % 3] == 0.0 && ax[(k + 2) % 3] == 0.0;
+            if (others_zero && ax[k] == 1.0) kind = 2 + k;
+            if (others_zero && ax[k] == -1.0) kind = 5 + k;
+        }
+        d->flags[nbl + i] = kind;
         const double mw = m->mass[i], mb = -m->rho * m->volume[i];
         d->rc[4 * i] = mw + mb;
         for (int k = 0; k < 3; k++) d->rc[4 * i + 1 + k] = mw * m->cg[3 * i + k] + mb * m->cb[3 * i + k];

@@ -73,7 +73,9 @@ typedef struct {
     double *Jd;       /* (nb,6,N) their time derivatives */
     double *W;        /* (6,N) scratch of the N x N terms */
     double *W2;       /* (6,N) scratch of the N x N terms */
-    double *flags;    /* (2,nb) 1 where D_lin is diagonal, 1 where E_tree is the identity (uvms_plant_data_init) */
+    double *flags;    /* (2,nb) 1 where D_lin is diagonal; 0 any E_tree, 1 E_tree = 1, 2 + k / 5 + k and axis +e_k / -e_k
+                       * (uvms_plant_data_init) */
+    double *cs;       /* (nb,2) cos, sin theta_i of the last uvms_joint_rotations */
     double *rc;       /* (nb,4) restoring constants m - rho V, m c_g - rho V c_b (uvms_plant_data_init) */
     double *zeta_r;   /* (N) velocities relative to the water */
     double *acc;      /* (N) accelerations */

@@ -11,11 +11,11 @@
  * triangle alone: entry (a, b) is read at (min, max), and the lower triangle is never written. */
 #define SYM(M, a, b) ((a) <= (b) ? (M)[6 * (a) + (b)] : (M)[6 * (b) + (a)])
 
-/* out += X^T I X (upper triangles) for a symmetric 6x6 I = [[A, B], [B^T, C]] and X = (E, r), by blocks:
- * with A' = E^T A E, B' = E^T B E, C' = E^T C E and W = B' - A' r^, X^T I X = [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
-UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, const double *restrict r,
-                                const double *restrict I) {
-    double AE[9], BE[9], CE[9], A1[9], B1[9], C1[9];
+/* A' = E^T A E, B' = E^T B E, C' = E^T C E (A' full, C' its upper triangle) of a symmetric 6x6
+ * I = [[A, B], [B^T, C]] (upper triangle), for any rotation E. */
+UVMS_INLINE void xinertia_rotate(const double *restrict E, const double *restrict I, double *restrict A1,
+                                 double *restrict B1, double *restrict C1) {
+    double AE[9], BE[9], CE[9];
     /* A E, B E, C E */
     UVMS_UNROLL
     for (int k = 0; k < 3; k++)
@@ -42,9 +42,49 @@ UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, 
     UVMS_UNROLL
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < a; b++) A1[3 * a + b] = A1[3 * b + a];
+}
+
+/* The same for E = Rot(e_k, theta)^T (E_tree = 1, a coordinate axis: c, s of +-theta): M' = Rot M Rot^T
+ * mixes rows and columns i, j = k + 1, k + 2 alone, 24 products per block instead of 54. */
+UVMS_INLINE void rotate_plane(const double *restrict M, int i, int j, int k, double c, double s,
+                              double *restrict out) {
+    double P[9];
+    /* P = Rot M */
+    UVMS_UNROLL
+    for (int b = 0; b < 3; b++) {
+        P[3 * i + b] = c * M[3 * i + b] - s * M[3 * j + b];
+        P[3 * j + b] = s * M[3 * i + b] + c * M[3 * j + b];
+        P[3 * k + b] = M[3 * k + b];
+    }
+    /* out = P Rot^T */
+    UVMS_UNROLL
+    for (int a = 0; a < 3; a++) {
+        out[3 * a + i] = c * P[3 * a + i] - s * P[3 * a + j];
+        out[3 * a + j] = s * P[3 * a + i] + c * P[3 * a + j];
+        out[3 * a + k] = P[3 * a + k];
+    }
+}
+
+UVMS_INLINE void xinertia_rotate_axis(int i, int j, int k, double c, double s, const double *restrict I,
+                                      double *restrict A1, double *restrict B1, double *restrict C1) {
+    double A[9], B[9], C[9];
+    UVMS_UNROLL
+    for (int a = 0; a < 3; a++)
+        UVMS_UNROLL
+        for (int b = 0; b < 3; b++)
+            A[3 * a + b] = SYM(I, a, b), B[3 * a + b] = I[6 * a + 3 + b], C[3 * a + b] = SYM(I, 3 + a, 3 + b);
+    rotate_plane(A, i, j, k, c, s, A1);
+    rotate_plane(B, i, j, k, c, s, B1);
+    rotate_plane(C, i, j, k, c, s, C1);
+}
+
+/* out += T(r)^T [[A', B'], [B'^T, C']] T(r) (upper triangle), T(r) = [[1, -r^], [0, 1]]: with W = B' - A' r^,
+ * [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
+UVMS_INLINE void xinertia_translate_add(double *restrict out, const double *restrict r, const double *restrict A1,
+                                        const double *restrict B1, const double *restrict C1) {
     /* W = B' - A' r^ (kept in AE), the off-diagonal block and A' */
     const double rx = r[0], ry = r[1], rz = r[2];
-    double *Wm = AE;
+    double Wm[9];
     UVMS_UNROLL
     for (int a = 0; a < 3; a++) {
         const double a0 = A1[3 * a], a1 = A1[3 * a + 1], a2 = A1[3 * a + 2];
@@ -69,6 +109,26 @@ UVMS_INLINE void xinertia_t_add(double *restrict out, const double *restrict E, 
             out[6 * (3 + a) + 3 + b] += C1[3 * a + b] + rw[a] - bxr;
         }
     }
+}
+
+
+/* out += X_i^T I X_i (upper triangles) for a symmetric 6x6 I and X_i = (E_i, r_i), by blocks; the rotation
+ * by planes when joint i turns about a coordinate axis with E_tree = 1 (d->flags). */
+UVMS_INLINE void xinertia_t_add(const uvms_plant_model *m, const uvms_plant_data *d, int link,
+                                double *restrict out, const double *restrict I) {
+    double A1[9], B1[9], C1[9];
+    const int kind = (int)d->flags[m->nb + link];
+    const double c = d->cs[2 * link], s = d->cs[2 * link + 1];
+    switch (kind) {
+    case 2: xinertia_rotate_axis(1, 2, 0, c, s, I, A1, B1, C1); break;
+    case 3: xinertia_rotate_axis(2, 0, 1, c, s, I, A1, B1, C1); break;
+    case 4: xinertia_rotate_axis(0, 1, 2, c, s, I, A1, B1, C1); break;
+    case 5: xinertia_rotate_axis(1, 2, 0, c, -s, I, A1, B1, C1); break;
+    case 6: xinertia_rotate_axis(2, 0, 1, c, -s, I, A1, B1, C1); break;
+    case 7: xinertia_rotate_axis(0, 1, 2, c, -s, I, A1, B1, C1); break;
+    default: xinertia_rotate(d->E + 9 * link, I, A1, B1, C1);
+    }
+    xinertia_translate_add(out, m->r_tree + 3 * link, A1, B1, C1);
 }
 
 /* Solve A x = b for a symmetric positive-definite 6x6 A (its upper triangle) by Cholesky into L (6x6). */
@@ -152,7 +212,7 @@ UVMS_HOT void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M
     /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i (upper triangles) */
     memcpy(IC, m->I, sizeof(double) * 36 * (size_t)nb);
     for (int i = nb - 1; i > 0; i--)
-        xinertia_t_add(IC + 36 * m->parent[i], d->E + 9 * i, m->r_tree + 3 * i, IC + 36 * i);
+        xinertia_t_add(m, d, i, IC + 36 * m->parent[i], IC + 36 * i);
     /* M_b = I^c_0 */
     for (int k = 0; k < N * N; k++) M[k] = 0.0;
     UVMS_UNROLL
@@ -229,7 +289,7 @@ UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, con
                                SYM(Ia, q, 3) * ci[3] + SYM(Ia, q, 4) * ci[4] + SYM(Ia, q, 5) * ci[5])) + Ui[q] * ud;
         /* IA_p += X_i^T Ia X_i, pA_p += X_i^T pa */
         const int p = parent[i];
-        xinertia_t_add(IA + 36 * p, E + 9 * i, r_tree + 3 * i, Ia);
+        xinertia_t_add(m, d, i, IA + 36 * p, Ia);
         xforce_t(E + 9 * i, r_tree + 3 * i, pa, t);
         UVMS_UNROLL
         for (int k = 0; k < 6; k++) pA[6 * p + k] += t[k];
