@@ -160,3 +160,37 @@ def test_the_builder_refuses_data_the_core_cannot_take(change, field):
     with pytest.raises(VehicleError) as err:
         bad.core  # noqa: B018
     assert str(err.value).startswith(f"{model.vehicle.source}: {field}: ")
+
+
+def _advance_and_mass(keep, x: np.ndarray, u: np.ndarray, n: int) -> np.ndarray:
+    m_ptr, d_ptr = ctypes.addressof(keep[3]), ctypes.addressof(keep[4])
+    out, M = np.zeros(13 + 2 * n), np.zeros((6 + n) ** 2)
+    assert binding._f("uvms_plant_advance")(m_ptr, d_ptr, x.ctypes.data, u.ctypes.data, None, 0.01, 3,
+                                            out.ctypes.data) == binding.UVMS_OK
+    binding._f("uvms_plant_mass_matrix")(m_ptr, d_ptr, x[7:7 + n].ctypes.data, M.ctypes.data)
+    return np.concatenate([out, M])
+
+
+@pytest.mark.parametrize("vehicle", ["aiauv", "space-robot"])
+def test_the_structure_shortcuts_equal_the_general_recursions(vehicle: str):
+    """uvms_plant_data_init flags diagonal damping, E_tree = 1 and joints about +-e_k (the congruences by
+    plane rotations): with every flag cleared the general path must give the same interval and M."""
+    model = build_model(load_vehicle(vehicle))
+    a = model.arrays
+    axis = a.axis.copy()
+    axis[1::2] *= -1.0  # every other joint about -e_k
+    n, rng = model.n, np.random.default_rng(3)
+    for arrays in (a, a._replace(axis=axis)):
+        fast, general = _raw_core(arrays), _raw_core(arrays)
+        flags = general[4].flags
+        assert any(flags[model.n + 1 + i] >= 2.0 for i in range(n)) and flags[0] == 1.0
+        for k in range(2 * (n + 1)):
+            flags[k] = 0.0
+        for _ in range(5):
+            q = rng.normal(size=4)
+            x = np.concatenate([rng.normal(size=3), q / np.linalg.norm(q), rng.uniform(-3, 3, n),
+                                rng.normal(size=6 + n)])
+            u = 10.0 * rng.normal(size=model.m + n)
+            want = _advance_and_mass(general, x, u, n)
+            got = _advance_and_mass(fast, x, u, n)
+            assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
