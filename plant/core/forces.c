@@ -34,13 +34,11 @@ UVMS_HOT void uvms_link_forces(const uvms_plant_model *m, uvms_plant_data *d, co
         for (int k = 0; k < 3; k++) f[k] = f_r[k] + fd[k], f[3 + k] = f_r[3 + k] + (fd[3 + k] + rf[k]);
     }
     if (!tau_thr) return;
-    /* thrust tau_k d_k at r_k */
+    /* thrust tau_k d_k at r_k: tau_k times the unit wrench */
     for (int k = 0; k < m->m; k++) {
-        const double t = tau_thr[k], *dir = m->thr_dir + 3 * k;
-        double rd[3];
-        cross3(m->thr_pos + 3 * k, dir, rd);
+        const double t = tau_thr[k], *w = d->thr_w + 6 * k;
         double *f = d->f + 6 * m->thr_link[k];
         UVMS_UNROLL
-        for (int a = 0; a < 3; a++) f[a] += t * dir[a], f[3 + a] += t * rd[a];
+        for (int a = 0; a < 6; a++) f[a] += t * w[a];
     }
 }

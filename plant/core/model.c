@@ -55,7 +55,7 @@ uvms_status uvms_plant_model_init(uvms_plant_model *m, const int *ints, int n_in
     F(E, 9 * (nb)) F(gl, 3 * (nb)) F(v, 6 * (nb)) F(vJ, 6 * (nb)) F(f, 6 * (nb)) F(a, 6 * (nb)) F(fr, 6 * (nb)) \
     F(c, 6 * (nb)) F(IA, 36 * (nb)) F(pA, 6 * (nb)) F(U, 6 * (nb)) F(Dd, (nb)) F(uu, (nb)) F(Ia, 36)             \
     F(R, 9 * (nb)) F(o, 3 * (nb)) F(J, 6 * (nb) * (N)) F(Jd, 6 * (nb) * (N)) F(W, 6 * (N))          \
-    F(W2, 6 * (N)) F(flags, 2 * (nb)) F(rc, 4 * (nb)) F(cs, 2 * (nb)) F(zeta_r, (N)) F(acc, (N)) F(xr, (X)) F(xs, (X)) F(k, 4 * (X))
+    F(W2, 6 * (N)) F(flags, 2 * (nb)) F(rc, 4 * (nb)) F(cs, 2 * (nb)) F(thr_w, 6 * (m->m)) F(zeta_r, (N)) F(acc, (N)) F(xr, (X)) F(xs, (X)) F(k, 4 * (X))
 
 size_t uvms_plant_data_size(const uvms_plant_model *m) {
     const size_t nb = (size_t)m->nb, N = 6 + (size_t)m->n, X = 13 + 2 * (size_t)m->n;
@@ -96,5 +96,14 @@ void uvms_plant_data_init(const uvms_plant_model *m, uvms_plant_data *d, double 
         const double mw = m->mass[i], mb = -m->rho * m->volume[i];
         d->rc[4 * i] = mw + mb;
         for (int k = 0; k < 3; k++) d->rc[4 * i + 1 + k] = mw * m->cg[3 * i + k] + mb * m->cb[3 * i + k];
+    }
+    /* each thruster's unit wrench [d_k; r_k x d_k] at its link's origin */
+    for (int k = 0; k < m->m; k++) {
+        const double *dir = m->thr_dir + 3 * k, *r = m->thr_pos + 3 * k;
+        double *w = d->thr_w + 6 * k;
+        w[0] = dir[0], w[1] = dir[1], w[2] = dir[2];
+        w[3] = r[1] * dir[2] - r[2] * dir[1];
+        w[4] = r[2] * dir[0] - r[0] * dir[2];
+        w[5] = r[0] * dir[1] - r[1] * dir[0];
     }
 }

@@ -76,6 +76,7 @@ typedef struct {
     double *flags;    /* (2,nb) 1 where D_lin is diagonal; 0 any E_tree, 1 E_tree = 1, 2 + k / 5 + k and axis +e_k / -e_k
                        * (uvms_plant_data_init) */
     double *cs;       /* (nb,2) cos, sin theta_i of the last uvms_joint_rotations */
+    double *thr_w;    /* (m,6) unit wrench [d_k; r_k x d_k] of each thruster (uvms_plant_data_init) */
     double *rc;       /* (nb,4) restoring constants m - rho V, m c_g - rho V c_b (uvms_plant_data_init) */
     double *zeta_r;   /* (N) velocities relative to the water */
     double *acc;      /* (N) accelerations */
