@@ -198,6 +198,7 @@ class PlantCore:
         self._step, self._zeros_N = B(2), B(N)
         # the staging arrays the hot calls write, as plain attributes
         self._nxi, self._xi_a, self._zeta_a, self._u_a = 7 + self.n, self._xi.a, self._zeta.a, self._u.a
+        self._u_thr, self._u_joint = self._u.a[: self.m], self._u.a[self.m:]  # views: [...] = is cheaper than a slice
         self._theta_a, self._water23, self._vN_a, self._NN_a = self._theta.a[: self.n], self._water.a.reshape(2, 3), \
             self._vN.a, self._NN.a
         self._call, self._vectors, self._prepared = _raw_call(), [], {}
@@ -282,9 +283,8 @@ class PlantCore:
     # into the staging arrays, the state is advanced from x (or, x None, from the last result: the next
     # piece of a current profile) into ``_x_out``, and ``state_out`` copies it.
     def set_inputs(self, tau_thr: np.ndarray, tau_joint: np.ndarray) -> None:
-        u, m = self._u_a, self.m
-        u[:m] = tau_thr
-        u[m:] = tau_joint
+        self._u_thr[...] = tau_thr
+        self._u_joint[...] = tau_joint
 
     def advance_state(self, x: np.ndarray | None, water_p: int | None, dt: float, substeps: int) -> int:
         """The status of ``uvms_plant_advance`` from x; water_p: the address of [V_c; a_c], or None."""
