@@ -131,6 +131,28 @@ UVMS_INLINE void xinertia_t_add(const uvms_plant_model *m, const uvms_plant_data
     xinertia_translate_add(out, m->r_tree + 3 * link, A1, B1, C1);
 }
 
+/* U = I S for a joint axis S = [0; axis] of a symmetric 6x6 I (upper triangle); for a joint about +-e_k
+ * (d->flags) the column 3 + k of I, signed: the same numbers without the products by 0 and 1. */
+UVMS_INLINE void inertia_column(const double *restrict I, int col, double sg, double *restrict U) {
+    UVMS_UNROLL
+    for (int q = 0; q < 6; q++) U[q] = sg * SYM(I, q, col);
+}
+
+UVMS_INLINE void inertia_times_axis(const double *restrict I, double kind, const double *restrict s,
+                                    double *restrict U) {
+    switch ((int)kind) {
+    case 2: inertia_column(I, 3, 1.0, U); return;
+    case 3: inertia_column(I, 4, 1.0, U); return;
+    case 4: inertia_column(I, 5, 1.0, U); return;
+    case 5: inertia_column(I, 3, -1.0, U); return;
+    case 6: inertia_column(I, 4, -1.0, U); return;
+    case 7: inertia_column(I, 5, -1.0, U); return;
+    default:
+        UVMS_UNROLL
+        for (int k = 0; k < 6; k++) U[k] = SYM(I, k, 3) * s[0] + SYM(I, k, 4) * s[1] + SYM(I, k, 5) * s[2];
+    }
+}
+
 /* Solve A x = b for a symmetric positive-definite 6x6 A (its upper triangle) by Cholesky into L (6x6). */
 UVMS_INLINE uvms_status spd_solve6(const double *restrict A, const double *restrict b, double *restrict L,
                               double *restrict x) {
@@ -223,8 +245,7 @@ UVMS_HOT void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M
     for (int i = 1; i < nb; i++) {
         const double *s = m->axis + 3 * i, *Ic = IC + 36 * i;
         double F[6], G[6];
-        UVMS_UNROLL
-        for (int k = 0; k < 6; k++) F[k] = SYM(Ic, k, 3) * s[0] + SYM(Ic, k, 4) * s[1] + SYM(Ic, k, 5) * s[2];
+        inertia_times_axis(Ic, d->flags[nb + i], s, F);
         M[(5 + i) * N + 5 + i] = s[0] * F[3] + s[1] * F[4] + s[2] * F[5];
         int j = i;
         while (j > 0) {
@@ -267,8 +288,7 @@ UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, con
         const double s0 = axis[3 * i], s1 = axis[3 * i + 1], s2 = axis[3 * i + 2];
         const double *restrict IAi = IA + 36 * i, *restrict pAi = pA + 6 * i, *restrict ci = c + 6 * i;
         double *restrict Ui = U + 6 * i;
-        UVMS_UNROLL
-        for (int k = 0; k < 6; k++) Ui[k] = SYM(IAi, k, 3) * s0 + SYM(IAi, k, 4) * s1 + SYM(IAi, k, 5) * s2;
+        inertia_times_axis(IAi, d->flags[nb + i], axis + 3 * i, Ui);
         const double Di = s0 * Ui[3] + s1 * Ui[4] + s2 * Ui[5];
         D[i] = Di;
         u[i] = tau_joint[i - 1] - (s0 * pAi[3] + s1 * pAi[4] + s2 * pAi[5]);
