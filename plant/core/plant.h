@@ -64,7 +64,7 @@ typedef struct {
     double *IA;       /* (nb,6,6) ABA articulated inertias, CRBA composite inertias (upper triangles) */
     double *pA;       /* (nb,6) ABA bias forces */
     double *U;        /* (nb,6) ABA IA_i S_i */
-    double *Dd;       /* (nb) ABA S_i^T U_i */
+    double *Dd;       /* (nb) ABA 1 / (S_i^T U_i) */
     double *uu;       /* (nb) ABA tau_i - S_i^T pA_i */
     double *Ia;       /* (6,6) ABA: the base's Cholesky factor */
     double *R;        /* (nb,3,3) link rotations (world) */

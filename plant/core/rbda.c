@@ -155,8 +155,9 @@ UVMS_INLINE void inertia_times_axis(const double *restrict I, double kind, const
 
 /* Solve A x = b for a symmetric positive-definite 6x6 A (its upper triangle) by Cholesky into L (6x6). */
 UVMS_INLINE uvms_status spd_solve6(const double *restrict A, const double *restrict b, double *restrict L,
-                              double *restrict x) {
-    /* A = L L^T */
+                                   double *restrict x) {
+    double inv[6];
+    /* A = L L^T (inv: the reciprocals of L's diagonal, one division per column) */
     UVMS_UNROLL
     for (int j = 0; j < 6; j++) {
         double s = A[6 * j + j];
@@ -164,11 +165,12 @@ UVMS_INLINE uvms_status spd_solve6(const double *restrict A, const double *restr
         if (!isfinite(s)) return UVMS_NONFINITE;
         if (!(s > 0.0)) return UVMS_SINGULAR;
         L[6 * j + j] = sqrt(s);
+        inv[j] = 1.0 / L[6 * j + j];
         UVMS_UNROLL
         for (int i = j + 1; i < 6; i++) {
             s = A[6 * j + i];
             for (int k = 0; k < j; k++) s -= L[6 * i + k] * L[6 * j + k];
-            L[6 * i + j] = s / L[6 * j + j];
+            L[6 * i + j] = s * inv[j];
         }
     }
     /* L y = b, then L^T x = y */
@@ -176,13 +178,13 @@ UVMS_INLINE uvms_status spd_solve6(const double *restrict A, const double *restr
     for (int i = 0; i < 6; i++) {
         double s = b[i];
         for (int k = 0; k < i; k++) s -= L[6 * i + k] * x[k];
-        x[i] = s / L[6 * i + i];
+        x[i] = s * inv[i];
     }
     for (int i = 5; i >= 0; i--) {
         double s = x[i];
         UVMS_UNROLL
         for (int k = i + 1; k < 6; k++) s -= L[6 * k + i] * x[k];
-        x[i] = s / L[6 * i + i];
+        x[i] = s * inv[i];
     }
     return UVMS_OK;
 }
@@ -290,11 +292,11 @@ UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, con
         double *restrict Ui = U + 6 * i;
         inertia_times_axis(IAi, d->flags[nb + i], axis + 3 * i, Ui);
         const double Di = s0 * Ui[3] + s1 * Ui[4] + s2 * Ui[5];
-        D[i] = Di;
         u[i] = tau_joint[i - 1] - (s0 * pAi[3] + s1 * pAi[4] + s2 * pAi[5]);
         if (!isfinite(Di)) return UVMS_NONFINITE;
         if (!(Di > 0.0)) return UVMS_SINGULAR;
         const double inv_d = 1.0 / Di, ud = u[i] * inv_d;
+        D[i] = inv_d;
         /* Ia = IA_i - U_i U_i^T / D_i (upper triangle), pa = pA_i + Ia c_i + U_i u_i / D_i */
         double Ia[36], pa[6], t[6];
         UVMS_UNROLL
@@ -330,7 +332,7 @@ UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, con
         UVMS_UNROLL
         for (int k = 0; k < 6; k++) ai[k] += ci[k];
         const double qdd = (u[i] - (Ui[0] * ai[0] + Ui[1] * ai[1] + Ui[2] * ai[2] + Ui[3] * ai[3] + Ui[4] * ai[4] +
-                                    Ui[5] * ai[5])) / D[i];
+                                    Ui[5] * ai[5])) * D[i];
         double *restrict an = a + 6 * i;
         UVMS_UNROLL
         for (int k = 0; k < 3; k++) an[k] = ai[k], an[3 + k] = ai[3 + k] + axis[3 * i + k] * qdd;
