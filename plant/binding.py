@@ -25,7 +25,7 @@ _REAL_FIELDS = (("E_tree", 9), ("r_tree", 3), ("axis", 3), ("I", 36), ("I_rb", 3
                 ("volume", 1), ("cb", 3), ("D_lin", 36), ("D_quad", 6), ("r_d", 3))
 _THRUSTER_FIELDS = (("thr_pos", 3), ("thr_dir", 3))
 _DATA_FIELDS = ("E", "gl", "v", "vJ", "f", "a", "fr", "c", "IA", "pA", "U", "Dd", "uu", "Ia", "R", "o", "J",
-                "Jd", "W", "W2", "flags", "rc", "cs", "thr_w", "zeta_r", "acc", "xr", "xs", "k")
+                "Jd", "W", "W2", "flags", "rc", "cs", "cs0", "thr_w", "zeta_r", "acc", "xr", "xs", "k")
 
 
 class _Model(ctypes.Structure):

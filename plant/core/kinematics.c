@@ -6,6 +6,12 @@
 #include "spatial.h"
 
 UVMS_HOT void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const double *theta) {
+    /* cos, sin theta_i, then the rotations */
+    for (int i = 1; i < m->nb; i++) d->cs[2 * i] = cos(theta[i - 1]), d->cs[2 * i + 1] = sin(theta[i - 1]);
+    uvms_joint_rotations_cs(m, d);
+}
+
+UVMS_HOT void uvms_joint_rotations_cs(const uvms_plant_model *m, uvms_plant_data *d) {
     /* E_0 = 1 */
     double *E = d->E;
     UVMS_UNROLL
@@ -14,8 +20,7 @@ UVMS_HOT void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d
     for (int i = 1; i < m->nb; i++) {
         const double *ax = m->axis + 3 * i, *Et = m->E_tree + 9 * i;
         const double x = ax[0], y = ax[1], z = ax[2];
-        const double c = cos(theta[i - 1]), s = sin(theta[i - 1]), t = 1.0 - c;
-        d->cs[2 * i] = c, d->cs[2 * i + 1] = s;
+        const double c = d->cs[2 * i], s = d->cs[2 * i + 1], t = 1.0 - c;
         const double R[3][3] = {{c + t * x * x, t * x * y - s * z, t * x * z + s * y},
                                 {t * x * y + s * z, c + t * y * y, t * y * z - s * x},
                                 {t * x * z - s * y, t * y * z + s * x, c + t * z * z}};

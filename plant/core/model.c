@@ -55,7 +55,7 @@ uvms_status uvms_plant_model_init(uvms_plant_model *m, const int *ints, int n_in
     F(E, 9 * (nb)) F(gl, 3 * (nb)) F(v, 6 * (nb)) F(vJ, 6 * (nb)) F(f, 6 * (nb)) F(a, 6 * (nb)) F(fr, 6 * (nb)) \
     F(c, 6 * (nb)) F(IA, 36 * (nb)) F(pA, 6 * (nb)) F(U, 6 * (nb)) F(Dd, (nb)) F(uu, (nb)) F(Ia, 36)             \
     F(R, 9 * (nb)) F(o, 3 * (nb)) F(J, 6 * (nb) * (N)) F(Jd, 6 * (nb) * (N)) F(W, 6 * (N))          \
-    F(W2, 6 * (N)) F(flags, 2 * (nb)) F(rc, 4 * (nb)) F(cs, 2 * (nb)) F(thr_w, 6 * (m->m)) F(zeta_r, (N)) F(acc, (N)) F(xr, (X)) F(xs, (X)) F(k, 4 * (X))
+    F(W2, 6 * (N)) F(flags, 2 * (nb)) F(rc, 4 * (nb)) F(cs, 2 * (nb)) F(cs0, 2 * (nb)) F(thr_w, 6 * (m->m)) F(zeta_r, (N)) F(acc, (N)) F(xr, (X)) F(xs, (X)) F(k, 4 * (X))
 
 size_t uvms_plant_data_size(const uvms_plant_model *m) {
     const size_t nb = (size_t)m->nb, N = 6 + (size_t)m->n, X = 13 + 2 * (size_t)m->n;

@@ -35,12 +35,18 @@ static void current_rate(const double *R0, const double *omega, const double *c,
 }
 
 /* The joint rotations, the apparent gravity, the link velocities relative to the water and the link forces. */
-UVMS_INLINE void link_terms(const uvms_plant_model *m, uvms_plant_data *d, const double *xi, const double *zeta_r,
-                       const double *tau_thr, const double *a_c) {
-    uvms_joint_rotations(m, d, xi + 7);
+UVMS_INLINE void link_terms_cs(const uvms_plant_model *m, uvms_plant_data *d, const double *xi, const double *zeta_r,
+                          const double *tau_thr, const double *a_c, int have_cs) {
+    if (have_cs) uvms_joint_rotations_cs(m, d);
+    else uvms_joint_rotations(m, d, xi + 7);
     uvms_apparent_gravity(m, d, xi + 3, a_c);
     uvms_link_velocities(m, d, zeta_r);
     uvms_link_forces(m, d, tau_thr);
+}
+
+UVMS_INLINE void link_terms(const uvms_plant_model *m, uvms_plant_data *d, const double *xi, const double *zeta_r,
+                            const double *tau_thr, const double *a_c) {
+    link_terms_cs(m, d, xi, zeta_r, tau_thr, a_c, 0);
 }
 
 UVMS_HOT uvms_status uvms_plant_forward_dynamics(const uvms_plant_model *m, uvms_plant_data *d, const double *xi,
@@ -247,7 +253,7 @@ void uvms_plant_momenta(const uvms_plant_model *m, uvms_plant_data *d, const dou
 /* xdot = d/dt [p; q; theta; nu_r; theta_dot] at s into a piece of current: eq. (1a) with
  * p_dot = R_0 nu_r + V_c(s), and eq. (1b) in the water's frame. */
 UVMS_INLINE uvms_status water_frame_derivative(const uvms_plant_model *m, uvms_plant_data *d, const double *x_r,
-                                          const double *u, const double *water, double s, double *xdot) {
+                                          const double *u, const double *water, double s, int have_cs, double *xdot) {
     const int n = m->n;
     const double *xi = x_r, *zr = x_r + 7 + n;
     /* eq. (1a): xi_dot = T(xi) zeta_r, without forming T */
@@ -265,8 +271,25 @@ UVMS_INLINE uvms_status water_frame_derivative(const uvms_plant_model *m, uvms_p
     if (water)
         for (int k = 0; k < 3; k++) xdot[k] += water[k] + water[3 + k] * s;
     /* eq. (1b) by ABA */
-    link_terms(m, d, xi, zr, u, water ? water + 3 : NULL);
+    link_terms_cs(m, d, xi, zr, u, water ? water + 3 : NULL, have_cs);
     return uvms_aba(m, d, u + m->m, d->f, xdot + 7 + n);
+}
+
+/* cos, sin of theta_0 + delta from those of theta_0 (cs0) by the angle-sum rule, with cos, sin delta by
+ * their Taylor series to delta^10 (|delta| <= 0.1: truncation below 3e-19); theta = theta_0 + delta by
+ * libm when the step is larger. Within 1e-15 of libm: the stages of one RK4 step call it 4 times less. */
+UVMS_INLINE void stage_cos_sin(const double *cs0, double delta, double theta, double *out) {
+    if (!(fabs(delta) <= 0.1)) {
+        out[0] = cos(theta), out[1] = sin(theta);
+        return;
+    }
+    const double d2 = delta * delta;
+    const double sd =
+        delta * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0) * (1.0 - d2 * (1.0 / 72.0)))));
+    const double cd = 1.0 - d2 * (1.0 / 2.0) * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0) *
+                                                (1.0 - d2 * (1.0 / 56.0) * (1.0 - d2 * (1.0 / 90.0)))));
+    out[0] = cs0[0] * cd - cs0[1] * sd;
+    out[1] = cs0[1] * cd + cs0[0] * sd;
 }
 
 UVMS_HOT uvms_status uvms_plant_advance(const uvms_plant_model *m, uvms_plant_data *d, const double *x_in, const double *u,
@@ -287,7 +310,14 @@ UVMS_HOT uvms_status uvms_plant_advance(const uvms_plant_model *m, uvms_plant_da
             if (stage == 0) memcpy(xs, xr, (size_t)X * sizeof(double));
             else
                 for (int j = 0; j < X; j++) xs[j] = xr[j] + cs * h * k[(stage - 1) * X + j];
-            const uvms_status st = water_frame_derivative(m, d, xs, u, water, s + cs * h, k + stage * X);
+            /* the joints' cos, sin: by libm at the first stage, then by the angle-sum rule from it */
+            if (stage == 0) {
+                for (int j = 0; j < n; j++) d->cs[2 * j + 2] = cos(xs[7 + j]), d->cs[2 * j + 3] = sin(xs[7 + j]);
+                memcpy(d->cs0, d->cs, (size_t)(2 * m->nb) * sizeof(double));
+            } else
+                for (int j = 0; j < n; j++) stage_cos_sin(d->cs0 + 2 * j + 2, cs * h * k[(stage - 1) * X + 7 + j],
+                                                           xs[7 + j], d->cs + 2 * j + 2);
+            const uvms_status st = water_frame_derivative(m, d, xs, u, water, s + cs * h, 1, k + stage * X);
             if (st != UVMS_OK) return st;
         }
         for (int j = 0; j < X; j++) xr[j] += (h / 6.0) * (k[j] + 2.0 * k[X + j] + 2.0 * k[2 * X + j] + k[3 * X + j]);

@@ -76,6 +76,7 @@ typedef struct {
     double *flags;    /* (2,nb) 1 where D_lin is diagonal; 0 any E_tree, 1 E_tree = 1, 2 + k / 5 + k and axis +e_k / -e_k
                        * (uvms_plant_data_init) */
     double *cs;       /* (nb,2) cos, sin theta_i of the last uvms_joint_rotations */
+    double *cs0;      /* (nb,2) those of an RK4 step's first stage */
     double *thr_w;    /* (m,6) unit wrench [d_k; r_k x d_k] of each thruster (uvms_plant_data_init) */
     double *rc;       /* (nb,4) restoring constants m - rho V, m c_g - rho V c_b (uvms_plant_data_init) */
     double *zeta_r;   /* (N) velocities relative to the water */
@@ -163,8 +164,10 @@ int uvms_plant_call(int op, void *const *a);
 
 /* ---- the algorithms (Featherstone, RBDA 2008), over the per-link quantities of d ------------- */
 
-/* d->E[i]: rotation block of i_X_parent(i), Rot(axis_i, theta_i)^T E_tree_i. */
+/* d->E[i]: rotation block of i_X_parent(i), Rot(axis_i, theta_i)^T E_tree_i (and d->cs). */
 void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const double *theta);
+/* The same from the cosines and sines already in d->cs. */
+void uvms_joint_rotations_cs(const uvms_plant_model *m, uvms_plant_data *d);
 /* From d->E: link rotations R and origins o (world). */
 void uvms_forward_kinematics(const uvms_plant_model *m, const uvms_plant_data *d, const double *p,
                              const double *quat, double *R, double *o);
