@@ -194,3 +194,46 @@ def test_the_structure_shortcuts_equal_the_general_recursions(vehicle: str):
             want = _advance_and_mass(general, x, u, n)
             got = _advance_and_mass(fast, x, u, n)
             assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+
+
+def _rk4_reference(model, x: np.ndarray, u: np.ndarray, dt: float, substeps: int) -> np.ndarray:
+    """Classical RK4 of eq. (1a)-(1b) in still water on forward_dynamics (libm's cos, sin at every stage)."""
+    from uvms.plant import forward_dynamics
+    n = model.n
+
+    def xdot(s):
+        w, qx, qy, qz = s[3:7]
+        v, om = s[7 + n:10 + n], s[10 + n:13 + n]
+        R = np.array([[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)],
+                      [2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)],
+                      [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)]])
+        qd = 0.5 * np.array([-qx * om[0] - qy * om[1] - qz * om[2], w * om[0] - qz * om[1] + qy * om[2],
+                             qz * om[0] + w * om[1] - qx * om[2], -qy * om[0] + qx * om[1] + w * om[2]])
+        return np.concatenate([R @ v, qd, s[13 + n:], forward_dynamics(model, s[:7 + n], s[7 + n:], u)])
+
+    h = dt / substeps
+    for _ in range(substeps):
+        k1 = xdot(x)
+        k2 = xdot(x + 0.5 * h * k1)
+        k3 = xdot(x + 0.5 * h * k2)
+        k4 = xdot(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x[3:7] /= np.linalg.norm(x[3:7])
+    return x
+
+
+@pytest.mark.parametrize("vehicle", ["aiauv", "space-robot"])
+def test_the_interval_equals_rk4_with_every_stage_s_cos_sin(vehicle: str):
+    """uvms_plant_advance takes the later stages' cos, sin theta by the angle-sum rule (libm past a 0.1 rad
+    stage increment): the same interval as RK4 calling cos, sin at every stage, slow and fast joints."""
+    model = build_model(load_vehicle(vehicle))
+    n, rng = model.n, np.random.default_rng(5)
+    core = model.core
+    for rate in (0.5, 80.0):  # stage increments h/2 theta_dot below and above 0.1 rad
+        q = rng.normal(size=4)
+        x = np.concatenate([rng.normal(size=3), q / np.linalg.norm(q), rng.uniform(-3, 3, n),
+                            rng.normal(size=6), rate * rng.uniform(-1, 1, n)])
+        u = rng.normal(size=model.m + n)
+        status, got = core.advance(x, u, None, 0.01, 3)
+        want = _rk4_reference(model, x, u, 0.01, 3)
+        assert status == 0 and np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
