@@ -14,6 +14,7 @@ import fnmatch
 import logging
 import math
 import os
+import re
 import shutil
 import tempfile
 import threading
@@ -30,8 +31,9 @@ from .interface import interface_connections
 from uvms.plant.errors import UvmsError
 
 from ..cosim.archives import read_model_description
-from .contract import check_fmu
-from ..cosim.fmi import variables
+from .contract import verdict, warn_units
+from uvms.plant.plausibility import divergence_hint, model_mismatch
+from ..cosim.fmi import CosimError, variables
 from ..cosim.guard import ProcessEnds
 from ..cosim.master import Settings, run
 from ..cosim.osp import read_osp
@@ -151,11 +153,11 @@ def swap_components(system: SystemDescription, plant_fmu: Path | None, controlle
                             f"(components: {', '.join(components)})")
         if not fmu.is_file():
             raise UvmsError(f"--{role} {fmu}: no such FMU")
-        if role == "plant":
-            problems = [p for p in check_fmu(fmu, as_plant=True, lenient=lenient) if ":" in p and
-                        p.split(":")[0].split("[")[0] in ("tau_thr", "tau_joint", "p", "q", "theta", "nu", "theta_dot")]
-            if problems:
-                raise UvmsError(f"--plant {fmu}: does not meet the plant interface (docs/interface.md): {problems[0]}")
+        if role == "plant":  # the verdict validate prints (orchestration.contract.verdict)
+            judged = verdict(fmu, lenient=lenient, as_plant=True)
+            if judged.refusal is not None:
+                raise UvmsError(f"--plant {fmu}: {judged.refusal}")
+            warn_units(fmu, judged, f"--plant {fmu}")
         names = set(variables(read_model_description(fmu, lenient=lenient)))
         dropped = [n for n in starts.get(role, {}) if n not in names]
         if dropped:
@@ -316,6 +318,9 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
     vehicle = None if plant_fmu is not None else plant
     with phase("loading the scenario"):
         scen = load_scenario(scenario, plant=vehicle)
+    mismatch = model_mismatch(scen.plant_vehicle, scen.controller_vehicle) if plant_fmu is None else None
+    if mismatch:
+        log.warning("%s", mismatch)
     h = scen.step if options.step is None else float(options.step)
     t_end = scen.duration if options.stop is None else float(options.stop)
     check_times(h, t_end, *time_options(scen, options.step, options.stop))
@@ -355,8 +360,16 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                                   [a.name for a in v.thrusters] + [j.name for j in v.joints])
     # before the run: loading the scenario, the feasibility check and the build
     info.update(build_time_s=time.perf_counter() - began)
-    return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),
-                on_end=options.on_process_end)
+    try:
+        return _run(system, record, out_dir, settings, info, progress, metrics, kinds(mds, record),
+                    on_end=options.on_process_end)
+    except CosimError as exc:  # a diverging plant: say what can be seen of why (the results are marked already)
+        if plant_fmu is None and DIVERGED.search(str(exc)):
+            raise CosimError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle)}") from None
+        raise
+
+
+DIVERGED = re.compile(r"diverged|non-finite|is (nan|inf|-inf) at t")  # the plant FMU's and the master's words
 
 
 def _same_file(a: Path, b: Path) -> bool:
