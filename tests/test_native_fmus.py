@@ -447,7 +447,9 @@ def test_the_closed_loop_in_libcosim_equals_simulate(closed_loop, native):
                                                           sample_count=steps + 1)
         at, values = np.array(at), np.array(values)
         assert len(values) >= steps - 1, c
-        worst = max(worst, float(np.max(np.abs(values - expected[at, header.index(c)]))))
+        want = expected[at, header.index(c)]  # relative to the signal's scale: libcosim's doStep times are
+        # k * 10 000 000 ns / 1e9, simulate's k * 0.01; they differ in the last bit, and forces are ~100 N
+        worst = max(worst, float(np.max(np.abs(values - want)) / max(1.0, np.max(np.abs(want)))))
     assert worst < 1e-12, worst
 
 
