@@ -4,7 +4,7 @@ compiled by every FMU.
 The core has no Python.h and no dependency beyond libm, so the same sources build the pythonfmu
 FMUs' carried library and the native FMUs' binaries. setuptools only drives the compiler here: the
 library is an "extension" by name (``uvms.plant._core``) so that ``pip install`` builds it, but it is
-loaded with ctypes (``uvms.plant.ccore``), never imported.
+loaded with ctypes (``uvms.common.ccore``), never imported.
 """
 
 from glob import glob

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import ast
 import graphlib
+import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -143,15 +145,37 @@ def test_the_lower_layers_import_nothing_above_them(package):
                "uvms.orchestration.cosim": ("uvms.common", "uvms.orchestration.cosim")}[package]
     for module, imported in GRAPH.items():
         if _subpackage(module) == package:
-            above = sorted(m for m in imported if not m.startswith(allowed) and m not in LOADER_EXCEPTION)
+            above = sorted(m for m in imported if not m.startswith(allowed))
             assert not above, f"{module} imports {above}"
 
 
-# The one exception, until the compiled core's ctypes loader moves to uvms.common (it loads the single
-# library of plant/core, controller/core and orchestration/cosim/core, which setup.py builds beside
-# uvms.plant): a loader of no plant code, importing only uvms.plant.errors.
-LOADER_EXCEPTION = {"uvms.plant.ccore"}
+def test_common_imports_only_the_standard_library():
+    """common is carried by every FMU and loaded first (the compiled core's loader among it): outside
+    uvms it may import only the standard library (numpy arrays reach it, numpy does not)."""
+    for module, path in MODULES.items():
+        if _subpackage(module) != "uvms.common":
+            continue
+        tree = ast.parse(path.read_text(), str(path))
+        guarded = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If) and _type_checking(node)
+                   for child in node.body for n in ast.walk(child)}
+        for node in ast.walk(tree):
+            if id(node) in guarded:
+                continue
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            else:
+                continue
+            foreign = [n for n in names if n.split(".")[0] not in (*sys.stdlib_module_names, "uvms")]
+            assert not foreign, f"{module} imports {foreign}"
 
 
-def test_the_exception_is_only_a_loader():
-    assert GRAPH["uvms.plant.ccore"] <= {"uvms.plant.errors", "uvms.common.errors"}
+def test_one_loader_of_the_compiled_core():
+    """The FMI engine's loader (uvms.common.ccore, found by path) and the plant's are one: the same
+    library, loaded once per process."""
+    from uvms.common import ccore
+    from uvms.plant import ccore as plant_ccore
+    assert ccore.library_path().parent == ROOTS["uvms.plant"].resolve() or ccore.LIBRARY_ENV in os.environ
+    assert plant_ccore.lib() is ccore.lib()
+    assert "uvms.plant.ccore" not in GRAPH["uvms.orchestration.cosim.batch"]

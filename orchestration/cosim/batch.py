@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from uvms.plant import ccore
+from uvms.common import ccore
 
 from .fmi import Component
 from .guard import HERE
