@@ -7,7 +7,6 @@ are read, and the folder says why it is incomplete.
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import tempfile
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uvms.orchestration.run.columns import Columns, read_csv_rows
 from uvms.plant import Model, UvmsError, Vehicle, build_model, load_vehicle
 
 log = logging.getLogger(__name__)
@@ -48,19 +48,18 @@ class Run:
         return self.rows[:, 0]
 
     def has(self, name: str) -> bool:
-        return name in self._index
+        return self.columns.has(name)
 
     def column(self, name: str) -> np.ndarray:
-        return self.rows[:, self._index[name]]
+        return self.columns.column(name)
 
     def block(self, prefix: str) -> np.ndarray:
-        """The columns whose names start with ``prefix`` (``plant.theta[``), in file order."""
-        cols = [k for k, c in enumerate(self.names) if c.startswith(prefix)]
-        return self.rows[:, cols] if cols else np.zeros((len(self.rows), 0))
+        """The columns of the block ``prefix`` (``plant.theta[``), in file order."""
+        return self.columns.block(prefix)
 
     @cached_property
-    def _index(self) -> dict[str, int]:
-        return {c: k for k, c in enumerate(self.names)}
+    def columns(self) -> Columns:
+        return Columns(self.names, self.rows)
 
     @property
     def tasks(self) -> list[str]:
@@ -90,7 +89,7 @@ def read_run(folder: str | Path, min_rows: int = 2) -> Run:
         except (OSError, ValueError):
             log.warning("%s: unreadable summary.json, taken as an incomplete run", folder)
             summary = {"complete": False, "reason": "unreadable summary.json"}
-    names, rows, skipped = _read_rows(path)
+    names, rows, skipped = read_csv_rows(path)
     run = Run(folder, summary, names, rows)
     if len(rows) < min_rows:
         why = "" if run.complete else f" (incomplete run: {summary.get('reason', 'no summary.json')})"
@@ -102,88 +101,6 @@ def read_run(folder: str | Path, min_rows: int = 2) -> Run:
     if skipped:
         log.warning("%s: %d damaged row(s) at the end skipped", path, skipped)
     return run
-
-
-class _Bounded:
-    """A binary file read from where it is up to ``size`` more bytes (the rows before a damaged end)."""
-
-    def __init__(self, f, size: int):
-        self.f, self.left, self.closed = f, size, False
-
-    def read(self, n: int = -1) -> bytes:
-        n = self.left if n is None or n < 0 else min(n, self.left)
-        data = self.f.read(n)
-        self.left -= len(data)
-        return data
-
-    def readable(self) -> bool:
-        return True
-
-    def seekable(self) -> bool:
-        return False
-
-
-CHUNK = 1 << 20  # bytes read at a time from the end of a results file, looking for its last whole row
-
-
-def _read_rows(path: Path) -> tuple[list[str], np.ndarray, int]:
-    """The header and the rows of a results.csv whose last rows may be cut short or damaged (a crash):
-    those are skipped (their count returned). Streamed: Arrow's CSV reader parses the file in blocks,
-    memory-mapped, into one preallocated array, so a long run takes its rows' size in memory and no
-    text copy of the file."""
-    import pyarrow as pa
-    import pyarrow.csv as pa_csv
-
-    try:
-        with open(path, "rb") as f:
-            header = f.readline()
-            size = f.seek(0, 2)
-            if not header:
-                raise UvmsError(f"{path}: empty (the run wrote no header)")
-            names = next(csv.reader([header.decode("utf-8")]))
-            start, end, skipped = len(header), size, 0
-            while end > start:  # the last whole row with every column ends the part read
-                low = max(start, end - CHUNK)
-                f.seek(low)
-                tail = f.read(end - low)
-                if not tail.endswith(b"\n"):  # the last row cut short (no newline): dropped
-                    cut = tail.rfind(b"\n")
-                    if cut < 0 and low > start:
-                        raise UvmsError(f"{path}: a row longer than {CHUNK} bytes")
-                    end, skipped = low + cut + 1, skipped + 1
-                    continue
-                before = tail.rfind(b"\n", 0, len(tail) - 1)
-                if before < 0 and low > start:
-                    raise UvmsError(f"{path}: a row longer than {CHUNK} bytes")
-                if tail[before + 1:-1].count(b",") == len(names) - 1:
-                    break
-                end, skipped = low + before + 1, skipped + 1  # a damaged row: dropped
-            rows_count = 0
-            f.seek(start)
-            while f.tell() < end:
-                rows_count += f.read(min(CHUNK, end - f.tell())).count(b"\n")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UvmsError(f"{path}: cannot be read ({exc})") from None
-    rows = np.zeros((rows_count, len(names)))
-    if rows_count:
-        try:
-            with open(path, "rb") as f:
-                f.seek(start)
-                reader = pa_csv.open_csv(_Bounded(f, end - start), read_options=pa_csv.ReadOptions(
-                    column_names=[f"c{j}" for j in range(len(names))], block_size=4 << 20),
-                    convert_options=pa_csv.ConvertOptions(column_types={f"c{j}": pa.float64()
-                                                                        for j in range(len(names))}),
-                    memory_pool=pa.system_memory_pool())  # given back to the system as it goes
-                done = 0
-                for batch in reader:
-                    for j, column in enumerate(batch.columns):
-                        rows[done:done + batch.num_rows, j] = column.to_numpy(zero_copy_only=False)
-                    done += batch.num_rows
-        except (pa.ArrowInvalid, ValueError) as exc:
-            raise UvmsError(f"{path}: unreadable rows ({' '.join(str(exc).split())[:200]})") from None
-        except OSError as exc:
-            raise UvmsError(f"{path}: cannot be read ({exc})") from None
-    return names, rows, skipped
 
 
 def run_vehicle(run: Run, vehicle: str | None = None) -> Model:

@@ -18,6 +18,8 @@ import numpy as np
 
 from uvms.common.errors import UvmsError
 
+from .columns import block_indices, csv_batches, csv_header
+
 POSE_TYPES = ("frame-pose", "base-pose")  # tasks whose error is [position (m); orientation (rad)]
 ERROR_UNITS = {"cg-momentum": "m", "frame-position": "m", "joint-angles": "rad", "link-pointing": "rad"}
 
@@ -45,10 +47,8 @@ class Metrics:
                  actuators: list[str] | None = None):
         self.tasks, self.t_conv, self.h, self.actuators = tasks, float(convergence_time), float(step), actuators
         self.cg_first = bool(tasks) and tasks[0].type == "cg-momentum"
-        index = {c: i for i, c in enumerate(columns)}
-
         def block(prefix: str) -> np.ndarray:
-            return np.array([i for c, i in index.items() if c.startswith(prefix)], dtype=np.int64)
+            return np.array(block_indices(columns, prefix), dtype=np.int64)
 
         self.errors = {t.name: block(f"controller.{t.name}.error[") for t in tasks}
         missing = [t.name for t in tasks if self.errors[t.name].size == 0]
@@ -136,16 +136,8 @@ def metrics_of_results(path: Path, tasks: list[TaskSpec], convergence_time: floa
                        actuators: list[str] | None = None) -> dict:
     """The metrics of a results.csv, its rows replayed through ``Metrics`` in batches (only the
     columns the metrics need are read)."""
-    import pyarrow as pa
-    import pyarrow.csv as pa_csv
-
-    with open(path, encoding="utf-8") as f:
-        columns = f.readline().rstrip("\r\n").split(",")
+    columns = csv_header(path)
     metrics = Metrics(columns[1:], tasks, convergence_time, step, actuators)
-    names = ["time"] + [columns[1 + i] for i in metrics.used]
-    types = {n: pa.float64() for n in names}
-    reader = pa_csv.open_csv(path, convert_options=pa_csv.ConvertOptions(include_columns=names, column_types=types))
-    for batch in reader:
-        values = np.column_stack([batch.column(i).to_numpy(zero_copy_only=False) for i in range(1, len(names))])
-        metrics.add_block(batch.column(0).to_numpy(zero_copy_only=False), values)
+    for values in csv_batches(path, ["time"] + [columns[1 + i] for i in metrics.used]):
+        metrics.add_block(values[:, 0], values[:, 1:])
     return metrics.result()

@@ -31,6 +31,7 @@ import tomli_w
 
 from uvms.common.errors import UvmsError
 from uvms.common.phases import phase
+from uvms.orchestration.run.columns import read_parquet
 
 from .sweep import run_sweep, sweep_from_dict
 
@@ -202,18 +203,14 @@ def _metrics(sweep_dir: Path, stacks: dict[str, Path], ids: set[str]) -> list[_R
         folder = sweep_dir / "points" / row["id"]
         if row["id"] not in ids or row["status"] != "ok" or not (folder / "results.parquet").exists():
             continue
-        data = pq.read_table(folder / "results.parquet")
-
-        def block(prefix: str) -> np.ndarray:
-            cols = [c for c in data.column_names if c.startswith(prefix + "[")]
-            return np.column_stack([data.column(c).to_numpy() for c in cols])
-
+        data = read_parquet(folder / "results.parquet")
+        block = data.block
         stack = by_path[row["stack"]]
         first, ee_name = roles[stack]
         transfer = block(f"reference.{first}.x_d")[:, :3]
         transfer = transfer - transfer[0]
         p, p_cg, ee = block("plant.p"), block("plant.p_cg"), block(f"controller.{ee_name}.error")
-        runs.append(_Run(stack, row["added_mass_scale"], row, data.column("time").to_numpy(),
+        runs.append(_Run(stack, row["added_mass_scale"], row, data.time,
                          np.linalg.norm(ee[:, :3], axis=1), np.linalg.norm(ee[:, 3:], axis=1),
                          np.linalg.norm(p_cg - p_cg[0] - transfer, axis=1),
                          np.linalg.norm(p - p[0] - transfer, axis=1),
