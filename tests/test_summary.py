@@ -142,3 +142,28 @@ def test_a_simulate_that_fails_unexpectedly_is_marked_incomplete(tmp_path, monke
     assert s["complete"] is False and s["reason"] == "RuntimeError: a bug in the plant"
     assert s["rows"] == 20 and s["last_time_s"] == pytest.approx(0.19) and s["scenario"] == "paper"
     assert set(s) <= set(_documented())
+
+
+def test_a_simulate_that_diverges_says_why_in_one_line(tmp_path, monkeypatch):
+    """A plant that diverges (StateError) is a user error naming what can be seen of why, the rows so
+    far kept and marked incomplete (it used to fail with an AttributeError on the hint's saturation share)."""
+    from uvms.plant import Plant
+    from uvms.plant.errors import StateError, UvmsError
+
+    calls = []
+
+    def diverging(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 30:
+            raise StateError("t = 0.29 s: the plant's state is not finite")
+        return original(self, *args, **kwargs)
+
+    original = Plant.advance
+    monkeypatch.setattr(Plant, "advance", diverging)
+    with pytest.raises(UvmsError) as err:
+        simulate(load_scenario("paper"), tmp_path, stop=1.0, feasibility=False)
+    message = str(err.value)
+    assert "\n" not in message and message.startswith("t = 0.29 s: the plant's state is not finite; ")
+    assert "outside the actuator limits" in message or "singular configuration" in message
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["complete"] is False and s["rows"] == 30

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +38,7 @@ from .options import FEASIBILITY, check_assumption_3, check_times, time_options
 from .summary import incomplete, scenario_info
 
 log = logging.getLogger(__name__)
+RECENT = 100  # the latest commands whose saturation a divergence's hint counts
 
 
 @dataclass
@@ -111,6 +113,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     spent = dict.fromkeys(("references", "controller", "plant", "results"), 0.0)
     info = scenario_info(scen, scen.plant_vehicle.name)
     k = rows = 0
+    sat_from = -(v.m + v.n)  # a row ends with the command's saturation flags (sat_thr, sat_joint)
+    recent = deque(maxlen=RECENT)  # whether each of the latest commands was saturated, for a divergence's hint
 
     def update(t, xi, zeta, refs):
         try:
@@ -146,6 +150,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 if writer is not None:
                     writer.write(t, row)
                 rows += 1
+                recent.append(bool(row[sat_from:].any()))
                 c3 = clock()
                 spent["references"] += c1 - c0
                 spent["controller"] += c2 - c1
@@ -156,8 +161,8 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 try:
                     plant.advance(h, out.tau_thr, out.tau_joint)
                 except StateError as exc:  # diverged: say what can be seen of why
-                    recent = record.saturated[: max(1, min(k + 1, len(record.saturated)))]
-                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, float(recent.any(axis=1).mean()))}") from None
+                    share = sum(recent) / len(recent)
+                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, share)}") from None
                 spent["plant"] += clock() - c4
                 held = now
                 if progress is not None:
