@@ -167,3 +167,13 @@ def test_a_simulate_that_diverges_says_why_in_one_line(tmp_path, monkeypatch):
     assert "outside the actuator limits" in message or "singular configuration" in message
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["complete"] is False and s["rows"] == 30
+
+
+def test_the_divergence_hint_counts_the_latest_saturated_commands():
+    columns = ["controller.a.error[0]", "controller.tau_thr[0]", "controller.tau_joint[0]",
+               "controller.sat_thr[0]", "controller.sat_joint[0]"]
+    m = Metrics(columns, [TaskSpec("a", "joint-angles")], 0.0, 0.1)
+    assert m.recent_saturation() == 0.0
+    for k in range(4):  # one command in four saturated (a joint)
+        m.add(0.1 * k, [0.0, 1.0, 1.0, 0.0, float(k == 2)])
+    assert m.recent_saturation() == pytest.approx(0.25)

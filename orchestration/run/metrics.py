@@ -116,6 +116,13 @@ class Metrics:
         self.energy += [(held[:, self.local["tau_thr"]] ** 2).sum(), (held[:, self.local["tau_joint"]] ** 2).sum()]
         self.counts += (held[:, self.local["sat"]] != 0).sum(axis=0)
 
+    def recent_saturation(self) -> float:
+        """The share of the latest rows (those not reduced yet, else the last one) whose command is
+        saturated: what a divergence's hint reports (uvms.plant.plausibility.divergence_hint)."""
+        sat = self.rows[:self.filled, self.local["sat"]] if self.filled else \
+            (self.pending[:, self.local["sat"]] if self.pending is not None else np.zeros((0, 0)))
+        return float((sat != 0).any(axis=1).mean()) if len(sat) else 0.0
+
     def result(self) -> dict:
         """The metrics (docs/summary.md); those after the convergence time are None when no row is."""
         self._reduce()

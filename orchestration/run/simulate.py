@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,7 +37,6 @@ from .options import FEASIBILITY, check_assumption_3, check_times, time_options
 from .summary import incomplete, scenario_info
 
 log = logging.getLogger(__name__)
-RECENT = 100  # the latest commands whose saturation a divergence's hint counts
 
 
 @dataclass
@@ -113,8 +111,6 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
     spent = dict.fromkeys(("references", "controller", "plant", "results"), 0.0)
     info = scenario_info(scen, scen.plant_vehicle.name)
     k = rows = 0
-    sat_from = -(v.m + v.n)  # a row ends with the command's saturation flags (sat_thr, sat_joint)
-    recent = deque(maxlen=RECENT)  # whether each of the latest commands was saturated, for a divergence's hint
 
     def update(t, xi, zeta, refs):
         try:
@@ -150,7 +146,6 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 if writer is not None:
                     writer.write(t, row)
                 rows += 1
-                recent.append(bool(row[sat_from:].any()))
                 c3 = clock()
                 spent["references"] += c1 - c0
                 spent["controller"] += c2 - c1
@@ -161,8 +156,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 try:
                     plant.advance(h, out.tau_thr, out.tau_joint)
                 except StateError as exc:  # diverged: say what can be seen of why
-                    share = sum(recent) / len(recent)
-                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, share)}") from None
+                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, record.recent_saturation())}") from None
                 spent["plant"] += clock() - c4
                 held = now
                 if progress is not None:
