@@ -5,7 +5,13 @@
 #include "plant.h"
 #include "spatial.h"
 
-void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const double *theta) {
+UVMS_HOT void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const double *theta) {
+    /* cos, sin theta_i, then the rotations */
+    for (int i = 1; i < m->nb; i++) d->cs[2 * i] = cos(theta[i - 1]), d->cs[2 * i + 1] = sin(theta[i - 1]);
+    uvms_joint_rotations_cs(m, d);
+}
+
+UVMS_HOT void uvms_joint_rotations_cs(const uvms_plant_model *m, uvms_plant_data *d) {
     /* E_0 = 1 */
     double *E = d->E;
     UVMS_UNROLL
@@ -14,11 +20,18 @@ void uvms_joint_rotations(const uvms_plant_model *m, uvms_plant_data *d, const d
     for (int i = 1; i < m->nb; i++) {
         const double *ax = m->axis + 3 * i, *Et = m->E_tree + 9 * i;
         const double x = ax[0], y = ax[1], z = ax[2];
-        const double c = cos(theta[i - 1]), s = sin(theta[i - 1]), t = 1.0 - c;
+        const double c = d->cs[2 * i], s = d->cs[2 * i + 1], t = 1.0 - c;
         const double R[3][3] = {{c + t * x * x, t * x * y - s * z, t * x * z + s * y},
                                 {t * x * y + s * z, c + t * y * y, t * y * z - s * x},
                                 {t * x * z - s * y, t * y * z + s * x, c + t * z * z}};
         double *Ei = E + 9 * i;
+        if (d->flags[m->nb + i] != 0.0) { /* E_tree = 1 */
+            UVMS_UNROLL
+            for (int a = 0; a < 3; a++)
+                UVMS_UNROLL
+                for (int b = 0; b < 3; b++) Ei[3 * a + b] = R[b][a];
+            continue;
+        }
         UVMS_UNROLL
         for (int a = 0; a < 3; a++)
             UVMS_UNROLL
@@ -46,7 +59,7 @@ void uvms_forward_kinematics(const uvms_plant_model *m, const uvms_plant_data *d
     }
 }
 
-void uvms_link_velocities(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta) {
+UVMS_HOT void uvms_link_velocities(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta) {
     /* v_0 = nu */
     UVMS_UNROLL
     for (int k = 0; k < 6; k++) d->v[k] = zeta[k], d->vJ[k] = 0.0;
@@ -61,7 +74,7 @@ void uvms_link_velocities(const uvms_plant_model *m, uvms_plant_data *d, const d
     }
 }
 
-void uvms_apparent_gravity(const uvms_plant_model *m, uvms_plant_data *d, const double *quat, const double *a_c) {
+UVMS_HOT void uvms_apparent_gravity(const uvms_plant_model *m, uvms_plant_data *d, const double *quat, const double *a_c) {
     /* g_w = g e_z - a_c; g_0 = R_0^T g_w */
     const double w = quat[0], x = quat[1], y = quat[2], z = quat[3];
     const double gw0 = a_c ? -a_c[0] : -0.0, gw1 = a_c ? -a_c[1] : -0.0, gw2 = m->gravity - (a_c ? a_c[2] : 0.0);
