@@ -156,8 +156,7 @@ def simulate(scen: Scenario, out_dir: str | Path | None = None, step: float | No
                 try:
                     plant.advance(h, out.tau_thr, out.tau_joint)
                 except StateError as exc:  # diverged: say what can be seen of why
-                    recent = record.saturated[: max(1, min(k + 1, len(record.saturated)))]
-                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, float(recent.any(axis=1).mean()))}") from None
+                    raise UvmsError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, record.recent_saturation())}") from None
                 spent["plant"] += clock() - c4
                 held = now
                 if progress is not None:

@@ -7,20 +7,24 @@
 #include "plant.h"
 #include "spatial.h"
 
-/* out += X^T I X for a symmetric 6x6 I = [[A, B], [B^T, C]] and X = (E, r), by blocks: with A' = E^T A E,
- * B' = E^T B E, C' = E^T C E and W = B' - A' r^, X^T I X = [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
-static inline void xinertia_t_add(double *restrict out, const double *restrict E, const double *restrict r,
-                                  const double *restrict I) {
-    double AE[9], BE[9], CE[9], A1[9], B1[9], C1[9];
+/* Symmetric 6x6 matrices of the recursions (articulated and composite inertias) are kept by their upper
+ * triangle alone: entry (a, b) is read at (min, max), and the lower triangle is never written. */
+#define SYM(M, a, b) ((a) <= (b) ? (M)[6 * (a) + (b)] : (M)[6 * (b) + (a)])
+
+/* A' = E^T A E, B' = E^T B E, C' = E^T C E (A' full, C' its upper triangle) of a symmetric 6x6
+ * I = [[A, B], [B^T, C]] (upper triangle), for any rotation E. */
+UVMS_INLINE void xinertia_rotate(const double *restrict E, const double *restrict I, double *restrict A1,
+                                 double *restrict B1, double *restrict C1) {
+    double AE[9], BE[9], CE[9];
     /* A E, B E, C E */
     UVMS_UNROLL
     for (int k = 0; k < 3; k++)
         UVMS_UNROLL
         for (int b = 0; b < 3; b++) {
             const double e0 = E[b], e1 = E[3 + b], e2 = E[6 + b];
-            AE[3 * k + b] = I[6 * k] * e0 + I[6 * k + 1] * e1 + I[6 * k + 2] * e2;
+            AE[3 * k + b] = SYM(I, k, 0) * e0 + SYM(I, k, 1) * e1 + SYM(I, k, 2) * e2;
             BE[3 * k + b] = I[6 * k + 3] * e0 + I[6 * k + 4] * e1 + I[6 * k + 5] * e2;
-            CE[3 * k + b] = I[6 * (3 + k) + 3] * e0 + I[6 * (3 + k) + 4] * e1 + I[6 * (3 + k) + 5] * e2;
+            CE[3 * k + b] = SYM(I, 3 + k, 3) * e0 + SYM(I, 3 + k, 4) * e1 + SYM(I, 3 + k, 5) * e2;
         }
     /* A', B', C' (A', C' upper triangles) */
     UVMS_UNROLL
@@ -38,9 +42,49 @@ static inline void xinertia_t_add(double *restrict out, const double *restrict E
     UVMS_UNROLL
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < a; b++) A1[3 * a + b] = A1[3 * b + a];
-    /* W = B' - A' r^ (kept in AE), the off-diagonal blocks and A' */
+}
+
+/* The same for E = Rot(e_k, theta)^T (E_tree = 1, a coordinate axis: c, s of +-theta): M' = Rot M Rot^T
+ * mixes rows and columns i, j = k + 1, k + 2 alone, 24 products per block instead of 54. */
+UVMS_INLINE void rotate_plane(const double *restrict M, int i, int j, int k, double c, double s,
+                              double *restrict out) {
+    double P[9];
+    /* P = Rot M */
+    UVMS_UNROLL
+    for (int b = 0; b < 3; b++) {
+        P[3 * i + b] = c * M[3 * i + b] - s * M[3 * j + b];
+        P[3 * j + b] = s * M[3 * i + b] + c * M[3 * j + b];
+        P[3 * k + b] = M[3 * k + b];
+    }
+    /* out = P Rot^T */
+    UVMS_UNROLL
+    for (int a = 0; a < 3; a++) {
+        out[3 * a + i] = c * P[3 * a + i] - s * P[3 * a + j];
+        out[3 * a + j] = s * P[3 * a + i] + c * P[3 * a + j];
+        out[3 * a + k] = P[3 * a + k];
+    }
+}
+
+UVMS_INLINE void xinertia_rotate_axis(int i, int j, int k, double c, double s, const double *restrict I,
+                                      double *restrict A1, double *restrict B1, double *restrict C1) {
+    double A[9], B[9], C[9];
+    UVMS_UNROLL
+    for (int a = 0; a < 3; a++)
+        UVMS_UNROLL
+        for (int b = 0; b < 3; b++)
+            A[3 * a + b] = SYM(I, a, b), B[3 * a + b] = I[6 * a + 3 + b], C[3 * a + b] = SYM(I, 3 + a, 3 + b);
+    rotate_plane(A, i, j, k, c, s, A1);
+    rotate_plane(B, i, j, k, c, s, B1);
+    rotate_plane(C, i, j, k, c, s, C1);
+}
+
+/* out += T(r)^T [[A', B'], [B'^T, C']] T(r) (upper triangle), T(r) = [[1, -r^], [0, 1]]: with W = B' - A' r^,
+ * [[A', W], [W^T, C' + r^ W - B'^T r^]]. */
+UVMS_INLINE void xinertia_translate_add(double *restrict out, const double *restrict r, const double *restrict A1,
+                                        const double *restrict B1, const double *restrict C1) {
+    /* W = B' - A' r^ (kept in AE), the off-diagonal block and A' */
     const double rx = r[0], ry = r[1], rz = r[2];
-    double *Wm = AE;
+    double Wm[9];
     UVMS_UNROLL
     for (int a = 0; a < 3; a++) {
         const double a0 = A1[3 * a], a1 = A1[3 * a + 1], a2 = A1[3 * a + 2];
@@ -51,11 +95,8 @@ static inline void xinertia_t_add(double *restrict out, const double *restrict E
         out[6 * a + 3] += W0;
         out[6 * a + 4] += W1;
         out[6 * a + 5] += W2;
-        out[6 * 3 + a] += W0;
-        out[6 * 4 + a] += W1;
-        out[6 * 5 + a] += W2;
         UVMS_UNROLL
-        for (int b = 0; b < 3; b++) out[6 * a + b] += A1[3 * a + b];
+        for (int b = a; b < 3; b++) out[6 * a + b] += A1[3 * a + b];
     }
     /* C' + r^ W - B'^T r^ (symmetric) */
     UVMS_UNROLL
@@ -65,17 +106,58 @@ static inline void xinertia_t_add(double *restrict out, const double *restrict E
         for (int a = 0; a <= b; a++) {
             const double b0 = B1[a], b1 = B1[3 + a], b2 = B1[6 + a];
             const double bxr = b == 0 ? b1 * rz - b2 * ry : (b == 1 ? b2 * rx - b0 * rz : b0 * ry - b1 * rx);
-            const double v = C1[3 * a + b] + rw[a] - bxr;
-            out[6 * (3 + a) + 3 + b] += v;
-            if (a != b) out[6 * (3 + b) + 3 + a] += v;
+            out[6 * (3 + a) + 3 + b] += C1[3 * a + b] + rw[a] - bxr;
         }
     }
 }
 
-/* Solve A x = b for a symmetric positive-definite 6x6 A by Cholesky into L (6x6). */
-static uvms_status spd_solve6(const double *restrict A, const double *restrict b, double *restrict L,
-                              double *restrict x) {
-    /* A = L L^T */
+
+/* out += X_i^T I X_i (upper triangles) for a symmetric 6x6 I and X_i = (E_i, r_i), by blocks; the rotation
+ * by planes when joint i turns about a coordinate axis with E_tree = 1 (d->flags). */
+UVMS_INLINE void xinertia_t_add(const uvms_plant_model *m, const uvms_plant_data *d, int link,
+                                double *restrict out, const double *restrict I) {
+    double A1[9], B1[9], C1[9];
+    const int kind = (int)d->flags[m->nb + link];
+    const double c = d->cs[2 * link], s = d->cs[2 * link + 1];
+    switch (kind) {
+    case 2: xinertia_rotate_axis(1, 2, 0, c, s, I, A1, B1, C1); break;
+    case 3: xinertia_rotate_axis(2, 0, 1, c, s, I, A1, B1, C1); break;
+    case 4: xinertia_rotate_axis(0, 1, 2, c, s, I, A1, B1, C1); break;
+    case 5: xinertia_rotate_axis(1, 2, 0, c, -s, I, A1, B1, C1); break;
+    case 6: xinertia_rotate_axis(2, 0, 1, c, -s, I, A1, B1, C1); break;
+    case 7: xinertia_rotate_axis(0, 1, 2, c, -s, I, A1, B1, C1); break;
+    default: xinertia_rotate(d->E + 9 * link, I, A1, B1, C1);
+    }
+    xinertia_translate_add(out, m->r_tree + 3 * link, A1, B1, C1);
+}
+
+/* U = I S for a joint axis S = [0; axis] of a symmetric 6x6 I (upper triangle); for a joint about +-e_k
+ * (d->flags) the column 3 + k of I, signed: the same numbers without the products by 0 and 1. */
+UVMS_INLINE void inertia_column(const double *restrict I, int col, double sg, double *restrict U) {
+    UVMS_UNROLL
+    for (int q = 0; q < 6; q++) U[q] = sg * SYM(I, q, col);
+}
+
+UVMS_INLINE void inertia_times_axis(const double *restrict I, double kind, const double *restrict s,
+                                    double *restrict U) {
+    switch ((int)kind) {
+    case 2: inertia_column(I, 3, 1.0, U); return;
+    case 3: inertia_column(I, 4, 1.0, U); return;
+    case 4: inertia_column(I, 5, 1.0, U); return;
+    case 5: inertia_column(I, 3, -1.0, U); return;
+    case 6: inertia_column(I, 4, -1.0, U); return;
+    case 7: inertia_column(I, 5, -1.0, U); return;
+    default:
+        UVMS_UNROLL
+        for (int k = 0; k < 6; k++) U[k] = SYM(I, k, 3) * s[0] + SYM(I, k, 4) * s[1] + SYM(I, k, 5) * s[2];
+    }
+}
+
+/* Solve A x = b for a symmetric positive-definite 6x6 A (its upper triangle) by Cholesky into L (6x6). */
+UVMS_INLINE uvms_status spd_solve6(const double *restrict A, const double *restrict b, double *restrict L,
+                                   double *restrict x) {
+    double inv[6];
+    /* A = L L^T (inv: the reciprocals of L's diagonal, one division per column) */
     UVMS_UNROLL
     for (int j = 0; j < 6; j++) {
         double s = A[6 * j + j];
@@ -83,11 +165,12 @@ static uvms_status spd_solve6(const double *restrict A, const double *restrict b
         if (!isfinite(s)) return UVMS_NONFINITE;
         if (!(s > 0.0)) return UVMS_SINGULAR;
         L[6 * j + j] = sqrt(s);
+        inv[j] = 1.0 / L[6 * j + j];
         UVMS_UNROLL
         for (int i = j + 1; i < 6; i++) {
-            s = A[6 * i + j];
+            s = A[6 * j + i];
             for (int k = 0; k < j; k++) s -= L[6 * i + k] * L[6 * j + k];
-            L[6 * i + j] = s / L[6 * j + j];
+            L[6 * i + j] = s * inv[j];
         }
     }
     /* L y = b, then L^T x = y */
@@ -95,18 +178,18 @@ static uvms_status spd_solve6(const double *restrict A, const double *restrict b
     for (int i = 0; i < 6; i++) {
         double s = b[i];
         for (int k = 0; k < i; k++) s -= L[6 * i + k] * x[k];
-        x[i] = s / L[6 * i + i];
+        x[i] = s * inv[i];
     }
     for (int i = 5; i >= 0; i--) {
         double s = x[i];
         UVMS_UNROLL
         for (int k = i + 1; k < 6; k++) s -= L[6 * k + i] * x[k];
-        x[i] = s / L[6 * i + i];
+        x[i] = s * inv[i];
     }
     return UVMS_OK;
 }
 
-void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta_dot, const double *f_ext,
+UVMS_HOT void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta_dot, const double *f_ext,
                double *tau) {
     const int nb = m->nb;
     double *a = d->a, *f = d->fr;
@@ -147,25 +230,24 @@ void uvms_rnea(const uvms_plant_model *m, uvms_plant_data *d, const double *zeta
     for (int k = 0; k < 6; k++) tau[k] = f[k];
 }
 
-void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
+UVMS_HOT void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
     const int nb = m->nb, N = 6 + m->n;
     double *IC = d->IA;
-    /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i */
+    /* composite inertias, tips to base: I^c_p += X_i^T I^c_i X_i (upper triangles) */
     memcpy(IC, m->I, sizeof(double) * 36 * (size_t)nb);
     for (int i = nb - 1; i > 0; i--)
-        xinertia_t_add(IC + 36 * m->parent[i], d->E + 9 * i, m->r_tree + 3 * i, IC + 36 * i);
+        xinertia_t_add(m, d, i, IC + 36 * m->parent[i], IC + 36 * i);
     /* M_b = I^c_0 */
     for (int k = 0; k < N * N; k++) M[k] = 0.0;
     UVMS_UNROLL
     for (int r = 0; r < 6; r++)
         UVMS_UNROLL
-        for (int c = 0; c < 6; c++) M[r * N + c] = IC[6 * r + c];
+        for (int c = 0; c < 6; c++) M[r * N + c] = SYM(IC, r, c);
     /* F = I^c_i S_i carried up the path: M_ij = S_j^T F, M_bm column = F in base coordinates */
     for (int i = 1; i < nb; i++) {
         const double *s = m->axis + 3 * i, *Ic = IC + 36 * i;
         double F[6], G[6];
-        UVMS_UNROLL
-        for (int k = 0; k < 6; k++) F[k] = Ic[6 * k + 3] * s[0] + Ic[6 * k + 4] * s[1] + Ic[6 * k + 5] * s[2];
+        inertia_times_axis(Ic, d->flags[nb + i], s, F);
         M[(5 + i) * N + 5 + i] = s[0] * F[3] + s[1] * F[4] + s[2] * F[5];
         int j = i;
         while (j > 0) {
@@ -184,7 +266,7 @@ void uvms_crba(const uvms_plant_model *m, uvms_plant_data *d, double *M) {
     }
 }
 
-uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_joint, const double *f_ext,
+UVMS_HOT uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double *tau_joint, const double *f_ext,
                      double *zeta_dot) {
     const int nb = m->nb;
     double *restrict c = d->c, *restrict IA = d->IA, *restrict pA = d->pA, *restrict U = d->U, *restrict D = d->Dd;
@@ -208,36 +290,33 @@ uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double
         const double s0 = axis[3 * i], s1 = axis[3 * i + 1], s2 = axis[3 * i + 2];
         const double *restrict IAi = IA + 36 * i, *restrict pAi = pA + 6 * i, *restrict ci = c + 6 * i;
         double *restrict Ui = U + 6 * i;
-        UVMS_UNROLL
-        for (int k = 0; k < 6; k++) Ui[k] = IAi[6 * k + 3] * s0 + IAi[6 * k + 4] * s1 + IAi[6 * k + 5] * s2;
+        inertia_times_axis(IAi, d->flags[nb + i], axis + 3 * i, Ui);
         const double Di = s0 * Ui[3] + s1 * Ui[4] + s2 * Ui[5];
-        D[i] = Di;
         u[i] = tau_joint[i - 1] - (s0 * pAi[3] + s1 * pAi[4] + s2 * pAi[5]);
         if (!isfinite(Di)) return UVMS_NONFINITE;
         if (!(Di > 0.0)) return UVMS_SINGULAR;
         const double inv_d = 1.0 / Di, ud = u[i] * inv_d;
-        /* Ia = IA_i - U_i U_i^T / D_i, pa = pA_i + Ia c_i + U_i u_i / D_i */
+        D[i] = inv_d;
+        /* Ia = IA_i - U_i U_i^T / D_i (upper triangle), pa = pA_i + Ia c_i + U_i u_i / D_i */
         double Ia[36], pa[6], t[6];
         UVMS_UNROLL
         for (int q = 0; q < 6; q++) {
             const double Uq = Ui[q] * inv_d;
             UVMS_UNROLL
-            for (int k = 0; k < 6; k++) Ia[6 * q + k] = IAi[6 * q + k] - Uq * Ui[k];
+            for (int k = q; k < 6; k++) Ia[6 * q + k] = IAi[6 * q + k] - Uq * Ui[k];
         }
         UVMS_UNROLL
-        for (int q = 0; q < 6; q++) {
-            const double *restrict row = Ia + 6 * q;
-            pa[q] = (pAi[q] + (row[0] * ci[0] + row[1] * ci[1] + row[2] * ci[2] + row[3] * ci[3] + row[4] * ci[4] +
-                               row[5] * ci[5])) + Ui[q] * ud;
-        }
+        for (int q = 0; q < 6; q++)
+            pa[q] = (pAi[q] + (SYM(Ia, q, 0) * ci[0] + SYM(Ia, q, 1) * ci[1] + SYM(Ia, q, 2) * ci[2] +
+                               SYM(Ia, q, 3) * ci[3] + SYM(Ia, q, 4) * ci[4] + SYM(Ia, q, 5) * ci[5])) + Ui[q] * ud;
         /* IA_p += X_i^T Ia X_i, pA_p += X_i^T pa */
         const int p = parent[i];
-        xinertia_t_add(IA + 36 * p, E + 9 * i, r_tree + 3 * i, Ia);
+        xinertia_t_add(m, d, i, IA + 36 * p, Ia);
         xforce_t(E + 9 * i, r_tree + 3 * i, pa, t);
         UVMS_UNROLL
         for (int k = 0; k < 6; k++) pA[6 * p + k] += t[k];
     }
-    /* pass 3, base to tips: IA_0 a_0 = -pA_0 */
+    /* pass 3, base to tips: IA_0 a_0 = -pA_0 (IA_0 by its upper triangle) */
     double b0[6];
     UVMS_UNROLL
     for (int k = 0; k < 6; k++) b0[k] = -pA[k];
@@ -253,7 +332,7 @@ uvms_status uvms_aba(const uvms_plant_model *m, uvms_plant_data *d, const double
         UVMS_UNROLL
         for (int k = 0; k < 6; k++) ai[k] += ci[k];
         const double qdd = (u[i] - (Ui[0] * ai[0] + Ui[1] * ai[1] + Ui[2] * ai[2] + Ui[3] * ai[3] + Ui[4] * ai[4] +
-                                    Ui[5] * ai[5])) / D[i];
+                                    Ui[5] * ai[5])) * D[i];
         double *restrict an = a + 6 * i;
         UVMS_UNROLL
         for (int k = 0; k < 3; k++) an[k] = ai[k], an[3 + k] = ai[3 + k] + axis[3 * i + k] * qdd;
