@@ -117,7 +117,7 @@ for label, path in (("same", sys.argv[1]), ("other", sys.argv[2])):
 adapters = {n.split(".")[0]: m for n, m in sys.modules.items() if n.startswith("uvms_") and n.endswith(".fmus.plant_fmu")}
 out["shared"] = [p for p, m in adapters.items() if m is sys.modules["uvms.fmus.plant_fmu"]]
 # the compiled core each carried copy loaded (fmpy has deleted the extractions since: the path, not the file)
-out["own"] = [[p, sys.modules[p + ".plant.ccore"]._lib._name] for p, m in adapters.items()
+out["own"] = [[p, sys.modules[p + ".plant.ccore"].lib()._name] for p, m in adapters.items()
               if m is not sys.modules.get("uvms.fmus.plant_fmu")]
 print(json.dumps(out))
 '''
