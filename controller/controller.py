@@ -8,9 +8,9 @@ description (Assumption 4: by default without added mass), not the plant's.
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import time
-from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -27,21 +27,49 @@ from .tasks import CGMomentumTask, Task, task_arrays
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
 class ControlOutput:
     """One update's commands and what the law computed on the way.
 
     ``timings`` (seconds): the compiled stages ``hierarchy``, ``law``, ``allocation`` (read from the
     monotonic clock inside the call), and ``overhead``, the rest of ``update``: passing
     the state and references into compiled code and the results back. They sum to the update's time.
+
+    The update keeps one copy of the core's outputs (``[u; saturated; F; x_tilde; s; timing]``), of the
+    task values and of its state; ``saturation``, ``law``, ``timings`` and ``terms`` are views of them
+    built on first access, so that an update whose caller reads only the commands builds nothing else.
     """
 
-    tau_thr: np.ndarray
-    tau_joint: np.ndarray
-    saturation: Saturation
-    law: LawOutput
-    timings: dict[str, float]
-    state: tuple = field(repr=False, compare=False)  # (controller, xi, zeta) of the update
+    def __init__(self, controller: "TaskPriorityController", out: np.ndarray, x: np.ndarray, state: np.ndarray,
+                 elapsed: float):
+        m, nu = controller.model.m, controller._nu
+        self.tau_thr, self.tau_joint = out[:m], out[m:nu]
+        self._controller, self._out, self._x, self._state, self._elapsed = controller, out, x, state, elapsed
+
+    @cached_property
+    def saturation(self) -> Saturation:
+        m, nu = self._controller.model.m, self._controller._nu
+        flags = self._out[nu:2 * nu] != 0.0
+        return Saturation(flags[:m], flags[m:])
+
+    @cached_property
+    def law(self) -> LawOutput:
+        c, out, x = self._controller, self._out, self._x
+        nu, N = c._nu, c.model.dof
+        e, s = out[2 * nu + N:2 * nu + 2 * N], out[2 * nu + 2 * N:2 * nu + 3 * N]
+        return LawOutput(out[2 * nu:2 * nu + N], [e[sl] for sl in c._x_tilde], [s[sl] for sl in c._rows],
+                         [x[sl] for sl in c._values])
+
+    @cached_property
+    def timings(self) -> dict[str, float]:
+        tm = self._out[-3:]
+        return {"hierarchy": float(tm[0]), "law": float(tm[1]), "allocation": float(tm[2]),
+                "overhead": self._elapsed - float(tm.sum())}
+
+    @property
+    def state(self) -> tuple:
+        """(controller, xi, zeta) of the update."""
+        n_xi = 7 + self._controller.model.n
+        return self._controller, self._state[:n_xi], self._state[n_xi:]
 
     @cached_property
     def terms(self) -> HierarchyTerms:
@@ -93,7 +121,10 @@ class TaskPriorityController:
         self._values = [slice(self.task_arrays.value_offset[i], self.task_arrays.value_offset[i + 1])
                         for i in range(len(tasks))]
         self._update = ccontroller._fn("uvms_controller_update")
-        self._args = (self._core.m_ptr, self._core.d_ptr)
+        self._args = (ctypes.c_void_p(self._core.m_ptr), ctypes.c_void_p(self._core.d_ptr))  # converted once
+        self._q, self._nu = len(tasks), model.m + model.n
+        self._xi_shape, self._zeta_shape = (7 + model.n,), (model.dof,)
+        self._n_state = 7 + model.n + model.dof
 
     # Gains (the controller FMU sets them), limits and clipping are parameters of the compiled model:
     # written into its buffers, read by the next update.
@@ -136,38 +167,34 @@ class TaskPriorityController:
 
     def update(self, xi: np.ndarray, zeta: np.ndarray, refs: list[TaskReference]) -> ControlOutput:
         t0 = time.perf_counter()
-        xi = np.array(xi, dtype=float)  # copies: the output's ``terms`` are computed from them on demand
-        zeta = np.array(zeta, dtype=float)
-        if xi.shape != (7 + self.model.n,) or zeta.shape != (self.model.dof,):
+        try:
+            ok = xi.shape == self._xi_shape and zeta.shape == self._zeta_shape
+        except AttributeError:  # not arrays
+            xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
+            ok = xi.shape == self._xi_shape and zeta.shape == self._zeta_shape
+        if not ok:
             raise ControllerError(f"state: xi and zeta must have {7 + self.model.n} and {self.model.dof} values, "
-                                  f"got shapes {xi.shape} and {zeta.shape}")
+                                  f"got shapes {np.shape(xi)} and {np.shape(zeta)}")
         c = self._core
-        self._stack(refs, c.refs)
-        c.xi[:], c.zeta[:] = xi, zeta
+        self._stack(xi, zeta, refs, c.inputs)  # [xi; zeta; x_d; x_d_dot; x_d_ddot] straight into the data
+        state = c.inputs[:self._n_state].copy()  # the output's ``terms`` are computed from it on demand
         status = self._update(*self._args)
         if status:
             ccontroller.check(status, "controller update")
-        out = c.outputs.copy()  # [u; saturated; F; x_tilde; s; timing]
-        m, nu, N = self.model.m, self.model.m + self.model.n, self.model.dof
+        out = c.outputs.copy()  # [u; saturated; F; x_tilde; s; timing]: the next update overwrites the views
         x = c.x.copy()
-        e, s = out[2 * nu + N:2 * nu + 2 * N], out[2 * nu + 2 * N:2 * nu + 3 * N]
-        law = LawOutput(out[2 * nu:2 * nu + N], [e[sl] for sl in self._x_tilde], [s[sl] for sl in self._rows],
-                        [x[sl] for sl in self._values])
-        flags = out[nu:2 * nu] != 0.0
-        sat = Saturation(flags[:m], flags[m:])
-        if self.stop_on_saturation and sat.count:
-            self._refuse(out[:nu], sat)
-        tm = out[-3:]
-        timings = {"hierarchy": float(tm[0]), "law": float(tm[1]), "allocation": float(tm[2]),
-                   "overhead": time.perf_counter() - t0 - float(tm.sum())}
-        return ControlOutput(out[:m], out[m:nu], sat, law, timings, (self, xi, zeta))
+        if self.stop_on_saturation and out[self._nu:2 * self._nu].any():
+            flags = out[self._nu:2 * self._nu] != 0.0
+            self._refuse(out[:self._nu], Saturation(flags[:self.model.m], flags[self.model.m:]))
+        return ControlOutput(self, out, x, state, time.perf_counter() - t0)
 
-    def _stack(self, refs: list[TaskReference], out: np.ndarray) -> None:
-        """``stack_references`` into ``out``, refused with the task named if the references have the wrong size."""
-        if len(refs) != len(self.tasks):
+    def _stack(self, xi: np.ndarray, zeta: np.ndarray, refs: list[TaskReference], out: np.ndarray) -> None:
+        """The state and ``stack_references`` into ``out``, refused with the task named if the references have
+        the wrong size."""
+        if len(refs) != self._q:
             raise ControllerError(f"references: {len(refs)} given for {len(self.tasks)} tasks")
         try:
-            np.concatenate([r.x for r in refs] + [r.xd for r in refs] + [r.xdd for r in refs], out=out)
+            np.concatenate([xi, zeta, *[r.x for r in refs], *[r.xd for r in refs], *[r.xdd for r in refs]], out=out)
         except ValueError:
             for t, r in zip(self.tasks, refs):
                 if np.size(r.x) != t.value_size or np.size(r.xd) != t.dim or np.size(r.xdd) != t.dim:
