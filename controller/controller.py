@@ -41,13 +41,12 @@ class ControlOutput:
 
     def __init__(self, controller: "TaskPriorityController", out: np.ndarray, x: np.ndarray, state: np.ndarray,
                  elapsed: float):
-        m, nu = controller.model.m, controller._nu
-        self.tau_thr, self.tau_joint = out[:m], out[m:nu]
+        self.tau_thr, self.tau_joint = out[:controller._m], out[controller._m:controller._nu]
         self._controller, self._out, self._x, self._state, self._elapsed = controller, out, x, state, elapsed
 
     @cached_property
     def saturation(self) -> Saturation:
-        m, nu = self._controller.model.m, self._controller._nu
+        m, nu = self._controller._m, self._controller._nu
         flags = self._out[nu:2 * nu] != 0.0
         return Saturation(flags[:m], flags[m:])
 
@@ -122,7 +121,7 @@ class TaskPriorityController:
                         for i in range(len(tasks))]
         self._update = ccontroller._fn("uvms_controller_update")
         self._args = (ctypes.c_void_p(self._core.m_ptr), ctypes.c_void_p(self._core.d_ptr))  # converted once
-        self._q, self._nu = len(tasks), model.m + model.n
+        self._q, self._m, self._nu = len(tasks), model.m, model.m + model.n
         self._xi_shape, self._zeta_shape = (7 + model.n,), (model.dof,)
         self._n_state = 7 + model.n + model.dof
 

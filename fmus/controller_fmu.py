@@ -61,6 +61,9 @@ class ControllerSlave(UvmsSlave):
             offset += size or n
         self.state_in["q"][0] = 1.0
         self.refs_in = [(np.zeros(t.value_size), np.zeros(t.dim), np.zeros(t.dim)) for t in tasks]
+        # the controller's inputs as views of the buffers above, built once (the buffers are written in place)
+        self._xi, self._zeta = self._x[:7 + n], self._x[7 + n:]
+        self._refs = [TaskReference(x, xd, xdd) for x, xd, xdd in self.refs_in]
         self.tau_thr, self.tau_joint = np.zeros(m), np.zeros(n)
         self.sat_thr, self.sat_joint = np.zeros(m), np.zeros(n)
         self.task_out = [(np.zeros(t.value_size), np.zeros(3 if t.kind == "cg-momentum" else t.dim), np.zeros(t.dim))
@@ -130,10 +133,7 @@ class ControllerSlave(UvmsSlave):
                 pass
 
     def _compute(self) -> None:
-        n = self.controller.model.n
-        xi, zeta = self._x[:7 + n], self._x[7 + n:]
-        refs = [TaskReference(x, xd, xdd) for x, xd, xdd in self.refs_in]  # read only
-        out = self.controller.update(xi, zeta, refs)
+        out = self.controller.update(self._xi, self._zeta, self._refs)
         self.tau_thr[:], self.tau_joint[:] = out.tau_thr, out.tau_joint
         self.sat_thr[:], self.sat_joint[:] = out.saturation.thr, out.saturation.joint
         for (x, e, sl), xv, ev, sv in zip(self.task_out, out.law.x, out.law.x_tilde, out.law.s):
