@@ -8,7 +8,7 @@ rest, including countering the thrusters' torques on the joints (Remark 6).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from . import ccontroller
@@ -31,9 +31,9 @@ def allocate(B: np.ndarray, tau: np.ndarray, m: int) -> np.ndarray:
     return ccontroller.allocate(B, tau, m)
 
 
-@dataclass(frozen=True)
-class Saturation:
-    """Per-actuator saturation flags (u outside its limits) of one update, before any clipping."""
+class Saturation(NamedTuple):
+    """Per-actuator saturation flags (u outside its limits) of one update, before any clipping (a named
+    tuple: built every update, at a fraction of a frozen dataclass's cost)."""
 
     thr: np.ndarray  # bool (m,)
     joint: np.ndarray  # bool (n,)

@@ -36,8 +36,9 @@ class TaskReference:
     xdd: np.ndarray
 
 
-@dataclass(frozen=True)
-class LawOutput:
+class LawOutput(NamedTuple):
+    """What the law computed in one update (a named tuple: built every update)."""
+
     F: np.ndarray  # F - J_bar^-T g: the task-space input besides gravity/restoring (eq. 25)
     x_tilde: list[np.ndarray]  # task errors (for the CG task, p_cg_tilde)
     s: list[np.ndarray]  # sliding variables s_i (eq. 33; s_1 of Section 4.3)

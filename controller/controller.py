@@ -27,6 +27,20 @@ from .tasks import CGMomentumTask, Task, task_arrays
 log = logging.getLogger(__name__)
 
 
+class _lazy:
+    """A property computed on first access and kept in the instance (functools.cached_property without
+    its lock, which costs a microsecond per access in Python 3.11)."""
+
+    def __init__(self, f):
+        self.f, self.name, self.__doc__ = f, f.__name__, f.__doc__
+
+    def __get__(self, obj, cls=None):
+        if obj is None:
+            return self
+        value = obj.__dict__[self.name] = self.f(obj)
+        return value
+
+
 class ControlOutput:
     """One update's commands and what the law computed on the way.
 
@@ -44,13 +58,13 @@ class ControlOutput:
         self.tau_thr, self.tau_joint = out[:controller._m], out[controller._m:controller._nu]
         self._controller, self._out, self._x, self._state, self._elapsed = controller, out, x, state, elapsed
 
-    @cached_property
+    @_lazy
     def saturation(self) -> Saturation:
         m, nu = self._controller._m, self._controller._nu
         flags = self._out[nu:2 * nu] != 0.0
         return Saturation(flags[:m], flags[m:])
 
-    @cached_property
+    @_lazy
     def law(self) -> LawOutput:
         c, out, x = self._controller, self._out, self._x
         nu, N = c._nu, c.model.dof
@@ -58,11 +72,11 @@ class ControlOutput:
         return LawOutput(out[2 * nu:2 * nu + N], [e[sl] for sl in c._x_tilde], [s[sl] for sl in c._rows],
                          [x[sl] for sl in c._values])
 
-    @cached_property
+    @_lazy
     def timings(self) -> dict[str, float]:
-        tm = self._out[-3:]
-        return {"hierarchy": float(tm[0]), "law": float(tm[1]), "allocation": float(tm[2]),
-                "overhead": self._elapsed - float(tm.sum())}
+        hierarchy, law, allocation = self._out[-3:].tolist()
+        return {"hierarchy": hierarchy, "law": law, "allocation": allocation,
+                "overhead": self._elapsed - (hierarchy + law + allocation)}
 
     @property
     def state(self) -> tuple:
