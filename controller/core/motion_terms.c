@@ -73,15 +73,6 @@ static void link_jacobians(const uvms_controller_model *m, const double *E, cons
     }
 }
 
-/* fbar(h) = [[0, -f^], [-f^, -n^]] for h = [f; n] */
-static void fbar(const double *h, double *F) {
-    double f0 = h[0], f1 = h[1], f2 = h[2], n0 = h[3], n1 = h[4], n2 = h[5];
-    memset(F, 0, 36 * sizeof(double));
-    F[4] = f2, F[5] = -f1, F[9] = -f2, F[11] = f0, F[15] = f1, F[16] = -f0;
-    F[19] = f2, F[20] = -f1, F[24] = -f2, F[26] = f0, F[30] = f1, F[31] = -f0;
-    F[22] = n2, F[23] = -n1, F[27] = -n2, F[29] = n0, F[33] = n1, F[34] = -n0;
-}
-
 /* M, C and D of eq. (1b) as sums over the links: M = sum J_i^T I_i J_i, C = sum J_i^T (I_i Jd_i + fbar(I_i v_i) J_i),
  * D = sum T_i^T D_i(v_d) T_i with T_i the Jacobian of link i's damping point; link i spans columns < 6 + i */
 static void joint_space_terms(const uvms_controller_model *m, uvms_controller_data *d, double *work) {
@@ -94,10 +85,9 @@ static void joint_space_terms(const uvms_controller_model *m, uvms_controller_da
         const double *Ji = d->J + (size_t)i * 6 * N, *Jdi = d->Jd + (size_t)i * 6 * N, *Ii = m->I + 36 * i;
         const double *r = m->r_d + 3 * i;
         int cols = 6 + i < N ? 6 + i : N;
-        double h[6], F[36], vd[6], Di[36];
-        /* fbar(I_i v_i) */
+        double h[6], vd[6], Di[36];
+        /* h = I_i v_i, fbar(h) = [[0, -f^], [-f^, -n^]] for h = [f; n] */
         ctrl_matvec(6, 6, Ii, 6, d->V + 6 * i, h);
-        fbar(h, F);
         /* T_i = [[1, -r^], [0, 1]] J_i and D_i = D_lin + diag(D_quad |v_d|), v_d = T_i zeta */
         for (int c = 0; c < cols; c++) {
             double w0 = Ji[3 * N + c], w1 = Ji[4 * N + c], w2 = Ji[5 * N + c];
@@ -108,18 +98,42 @@ static void joint_space_terms(const uvms_controller_model *m, uvms_controller_da
         }
         ctrl_matvec(6, cols, T, N, d->zeta, vd);
         memcpy(Di, m->D_lin + 36 * i, 36 * sizeof(double));
-        for (int k = 0; k < 6; k++) Di[7 * k] += m->D_quad[6 * i + k] * fabs(vd[k]);
-        /* W = I_i J_i, WC = I_i Jd_i + fbar J_i, WD = D_i T_i */
+        int diag = 1; /* D_lin diagonal, so is D_i */
+        for (int k = 0; k < 36; k++) {
+            diag &= k % 7 == 0 || Di[k] == 0.0;
+            if (k % 7 == 0) Di[k] += m->D_quad[6 * i + k / 7] * fabs(vd[k / 7]);
+        }
+        /* W = I_i J_i, WC = I_i Jd_i */
         for (int k = 0; k < 6; k++)
             for (int c = 0; c < cols; c++) {
-                double a = 0.0, b = 0.0, e = 0.0;
+                double a = 0.0, b = 0.0;
                 for (int l = 0; l < 6; l++) {
                     a += Ii[6 * k + l] * Ji[l * N + c];
-                    b += Ii[6 * k + l] * Jdi[l * N + c] + F[6 * k + l] * Ji[l * N + c];
-                    e += Di[6 * k + l] * T[l * N + c];
+                    b += Ii[6 * k + l] * Jdi[l * N + c];
                 }
-                W[k * N + c] = a, WC[k * N + c] = b, WD[k * N + c] = e;
+                W[k * N + c] = a, WC[k * N + c] = b;
             }
+        /* WC += fbar(h) J_i = [w x f; v x f + w x n] column by column (fbar's zeros skipped) */
+        for (int c = 0; c < cols; c++) {
+            double v0 = Ji[c], v1 = Ji[N + c], v2 = Ji[2 * N + c], w0 = Ji[3 * N + c], w1 = Ji[4 * N + c], w2 = Ji[5 * N + c];
+            WC[c] += w1 * h[2] - w2 * h[1];
+            WC[N + c] += w2 * h[0] - w0 * h[2];
+            WC[2 * N + c] += w0 * h[1] - w1 * h[0];
+            WC[3 * N + c] += v1 * h[2] - v2 * h[1] + w1 * h[5] - w2 * h[4];
+            WC[4 * N + c] += v2 * h[0] - v0 * h[2] + w2 * h[3] - w0 * h[5];
+            WC[5 * N + c] += v0 * h[1] - v1 * h[0] + w0 * h[4] - w1 * h[3];
+        }
+        /* WD = D_i T_i (a diagonal D_i: its diagonal alone) */
+        if (diag)
+            for (int k = 0; k < 6; k++)
+                for (int c = 0; c < cols; c++) WD[k * N + c] = Di[7 * k] * T[k * N + c];
+        else
+            for (int k = 0; k < 6; k++)
+                for (int c = 0; c < cols; c++) {
+                    double e = 0.0;
+                    for (int l = 0; l < 6; l++) e += Di[6 * k + l] * T[l * N + c];
+                    WD[k * N + c] = e;
+                }
         /* M += J_i^T W (its upper triangle), C += J_i^T WC, D += T_i^T WD on the block of link i's columns */
         for (int a = 0; a < cols; a++) {
             double *restrict Ma = d->M + (size_t)a * N, *restrict Ca = d->C + (size_t)a * N, *restrict Da = d->D + (size_t)a * N;
@@ -156,8 +170,9 @@ static void restoring_and_input(const uvms_controller_model *m, uvms_controller_
         ctrl_cross3(m->cg + 3 * i, gl, cw);
         ctrl_cross3(m->cb + 3 * i, gl, cb);
         for (int a = 0; a < 3; a++) f[a] = (mw + mb) * gl[a], f[3 + a] = mw * cw[a] + mb * cb[a];
+        int cols = 6 + i < N ? 6 + i : N; /* J_i's zero columns skipped */
         for (int k = 0; k < 6; k++)
-            for (int c = 0; c < N; c++) d->g[c] += Ji[k * N + c] * -f[k];
+            for (int c = 0; c < cols; c++) d->g[c] += Ji[k * N + c] * -f[k];
     }
     memset(d->B, 0, (size_t)N * n_u * sizeof(double));
     for (int k = 0; k < m->m; k++) {
@@ -195,7 +210,7 @@ uvms_status uvms_controller_motion_terms(const uvms_controller_model *m, uvms_co
     forward_kinematics(m, d->xi, d->E, d->R, d->o);
     link_jacobians(m, d->E, d->zeta + 6, d->J, d->Jd);
     /* link velocities v_i = J_i zeta */
-    for (int i = 0; i < m->nb; i++) ctrl_matvec(6, N, d->J + (size_t)i * 6 * N, N, d->zeta, d->V + 6 * i);
+    for (int i = 0; i < m->nb; i++) ctrl_matvec(6, 6 + i < N ? 6 + i : N, d->J + (size_t)i * 6 * N, N, d->zeta, d->V + 6 * i);
     joint_space_terms(m, d, d->work);
     /* M_dot = C + C^T: M_dot - 2C is skew-symmetric (Section 2) */
     for (int a = 0; a < N; a++)
