@@ -78,6 +78,9 @@ static void link_jacobians(const uvms_controller_model *m, const double *E, cons
 static void joint_space_terms(const uvms_controller_model *m, uvms_controller_data *d, double *work) {
     int N = m->N;
     double *W = work, *WC = W + 6 * N, *WD = WC + 6 * N, *T = WD + 6 * N;
+    /* every link's D_lin diagonal: so is every D_i, and D is symmetric (its upper triangle summed) */
+    int sym = 1;
+    for (int k = 0; k < 36 * m->nb; k++) sym &= k % 36 % 7 == 0 || m->D_lin[k] == 0.0;
     memset(d->M, 0, (size_t)N * N * sizeof(double));
     memset(d->C, 0, (size_t)N * N * sizeof(double));
     memset(d->D, 0, (size_t)N * N * sizeof(double));
@@ -143,18 +146,21 @@ static void joint_space_terms(const uvms_controller_model *m, uvms_controller_da
                 int c = a;
                 for (; c + 1 < cols; c += 2) Ma[c] += ja * Wk[c], Ma[c + 1] += ja * Wk[c + 1];
                 if (c < cols) Ma[c] += ja * Wk[c];
+                c = sym ? a : 0;
+                for (; c + 1 < cols; c += 2) Da[c] += ta * WDk[c], Da[c + 1] += ta * WDk[c + 1];
+                if (c < cols) Da[c] += ta * WDk[c];
                 c = 0;
-                for (; c + 1 < cols; c += 2) { /* pairs: two-wide vector operations (SLP) at -O2 */
-                    Ca[c] += ja * WCk[c], Ca[c + 1] += ja * WCk[c + 1];
-                    Da[c] += ta * WDk[c], Da[c + 1] += ta * WDk[c + 1];
-                }
-                if (c < cols) Ca[c] += ja * WCk[c], Da[c] += ta * WDk[c];
+                for (; c + 1 < cols; c += 2) Ca[c] += ja * WCk[c], Ca[c + 1] += ja * WCk[c + 1]; /* pairs: SLP at -O2 */
+                if (c < cols) Ca[c] += ja * WCk[c];
             }
         }
     }
-    /* M symmetric: its lower triangle */
+    /* M (and a symmetric D) symmetric: the lower triangle */
     for (int a = 0; a < N; a++)
-        for (int c = 0; c < a; c++) d->M[(size_t)a * N + c] = d->M[(size_t)c * N + a];
+        for (int c = 0; c < a; c++) {
+            d->M[(size_t)a * N + c] = d->M[(size_t)c * N + a];
+            if (sym) d->D[(size_t)a * N + c] = d->D[(size_t)c * N + a];
+        }
 }
 
 /* g(eta) = -sum_i J_i^T f_i (weight at the CG, buoyancy at the CB) and B(theta) of eq. (3):
