@@ -4,6 +4,14 @@
 
 #include "controller.h"
 
+/* The motion terms' sums built twice, for AVX2 and the baseline, the CPU's chosen at load time (GCC's ifunc,
+ * Linux x86-64 only), as plant/core/spatial.h's UVMS_HOT: -std=c11 keeps FMA contraction off, same bits */
+#if defined(__x86_64__) && defined(__linux__) && defined(__GNUC__) && !defined(__clang__)
+#define CTRL_HOT __attribute__((target_clones("avx2", "default")))
+#else
+#define CTRL_HOT
+#endif
+
 /* out (r x c) = A (r x k) B (k x c); lda, ldb, ldo are the row strides */
 void ctrl_matmul(int r, int k, int c, const double *A, int lda, const double *B, int ldb, double *out, int ldo);
 /* out (r x c) = A^T B for A (k x r), B (k x c) */

@@ -37,7 +37,7 @@ static void forward_kinematics(const uvms_controller_model *m, const double *xi,
 }
 
 /* J_i = i_X_p J_p + S_i e_i and Jd_i = i_X_p Jd_p - crm(S_i theta_dot_i) J_i (link coordinates) */
-static void link_jacobians(const uvms_controller_model *m, const double *E, const double *theta_dot, double *J, double *Jd) {
+CTRL_HOT static void link_jacobians(const uvms_controller_model *m, const double *E, const double *theta_dot, double *J, double *Jd) {
     int N = m->N;
     memset(J, 0, (size_t)m->nb * 6 * N * sizeof(double));
     memset(Jd, 0, (size_t)m->nb * 6 * N * sizeof(double));
@@ -75,7 +75,7 @@ static void link_jacobians(const uvms_controller_model *m, const double *E, cons
 
 /* M, C and D of eq. (1b) as sums over the links: M = sum J_i^T I_i J_i, C = sum J_i^T (I_i Jd_i + fbar(I_i v_i) J_i),
  * D = sum T_i^T D_i(v_d) T_i with T_i the Jacobian of link i's damping point; link i spans columns < 6 + i */
-static void joint_space_terms(const uvms_controller_model *m, uvms_controller_data *d, double *work) {
+CTRL_HOT static void joint_space_terms(const uvms_controller_model *m, uvms_controller_data *d, double *work) {
     int N = m->N;
     double *W = work, *WC = W + 6 * N, *WD = WC + 6 * N, *T = WD + 6 * N;
     /* every link's D_lin diagonal: so is every D_i, and D is symmetric (its upper triangle summed) */
