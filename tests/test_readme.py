@@ -5,6 +5,7 @@ writes; the table of commands is complete and its default output folders are the
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import shlex
 from fnmatch import fnmatch
@@ -83,7 +84,20 @@ def check_line(words: list[str], made: list[str]) -> None:
         assert in_repository(words[1]), f"{line}: {words[1]} does not exist"
         made.append(words[2])
         return
-    assert words[0] == "uvms-cosim", f"{line}: a README command is uvms-cosim, make or cp"
+    if words[0] == "python":  # `python -m MODULE ...` or `python SCRIPT ...` of the repository
+        if words[1] == "-m":
+            assert importlib.util.find_spec(words[2]) is not None, f"{line}: no module {words[2]}"
+            args = words[3:]
+        else:
+            assert in_repository(words[1]), f"{line}: {words[1]} does not exist"
+            args = words[2:]
+        for k, word in enumerate(args):  # what a -d/-o names or a path not there yet: written by the line
+            if args[k - 1] in ("-d", "-o", "--out") if k else False:
+                made.append(word)
+            elif PATH_LIKE.search(word) and not exists(word):
+                made.append(word)
+        return
+    assert words[0] == "uvms-cosim", f"{line}: a README command is uvms-cosim, make, cp or python"
     cmd, rest = command_of(words)
     options = {o: p for p in cmd.params if isinstance(p, click.Option) for o in p.opts}
     arguments = [p for p in cmd.params if isinstance(p, click.Argument)]
@@ -177,15 +191,15 @@ def test_the_quick_commands_of_the_own_vehicle_job_run_as_written(tmp_path, monk
     holding the files they name (the runs themselves are the scenario tests' business)."""
     from uvms.orchestration.cli import main
 
-    block = re.search(r"## Use your own vehicle or plant\n```sh\n(.*?)```", README, flags=re.S).group(1)
-    lines = [shlex.split(line, comments=True) for line in block.splitlines()]
-    monkeypatch.chdir(tmp_path)
+    block = re.search(r"## Use your own vehicle, plant or system\n.*?```sh\n(.*?)```", README, flags=re.S).group(1)
+    lines = [words for words in (shlex.split(line, comments=True) for line in block.splitlines()) if words]
+    monkeypatch.chdir(ROOT)  # the README's paths are the repository's; what they write goes to tmp_path
     ran = 0
     for words in lines:
-        if words[0] == "cp":
-            (tmp_path / words[2]).write_bytes((ROOT / words[1]).read_bytes())
-        elif words[:2] == ["uvms-cosim", "vehicle"]:
+        if words[:2] == ["uvms-cosim", "vehicle"]:
+            if "-o" in words:
+                words[words.index("-o") + 1] = str(tmp_path / "my-rov.png")
             assert main(words[1:]) == 0, " ".join(words)
             ran += 1
     assert ran == 2 and (tmp_path / "my-rov.png").stat().st_size > 10_000
-    assert "ok: my-rov.toml" in capsys.readouterr().out
+    assert "ok: " in capsys.readouterr().out

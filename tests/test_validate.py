@@ -52,7 +52,8 @@ def _validate(capsys, path: Path) -> tuple[int, list[str], str]:
 def test_each_of_the_three_fmus_meets_the_contract_it_claims(fmus, capsys, kind, contract):
     code, lines, _ = _validate(capsys, fmus[kind])
     assert code == 0 and lines[0].endswith(f"claims the contract of {contract} (docs/interface.md)"), lines
-    assert lines[1:] == ["run: accepts this FMU", f"ok: {fmus[kind]}"]  # no problem line (it used to print 46)
+    run = "run --plant" if kind == "plant" else "run"  # a plant is given to run with --plant
+    assert lines[1:] == [f"{run}: accepts this FMU", f"ok: {fmus[kind]}"]  # no problem line (it used to print 46)
 
 
 def test_a_controller_missing_a_saturation_flag_fails_its_own_contract(fmus, capsys, tmp_path):
