@@ -205,3 +205,24 @@ def test_validate_and_run_give_the_same_verdict_on_a_plant_with_a_wrong_declared
                           str(tmp_path / "run")], capture_output=True, text=True, timeout=600)
     assert run.returncode == 2 and f"--plant {bad}: {reason}" in run.stderr, run.stderr[-2000:]
     # and the FMU with no unit at all is accepted by both (the section's own commands, above)
+
+
+def test_a_diverged_run_reads_the_share_of_saturated_commands_from_its_results(tmp_path):
+    """run's divergence hint counts the saturated commands among the last rows on disk, as simulate's
+    does in process: 25 of the last 100 rows saturated is 25 %, earlier rows do not count."""
+    from uvms.orchestration.run.metrics import recent_saturation_of_results
+
+    rows = 300
+    sat = np.zeros((rows, 2))
+    sat[:150, 0] = 1.0  # early saturation, outside the last 100 rows
+    sat[-25:, 1] = 1.0
+    path = tmp_path / "results.csv"
+    with open(path, "w") as f:
+        f.write("time,plant.p[1],controller.sat_thr[1],controller.sat_joint[1]\n")
+        for k in range(rows):
+            f.write(f"{0.01 * k},{np.nan if k == rows - 1 else 0.0},{sat[k, 0]},{sat[k, 1]}\n")
+    assert recent_saturation_of_results(path) == 0.25
+    assert recent_saturation_of_results(path, last=300) == 0.5 + 25 / 300
+    plain = tmp_path / "plain.csv"
+    plain.write_text("time,a\n0,1\n")
+    assert recent_saturation_of_results(plain) == 0.0

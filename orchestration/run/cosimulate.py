@@ -38,7 +38,7 @@ from ..cosim.guard import ProcessEnds
 from ..cosim.master import Settings, run
 from ..cosim.osp import read_osp
 from ..cosim.results import FLUSH_S, ResultsWriter, not_a_link
-from .metrics import metrics_of_results, task_specs
+from .metrics import metrics_of_results, recent_saturation_of_results, task_specs
 from .summary import incomplete as incomplete_summary, scenario_info
 from .folder import replace_earlier_run
 from .options import FEASIBILITY, check_assumption_3, check_times, time_options
@@ -365,7 +365,8 @@ def cosimulate(scenario: str | Path, out_dir: Path, options: RunOptions | None =
                     on_end=options.on_process_end)
     except CosimError as exc:  # a diverging plant: say what can be seen of why (the results are marked already)
         if plant_fmu is None and DIVERGED.search(str(exc)):
-            raise CosimError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle)}") from None
+            saturated = recent_saturation_of_results(out_dir / "results.csv")  # the rows so far are on disk
+            raise CosimError(f"{exc}; {divergence_hint(scen.plant_vehicle, scen.controller_vehicle, saturated)}") from None
         raise
 
 

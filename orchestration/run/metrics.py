@@ -148,3 +148,17 @@ def metrics_of_results(path: Path, tasks: list[TaskSpec], convergence_time: floa
     for values in csv_batches(path, ["time"] + [columns[1 + i] for i in metrics.used]):
         metrics.add_block(values[:, 0], values[:, 1:])
     return metrics.result()
+
+
+def recent_saturation_of_results(path: Path, last: int = 100) -> float:
+    """The share of the last ``last`` rows of a results.csv whose command is saturated (any
+    controller.sat_* flag set): what a diverged run's hint reports, as ``Metrics.recent_saturation``
+    does for a run in process. 0 when the file has no saturation columns or no row."""
+    names = [c for c in csv_header(path) if c.startswith(("controller.sat_thr[", "controller.sat_joint["))]
+    if not names:
+        return 0.0
+    tail = np.zeros((0, len(names)))
+    for values in csv_batches(path, names):
+        tail = np.vstack([tail, values])[-last:]
+    return float((np.nan_to_num(tail) != 0).any(axis=1).mean()) if len(tail) else 0.0
+
