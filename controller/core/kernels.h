@@ -4,10 +4,10 @@
 
 #include "controller.h"
 
-/* The motion terms' sums built twice at -O3, for AVX2 and the baseline, the CPU's chosen at load time (GCC's
+/* The motion terms' sums built twice, for AVX2 and the baseline, the CPU's chosen at load time (GCC's
  * ifunc, Linux x86-64 only), as plant/core/spatial.h's UVMS_HOT: -std=c11 keeps FMA contraction off */
 #if defined(__x86_64__) && defined(__linux__) && defined(__GNUC__) && !defined(__clang__)
-#define CTRL_HOT __attribute__((target_clones("avx2", "default"), optimize("O3")))
+#define CTRL_HOT __attribute__((target_clones("avx2", "default")))
 #else
 #define CTRL_HOT
 #endif
