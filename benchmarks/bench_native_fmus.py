@@ -22,12 +22,11 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import timeit
 import zipfile
 from pathlib import Path
 
 import fmpy
-import numpy as np
+from bench_controller import pinocchio_aba_us  # the one Pinocchio aba timing the figures are scaled by
 from fmpy import read_model_description
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
@@ -56,22 +55,6 @@ def plan(folders: dict[str, Path], system, bench: int) -> str:
               for c in system.connections]
     lines += ["run 100 0.01", f"bench {bench}"]
     return "\n".join(lines) + "\n"
-
-
-def aba_us() -> float | None:
-    try:
-        import pinocchio as pin
-    except ImportError:
-        return None
-    from uvms.plant import load_vehicle, to_urdf
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "aiauv.urdf"
-        path.write_text(to_urdf(load_vehicle("aiauv-rigid")))
-        pm = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
-    pd = pm.createData()
-    q, v, tau = pin.neutral(pm), np.full(pm.nv, 0.1), np.zeros(pm.nv)
-    return min(timeit.repeat(lambda: pin.aba(pm, pd, q, v, tau), number=2000, repeat=20)) / 2000 * 1e6
 
 
 def rtf(command: str, out: Path) -> float:
@@ -111,7 +94,7 @@ def main() -> None:
             figures.setdefault("simulate_rtf", []).append(rtf("simulate", work / "sim"))
         links = len(system.connections)
     med = {k: statistics.median(v) for k, v in figures.items()}
-    aba = aba_us()
+    aba = pinocchio_aba_us()
     scale = (AT_ABA_US / aba) if aba else 1.0  # this machine's figures as on the issue's
     print(f"machine: {platform.machine()}, {platform.processor() or platform.platform()}, "
           f"python {platform.python_version()}; Pinocchio aba (aiauv rigid): "
